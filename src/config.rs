@@ -1,0 +1,296 @@
+//! The run configuration: one typed struct, every field with its valid range, validated in
+//! one place ([`RunConfig::validate`]) before anything runs.
+
+use serde::{Deserialize, Serialize};
+
+use crate::inner::{InnerOptions, InnerSolver, PseudoStep};
+use crate::model::Law;
+use crate::scheme::JAMESON_RK4;
+
+/// The scenes of the catalogue.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneKind {
+    /// Paper Sec. V: follower pressure impact on a Hooke cable with fixed ends.
+    PressureImpact,
+    /// Paper Sec. IV: one end pulled transversely at constant speed.
+    TransverseImpact,
+    /// Manufactured smooth solution for order verification.
+    Mms,
+}
+
+impl SceneKind {
+    /// All scenes, in catalogue order.
+    pub const ALL: [SceneKind; 3] = [SceneKind::PressureImpact, SceneKind::TransverseImpact, SceneKind::Mms];
+
+    /// CLI name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SceneKind::PressureImpact => "pressure-impact",
+            SceneKind::TransverseImpact => "transverse-impact",
+            SceneKind::Mms => "mms",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+}
+
+/// Everything a run needs.  Build one with [`RunConfig::defaults`] and override fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// Scene.
+    pub scene: SceneKind,
+    /// Number of cells N: 4 ..= 1,000,000.
+    pub cells: usize,
+    /// Time step: finite, 0 < dt <= 1.
+    pub dt: f64,
+    /// Number of steps: 1 ..= 1e9.
+    pub steps: u64,
+    /// Constitutive law (Mooney–Rivlin beta in [0, 1]).
+    pub law: Law,
+    /// Voigt loss coefficient: 0 ..= 10.
+    pub mu: f64,
+    /// End speed of the transverse impact: 0 < speed <= 2.
+    pub speed: f64,
+    /// Pressure magnitude |p|: pressure impact -1e6 ..= 1e6; MMS amplitude -100 ..= 100.
+    pub pressure: f64,
+    /// Pressure patch half-width k in cells: the 2k+1 loaded nodes must be interior.
+    pub pressure_half_width: usize,
+    /// Pressure duration n in steps: 0 ..= steps.
+    pub pressure_steps: u64,
+    /// Inner solver and stopping rule.
+    pub inner: InnerOptions,
+    /// Detect and track loops (self-intersections) every step.
+    pub detect_loops: bool,
+}
+
+/// A configuration value out of its valid range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid {parameter} = {value}: {expected}")]
+pub struct ConfigError {
+    /// Parameter name as on the command line (without dashes).
+    pub parameter: &'static str,
+    /// The offending value, printed.
+    pub value: String,
+    /// The valid range or rule.
+    pub expected: String,
+}
+
+fn bad(parameter: &'static str, value: impl ToString, expected: impl ToString) -> ConfigError {
+    ConfigError { parameter, value: value.to_string(), expected: expected.to_string() }
+}
+
+fn check_range(name: &'static str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<(), ConfigError> {
+    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
+    if ok {
+        Ok(())
+    } else {
+        let l = if lo_open { "(" } else { "[" };
+        Err(bad(name, v, format!("expected a finite value in {l}{lo}, {hi}]")))
+    }
+}
+
+impl RunConfig {
+    /// The scene's defaults (the paper's values where the paper gives them).
+    pub fn defaults(scene: SceneKind) -> Self {
+        let newton = InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 };
+        match scene {
+            SceneKind::PressureImpact => RunConfig {
+                scene,
+                cells: 500,
+                dt: 5e-4,
+                steps: 100_000,
+                law: Law::Hooke,
+                mu: 2.5e-4,
+                speed: 0.0,
+                pressure: 3000.0,
+                pressure_half_width: 4,
+                pressure_steps: 10,
+                inner: newton,
+                detect_loops: true,
+            },
+            SceneKind::TransverseImpact => RunConfig {
+                scene,
+                cells: 500,
+                dt: 5e-4,
+                steps: 1600,
+                law: Law::MooneyRivlin { beta: 0.6 },
+                mu: 2.5e-4,
+                speed: 1.0,
+                pressure: 0.0,
+                pressure_half_width: 0,
+                pressure_steps: 0,
+                inner: newton,
+                detect_loops: true,
+            },
+            SceneKind::Mms => RunConfig {
+                scene,
+                cells: 200,
+                dt: 2e-3,
+                steps: 250,
+                law: Law::Hooke,
+                mu: 1e-2,
+                speed: 0.0,
+                pressure: 0.5,
+                pressure_half_width: 0,
+                pressure_steps: 0,
+                inner: InnerOptions { tol: 1e-13, ..newton },
+                detect_loops: false,
+            },
+        }
+    }
+
+    /// Default Runge–Kutta inner solver (Jameson's coefficients, automatic dt*).
+    pub fn rk4_default() -> InnerSolver {
+        InnerSolver::Rk4 { alpha: JAMESON_RK4, dt_star: PseudoStep::Auto }
+    }
+
+    /// Simulated duration.
+    pub fn t_end(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+
+    /// Checks every field against its range and the fields against each other.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(4..=1_000_000).contains(&self.cells) {
+            return Err(bad("cells", self.cells, "expected an integer in [4, 1000000]"));
+        }
+        check_range("dt", self.dt, 0.0, 1.0, true)?;
+        if !(1..=1_000_000_000).contains(&self.steps) {
+            return Err(bad("steps", self.steps, "expected an integer in [1, 1000000000] (t-end / dt)"));
+        }
+        if let Law::MooneyRivlin { beta } = self.law {
+            check_range("beta", beta, 0.0, 1.0, false)?;
+        }
+        check_range("mu", self.mu, 0.0, 10.0, false)?;
+        match self.scene {
+            SceneKind::TransverseImpact => {
+                check_range("speed", self.speed, 0.0, 2.0, true)?;
+            }
+            SceneKind::PressureImpact => {
+                check_range("pressure", self.pressure, -1e6, 1e6, false)?;
+                let loaded = 2 * self.pressure_half_width + 1;
+                if loaded > self.cells - 1 {
+                    return Err(bad(
+                        "pressure-half-width",
+                        self.pressure_half_width,
+                        format!(
+                            "expected 2k+1 = {loaded} loaded nodes to fit in the {} interior nodes",
+                            self.cells - 1
+                        ),
+                    ));
+                }
+                if self.pressure_steps > self.steps {
+                    return Err(bad(
+                        "pressure-steps",
+                        self.pressure_steps,
+                        format!("expected at most the run's {} steps", self.steps),
+                    ));
+                }
+            }
+            SceneKind::Mms => {
+                check_range("pressure", self.pressure, -100.0, 100.0, false)?;
+            }
+        }
+        check_range("tol", self.inner.tol, 1e-15, 1e-3, false)?;
+        if !(1..=100_000).contains(&self.inner.max_iter) {
+            return Err(bad("max-inner", self.inner.max_iter, "expected an integer in [1, 100000]"));
+        }
+        if let InnerSolver::Rk4 { alpha, dt_star } = self.inner.solver {
+            for a in alpha {
+                check_range("rk-alpha", a, 0.0, 1.0, true)?;
+            }
+            if let PseudoStep::Fixed(v) = dt_star {
+                check_range("dt-star", v, 0.0, 1.0, true)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A file-name stem that identifies the run: scene plus the overrides that differ from
+    /// the scene's defaults.
+    pub fn default_name(&self) -> String {
+        let d = RunConfig::defaults(self.scene);
+        let mut s = self.scene.name().to_string();
+        if self.cells != d.cells {
+            s += &format!("_n{}", self.cells);
+        }
+        if self.dt != d.dt {
+            s += &format!("_dt{:e}", self.dt);
+        }
+        if self.steps != d.steps {
+            s += &format!("_k{}", self.steps);
+        }
+        if self.law != d.law {
+            match self.law {
+                Law::Hooke => s += "_hooke",
+                Law::MooneyRivlin { beta } => s += &format!("_mr{beta}"),
+            }
+        }
+        if self.mu != d.mu {
+            s += &format!("_mu{:e}", self.mu);
+        }
+        if self.speed != d.speed {
+            s += &format!("_v{}", self.speed);
+        }
+        if self.pressure != d.pressure {
+            s += &format!("_p{}", self.pressure);
+        }
+        if self.inner.solver.name() != d.inner.solver.name() {
+            s += &format!("_{}", self.inner.solver.name());
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_scene_default_is_valid() {
+        for k in SceneKind::ALL {
+            RunConfig::defaults(k).validate().unwrap();
+            assert_eq!(SceneKind::from_name(k.name()), Some(k));
+        }
+    }
+
+    #[test]
+    fn bad_values_name_the_parameter_and_the_range() {
+        let base = RunConfig::defaults(SceneKind::PressureImpact);
+        let cases: Vec<(RunConfig, &str)> = vec![
+            (RunConfig { cells: 1, ..base.clone() }, "cells"),
+            (RunConfig { dt: 0.0, ..base.clone() }, "dt"),
+            (RunConfig { dt: f64::NAN, ..base.clone() }, "dt"),
+            (RunConfig { dt: -1e-3, ..base.clone() }, "dt"),
+            (RunConfig { steps: 0, ..base.clone() }, "steps"),
+            (RunConfig { mu: -1.0, ..base.clone() }, "mu"),
+            (RunConfig { law: Law::MooneyRivlin { beta: 1.5 }, ..base.clone() }, "beta"),
+            (RunConfig { pressure: f64::INFINITY, ..base.clone() }, "pressure"),
+            (RunConfig { pressure_half_width: 300, ..base.clone() }, "pressure-half-width"),
+            (RunConfig { pressure_steps: 200_000, ..base.clone() }, "pressure-steps"),
+            (RunConfig { inner: InnerOptions { tol: 0.0, ..base.inner }, ..base.clone() }, "tol"),
+            (RunConfig { inner: InnerOptions { max_iter: 0, ..base.inner }, ..base.clone() }, "max-inner"),
+            (
+                RunConfig {
+                    inner: InnerOptions {
+                        solver: InnerSolver::Rk4 { alpha: JAMESON_RK4, dt_star: PseudoStep::Fixed(-1.0) },
+                        ..base.inner
+                    },
+                    ..base.clone()
+                },
+                "dt-star",
+            ),
+        ];
+        for (cfg, name) in cases {
+            let e = cfg.validate().unwrap_err();
+            assert_eq!(e.parameter, name, "{e}");
+            assert!(e.to_string().contains("expected"), "{e}");
+        }
+        let t = RunConfig { speed: 0.0, ..RunConfig::defaults(SceneKind::TransverseImpact) };
+        assert_eq!(t.validate().unwrap_err().parameter, "speed");
+    }
+}

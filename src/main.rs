@@ -1,0 +1,367 @@
+//! `cablesim`: the command line.  Parse, convert the flags once into a validated
+//! [`RunConfig`], run, report.  Exit codes: 0 completed, 1 diverged or failed, 2 bad input,
+//! 130 interrupted.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use cablesim::config::{ConfigError, RunConfig, SceneKind};
+use cablesim::inner::{InnerSolver, PseudoStep};
+use cablesim::model::Law;
+use cablesim::runner::{self, Sink, Status};
+use cablesim::scenes;
+use cablesim::scheme::JAMESON_RK4;
+use cablesim::sinks::{ProgressSink, SummarySink};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "cablesim",
+    version,
+    about = "Nonlinear dynamics of a 2D elastic cable (implicit 5-level scheme)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List the scenes with their parameters and defaults.
+    Scenes,
+    /// Run a scene.
+    Run(Box<RunArgs>),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum SceneArg {
+    PressureImpact,
+    TransverseImpact,
+    Mms,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum LawArg {
+    Hooke,
+    MooneyRivlin,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum InnerArg {
+    Rk4,
+    Newton,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// Scene to run (see `cablesim scenes`).
+    #[arg(value_enum)]
+    scene: SceneArg,
+    /// Number of cells N.
+    #[arg(long)]
+    cells: Option<usize>,
+    /// Time step.
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Simulated duration (rounded to whole steps).
+    #[arg(long, conflicts_with = "steps")]
+    t_end: Option<f64>,
+    /// Number of steps.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Voigt loss coefficient mu.
+    #[arg(long)]
+    mu: Option<f64>,
+    /// Constitutive law.
+    #[arg(long, value_enum)]
+    law: Option<LawArg>,
+    /// Mooney–Rivlin beta (with --law mooney-rivlin).
+    #[arg(long)]
+    beta: Option<f64>,
+    /// End speed of the transverse impact.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Pressure magnitude |p| (pressure-impact) or amplitude (mms).
+    #[arg(long)]
+    pressure: Option<f64>,
+    /// Pressure patch half-width k in cells (pressure-impact).
+    #[arg(long)]
+    pressure_half_width: Option<usize>,
+    /// Pressure duration n in steps (pressure-impact).
+    #[arg(long)]
+    pressure_steps: Option<u64>,
+    /// Inner solver.
+    #[arg(long, value_enum)]
+    inner: Option<InnerArg>,
+    /// Inner tolerance on the position-equivalent residual.
+    #[arg(long)]
+    tol: Option<f64>,
+    /// Inner iteration cap.
+    #[arg(long)]
+    max_inner: Option<u32>,
+    /// Pin the pseudo-time step of the RK inner solver (paper: 1.25e-7).
+    #[arg(long)]
+    dt_star: Option<f64>,
+    /// RK stage coefficients a1,a2,a3,a4 (default Jameson's 0.25,0.3333,0.5,1).
+    #[arg(long, value_delimiter = ',', num_args = 4)]
+    rk_alpha: Option<Vec<f64>>,
+    /// Turn loop (self-intersection) detection off.
+    #[arg(long)]
+    no_loops: bool,
+    /// Output folder.
+    #[arg(long, default_value = "recordings")]
+    out: PathBuf,
+    /// Run name (file stem); derived from scene and overrides by default.
+    #[arg(long)]
+    name: Option<String>,
+    /// Also write the summary JSON here (it is always written to OUT/NAME.summary.json).
+    #[arg(long)]
+    summary: Option<PathBuf>,
+    /// No human summary on standard output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn bad(parameter: &'static str, value: impl ToString, expected: &str) -> ConfigError {
+    ConfigError { parameter, value: value.to_string(), expected: expected.to_string() }
+}
+
+/// Converts the flags into a configuration (validated by the caller).
+fn to_config(a: &RunArgs) -> Result<RunConfig, ConfigError> {
+    let scene = match a.scene {
+        SceneArg::PressureImpact => SceneKind::PressureImpact,
+        SceneArg::TransverseImpact => SceneKind::TransverseImpact,
+        SceneArg::Mms => SceneKind::Mms,
+    };
+    let mut c = RunConfig::defaults(scene);
+    if let Some(v) = a.cells {
+        c.cells = v;
+    }
+    if let Some(v) = a.dt {
+        c.dt = v;
+    }
+    if let Some(t) = a.t_end {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(bad("t-end", t, "expected a finite duration > 0"));
+        }
+        if !(c.dt.is_finite() && c.dt > 0.0) {
+            return Err(bad("dt", c.dt, "expected a finite value in (0, 1]"));
+        }
+        let k = (t / c.dt).round();
+        if !(1.0..=1e9).contains(&k) {
+            return Err(bad("t-end", t, "expected t-end / dt in [1, 1e9] steps"));
+        }
+        c.steps = k as u64;
+    }
+    if let Some(v) = a.steps {
+        c.steps = v;
+    }
+    if let Some(v) = a.mu {
+        c.mu = v;
+    }
+    match a.law {
+        Some(LawArg::Hooke) => c.law = Law::Hooke,
+        Some(LawArg::MooneyRivlin) if !matches!(c.law, Law::MooneyRivlin { .. }) => {
+            c.law = Law::MooneyRivlin { beta: 0.6 };
+        }
+        _ => {}
+    }
+    if let Some(b) = a.beta {
+        match &mut c.law {
+            Law::MooneyRivlin { beta } => *beta = b,
+            Law::Hooke => return Err(bad("beta", b, "beta applies only to --law mooney-rivlin")),
+        }
+    }
+    if let Some(v) = a.speed {
+        if scene != SceneKind::TransverseImpact {
+            return Err(bad("speed", v, "only the transverse-impact scene has an end speed"));
+        }
+        c.speed = v;
+    }
+    if let Some(v) = a.pressure {
+        if scene == SceneKind::TransverseImpact {
+            return Err(bad("pressure", v, "the transverse-impact scene has no pressure load"));
+        }
+        c.pressure = v;
+    }
+    for (flag, given) in [
+        ("pressure-half-width", a.pressure_half_width.map(|v| v as u64)),
+        ("pressure-steps", a.pressure_steps),
+    ] {
+        if let (Some(v), true) = (given, scene != SceneKind::PressureImpact) {
+            return Err(bad(flag, v, "only the pressure-impact scene has a pressure patch"));
+        }
+    }
+    if let Some(v) = a.pressure_half_width {
+        c.pressure_half_width = v;
+    }
+    if let Some(v) = a.pressure_steps {
+        c.pressure_steps = v;
+    }
+    match a.inner {
+        Some(InnerArg::Newton) => c.inner.solver = InnerSolver::Newton,
+        Some(InnerArg::Rk4) => {
+            c.inner.solver = RunConfig::rk4_default();
+            if a.max_inner.is_none() {
+                c.inner.max_iter = 200;
+            }
+        }
+        None => {}
+    }
+    if let Some(v) = a.tol {
+        c.inner.tol = v;
+    }
+    if let Some(v) = a.max_inner {
+        c.inner.max_iter = v;
+    }
+    let rk_only = |flag: &'static str, v: String| bad(flag, v, "applies only to --inner rk4");
+    if let Some(v) = a.dt_star {
+        match &mut c.inner.solver {
+            InnerSolver::Rk4 { dt_star, .. } => *dt_star = PseudoStep::Fixed(v),
+            InnerSolver::Newton => return Err(rk_only("dt-star", v.to_string())),
+        }
+    }
+    if let Some(v) = &a.rk_alpha {
+        let s = format!("{v:?}");
+        match &mut c.inner.solver {
+            InnerSolver::Rk4 { alpha, .. } => {
+                let arr: [f64; 4] = v
+                    .as_slice()
+                    .try_into()
+                    .map_err(|_| bad("rk-alpha", &s, "expected four comma-separated coefficients"))?;
+                *alpha = arr;
+            }
+            InnerSolver::Newton => return Err(rk_only("rk-alpha", s)),
+        }
+    }
+    if a.no_loops {
+        c.detect_loops = false;
+    }
+    c.validate()?;
+    Ok(c)
+}
+
+fn print_scenes() {
+    for s in scenes::catalogue() {
+        println!("{}\n  {}", s.kind.name(), s.summary);
+        for p in s.params {
+            println!("    {:<24} {:<14} {}", p.flag, p.default, p.help);
+        }
+        println!();
+    }
+    println!("Rk4 coefficients default to Jameson's {JAMESON_RK4:?}.");
+}
+
+fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let cfg = match to_config(&a) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let name = a.name.clone().unwrap_or_else(|| cfg.default_name());
+    if name.is_empty() || name.contains(['/', '\\']) {
+        eprintln!("error: invalid name = {name:?}: expected a non-empty file stem without path separators");
+        return Ok(ExitCode::from(2));
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating output folder {}", a.out.display()))?;
+    let scenario = scenes::build(&cfg)?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+    }
+    let mut summary = SummarySink::default();
+    let mut progress = ProgressSink::default();
+    let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary];
+    if !a.quiet {
+        sinks.push(&mut progress);
+    }
+    let (outcome, _stepper) = runner::run(&cfg, &name, scenario, &mut sinks, &stop)?;
+    drop(sinks);
+    let summary = summary.summary.context("summary was not produced")?;
+    let json = a.out.join(format!("{name}.summary.json"));
+    summary.write_json(&json)?;
+    if let Some(p) = &a.summary {
+        summary.write_json(p)?;
+    }
+    if !a.quiet {
+        println!(
+            "{}: {:?} after {} steps (t = {:.4}) in {:.2} s ({:.0} steps/s)",
+            name,
+            summary.status,
+            summary.steps,
+            summary.time,
+            summary.wall_seconds,
+            summary.steps as f64 / summary.wall_seconds.max(1e-9)
+        );
+        println!(
+            "  stretch {:.4} (step {}) .. {:.4} (step {});  loops formed: {}",
+            summary.lambda_min,
+            summary.lambda_min_step,
+            summary.lambda_max,
+            summary.lambda_max_step,
+            summary.loops.len()
+        );
+        println!(
+            "  E_T {:.6e} -> {:.6e};  D {:.4e}  W_p {:.4e}  W_b {:.4e};  budget error {:.2e} (max {:.2e}, {:.2e} relative)",
+            summary.initial_energy,
+            summary.final_energy,
+            summary.dissipated,
+            summary.pressure_work,
+            summary.boundary_work,
+            summary.energy_budget_error,
+            summary.energy_budget_error_max,
+            summary.energy_budget_error_relative
+        );
+        println!(
+            "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
+            cfg.inner.solver.name(),
+            summary.inner_iterations_mean,
+            summary.inner_iterations_max,
+            summary.final_residual_max
+        );
+        println!("  summary: {}", json.display());
+    }
+    Ok(match outcome.status {
+        Status::Completed => ExitCode::SUCCESS,
+        Status::Diverged => {
+            if let Some(e) = &outcome.error {
+                eprintln!("error: run stopped: {e}");
+            }
+            ExitCode::from(1)
+        }
+        Status::Interrupted => {
+            eprintln!("interrupted after {} steps; outputs are complete up to that step", outcome.steps);
+            ExitCode::from(130)
+        }
+    })
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Scenes => {
+            print_scenes();
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Run(a) => run_scene(*a),
+    }
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

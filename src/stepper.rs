@@ -1,0 +1,778 @@
+//! The discretisation (residual of Eq. 20 and its exact Jacobian), the two inner solvers and
+//! the [`Stepper`] that advances the 5-level scheme one step at a time.  No I/O here.
+//!
+//! Grid: N cells, nodes `i = 0..=N` at `S_i = i dS`.  Cell `j` (nodes j, j+1) carries the
+//! stretch `lam_j = |a_j|`, `a_j = (r_{j+1} - r_j)/dS`, and the flux
+//! `F_j = (T(lam_j)/lam_j) a_j + mu (v_{j+1} - v_j)/dS`.  Interior node `i` balances
+//! `(F_i - F_{i-1})/dS + p_i (-y_S, x_S)_i + s_i` (central `r_S` at the node) against the
+//! inertia of Eq. 19.  Both ends are prescribed (fixed or moving); the unknowns are the
+//! interior nodes.
+
+// Stencil loops index several parallel arrays (positions, fluxes, residuals) at i-1, i, i+1:
+// index loops are the clearest form here.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::Matrix2;
+use std::sync::Arc;
+
+use crate::blocktri::{self, BlockTriWorkspace};
+use crate::diagnostics::{EnergyBudget, EnergySnapshot, Powers};
+use crate::inner::{InnerOptions, InnerSolver, PseudoStep};
+use crate::loops::{LoopEvent, LoopTracker};
+use crate::model::{CableModel, Law, V2};
+use crate::scheme::{optimal_pseudo_step, spectral_bounds, BDF3, ETA};
+
+/// How the levels before t = 0 are supplied (the 5-level scheme needs W^0 .. W^{-3}).
+#[derive(Debug, Clone)]
+pub enum InitialHistory {
+    /// At rest in these positions for all t <= 0: the constant history is exact.
+    Rest(Vec<V2>),
+    /// The exact levels `[W^0, W^{-1}, W^{-2}, W^{-3}]` (manufactured solution).
+    Levels([Vec<V2>; 4]),
+}
+
+/// Everything that defines one discrete initial-boundary-value problem.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The physics.
+    pub model: CableModel,
+    /// Number of cells N (nodes N+1).
+    pub cells: usize,
+    /// Time step.
+    pub dt: f64,
+    /// Start-up history.
+    pub initial: InitialHistory,
+}
+
+/// Why a step failed.  Every variant carries where and when, so a run can stop with a
+/// diagnosis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// The inner solver hit its iteration cap above the tolerance.
+    #[error(
+        "step {step} (t = {time:.6}): {solver} inner solve did not converge in {iterations} \
+         iterations: residual {residual:.3e} > tol {tol:.1e}, worst at node {node} \
+         (stretch there {stretch:.4})"
+    )]
+    NotConverged {
+        step: u64,
+        time: f64,
+        solver: &'static str,
+        iterations: u32,
+        residual: f64,
+        tol: f64,
+        node: usize,
+        stretch: f64,
+    },
+    /// The inner iteration blew up (residual grew by orders of magnitude or became NaN).
+    #[error(
+        "step {step} (t = {time:.6}): {solver} inner iteration diverged at iteration \
+         {iteration}: residual {residual:.3e}, worst at node {node} (stretch there {stretch:.4}); \
+         {hint}"
+    )]
+    Diverged {
+        step: u64,
+        time: f64,
+        solver: &'static str,
+        iteration: u32,
+        residual: f64,
+        node: usize,
+        stretch: f64,
+        hint: &'static str,
+    },
+    /// The Newton matrix was singular.
+    #[error(
+        "step {step} (t = {time:.6}): singular Jacobian block at node {node} (stretch there \
+         {stretch:.4}): the tension direction is undefined where a cell collapses"
+    )]
+    SingularJacobian { step: u64, time: f64, node: usize, stretch: f64 },
+}
+
+/// Figures of one accepted step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepStats {
+    /// Step number (1 for the first step).
+    pub step: u64,
+    /// Simulation time of the new level.
+    pub time: f64,
+    /// Inner iterations (RK cycles or Newton updates) taken.
+    pub inner_iterations: u32,
+    /// Residual evaluations taken (RK: 4 per cycle plus the check).
+    pub residual_evals: u32,
+    /// Position-equivalent residual of the accepted state.
+    pub final_residual: f64,
+    /// Pseudo-time step used (RK only).
+    pub dt_star: Option<f64>,
+    /// Smallest cell stretch.
+    pub lambda_min: f64,
+    /// Cell where it occurs.
+    pub lambda_min_cell: usize,
+    /// Largest cell stretch.
+    pub lambda_max: f64,
+    /// Energies and budget.
+    pub energy: EnergySnapshot,
+    /// Loops present after the step.
+    pub loops: usize,
+}
+
+/// Per-node load of the current level: pressure on an index range, and body forces.
+#[derive(Debug, Clone, Default)]
+struct Loads {
+    /// Loaded node range (inclusive) and per-node pressure (only that range is read).
+    pressure: Option<(usize, usize)>,
+    p: Vec<f64>,
+    /// Body force per node (manufactured solutions only).
+    body: Option<Vec<V2>>,
+}
+
+/// The residual kernel's constants.
+#[derive(Debug, Clone, Copy)]
+struct Disc {
+    n: usize,
+    ds: f64,
+    inv_ds: f64,
+    /// `eta_1 / dt^2`.
+    mass: f64,
+    /// `BDF3[0] / dt`.
+    kb: f64,
+    /// `dt^2 / eta_1`: position-equivalent residual scale.
+    rho_scale: f64,
+    mu: f64,
+    law: Law,
+}
+
+/// Arrays written by a residual evaluation.
+#[derive(Debug, Clone, Default)]
+struct Eval {
+    res: Vec<V2>,
+    flux: Vec<V2>,
+    lam: Vec<f64>,
+    /// Symmetric `dF_j/da_j` per cell: (xx, xy, yy), filled when a Jacobian is requested.
+    kmat: Vec<[f64; 3]>,
+    /// Range of squared wave speeds over the cells, filled on request.
+    c2_min: f64,
+    c2_max: f64,
+    /// Node with the largest residual component.
+    worst: usize,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Want {
+    Residual,
+    WaveSpeeds,
+    Jacobian,
+}
+
+/// Residual of Eq. 20 at the iterate `w` (all N+1 nodes; ends prescribed), returning the
+/// position-equivalent max norm over the interior nodes.
+fn evaluate(d: &Disc, w: &[V2], cin: &[V2], vh: &[V2], loads: &Loads, e: &mut Eval, want: Want) -> f64 {
+    let n = d.n;
+    let jac = want == Want::Jacobian;
+    let speeds = want == Want::WaveSpeeds;
+    let mut c2_min = f64::INFINITY;
+    let mut c2_max = f64::NEG_INFINITY;
+    let visc = d.mu != 0.0;
+    let mu_kb = d.mu * d.kb;
+    let mut v_prev = w[0] * d.kb + vh[0];
+    for j in 0..n {
+        let a = (w[j + 1] - w[j]) * d.inv_ds;
+        let lam = a.norm();
+        let (to, sl) = d.law.tension_over_stretch_and_slope(lam);
+        let mut f = a * to;
+        if visc {
+            let v_next = w[j + 1] * d.kb + vh[j + 1];
+            f += (v_next - v_prev) * (d.mu * d.inv_ds);
+            v_prev = v_next;
+        }
+        e.flux[j] = f;
+        e.lam[j] = lam;
+        if jac {
+            // dF/da = (T/lam) I + (T' - T/lam) t t^T + mu kb I,   t = a/lam.
+            let t = a / lam;
+            let g = sl - to;
+            let diag = to + mu_kb;
+            e.kmat[j] = [diag + g * t.x * t.x, g * t.x * t.y, diag + g * t.y * t.y];
+        }
+        if speeds {
+            c2_min = c2_min.min(to).min(sl);
+            c2_max = c2_max.max(to).max(sl);
+        }
+    }
+    for i in 1..n {
+        e.res[i] = w[i] * d.mass + cin[i] - (e.flux[i] - e.flux[i - 1]) * d.inv_ds;
+    }
+    if let Some((p0, p1)) = loads.pressure {
+        let h = 0.5 * d.inv_ds;
+        for i in p0..=p1 {
+            let rs = (w[i + 1] - w[i - 1]) * h;
+            e.res[i] -= V2::new(-rs.y, rs.x) * loads.p[i];
+        }
+    }
+    if let Some(body) = &loads.body {
+        for i in 1..n {
+            e.res[i] -= body[i];
+        }
+    }
+    let mut worst = 0.0f64;
+    let mut at = 1;
+    for i in 1..n {
+        let m = e.res[i].x.abs().max(e.res[i].y.abs());
+        // NaN compares false: keep scanning, and report NaN below.
+        if m > worst || m.is_nan() {
+            worst = m;
+            at = i;
+            if m.is_nan() {
+                break;
+            }
+        }
+    }
+    e.worst = at;
+    if speeds {
+        e.c2_min = c2_min;
+        e.c2_max = c2_max;
+    }
+    worst * d.rho_scale
+}
+
+/// Advances the scheme of Eq. 19 one step at a time; owns the state, its history and every
+/// workspace (nothing is allocated per step).
+#[derive(Clone)]
+pub struct Stepper {
+    model: CableModel,
+    disc: Disc,
+    dt: f64,
+    opts: InnerOptions,
+    step: u64,
+    /// `hist[k]` = W^{n-k}.
+    hist: [Vec<V2>; 4],
+    /// Current iterate / accepted new level.
+    w: Vec<V2>,
+    /// Velocity of the newest accepted level (BDF3).
+    vel: Vec<V2>,
+    cin: Vec<V2>,
+    vh: Vec<V2>,
+    eval: Eval,
+    loads: Loads,
+    rk_base: Vec<V2>,
+    blk_diag: Vec<Matrix2<f64>>,
+    blk_lower: Vec<Matrix2<f64>>,
+    blk_upper: Vec<Matrix2<f64>>,
+    delta: Vec<V2>,
+    bt: BlockTriWorkspace,
+    residuals: Vec<f64>,
+    budget: EnergyBudget,
+    loops: Option<LoopTracker>,
+    last: Option<StepStats>,
+    total_residual_evals: u64,
+    total_inner_iterations: u64,
+}
+
+impl std::fmt::Debug for Stepper {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stepper")
+            .field("model", &self.model)
+            .field("cells", &self.disc.n)
+            .field("dt", &self.dt)
+            .field("step", &self.step)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Stepper {
+    /// Builds the stepper.  The problem is assumed validated (see [`crate::config`]); this
+    /// only checks array sizes.
+    pub fn new(problem: Problem, opts: InnerOptions, detect_loops: bool) -> Self {
+        let n = problem.cells;
+        let dt = problem.dt;
+        let ds = 1.0 / n as f64;
+        let disc = Disc {
+            n,
+            ds,
+            inv_ds: n as f64,
+            mass: ETA[0] / (dt * dt),
+            kb: BDF3[0] / dt,
+            rho_scale: dt * dt / ETA[0],
+            mu: problem.model.mu,
+            law: problem.model.law,
+        };
+        let hist = match problem.initial {
+            InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
+            InitialHistory::Levels(l) => l,
+        };
+        assert!(hist.iter().all(|h| h.len() == n + 1), "history levels must have N+1 nodes");
+        let z = vec![V2::zeros(); n + 1];
+        let m = n.saturating_sub(1);
+        let mut s = Stepper {
+            model: problem.model,
+            disc,
+            dt,
+            opts,
+            step: 0,
+            w: hist[0].clone(),
+            hist,
+            vel: z.clone(),
+            cin: z.clone(),
+            vh: z.clone(),
+            eval: Eval {
+                res: z.clone(),
+                flux: vec![V2::zeros(); n],
+                lam: vec![1.0; n],
+                kmat: vec![[0.0; 3]; n],
+                ..Default::default()
+            },
+            loads: Loads { pressure: None, p: vec![0.0; n + 1], body: None },
+            rk_base: z.clone(),
+            blk_diag: vec![Matrix2::zeros(); m],
+            blk_lower: vec![Matrix2::zeros(); m],
+            blk_upper: vec![Matrix2::zeros(); m],
+            delta: vec![V2::zeros(); m],
+            bt: BlockTriWorkspace::default(),
+            residuals: Vec::with_capacity(64),
+            budget: EnergyBudget::default(),
+            loops: detect_loops.then(LoopTracker::default),
+            last: None,
+            total_residual_evals: 0,
+            total_inner_iterations: 0,
+        };
+        if s.model.forcing.is_some() {
+            s.loads.body = Some(vec![V2::zeros(); n + 1]);
+        }
+        // Level-0 diagnostics: velocity of W^0 from W^{-1..-3}, flux at W^0, loads at t = 0.
+        for i in 0..=n {
+            s.vh[i] = (s.hist[1][i] * BDF3[1] + s.hist[2][i] * BDF3[2] + s.hist[3][i] * BDF3[3]) / dt;
+            s.cin[i] = V2::zeros();
+        }
+        s.set_loads(0, 0.0);
+        let w0 = s.hist[0].clone();
+        evaluate(&s.disc, &w0, &s.cin, &s.vh, &s.loads, &mut s.eval, Want::Residual);
+        s.w = w0;
+        let powers = s.level_diagnostics();
+        s.budget.start(powers);
+        if let Some(t) = &mut s.loops {
+            t.update(0, 0.0, &s.w, ds, &s.eval.lam);
+        }
+        s
+    }
+
+    /// Loads acting at level `level` (time `t`): the pressure patch on levels 1..=n of its
+    /// duration, the smooth forcing at every level.
+    fn set_loads(&mut self, level: u64, t: f64) {
+        let n = self.disc.n;
+        self.loads.pressure = None;
+        if let Some(p) = &self.model.pressure {
+            if level >= 1 && level <= p.duration_steps && p.magnitude != 0.0 {
+                let (a, b) = p.node_range(n);
+                for i in a..=b {
+                    self.loads.p[i] = p.magnitude;
+                }
+                self.loads.pressure = Some((a, b));
+            }
+        }
+        if let Some(f) = &self.model.forcing {
+            let f = Arc::clone(f);
+            let ds = self.disc.ds;
+            for i in 1..n {
+                self.loads.p[i] = f.pressure(i as f64 * ds, t);
+            }
+            self.loads.pressure = Some((1, n - 1));
+            if let Some(body) = &mut self.loads.body {
+                for (i, b) in body.iter_mut().enumerate().take(n).skip(1) {
+                    *b = f.body_force(i as f64 * ds, t);
+                }
+            }
+        }
+    }
+
+    /// Velocities, energies and powers of the level held in `w` (whose residual evaluation
+    /// has just filled `eval.flux` and `eval.lam`).
+    fn level_diagnostics(&mut self) -> Powers {
+        let d = self.disc;
+        let n = d.n;
+        for i in 0..=n {
+            self.vel[i] = self.w[i] * d.kb + self.vh[i];
+        }
+        let mut elastic = 0.0;
+        for &lam in &self.eval.lam {
+            elastic += d.law.strain_energy(lam);
+        }
+        elastic *= d.ds;
+        let mut kinetic = 0.0;
+        for v in &self.vel[1..n] {
+            kinetic += v.norm_squared();
+        }
+        kinetic *= 0.5 * d.ds;
+        let mut dissipation = 0.0;
+        if d.mu != 0.0 {
+            for j in 0..n {
+                dissipation += (self.vel[j + 1] - self.vel[j]).norm_squared();
+            }
+            dissipation *= d.mu * d.inv_ds;
+        }
+        let mut pressure = 0.0;
+        if let Some((p0, p1)) = self.loads.pressure {
+            for i in p0..=p1 {
+                let rs = (self.w[i + 1] - self.w[i - 1]) * 0.5;
+                pressure += self.loads.p[i] * V2::new(-rs.y, rs.x).dot(&self.vel[i]);
+            }
+            // rs carries the factor dS of the node weight already: (w_{i+1}-w_{i-1})/2 = dS r_S.
+        }
+        let mut source = 0.0;
+        if let Some(body) = &self.loads.body {
+            for i in 1..n {
+                source += body[i].dot(&self.vel[i]);
+            }
+            source *= d.ds;
+        }
+        let boundary = self.eval.flux[n - 1].dot(&self.vel[n]) - self.eval.flux[0].dot(&self.vel[0]);
+        Powers { kinetic, elastic, dissipation, pressure, boundary, source }
+    }
+
+    /// Advances one step.  On error the state is left at the last accepted level.
+    pub fn step(&mut self) -> Result<StepStats, StepError> {
+        let d = self.disc;
+        let n = d.n;
+        let level = self.step + 1;
+        let t1 = level as f64 * self.dt;
+        self.prepare_history_terms();
+        {
+            // Predictor: cubic extrapolation, exact for a cubic path.
+            let [h0, h1, h2, h3] = &self.hist;
+            for i in 0..=n {
+                self.w[i] = h0[i] * 4.0 - h1[i] * 6.0 + h2[i] * 4.0 - h3[i];
+            }
+        }
+        self.w[0] = self.model.left.position(t1);
+        self.w[n] = self.model.right.position(t1);
+        self.set_loads(level, t1);
+        self.residuals.clear();
+
+        let (iterations, evals, rho, dt_star) = match self.opts.solver {
+            InnerSolver::Rk4 { alpha, dt_star } => self.solve_rk(level, t1, alpha, dt_star)?,
+            InnerSolver::Newton => self.solve_newton(level, t1)?,
+        };
+        self.total_residual_evals += evals as u64;
+        self.total_inner_iterations += iterations as u64;
+
+        let powers = self.level_diagnostics();
+        let energy = self.budget.advance(self.dt, powers);
+        let (mut lmin, mut lmax, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+        for (j, &l) in self.eval.lam.iter().enumerate() {
+            if l < lmin {
+                lmin = l;
+                at = j;
+            }
+            lmax = lmax.max(l);
+        }
+        // Accept: rotate the history so hist[0] = W^{n+1}; `w` takes the oldest buffer.
+        self.hist.rotate_right(1);
+        std::mem::swap(&mut self.hist[0], &mut self.w);
+        self.step = level;
+        let loops = match &mut self.loops {
+            Some(tr) => {
+                tr.update(level, t1, &self.hist[0], d.ds, &self.eval.lam);
+                tr.count()
+            }
+            None => 0,
+        };
+        let stats = StepStats {
+            step: level,
+            time: t1,
+            inner_iterations: iterations,
+            residual_evals: evals,
+            final_residual: rho,
+            dt_star,
+            lambda_min: lmin,
+            lambda_min_cell: at,
+            lambda_max: lmax,
+            energy,
+            loops,
+        };
+        self.last = Some(stats);
+        Ok(stats)
+    }
+
+    /// History terms of the inertia (Eq. 22) and of the BDF3 velocity for the next level.
+    fn prepare_history_terms(&mut self) {
+        let inv_dt2 = 1.0 / (self.dt * self.dt);
+        let inv_dt = 1.0 / self.dt;
+        let [h0, h1, h2, h3] = &self.hist;
+        for i in 0..=self.disc.n {
+            self.cin[i] = (h0[i] * ETA[1] + h1[i] * ETA[2] + h2[i] * ETA[3] + h3[i] * ETA[4]) * inv_dt2;
+            self.vh[i] = (h0[i] * BDF3[1] + h1[i] * BDF3[2] + h2[i] * BDF3[3]) * inv_dt;
+        }
+    }
+
+    /// Block-tridiagonal Jacobian of the residual on the interior nodes (row u = node u+1)
+    /// from the cell stiffnesses of the last evaluation:
+    /// `D = mass I + (K_{i-1} + K_i)/dS^2`, `L = -K_{i-1}/dS^2 + P_i`, `U = -K_i/dS^2 - P_i`,
+    /// with `P_i = p_i/(2 dS) [[0,-1],[1,0]]` from the follower pressure (central r_S).
+    fn assemble_jacobian(&mut self) {
+        let d = self.disc;
+        let inv_ds2 = d.inv_ds * d.inv_ds;
+        let km = |k: &[f64; 3]| Matrix2::new(k[0], k[1], k[1], k[2]) * inv_ds2;
+        for i in 1..d.n {
+            let u = i - 1;
+            let kl = km(&self.eval.kmat[i - 1]);
+            let kr = km(&self.eval.kmat[i]);
+            // Parenthesised so that a node and its mirror image add in the same order.
+            self.blk_diag[u] = Matrix2::identity() * d.mass + (kl + kr);
+            self.blk_lower[u] = -kl;
+            self.blk_upper[u] = -kr;
+        }
+        if let Some((p0, p1)) = self.loads.pressure {
+            for i in p0..=p1 {
+                let c = self.loads.p[i] * 0.5 * d.inv_ds;
+                let rot = Matrix2::new(0.0, -c, c, 0.0);
+                self.blk_upper[i - 1] -= rot;
+                self.blk_lower[i - 1] += rot;
+            }
+        }
+    }
+
+    fn worst_stretch_near(&self, node: usize) -> f64 {
+        let n = self.disc.n;
+        let a = node.saturating_sub(1).min(n - 1);
+        let b = node.min(n - 1);
+        self.eval.lam[a].min(self.eval.lam[b])
+    }
+
+    fn solve_rk(
+        &mut self,
+        level: u64,
+        t1: f64,
+        alpha: [f64; 4],
+        dt_star: PseudoStep,
+    ) -> Result<(u32, u32, f64, Option<f64>), StepError> {
+        let d = self.disc;
+        let n = d.n;
+        let want = if matches!(dt_star, PseudoStep::Auto) { Want::WaveSpeeds } else { Want::Residual };
+        let mut rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, want);
+        let mut evals = 1u32;
+        let dts = match dt_star {
+            PseudoStep::Fixed(v) => v,
+            PseudoStep::Auto => {
+                let (lo, hi) = spectral_bounds(self.dt, d.ds, d.mu, self.eval.c2_min, self.eval.c2_max);
+                // A compressed state can push the Gershgorin lower bound below zero; the
+                // bound is pessimistic, so keep a positive floor and let the iteration
+                // report divergence if the operator really is indefinite.
+                optimal_pseudo_step(&alpha, lo.max(0.05 * d.mass), hi).0
+            }
+        };
+        self.residuals.push(rho);
+        let rho_first = rho;
+        let mut it = 0u32;
+        loop {
+            if rho <= self.opts.tol {
+                return Ok((it, evals, rho, Some(dts)));
+            }
+            if !rho.is_finite() || rho > 1e6 * rho_first.max(self.opts.tol) {
+                return Err(StepError::Diverged {
+                    step: level,
+                    time: t1,
+                    solver: "rk4",
+                    iteration: it,
+                    residual: rho,
+                    node: self.eval.worst,
+                    stretch: self.worst_stretch_near(self.eval.worst),
+                    hint: "the pseudo-time step is outside the stability region of the \
+                           implicit operator (a compressed cell makes it indefinite?); try \
+                           --inner newton or a smaller --dt-star",
+                });
+            }
+            if it >= self.opts.max_iter {
+                return Err(StepError::NotConverged {
+                    step: level,
+                    time: t1,
+                    solver: "rk4",
+                    iterations: it,
+                    residual: rho,
+                    tol: self.opts.tol,
+                    node: self.eval.worst,
+                    stretch: self.worst_stretch_near(self.eval.worst),
+                });
+            }
+            // One multistage cycle: W_k = W_0 - alpha_k dt* R(W_{k-1}).
+            self.rk_base.copy_from_slice(&self.w);
+            for (k, &a) in alpha.iter().enumerate() {
+                if k > 0 {
+                    evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
+                    evals += 1;
+                }
+                let c = a * dts;
+                for i in 1..n {
+                    self.w[i] = self.rk_base[i] - self.eval.res[i] * c;
+                }
+            }
+            it += 1;
+            rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
+            evals += 1;
+            self.residuals.push(rho);
+        }
+    }
+
+    fn solve_newton(&mut self, level: u64, t1: f64) -> Result<(u32, u32, f64, Option<f64>), StepError> {
+        let d = self.disc;
+        let n = d.n;
+        let mut rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+        let mut evals = 1u32;
+        self.residuals.push(rho);
+        let rho_first = rho;
+        let mut it = 0u32;
+        loop {
+            if rho <= self.opts.tol {
+                return Ok((it, evals, rho, None));
+            }
+            if !rho.is_finite() || rho > 1e6 * rho_first.max(self.opts.tol) {
+                return Err(StepError::Diverged {
+                    step: level,
+                    time: t1,
+                    solver: "newton",
+                    iteration: it,
+                    residual: rho,
+                    node: self.eval.worst,
+                    stretch: self.worst_stretch_near(self.eval.worst),
+                    hint: "Newton left its convergence basin (a cell near zero length?); try \
+                           a smaller --dt",
+                });
+            }
+            if it >= self.opts.max_iter {
+                return Err(StepError::NotConverged {
+                    step: level,
+                    time: t1,
+                    solver: "newton",
+                    iterations: it,
+                    residual: rho,
+                    tol: self.opts.tol,
+                    node: self.eval.worst,
+                    stretch: self.worst_stretch_near(self.eval.worst),
+                });
+            }
+            self.assemble_jacobian();
+            for i in 1..n {
+                self.delta[i - 1] = self.eval.res[i];
+            }
+            if let Err(e) = blocktri::solve_in_place(
+                &self.blk_diag,
+                &self.blk_lower,
+                &self.blk_upper,
+                &mut self.delta,
+                &mut self.bt,
+            ) {
+                let node = e.row + 1;
+                return Err(StepError::SingularJacobian {
+                    step: level,
+                    time: t1,
+                    node,
+                    stretch: self.worst_stretch_near(node),
+                });
+            }
+            for i in 1..n {
+                self.w[i] -= self.delta[i - 1];
+            }
+            it += 1;
+            rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+            evals += 1;
+            self.residuals.push(rho);
+        }
+    }
+
+    /// Replaces the inner solver options (the next steps use them).
+    pub fn set_inner(&mut self, opts: InnerOptions) {
+        self.opts = opts;
+    }
+
+    /// Number of cells.
+    pub fn cells(&self) -> usize {
+        self.disc.n
+    }
+    /// Cell length dS.
+    pub fn ds(&self) -> f64 {
+        self.disc.ds
+    }
+    /// Time step.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Time of the newest accepted level.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+    /// Positions of the newest accepted level (N+1 nodes).
+    pub fn positions(&self) -> &[V2] {
+        &self.hist[0]
+    }
+    /// Velocities of the newest accepted level (BDF3 of the positions).
+    pub fn velocities(&self) -> &[V2] {
+        &self.vel
+    }
+    /// The four levels the next step uses, newest first (enough to restart exactly).
+    pub fn history(&self) -> &[Vec<V2>; 4] {
+        &self.hist
+    }
+    /// Cell stretches of the newest accepted level.
+    pub fn stretch(&self) -> &[f64] {
+        &self.eval.lam
+    }
+    /// Position-equivalent residual after each inner iteration of the last step
+    /// (index 0: the predictor).
+    pub fn residual_history(&self) -> &[f64] {
+        &self.residuals
+    }
+    /// Energies and budget of the newest level.
+    pub fn energy(&self) -> EnergySnapshot {
+        self.budget.snapshot()
+    }
+    /// Loop events detected by the last step.
+    pub fn loop_events(&self) -> &[LoopEvent] {
+        self.loops.as_ref().map(|t| t.events.as_slice()).unwrap_or(&[])
+    }
+    /// The loop tracker, when loop detection is on.
+    pub fn loop_tracker(&self) -> Option<&LoopTracker> {
+        self.loops.as_ref()
+    }
+    /// Statistics of the last step.
+    pub fn last_stats(&self) -> Option<&StepStats> {
+        self.last.as_ref()
+    }
+    /// Total residual evaluations so far.
+    pub fn total_residual_evals(&self) -> u64 {
+        self.total_residual_evals
+    }
+    /// Total inner iterations so far.
+    pub fn total_inner_iterations(&self) -> u64 {
+        self.total_inner_iterations
+    }
+    /// The model.
+    pub fn model(&self) -> &CableModel {
+        &self.model
+    }
+
+    /// Residual of Eq. 20 for the next step at an arbitrary iterate `w` (N+1 nodes), with
+    /// the exact block-tridiagonal Jacobian as dense rows: for tests (Jacobian against
+    /// finite differences) and tools.  Does not advance the state.
+    pub fn probe_next_residual(&mut self, w: &[V2]) -> (Vec<V2>, nalgebra::DMatrix<f64>) {
+        let d = self.disc;
+        let n = d.n;
+        let level = self.step + 1;
+        self.prepare_history_terms();
+        self.set_loads(level, level as f64 * self.dt);
+        evaluate(&d, w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+        self.assemble_jacobian();
+        let m = n - 1;
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(2 * m, 2 * m);
+        for u in 0..m {
+            jac.view_mut((2 * u, 2 * u), (2, 2)).copy_from(&self.blk_diag[u]);
+            if u > 0 {
+                jac.view_mut((2 * u, 2 * u - 2), (2, 2)).copy_from(&self.blk_lower[u]);
+            }
+            if u + 1 < m {
+                jac.view_mut((2 * u, 2 * u + 2), (2, 2)).copy_from(&self.blk_upper[u]);
+            }
+        }
+        (self.eval.res[1..n].to_vec(), jac)
+    }
+}

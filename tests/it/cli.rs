@@ -1,0 +1,93 @@
+//! The command line: bad input is rejected with the parameter and its range (exit 2), and a
+//! run writes its summary.
+
+use std::process::Command;
+
+fn cablesim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cablesim"))
+}
+
+#[test]
+fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
+    let out_dir = tempdir("bad-input");
+    let cases: &[(&[&str], &str)] = &[
+        (&["--dt", "0"], "dt"),
+        (&["--dt=-1"], "dt"),
+        (&["--dt", "nan"], "dt"),
+        (&["--cells", "1"], "cells"),
+        (&["--mu=-0.1"], "mu"),
+        (&["--law", "hooke", "--beta", "0.5"], "beta"),
+        (&["--law", "mooney-rivlin", "--beta", "2"], "beta"),
+        (&["--pressure", "inf"], "pressure"),
+        (&["--pressure-half-width", "400"], "pressure-half-width"),
+        (&["--tol", "0"], "tol"),
+        (&["--max-inner", "0"], "max-inner"),
+        (&["--dt-star", "1e-7"], "dt-star"),
+        (&["--inner", "rk4", "--dt-star=-3"], "dt-star"),
+        (&["--t-end=-1"], "t-end"),
+        (&["--speed", "1"], "speed"),
+    ];
+    for (args, name) in cases {
+        let out =
+            cablesim().args(["run", "pressure-impact", "--out"]).arg(&out_dir).args(*args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    // clap's own rejections (unknown scene, malformed numbers) also exit with 2.
+    for args in [&["run", "no-such-scene"][..], &["run", "mms", "--cells", "x"]] {
+        let out = cablesim().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+    }
+}
+
+#[test]
+fn a_short_run_writes_a_summary_with_the_run_figures() {
+    let dir = tempdir("short-run");
+    let json = dir.join("s.json");
+    let out = cablesim()
+        .args(["run", "pressure-impact", "--steps", "50", "--quiet", "--out"])
+        .arg(&dir)
+        .arg("--summary")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["steps"], 50);
+    assert_eq!(v["status"], "completed");
+    for key in [
+        "wall_seconds",
+        "lambda_min",
+        "lambda_max",
+        "final_energy",
+        "energy_budget_error",
+        "inner_iterations_mean",
+        "inner_iterations_max",
+        "final_residual_max",
+    ] {
+        assert!(v[key].is_number(), "{key} missing: {v}");
+    }
+    assert!(v["loops"].is_array());
+    assert!(v["lambda_max"].as_f64().unwrap() > 1.5, "the load stretches the patch");
+    assert!(dir.join("pressure-impact_k50.summary.json").exists());
+}
+
+#[test]
+fn scenes_lists_every_scene_with_its_defaults() {
+    let out = cablesim().arg("scenes").output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    for name in ["pressure-impact", "transverse-impact", "mms", "--cells", "3000", "0.00025"] {
+        assert!(s.contains(name), "{name} missing:\n{s}");
+    }
+}
+
+/// A fresh folder under the target directory's tmp (cleaned by `cargo clean`).
+pub fn tempdir(tag: &str) -> std::path::PathBuf {
+    let d =
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}

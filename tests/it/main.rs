@@ -1,0 +1,9 @@
+//! The integration suite: one test binary, shared helpers in `common`.
+
+mod common;
+
+mod cli;
+mod energy;
+mod orders;
+mod solvers;
+mod symmetry;

@@ -1,0 +1,115 @@
+//! The two inner solvers agree, and Newton's Jacobian is the derivative of the residual.
+
+use cablesim::config::{RunConfig, SceneKind};
+use cablesim::inner::{InnerOptions, PseudoStep};
+use cablesim::model::{Law, V2};
+use cablesim::scheme::JAMESON_RK4;
+use cablesim::stepper::Stepper;
+
+use crate::common::newton;
+
+fn rk4(tol: f64) -> InnerOptions {
+    InnerOptions {
+        solver: cablesim::inner::InnerSolver::Rk4 { alpha: JAMESON_RK4, dt_star: PseudoStep::Auto },
+        tol,
+        max_iter: 300,
+    }
+}
+
+fn max_diff(a: &[V2], b: &[V2]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max)
+}
+
+/// From the same state, one step with each solver: the two new levels agree to the solve
+/// tolerance.  Each solve leaves a position error |J^{-1} R| <= |(J/m)^{-1}| rho with
+/// m = eta_1/dt^2; at Courant 0.25 the mass term dominates J (|(J/m)^{-1}| ~ 1, compression
+/// on this run lowers its smallest eigenvalue by under 1 %), so the difference is at most
+/// ~2 tol.  Checked at every step of the loaded phase, the first propagation and the first
+/// reflections (1000 steps, paper grid and load).
+#[test]
+fn rk_and_newton_agree_to_the_solve_tolerance_step_by_step() {
+    let tol = 1e-12;
+    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    let sc = cablesim::scenes::build(&cfg).unwrap();
+    let mut s = Stepper::new(sc.problem, newton(tol), false);
+    let mut worst = 0.0f64;
+    for _ in 0..1000 {
+        let mut other = s.clone();
+        other.set_inner(rk4(tol));
+        s.step().unwrap_or_else(|e| panic!("{e}"));
+        other.step().unwrap_or_else(|e| panic!("{e}"));
+        worst = worst.max(max_diff(s.positions(), other.positions()));
+    }
+    eprintln!("one-step |newton - rk4| over 1000 states: {worst:.3e} (tol {tol:e})");
+    assert!(worst <= 2.0 * tol, "{worst:e}");
+}
+
+/// Over a whole run the per-step differences propagate like perturbed initial data (a
+/// position error of one level acts as a velocity kick), so the two runs drift apart by
+/// more than tol, but the drift is proportional to tol: refining tol by 100 must cut it
+/// by at least 20.
+#[test]
+fn rk_and_newton_runs_converge_to_each_other_as_the_tolerance_shrinks() {
+    let cfg = RunConfig { steps: 400, ..RunConfig::defaults(SceneKind::PressureImpact) };
+    let run = |inner: InnerOptions| {
+        let sc = cablesim::scenes::build(&cfg).unwrap();
+        let mut s = Stepper::new(sc.problem, inner, false);
+        for _ in 0..cfg.steps {
+            s.step().unwrap_or_else(|e| panic!("{e}"));
+        }
+        s.positions().to_vec()
+    };
+    let d: Vec<f64> = [1e-10, 1e-12].iter().map(|&t| max_diff(&run(newton(t)), &run(rk4(t)))).collect();
+    eprintln!("400-step |newton - rk4|: {:.3e} (tol 1e-10), {:.3e} (tol 1e-12)", d[0], d[1]);
+    assert!(d[1] < d[0] / 20.0, "{d:?}");
+}
+
+/// The exact Jacobian against central finite differences of the residual, at a perturbed
+/// (stretched, compressed, loaded, moving) state, for both laws, with viscosity and the
+/// follower pressure active.  h = 1e-7 on positions O(1): truncation ~h^2 |R'''| and
+/// round-off ~eps |R| / h with |R| ~ eta_1/dt^2 ~ 1e7, both ~1e-2 against entries ~1e7,
+/// i.e. 1e-9 relative; the tolerance 1e-6 relative leaves margin and catches any wrong
+/// term (a missing pressure block alone is ~1e-3 of the largest entry).
+#[test]
+fn newton_jacobian_matches_finite_differences() {
+    for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
+        let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
+        cfg.cells = 12;
+        cfg.pressure_half_width = 2;
+        cfg.law = law;
+        cfg.mu = 1e-2;
+        cfg.dt = 1e-2;
+        let sc = cablesim::scenes::build(&cfg).unwrap();
+        let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+        // Take two steps so the history is not constant, then probe at a perturbed state.
+        s.step().unwrap();
+        s.step().unwrap();
+        let n = cfg.cells;
+        let mut w: Vec<V2> = s.positions().to_vec();
+        for (i, p) in w.iter_mut().enumerate().take(n).skip(1) {
+            let f = i as f64;
+            *p += V2::new(0.03 * (1.7 * f).sin(), 0.05 * (0.9 * f).cos());
+        }
+        w[4] = w[3] + (w[4] - w[3]) * 0.3; // a compressed cell
+        let (_, jac) = s.probe_next_residual(&w);
+        let h = 1e-7;
+        let m = n - 1;
+        let mut worst = 0.0f64;
+        let scale = jac.amax();
+        for col in 0..2 * m {
+            let node = col / 2 + 1;
+            let comp = col % 2;
+            let mut wp = w.clone();
+            let mut wm = w.clone();
+            wp[node][comp] += h;
+            wm[node][comp] -= h;
+            let (rp, _) = s.probe_next_residual(&wp);
+            let (rm, _) = s.probe_next_residual(&wm);
+            for row in 0..2 * m {
+                let fd = (rp[row / 2][row % 2] - rm[row / 2][row % 2]) / (2.0 * h);
+                worst = worst.max((fd - jac[(row, col)]).abs());
+            }
+        }
+        assert!(worst <= 1e-6 * scale, "{law:?}: worst |J - FD| = {worst:e} vs scale {scale:e}");
+    }
+}
