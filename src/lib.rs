@@ -13,6 +13,7 @@
 //! * [`config::RunConfig`]: the validated run configuration; [`scenes`]: the catalogue;
 //! * [`runner::run`] and [`runner::Sink`]: the run loop and its observers ([`sinks`]).
 
+pub mod archive;
 pub mod blocktri;
 pub mod config;
 pub mod diagnostics;

@@ -16,7 +16,7 @@ use cablesim::model::Law;
 use cablesim::runner::{self, Sink, Status};
 use cablesim::scenes;
 use cablesim::scheme::JAMESON_RK4;
-use cablesim::sinks::{ProgressSink, SummarySink};
+use cablesim::sinks::{McapSink, ProgressSink, RerunSink, RerunTargets, SummarySink};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -35,6 +35,31 @@ enum Command {
     Scenes,
     /// Run a scene.
     Run(Box<RunArgs>),
+    /// Rebuild the Rerun recording of a run from its MCAP archive alone.
+    Replay(ReplayArgs),
+    /// Print what an MCAP archive holds and a residual-convergence report.
+    Inspect {
+        /// The archive.
+        file: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+struct ReplayArgs {
+    /// The MCAP archive written by `cablesim run`.
+    file: PathBuf,
+    /// The recording to write (default: the archive's path with `.replay.rrd`).
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+    /// Do not write a file (stream only).
+    #[arg(long)]
+    no_rrd: bool,
+    /// Also stream to a spawned Rerun viewer.
+    #[arg(long)]
+    spawn: bool,
+    /// Also stream to a Rerun viewer at this URL.
+    #[arg(long)]
+    connect: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -124,7 +149,25 @@ struct RunArgs {
     /// No human summary on standard output.
     #[arg(long)]
     quiet: bool,
+    /// Do not write OUT/NAME.rrd.
+    #[arg(long)]
+    no_rrd: bool,
+    /// Do not write OUT/NAME.mcap.
+    #[arg(long)]
+    no_mcap: bool,
+    /// Also stream to a spawned Rerun viewer (needs `rerun` on PATH).
+    #[arg(long)]
+    spawn: bool,
+    /// Also stream to a Rerun viewer at this URL (rerun+http://HOST:PORT/proxy).
+    #[arg(long)]
+    connect: Option<String>,
+    /// Log the cable shape every K steps (scalar series and events are never decimated).
+    #[arg(long, default_value_t = DEFAULT_LOG_EVERY)]
+    log_every: u64,
 }
+
+/// Default shape decimation, chosen from the logging-cost measurements in the README.
+const DEFAULT_LOG_EVERY: u64 = 50;
 
 fn bad(parameter: &'static str, value: impl ToString, expected: &str) -> ConfigError {
     ConfigError { parameter, value: value.to_string(), expected: expected.to_string() }
@@ -241,6 +284,9 @@ fn to_config(a: &RunArgs) -> Result<RunConfig, ConfigError> {
     if a.no_loops {
         c.detect_loops = false;
     }
+    if !(1..=1_000_000_000).contains(&a.log_every) {
+        return Err(bad("log-every", a.log_every, "expected an integer in [1, 1000000000]"));
+    }
     c.validate()?;
     Ok(c)
 }
@@ -280,13 +326,30 @@ fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
     }
     let mut summary = SummarySink::default();
     let mut progress = ProgressSink::default();
+    let rrd = a.out.join(format!("{name}.rrd"));
+    let targets =
+        RerunTargets { file: (!a.no_rrd).then(|| rrd.clone()), spawn: a.spawn, connect: a.connect.clone() };
+    let want_rerun = targets.file.is_some() || targets.spawn || targets.connect.is_some();
+    let mut rerun_sink = RerunSink::new(targets, a.log_every, scenario.reference.clone());
+    let mcap = a.out.join(format!("{name}.mcap"));
+    let mut mcap_sink = McapSink::new(&mcap, a.log_every);
     let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary];
+    if want_rerun {
+        sinks.push(&mut rerun_sink);
+    }
+    if !a.no_mcap {
+        sinks.push(&mut mcap_sink);
+    }
     if !a.quiet {
         sinks.push(&mut progress);
     }
-    let (outcome, _stepper) = runner::run(&cfg, &name, scenario, &mut sinks, &stop)?;
+    let finished = runner::run(&cfg, &name, scenario, &mut sinks, &stop);
     drop(sinks);
-    let summary = summary.summary.context("summary was not produced")?;
+    let outcome = finished.outcome;
+    let mut summary = summary.summary.context("summary was not produced")?;
+    if !a.no_mcap {
+        summary.archive_messages = mcap_sink.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    }
     let json = a.out.join(format!("{name}.summary.json"));
     summary.write_json(&json)?;
     if let Some(p) = &a.summary {
@@ -329,6 +392,16 @@ fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
             summary.final_residual_max
         );
         println!("  summary: {}", json.display());
+        if !a.no_rrd {
+            println!("  rerun:   {}", rrd.display());
+        }
+        if !a.no_mcap {
+            println!("  mcap:    {}", mcap.display());
+        }
+    }
+    if let Some(e) = finished.sink_error {
+        eprintln!("error: output failed: {e}");
+        return Ok(ExitCode::from(1));
     }
     Ok(match outcome.status {
         Status::Completed => ExitCode::SUCCESS,
@@ -353,6 +426,27 @@ fn run() -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Run(a) => run_scene(*a),
+        Command::Replay(a) => {
+            let rrd = a.rrd.clone().unwrap_or_else(|| a.file.with_extension("replay.rrd"));
+            let targets =
+                RerunTargets { file: (!a.no_rrd).then(|| rrd.clone()), spawn: a.spawn, connect: a.connect };
+            let r = cablesim::archive::replay(&a.file, &targets)
+                .with_context(|| format!("replaying {}", a.file.display()))?;
+            println!(
+                "replayed {} steps, {} shapes, {} loop events{}",
+                r.steps,
+                r.shapes,
+                r.loop_events,
+                if a.no_rrd { String::new() } else { format!(" into {}", rrd.display()) }
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Inspect { file } => {
+            let report = cablesim::archive::inspect(&file)
+                .with_context(|| format!("inspecting {}", file.display()))?;
+            print!("{report}");
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

@@ -91,15 +91,25 @@ pub trait Sink {
 /// A sink that does nothing.
 impl Sink for () {}
 
-/// Runs a scenario to the end (or to a failure or an interruption).  Sink errors stop the
-/// run; the other sinks are still finished, and the first error is returned.
+/// What a run returns: its outcome, the stepper at the last accepted level, and the first
+/// sink error if a sink failed (a failing sink stops the run; every sink is still finished).
+pub struct Finished {
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// The state at the end.
+    pub stepper: Stepper,
+    /// The first sink error, if any.
+    pub sink_error: Option<SinkError>,
+}
+
+/// Runs a scenario to the end (or to a failure or an interruption).
 pub fn run(
     cfg: &RunConfig,
     name: &str,
     scenario: Scenario,
     sinks: &mut [&mut dyn Sink],
     stop: &AtomicBool,
-) -> Result<(Outcome, Stepper), SinkError> {
+) -> Finished {
     let mut stepper = Stepper::new(scenario.problem, cfg.inner, cfg.detect_loops);
     let ctx =
         RunContext { config: cfg, name, reference: scenario.reference.as_deref(), steps: scenario.steps };
@@ -142,8 +152,5 @@ pub fn run(
             first_err.get_or_insert(e);
         }
     }
-    match first_err {
-        Some(e) => Err(e),
-        None => Ok((outcome, stepper)),
-    }
+    Finished { outcome, stepper, sink_error: first_err }
 }

@@ -67,8 +67,8 @@ pub enum StepError {
     /// The inner iteration blew up (residual grew by orders of magnitude or became NaN).
     #[error(
         "step {step} (t = {time:.6}): {solver} inner iteration diverged at iteration \
-         {iteration}: residual {residual:.3e}, worst at node {node} (stretch there {stretch:.4}); \
-         {hint}"
+         {iteration}: residual {residual:.3e}, worst at node {node} (stretch there at the last \
+         accepted step {stretch:.4}); {hint}"
     )]
     Diverged {
         step: u64,
@@ -78,7 +78,7 @@ pub enum StepError {
         residual: f64,
         node: usize,
         stretch: f64,
-        hint: &'static str,
+        hint: String,
     },
     /// The Newton matrix was singular.
     #[error(
@@ -529,11 +529,15 @@ impl Stepper {
         }
     }
 
+    /// Smallest stretch of the two cells around `node` in the last accepted level (the
+    /// state the failing step started from: the iterate itself may have blown up).
     fn worst_stretch_near(&self, node: usize) -> f64 {
         let n = self.disc.n;
+        let h = &self.hist[0];
+        let cell = |j: usize| (h[j + 1] - h[j]).norm() * self.disc.inv_ds;
         let a = node.saturating_sub(1).min(n - 1);
         let b = node.min(n - 1);
-        self.eval.lam[a].min(self.eval.lam[b])
+        cell(a).min(cell(b))
     }
 
     fn solve_rk(
@@ -545,18 +549,18 @@ impl Stepper {
     ) -> Result<(u32, u32, f64, Option<f64>), StepError> {
         let d = self.disc;
         let n = d.n;
-        let want = if matches!(dt_star, PseudoStep::Auto) { Want::WaveSpeeds } else { Want::Residual };
-        let mut rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, want);
+        // The wave-speed range of the predictor gives the spectral bounds: the automatic dt*
+        // needs them, and a divergence message quotes them.
+        let mut rho =
+            evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::WaveSpeeds);
         let mut evals = 1u32;
+        let (lo, hi) = spectral_bounds(self.dt, d.ds, d.mu, self.eval.c2_min, self.eval.c2_max);
         let dts = match dt_star {
             PseudoStep::Fixed(v) => v,
-            PseudoStep::Auto => {
-                let (lo, hi) = spectral_bounds(self.dt, d.ds, d.mu, self.eval.c2_min, self.eval.c2_max);
-                // A compressed state can push the Gershgorin lower bound below zero; the
-                // bound is pessimistic, so keep a positive floor and let the iteration
-                // report divergence if the operator really is indefinite.
-                optimal_pseudo_step(&alpha, lo.max(0.05 * d.mass), hi).0
-            }
+            // A compressed state can push the Gershgorin lower bound below zero; the bound is
+            // pessimistic, so keep a positive floor and let the iteration report divergence
+            // if the operator really is indefinite.
+            PseudoStep::Auto => optimal_pseudo_step(&alpha, lo.max(0.05 * d.mass), hi).0,
         };
         self.residuals.push(rho);
         let rho_first = rho;
@@ -574,9 +578,20 @@ impl Stepper {
                     residual: rho,
                     node: self.eval.worst,
                     stretch: self.worst_stretch_near(self.eval.worst),
-                    hint: "the pseudo-time step is outside the stability region of the \
-                           implicit operator (a compressed cell makes it indefinite?); try \
-                           --inner newton or a smaller --dt-star",
+                    hint: match dt_star {
+                        PseudoStep::Fixed(v) => format!(
+                            "the pinned --dt-star {v:.3e} leaves the pseudo-time stability region of \
+                             this step's operator (spectrum [{lo:.3e}, {hi:.3e}], optimal dt* {:.3e}); \
+                             omit --dt-star for the automatic choice",
+                            optimal_pseudo_step(&alpha, lo.max(0.05 * d.mass), hi).0
+                        ),
+                        PseudoStep::Auto => format!(
+                            "compression (smallest squared wave speed {:.3}) makes the implicit operator \
+                             indefinite (spectrum lower bound {lo:.3e}), so no pseudo-time step \
+                             converges; use --inner newton",
+                            self.eval.c2_min
+                        ),
+                    },
                 });
             }
             if it >= self.opts.max_iter {
@@ -632,7 +647,8 @@ impl Stepper {
                     node: self.eval.worst,
                     stretch: self.worst_stretch_near(self.eval.worst),
                     hint: "Newton left its convergence basin (a cell near zero length?); try \
-                           a smaller --dt",
+                           a smaller --dt"
+                        .to_string(),
                 });
             }
             if it >= self.opts.max_iter {

@@ -17,6 +17,10 @@ pub trait Reference: Send + Sync {
     fn position(&self, s: f64, t: f64) -> V2;
     /// Short description for logs and summaries.
     fn describe(&self) -> String;
+    /// A label for viewers.
+    fn describe_short(&self) -> String {
+        "reference".to_string()
+    }
 }
 
 /// A ready-to-run scene.

@@ -68,6 +68,9 @@ pub struct RunSummary {
     pub final_residual_max: f64,
     /// Mean pseudo-time step (RK inner solver only).
     pub dt_star_mean: Option<f64>,
+    /// Messages written to the MCAP archive per topic (empty without an archive).
+    #[serde(default)]
+    pub archive_messages: std::collections::BTreeMap<String, u64>,
 }
 
 /// Collects a [`RunSummary`].
@@ -166,6 +169,7 @@ impl Sink for SummarySink {
             residual_evals: self.evals,
             final_residual_max: self.res_max,
             dt_star_mean: (self.dts_n > 0).then(|| self.dts_sum / self.dts_n as f64),
+            archive_messages: Default::default(),
         });
         Ok(())
     }

@@ -2,6 +2,7 @@
 
 mod common;
 
+mod archive;
 mod cli;
 mod energy;
 mod orders;

@@ -1,0 +1,319 @@
+//! The MCAP archive: chunked, zstd, indexed, with summary and statistics; protobuf messages
+//! with their schemas embedded.  Channels (log time = simulation time in ns, increasing):
+//!
+//! | topic | message | when |
+//! |---|---|---|
+//! | `/cable/state` | `cablesim.CableState` | every logged step, the initial and the final level |
+//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels | initial, every 10,000 steps, final |
+//! | `/cable/scene` | `foxglove.SceneUpdate` | every logged step (Foxglove 3D panel) |
+//! | `/diagnostics` | `cablesim.StepDiagnostics` | every step |
+//! | `/solver/residual` | `cablesim.InnerResidual` | every inner iteration (log time + iteration ns) |
+//! | `/loops/events` | `cablesim.LoopEvent` | each loop formed or closed |
+//! | `/events` | `foxglove.Log` | each loop event (WARN), and the run's end |
+//!
+//! A metadata record `cablesim.run` holds the full configuration (JSON) and versions.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use crate::loops::{LoopEvent, LoopEventKind};
+use crate::runner::{Outcome, RunContext, Sink, SinkError, Status};
+use crate::stepper::{StepStats, Stepper};
+
+use super::proto;
+
+/// Steps between restart checkpoints (states that carry the older levels as well); the
+/// initial and the final state are always checkpoints.
+pub const CHECKPOINT_EVERY: u64 = 10_000;
+
+/// Channel ids of the archive.
+#[derive(Debug, Clone, Copy)]
+struct Channels {
+    state: u16,
+    checkpoint: u16,
+    scene: u16,
+    diag: u16,
+    residual: u16,
+    loop_events: u16,
+    log: u16,
+}
+
+/// Writes `<name>.mcap`.
+pub struct McapSink {
+    path: PathBuf,
+    log_every: u64,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    ch: Option<Channels>,
+    seq: u32,
+    buf: Vec<u8>,
+    /// Messages written per topic (for summaries and tests).
+    pub counts: BTreeMap<&'static str, u64>,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink").field("path", &self.path).field("counts", &self.counts).finish()
+    }
+}
+
+fn err(e: mcap::McapError) -> SinkError {
+    SinkError::Backend { sink: "mcap", source: Box::new(e) }
+}
+
+/// Simulation time in nanoseconds (MCAP log time).
+fn ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+fn stamp(t: f64) -> prost_types::Timestamp {
+    let n = ns(t);
+    prost_types::Timestamp { seconds: (n / 1_000_000_000) as i64, nanos: (n % 1_000_000_000) as i32 }
+}
+
+/// Colour of a cell by stretch: grey at lam = 1, blue in compression (deepest at 0), red in
+/// tension (saturating at lam = 3).  Shared by the Rerun and Foxglove views.
+pub fn stretch_color(lam: f64) -> [f64; 3] {
+    let grey = [0.62, 0.62, 0.62];
+    if lam < 1.0 {
+        let t = (1.0 - lam).clamp(0.0, 1.0);
+        [grey[0] * (1.0 - t) + 0.05 * t, grey[1] * (1.0 - t) + 0.25 * t, grey[2] * (1.0 - t) + 0.95 * t]
+    } else {
+        let t = (lam.ln() / 3f64.ln()).clamp(0.0, 1.0);
+        [grey[0] * (1.0 - t) + 0.9 * t, grey[1] * (1.0 - t) + 0.1 * t, grey[2] * (1.0 - t) + 0.1 * t]
+    }
+}
+
+impl McapSink {
+    /// A sink writing `path`, shapes every `log_every` steps.
+    pub fn new(path: &Path, log_every: u64) -> Self {
+        McapSink {
+            path: path.to_path_buf(),
+            log_every: log_every.max(1),
+            writer: None,
+            ch: None,
+            seq: 0,
+            buf: Vec::with_capacity(1 << 16),
+            counts: BTreeMap::new(),
+        }
+    }
+
+    fn write(
+        &mut self,
+        topic: &'static str,
+        channel: u16,
+        log_time: u64,
+        msg: &impl prost::Message,
+    ) -> Result<(), SinkError> {
+        self.buf.clear();
+        msg.encode(&mut self.buf).expect("Vec grows");
+        let w = self.writer.as_mut().expect("started");
+        self.seq = self.seq.wrapping_add(1);
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: self.seq,
+                log_time,
+                publish_time: log_time,
+            },
+            &self.buf,
+        )
+        .map_err(err)?;
+        *self.counts.entry(topic).or_insert(0) += 1;
+        Ok(())
+    }
+
+    /// Archives the state on `/cable/state` (with the Foxglove scene), or, as a
+    /// `checkpoint`, with the three older levels on `/cable/checkpoint` (a restart point).
+    fn write_shape(&mut self, s: &Stepper, checkpoint: bool) -> Result<(), SinkError> {
+        let ch = self.ch.expect("started");
+        let t = s.time();
+        let p = s.positions();
+        let v = s.velocities();
+        let mut history = Vec::new();
+        if checkpoint {
+            history.reserve(6 * p.len());
+            for level in &s.history()[1..] {
+                for q in level {
+                    history.push(q.x);
+                    history.push(q.y);
+                }
+            }
+        }
+        let state = proto::CableState {
+            step: s.step_count(),
+            time: t,
+            x: p.iter().map(|q| q.x).collect(),
+            y: p.iter().map(|q| q.y).collect(),
+            vx: v.iter().map(|q| q.x).collect(),
+            vy: v.iter().map(|q| q.y).collect(),
+            stretch: s.stretch().to_vec(),
+            history,
+            dt: s.dt(),
+            loop_ranges: proto::loop_node_ranges(s),
+        };
+        if checkpoint {
+            return self.write("/cable/checkpoint", ch.checkpoint, ns(t), &state);
+        }
+        self.write("/cable/state", ch.state, ns(t), &state)?;
+        // Foxglove line strip coloured per node by the stretch of the adjacent cells.
+        let lam = s.stretch();
+        let n = lam.len();
+        let colors = (0..=n)
+            .map(|i| {
+                let l = if i == 0 {
+                    lam[0]
+                } else if i == n {
+                    lam[n - 1]
+                } else {
+                    0.5 * (lam[i - 1] + lam[i])
+                };
+                let [r, g, b] = stretch_color(l);
+                proto::Color { r, g, b, a: 1.0 }
+            })
+            .collect();
+        let scene = proto::SceneUpdate {
+            entities: vec![proto::SceneEntity {
+                timestamp: Some(stamp(t)),
+                frame_id: "cable".into(),
+                id: "cable".into(),
+                lifetime: None,
+                frame_locked: false,
+                lines: vec![proto::LinePrimitive {
+                    r#type: 0,
+                    thickness: 4.0,
+                    scale_invariant: true,
+                    points: p.iter().map(|q| proto::Point3 { x: q.x, y: q.y, z: 0.0 }).collect(),
+                    color: Some(proto::Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 }),
+                    colors,
+                }],
+            }],
+        };
+        self.write("/cable/scene", ch.scene, ns(t), &scene)
+    }
+
+    fn write_loop_event(&mut self, e: &LoopEvent) -> Result<(), SinkError> {
+        let ch = self.ch.expect("started");
+        self.write("/loops/events", ch.loop_events, ns(e.time), &proto::LoopEvent::from(e))?;
+        let log = proto::Log {
+            timestamp: Some(stamp(e.time)),
+            level: 3,
+            message: loop_event_text(e),
+            name: "cablesim.loops".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.write("/events", ch.log, ns(e.time), &log)
+    }
+}
+
+/// The text of a loop event, as both viewers show it.
+pub fn loop_event_text(e: &LoopEvent) -> String {
+    let what = match e.kind {
+        LoopEventKind::Formed => "formed",
+        LoopEventKind::Closed => "closed",
+    };
+    format!(
+        "loop {} {what} at step {} (t = {:.4}): S in [{:.4}, {:.4}], crossing at ({:.4}, {:.4}); {} loop(s) now",
+        e.id, e.step, e.time, e.s_start, e.s_end, e.position[0], e.position[1], e.loops_now
+    )
+}
+
+impl Sink for McapSink {
+    fn start(&mut self, ctx: &RunContext, s: &Stepper) -> Result<(), SinkError> {
+        let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .profile("cablesim")
+            .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
+            .create(BufWriter::new(file))
+            .map_err(err)?;
+        let project = proto::cablesim_schema();
+        let none = BTreeMap::new();
+        let mut channel = |schema: &str, data: &[u8], topic: &str| -> Result<u16, SinkError> {
+            let id = w.add_schema(schema, "protobuf", data).map_err(err)?;
+            w.add_channel(id, topic, "protobuf", &none).map_err(err)
+        };
+        let ch = Channels {
+            state: channel("cablesim.CableState", &project, "/cable/state")?,
+            checkpoint: channel("cablesim.CableState", &project, "/cable/checkpoint")?,
+            scene: channel("foxglove.SceneUpdate", &proto::scene_update_schema(), "/cable/scene")?,
+            diag: channel("cablesim.StepDiagnostics", &project, "/diagnostics")?,
+            residual: channel("cablesim.InnerResidual", &project, "/solver/residual")?,
+            loop_events: channel("cablesim.LoopEvent", &project, "/loops/events")?,
+            log: channel("foxglove.Log", &proto::log_schema(), "/events")?,
+        };
+        let mut md: BTreeMap<String, String> = super::rerun_sink::run_properties(ctx, self.log_every)
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        md.insert("mcap_crate".to_string(), "0.25".to_string());
+        md.insert("steps_planned".to_string(), ctx.steps.to_string());
+        if let Some(r) = ctx.reference {
+            md.insert("reference".to_string(), r.describe());
+        }
+        w.write_metadata(&mcap::records::Metadata { name: "cablesim.run".into(), metadata: md })
+            .map_err(err)?;
+        self.writer = Some(w);
+        self.ch = Some(ch);
+        self.write_shape(s, true)?;
+        self.write_shape(s, false)
+    }
+
+    fn step(&mut self, st: &StepStats, s: &Stepper) -> Result<(), SinkError> {
+        let ch = self.ch.expect("started");
+        let t = st.time;
+        let diag = proto::StepDiagnostics::from(st);
+        self.write("/diagnostics", ch.diag, ns(t), &diag)?;
+        for (k, &r) in s.residual_history().iter().enumerate() {
+            let m = proto::InnerResidual { step: st.step, time: t, iteration: k as u32, residual: r };
+            self.write("/solver/residual", ch.residual, ns(t) + k as u64, &m)?;
+        }
+        for e in s.loop_events() {
+            self.write_loop_event(e)?;
+        }
+        if st.step.is_multiple_of(self.log_every) {
+            self.write_shape(s, false)?;
+        }
+        if st.step.is_multiple_of(CHECKPOINT_EVERY) {
+            self.write_shape(s, true)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, o: &Outcome, s: &Stepper) -> Result<(), SinkError> {
+        if self.writer.is_none() {
+            return Ok(());
+        }
+        // The last state is archived (and is a checkpoint) whatever the decimation.
+        let k = s.step_count();
+        if !k.is_multiple_of(self.log_every) {
+            self.write_shape(s, false)?;
+        }
+        if !k.is_multiple_of(CHECKPOINT_EVERY) {
+            self.write_shape(s, true)?;
+        }
+        let ch = self.ch.expect("started");
+        let (message, failed) = super::rerun_sink::outcome_text(o);
+        let level = match o.status {
+            Status::Completed => 2,
+            Status::Interrupted => 3,
+            Status::Diverged => 4,
+        };
+        debug_assert_eq!(failed, level > 2);
+        let log = proto::Log {
+            timestamp: Some(stamp(s.time())),
+            level,
+            message,
+            name: "cablesim".into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.write("/events", ch.log, ns(s.time()) + 1_000_000, &log)?;
+        let mut w = self.writer.take().expect("checked");
+        w.finish().map_err(err)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Creates (once) the Python environment holding the external readers the tests use to check
+# the files cablesim writes: the Rerun CLI/SDK that reads .rrd and .mcap, and the PyPI MCAP
+# reader with protobuf decoding from the schemas embedded in the file.  Prints its bin folder.
+set -euo pipefail
+venv="${CABLESIM_VENV:-$HOME/.cache/cablesim-venv}"
+mkdir -p "$(dirname "$venv")"
+exec 9>"$venv.lock"
+flock 9
+if ! "$venv/bin/python" -c "import mcap, mcap_protobuf, rerun" >/dev/null 2>&1; then
+  python3 -m venv "$venv" >&2
+  "$venv/bin/pip" install --quiet --disable-pip-version-check \
+    rerun-sdk==0.36.3 mcap==1.6.0 mcap-protobuf-support==0.6.0 >&2
+fi
+"$venv/bin/rerun" analytics disable >/dev/null 2>&1 || true
+echo "$venv/bin"

@@ -1,0 +1,190 @@
+//! The Rerun recording and the MCAP archive: external readers accept them, a replay rebuilds
+//! the recording from the archive alone, an interrupted run leaves both files finished.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+use std::sync::OnceLock;
+
+use cablesim::config::{RunConfig, SceneKind};
+use cablesim::runner::{self, Sink, Status};
+use cablesim::sinks::{McapSink, RerunSink, RerunTargets};
+
+use crate::cli::tempdir;
+
+/// The bin folder of the Python environment with the external readers (created once by
+/// `tests/external/ensure_venv.sh`; `.ci/run` creates it before the tests).
+fn venv_bin() -> &'static Path {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/ensure_venv.sh");
+        let out = Command::new("bash").arg(&script).output().expect("bash runs");
+        assert!(
+            out.status.success(),
+            "could not set up the external readers: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        PathBuf::from(String::from_utf8(out.stdout).unwrap().trim())
+    })
+}
+
+/// The `rerun` binary itself (not the Python wrapper, so a kill reaches it).
+fn rerun_cli() -> Command {
+    Command::new(venv_bin().join("rerun"))
+}
+
+fn cablesim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cablesim"))
+}
+
+#[test]
+fn external_readers_accept_the_rrd_and_mcap_of_a_real_run() {
+    let dir = tempdir("external");
+    // 3000 steps of the paper's run: the loaded patch, the first reflections and the first
+    // interaction with its loops (so the event channels are not empty).
+    let out = cablesim()
+        .args(["run", "pressure-impact", "--steps", "3000", "--quiet", "--name", "ext", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/check_files.py");
+    let out = Command::new(venv_bin().join("python"))
+        .arg(script)
+        .arg(dir.join("ext.summary.json"))
+        .arg(dir.join("ext.mcap"))
+        .arg(dir.join("ext.rrd"))
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "external checks failed:\n{text}");
+    assert_eq!(text.matches("ok:").count(), 3, "{text}");
+}
+
+#[test]
+fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
+    let dir = tempdir("replay");
+    let cfg = RunConfig { steps: 1500, ..RunConfig::defaults(SceneKind::PressureImpact) };
+    let scenario = cablesim::scenes::build(&cfg).unwrap();
+    let direct = dir.join("run.rrd");
+    let mcap = dir.join("run.mcap");
+    let mut rr = RerunSink::new(
+        RerunTargets { file: Some(direct.clone()), ..Default::default() },
+        7,
+        scenario.reference.clone(),
+    );
+    let mut mc = McapSink::new(&mcap, 7);
+    let finished = {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut rr, &mut mc];
+        runner::run(&cfg, "run", scenario, &mut sinks, &AtomicBool::new(false))
+    };
+    assert!(finished.sink_error.is_none(), "{:?}", finished.sink_error);
+    assert_eq!(finished.outcome.status, Status::Completed);
+    let stepper = finished.stepper;
+
+    let replayed = dir.join("run.replay.rrd");
+    let report = cablesim::archive::replay(
+        &mcap,
+        &RerunTargets { file: Some(replayed.clone()), ..Default::default() },
+    )
+    .unwrap();
+    assert_eq!(report.steps, 1500);
+    // Bit for bit: positions, velocities, stretch, and the older levels of the checkpoint.
+    let fin = report.final_state.unwrap();
+    assert_eq!(fin.step, 1500);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let p = stepper.positions();
+    assert_eq!(bits(&fin.x), bits(&p.iter().map(|q| q.x).collect::<Vec<_>>()));
+    assert_eq!(bits(&fin.y), bits(&p.iter().map(|q| q.y).collect::<Vec<_>>()));
+    assert_eq!(bits(&fin.vx), bits(&stepper.velocities().iter().map(|q| q.x).collect::<Vec<_>>()));
+    assert_eq!(bits(&fin.stretch), bits(stepper.stretch()));
+    let cp = report.final_checkpoint.unwrap();
+    let older: Vec<f64> =
+        stepper.history()[1..].iter().flat_map(|l| l.iter().flat_map(|q| [q.x, q.y])).collect();
+    assert_eq!(bits(&cp.history), bits(&older));
+
+    // Same entities, timelines and values (chunking differs, so compare unordered).
+    let out =
+        rerun_cli().args(["rrd", "compare", "--unordered"]).arg(&direct).arg(&replayed).output().unwrap();
+    assert!(
+        out.status.success(),
+        "rrd compare: {}{}",
+        String::from_utf8_lossy(&out.stdout).lines().rev().take(20).collect::<Vec<_>>().join("\n"),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn an_interrupted_run_leaves_both_files_finished_and_readable() {
+    let dir = tempdir("sigint");
+    // The full horizon takes several seconds: interrupt it after the files are being written.
+    let mut child = cablesim()
+        .args(["run", "pressure-impact", "--quiet", "--name", "int", "--out"])
+        .arg(&dir)
+        .spawn()
+        .unwrap();
+    let mcap = dir.join("int.mcap");
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(&mcap).map(|m| m.len() < 2_000_000).unwrap_or(true) {
+        assert!(t0.elapsed().as_secs() < 60, "the run never started writing");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "exit code of an interrupted run");
+
+    // The archive is complete: summary and statistics, and the end-of-run log entry.
+    let buf = std::fs::read(&mcap).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("MCAP summary written");
+    let n = summary.stats.expect("statistics").message_count;
+    assert!(n > 1000, "{n} messages");
+    let report = cablesim::archive::inspect(&mcap).unwrap();
+    assert!(report.contains("outcome: run interrupted after"), "{report}");
+    // The recording has its footer.
+    let out = rerun_cli().args(["rrd", "verify"]).arg(dir.join("int.rrd")).output().unwrap();
+    assert!(out.status.success(), "rrd verify: {}", String::from_utf8_lossy(&out.stderr));
+    // And the summary says so.
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("int.summary.json")).unwrap()).unwrap();
+    assert_eq!(v["status"], "interrupted");
+}
+
+#[test]
+fn a_diverging_run_stops_with_a_diagnosis_and_leaves_valid_files() {
+    let dir = tempdir("diverge");
+    // A pinned pseudo-time step 8x the stable one: the RK inner iteration blows up on step 1.
+    let out = cablesim()
+        .args([
+            "run",
+            "pressure-impact",
+            "--inner",
+            "rk4",
+            "--dt-star",
+            "1e-6",
+            "--quiet",
+            "--name",
+            "dv",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    for needle in
+        ["step 1 ", "t = 0.000500", "node 2", "stretch there", "--dt-star 1.000e-6", "optimal dt* 1.263e-7"]
+    {
+        assert!(err.contains(needle), "{needle:?} missing from: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    let report = cablesim::archive::inspect(&dir.join("dv.mcap")).unwrap();
+    assert!(report.contains("outcome: run stopped: step 1"), "{report}");
+    let out = rerun_cli().args(["rrd", "verify"]).arg(dir.join("dv.rrd")).output().unwrap();
+    assert!(out.status.success(), "rrd verify: {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("dv.summary.json")).unwrap()).unwrap();
+    assert_eq!(v["status"], "diverged");
+}
