@@ -53,7 +53,8 @@ pub struct RunConfig {
     pub law: Law,
     /// Voigt loss coefficient: 0 ..= 10.
     pub mu: f64,
-    /// End speed of the transverse impact: 0 < speed <= 2.
+    /// End speed of the transverse impact: 0 < speed < the admissibility limit (1.1676 for
+    /// Mooney–Rivlin beta = 0.6; 5 for Hooke).
     pub speed: f64,
     /// Pressure magnitude |p|: pressure impact -1e6 ..= 1e6; MMS amplitude -100 ..= 100.
     pub pressure: f64,
@@ -168,7 +169,17 @@ impl RunConfig {
         check_range("mu", self.mu, 0.0, 10.0, false)?;
         match self.scene {
             SceneKind::TransverseImpact => {
-                check_range("speed", self.speed, 0.0, 2.0, true)?;
+                // Below the admissibility limit c_T(lam1) <= c_L(lam1) (beyond it the
+                // solution has a shock this scheme does not capture); Hooke has none, so cap
+                // at 5 (lam1 ~ 4).
+                let limit = crate::exact::TransverseImpact::speed_limit(self.law, 1.0).min(5.0);
+                if !(self.speed.is_finite() && self.speed > 0.0 && self.speed < limit) {
+                    return Err(bad(
+                        "speed",
+                        self.speed,
+                        format!("expected 0 < speed < {limit:.6} (admissibility limit for {:?})", self.law),
+                    ));
+                }
             }
             SceneKind::PressureImpact => {
                 check_range("pressure", self.pressure, -1e6, 1e6, false)?;

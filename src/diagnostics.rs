@@ -15,7 +15,10 @@
 //! so `E_T + D - W_p - W_b - W_s` stays at `E_T(0)` up to the time discretisation error.
 //! The time integrals are accumulated with the third-order Adams–Moulton rule
 //! `dt (5 P^{n+1} + 8 P^n - P^{n-1}) / 12` (trapezoid on the first step), consistent with
-//! the third-order scheme.
+//! the third-order scheme.  Over a run the weights sum to one per sample, so for the top-hat
+//! pressure patch the total is `dt * sum_m P^m` (the rectangle rule of a load acting on the
+//! steps 1..n); around the switch-off the kinetic energy of the BDF3 velocity lags the
+//! violent acceleration by a few steps, which shows as a transient in the budget error.
 
 use serde::{Deserialize, Serialize};
 

@@ -37,11 +37,53 @@ enum Command {
     Run(Box<RunArgs>),
     /// Rebuild the Rerun recording of a run from its MCAP archive alone.
     Replay(ReplayArgs),
+    /// Validate against the exact transverse-impact solution on a ladder of grids.
+    Validate(ValidateArgs),
+    /// Write the paper's figures (PNG) into OUT/figures.
+    Figures {
+        /// Output folder (figures go to OUT/figures).
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// Looping study of the pressure impact against viscosity, in parallel.
+    Sweep {
+        /// Viscosities.
+        #[arg(long, value_delimiter = ',', default_value = "1e-4,1.5e-4,2.5e-4,5e-4,1e-3")]
+        mu: Vec<f64>,
+        /// Steps of each run (default: the paper's horizon).
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
+        /// Output folder for sweep.json and sweep.png.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
     /// Print what an MCAP archive holds and a residual-convergence report.
     Inspect {
         /// The archive.
         file: PathBuf,
     },
+}
+
+#[derive(Args, Debug)]
+struct ValidateArgs {
+    /// Cells of the rungs.
+    #[arg(long, value_delimiter = ',', default_value = "125,250,500,1000,2000")]
+    cells: Vec<usize>,
+    /// End speeds.
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1")]
+    speeds: Vec<f64>,
+    /// Courant number dt/dS.
+    #[arg(long, default_value_t = 0.25)]
+    courant: f64,
+    /// Viscosity on the first rung (scaled with dS unless --fixed-mu).
+    #[arg(long, default_value_t = 1e-3)]
+    mu: f64,
+    /// Keep mu fixed on every rung (the errors then stall at the viscous model error).
+    #[arg(long)]
+    fixed_mu: bool,
+    /// Output folder for validate.json and validate.png.
+    #[arg(long, default_value = "recordings")]
+    out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -418,6 +460,72 @@ fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+fn run_validate(a: ValidateArgs) -> anyhow::Result<ExitCode> {
+    use cablesim::validate;
+    let newton = cablesim::inner::InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 };
+    let mut ladders = validate::default_ladders(newton);
+    let mut cells = a.cells.clone();
+    cells.sort_unstable();
+    cells.dedup();
+    let checks_input = [
+        (cells.is_empty() || cells[0] < 8, "cells", format!("{:?}", a.cells), "expected cell counts >= 8"),
+        (
+            !(a.courant.is_finite() && a.courant > 0.0 && a.courant <= 16.0),
+            "courant",
+            a.courant.to_string(),
+            "expected 0 < courant <= 16",
+        ),
+        (
+            !(a.mu.is_finite() && (0.0..=10.0).contains(&a.mu)),
+            "mu",
+            a.mu.to_string(),
+            "expected 0 <= mu <= 10",
+        ),
+    ];
+    for (bad_value, p, v, e) in checks_input {
+        if bad_value {
+            eprintln!("error: invalid {p} = {v}: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    }
+    ladders.retain(|l| a.speeds.contains(&l.speed));
+    for &v in &a.speeds {
+        for law in [Law::MooneyRivlin { beta: 0.6 }, Law::Hooke] {
+            if let Err(e) = cablesim::exact::TransverseImpact::new(law, v, 1.0) {
+                eprintln!("error: {e}");
+                return Ok(ExitCode::from(2));
+            }
+            if !ladders.iter().any(|l| l.law == law && l.speed == v) {
+                ladders.push(validate::Ladder {
+                    law,
+                    speed: v,
+                    ..validate::default_ladders(newton)[0].clone()
+                });
+            }
+        }
+    }
+    for l in &mut ladders {
+        l.cells = cells.clone();
+        l.courant = a.courant;
+        l.mu = a.mu;
+        l.scale_mu_with_grid = !a.fixed_mu;
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let results = validate::run_ladders(&ladders);
+    for (l, r) in ladders.iter().zip(&results) {
+        println!("{}", validate::table(l, r));
+    }
+    let checks = validate::checks(&ladders, &results);
+    let mut failed = 0;
+    for c in &checks {
+        println!("{} {}: {}", if c.passed { "pass" } else { "FAIL" }, c.name, c.detail);
+        failed += usize::from(!c.passed);
+    }
+    let (json, png) = validate::write_outputs(&a.out, &ladders, &results, checks)?;
+    println!("wrote {} and {}", json.display(), png.display());
+    Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
@@ -439,6 +547,32 @@ fn run() -> anyhow::Result<ExitCode> {
                 r.loop_events,
                 if a.no_rrd { String::new() } else { format!(" into {}", rrd.display()) }
             );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Validate(a) => run_validate(a),
+        Command::Sweep { mu, steps, out } => {
+            for &m in &mu {
+                if !(m.is_finite() && (0.0..=10.0).contains(&m)) {
+                    eprintln!("error: invalid mu = {m}: expected a finite value in [0, 10]");
+                    return Ok(ExitCode::from(2));
+                }
+            }
+            if !(1..=1_000_000_000).contains(&steps) {
+                eprintln!("error: invalid steps = {steps}: expected an integer in [1, 1000000000]");
+                return Ok(ExitCode::from(2));
+            }
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let studies = cablesim::study::sweep(&mu, steps);
+            print!("{}", cablesim::study::table(&studies));
+            cablesim::study::write_outputs(&out, &studies)?;
+            println!("wrote {} and {}", out.join("sweep.json").display(), out.join("sweep.png").display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Figures { out } => {
+            let files = cablesim::figures::write_all(&out.join("figures"))?;
+            for f in files {
+                println!("wrote {}", f.display());
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Inspect { file } => {

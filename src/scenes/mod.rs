@@ -88,7 +88,7 @@ pub fn catalogue() -> Vec<SceneInfo> {
                     "paper Sec. V: top-hat follower pressure on a Hooke cable, ends fixed at (0,0) and (1,0); loops form where waves interact"
                 }
                 SceneKind::TransverseImpact => {
-                    params.push(p("--speed", d.speed, "end speed V (pulled along -y), 0 < V <= 2"));
+                    params.push(p("--speed", d.speed, "end speed V (pulled along -y), 0 < V < admissibility limit"));
                     "paper Sec. IV: end S=0 pulled transversely at constant speed, end S=1 fixed; exact self-similar solution until t = 1"
                 }
                 SceneKind::Mms => {

@@ -3,7 +3,10 @@
 //! the end S = 1 is fixed.  Until the longitudinal front reaches S = 1 (t = 1) the solution
 //! is that of the semi-infinite string, which is self-similar (NOTES Sec. 3).
 
+use std::sync::Arc;
+
 use crate::config::RunConfig;
+use crate::exact::TransverseImpact;
 use crate::model::{CableModel, EndMotion, V2};
 use crate::stepper::{InitialHistory, Problem};
 
@@ -27,6 +30,9 @@ pub fn build(cfg: &RunConfig) -> Scenario {
             initial: InitialHistory::Rest(straight_at_rest(cfg.cells)),
         },
         steps: cfg.steps,
-        reference: None,
+        // Validated config: the speed is admissible, so the exact solution exists.
+        reference: TransverseImpact::new(cfg.law, cfg.speed, 1.0)
+            .ok()
+            .map(|e| Arc::new(e) as Arc<dyn super::Reference>),
     }
 }

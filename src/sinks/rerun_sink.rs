@@ -10,6 +10,7 @@
 //! * `stretch/profile` (lam against S), `stretch/min`, `stretch/max`;
 //! * `energy/E_T`, `energy/D`, `energy/W_p`, `energy/W_b`, `energy/budget_error`;
 //! * `solver/iterations`, `solver/final_residual`, `solver/residual` (every iteration);
+//! * `reference/l1_error` (logged steps, scenes with a reference solution);
 //! * `loops/count`, `loops/state` (state lane: "looping" / "none"), `events` (WARN text log).
 
 use rerun::blueprint::{
@@ -110,11 +111,12 @@ fn blueprint() -> Blueprint {
                 .with_contents(["/stretch/min", "/stretch/max"])
                 .into(),
             TimeSeriesView::new("Energy").with_origin("/energy").into(),
+            TimeSeriesView::new("Error against the reference").with_origin("/reference").into(),
             TimeSeriesView::new("Inner residual").with_origin("/solver").into(),
             StateTimelineView::new("Loops").with_origin("/loops/state").into(),
             TextLogView::new("Events").with_origin("/events").into(),
         ])
-        .with_row_shares([2.0, 2.0, 2.0, 1.0, 2.0])
+        .with_row_shares([2.0, 2.0, 1.0, 2.0, 1.0, 2.0])
         .into(),
     ]))
     .with_auto_views(false)
@@ -183,6 +185,7 @@ impl RerunLogger {
             ("solver/final_residual", "final residual"),
             ("solver/residual_evals", "residual evaluations"),
             ("loops/count", "loops"),
+            ("reference/l1_error", "L1 error against the reference"),
         ] {
             rec.log_static(path, &rerun::SeriesLines::new().with_names([name])).map_err(err)?;
         }
@@ -339,7 +342,17 @@ impl RerunLogger {
             .map_err(err)?;
         if let Some(r) = reference {
             let m = pts.len() - 1;
-            let rp: Vec<[f32; 2]> = (0..=m).map(|i| f(&r.position(i as f64 / m as f64, time))).collect();
+            let exact: Vec<V2> = (0..=m).map(|i| r.position(i as f64 / m as f64, time)).collect();
+            let rp: Vec<[f32; 2]> = exact.iter().map(f).collect();
+            // L1 profile error int |r - r_ref| dS (trapezoid), at the logged steps.
+            let l1 = pts
+                .iter()
+                .zip(&exact)
+                .enumerate()
+                .map(|(i, (p, q))| if i == 0 || i == m { 0.5 } else { 1.0 } * (p - q).norm())
+                .sum::<f64>()
+                / m as f64;
+            self.rec.log("reference/l1_error", &rerun::Scalars::single(l1)).map_err(err)?;
             self.rec
                 .log(
                     "cable/reference",

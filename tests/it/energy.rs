@@ -54,3 +54,55 @@ fn pressure_impact_budget_closes_and_improves_with_dt() {
     assert!(rel[1] < rel[0] / 4.0, "{rel:?}");
     assert!(rel[1] < 0.05, "{rel:?}");
 }
+
+/// The paper's run over its full horizon (100,000 steps): once the load is off, E_T decays
+/// (dE_T/dt = -P_D <= 0 in the exact problem), and the budget E_T + D - W_p holds.  The
+/// budget error is set during the violent loaded phase and its aftermath (t < 1): 8.4 % of
+/// W_p at dt = 5e-4, shrinking at third order with dt (see
+/// `pressure_impact_budget_closes_and_improves_with_dt`); it must stay under 10 % at the end,
+/// and from t = 1 to t = 50 it must drift by less than 0.2 % of W_p.  (Around the switch-off
+/// the budget error passes through -15 % of W_p for two steps: the BDF3 velocity lags the
+/// acceleration of ~3e4 that the load imposed.)
+#[test]
+fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_full_horizon() {
+    let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    cfg.detect_loops = false;
+    let sc = cablesim::scenes::build(&cfg).unwrap();
+    let mut s = cablesim::stepper::Stepper::new(sc.problem, cfg.inner, false);
+    let marks = [2_000u64, 4_000, 10_000, 20_000, 40_000, 100_000];
+    let mut at_marks = Vec::new();
+    let mut err_at_1 = 0.0;
+    let mut drift = 0.0f64;
+    let mut worst = 0.0f64;
+    let mut rises = 0u64;
+    let mut prev = f64::INFINITY;
+    for _ in 0..cfg.steps {
+        let st = s.step().unwrap_or_else(|e| panic!("{e}"));
+        let e = st.energy;
+        worst = worst.max(e.budget_error.abs());
+        if st.step == 2_000 {
+            err_at_1 = e.budget_error;
+        }
+        if st.step > 2_000 {
+            drift = drift.max((e.budget_error - err_at_1).abs());
+        }
+        if st.step > cfg.pressure_steps + 1 && e.total > prev {
+            rises += 1;
+        }
+        prev = e.total;
+        if marks.contains(&st.step) {
+            at_marks.push(e.total);
+        }
+    }
+    let wp = s.energy().pressure_work;
+    let worst_rel = worst / wp;
+    let final_rel = s.energy().budget_error.abs() / wp;
+    eprintln!(
+        "E_T at t = 1, 2, 5, 10, 20, 50: {at_marks:?}; budget error final {final_rel:.4}, max {worst_rel:.4} of W_p; drift after t = 1: \
+         {:.3e} of W_p; steps where E_T rose after the load: {rises}",
+        drift / wp
+    );
+    assert!(at_marks.windows(2).all(|w| w[1] < w[0]), "{at_marks:?}");
+    assert!(final_rel < 0.1, "final budget error {final_rel}");
+    assert!(drift < 2e-3 * wp, "drift {drift:e} vs W_p {wp}");
+}

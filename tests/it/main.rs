@@ -8,3 +8,4 @@ mod energy;
 mod orders;
 mod solvers;
 mod symmetry;
+mod validation;

@@ -1,0 +1,55 @@
+//! Validation against the exact transverse-impact solution (paper Sec. IV).
+
+use cablesim::inner::InnerOptions;
+use cablesim::model::Law;
+use cablesim::validate::{checks, default_ladders, run_ladders, table, Ladder};
+
+use crate::common::newton;
+
+/// The paper's resolution (500 cells, dt = 5e-4: Courant 0.25) and viscosity (2.5e-4),
+/// Mooney–Rivlin beta = 0.6, end speed 1, t = 0.8 (1600 steps): the angle of the straight
+/// segment is within 0.2 % of the exact 73.547 deg (the paper reports < 2 %).  Measured:
+/// +0.029 %; stretch behind the kink -0.010 %, kink position -0.0005 %.
+#[test]
+fn angle_error_at_the_paper_resolution_is_ten_times_below_the_papers() {
+    let l = Ladder {
+        law: Law::MooneyRivlin { beta: 0.6 },
+        speed: 1.0,
+        mu: 2.5e-4,
+        scale_mu_with_grid: false,
+        courant: 0.25,
+        cells: vec![500],
+        times: vec![0.8],
+        inner: newton(1e-12),
+    };
+    let r = cablesim::validate::run_rung(&l, 500);
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    let e = r.errors[0];
+    eprintln!("{}", table(&l, std::slice::from_ref(&r)));
+    assert!(e.theta_rel.abs() < 2e-3, "angle error {:.4} %", 100.0 * e.theta_rel);
+    // The stretch and kink position are measured to well below the angle's tolerance too.
+    assert!(e.lam1_rel.abs() < 1e-3 && e.kink_rel.abs() < 1e-3, "{e:?}");
+}
+
+/// Ladders of 125, 250, 500 cells at Courant 0.25 with the viscosity scaled with dS (the
+/// paper's 2.5e-4 at 500 cells): for both laws and end speeds 0.25, 0.5, 1 every error (L1 at
+/// t = 0.2 .. 0.8, stretch, angle, kink) falls monotonically, and the angle error at 500 cells
+/// is below the paper's 2 %.  (`cablesim validate` runs the same checks up to 2000 cells.)
+#[test]
+fn validation_ladders_converge_monotonically_for_both_laws_and_three_speeds() {
+    let inner: InnerOptions = newton(1e-12);
+    let mut ladders = default_ladders(inner);
+    for l in &mut ladders {
+        l.cells = vec![125, 250, 500];
+    }
+    let results = run_ladders(&ladders);
+    let cs = checks(&ladders, &results);
+    let mut report = String::new();
+    for (l, r) in ladders.iter().zip(&results) {
+        report += &table(l, r);
+    }
+    for c in &cs {
+        assert!(c.passed, "{}: {}\n{report}", c.name, c.detail);
+    }
+    assert_eq!(cs.iter().filter(|c| c.name.contains("monotonically")).count(), 6);
+}
