@@ -5,7 +5,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::inner::{InnerOptions, InnerSolver, PseudoStep};
 use crate::model::Law;
-use crate::scheme::JAMESON_RK4;
+use crate::scheme::{TimeScheme, JAMESON_RK4};
+
+fn paper_scheme() -> TimeScheme {
+    TimeScheme::Paper
+}
 
 /// The scenes of the catalogue.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,6 +68,9 @@ pub struct RunConfig {
     pub pressure_steps: u64,
     /// Inner solver and stopping rule.
     pub inner: InnerOptions,
+    /// Time integrator (generalized-alpha rho_inf in [0, 1]).
+    #[serde(default = "paper_scheme")]
+    pub scheme: TimeScheme,
     /// Detect and track loops (self-intersections) every step.
     pub detect_loops: bool,
 }
@@ -111,6 +118,7 @@ impl RunConfig {
                 pressure_half_width: 4,
                 pressure_steps: 10,
                 inner: newton,
+                scheme: TimeScheme::Paper,
                 detect_loops: true,
             },
             SceneKind::TransverseImpact => RunConfig {
@@ -125,6 +133,7 @@ impl RunConfig {
                 pressure_half_width: 0,
                 pressure_steps: 0,
                 inner: newton,
+                scheme: TimeScheme::Paper,
                 detect_loops: true,
             },
             SceneKind::Mms => RunConfig {
@@ -139,6 +148,7 @@ impl RunConfig {
                 pressure_half_width: 0,
                 pressure_steps: 0,
                 inner: InnerOptions { tol: 1e-13, ..newton },
+                scheme: TimeScheme::Paper,
                 detect_loops: false,
             },
         }
@@ -206,6 +216,9 @@ impl RunConfig {
                 check_range("pressure", self.pressure, -100.0, 100.0, false)?;
             }
         }
+        if let TimeScheme::GeneralizedAlpha { rho_inf } = self.scheme {
+            check_range("rho-inf", rho_inf, 0.0, 1.0, false)?;
+        }
         check_range("tol", self.inner.tol, 1e-15, 1e-3, false)?;
         if !(1..=100_000).contains(&self.inner.max_iter) {
             return Err(bad("max-inner", self.inner.max_iter, "expected an integer in [1, 100000]"));
@@ -252,6 +265,9 @@ impl RunConfig {
         }
         if self.inner.solver.name() != d.inner.solver.name() {
             s += &format!("_{}", self.inner.solver.name());
+        }
+        if let TimeScheme::GeneralizedAlpha { rho_inf } = self.scheme {
+            s += &format!("_ga{rho_inf}");
         }
         s
     }

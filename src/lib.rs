@@ -27,6 +27,7 @@ pub mod runner;
 pub mod scenes;
 pub mod scheme;
 pub mod sinks;
+pub mod stability;
 pub mod stepper;
 pub mod study;
 pub mod validate;

@@ -57,6 +57,24 @@ enum Command {
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
     },
+    /// Amplification factors of the integrators and the inner-iteration contraction.
+    Stability {
+        /// Time step of the inner-iteration report.
+        #[arg(long, default_value_t = 5e-4)]
+        dt: f64,
+        /// Cells of the inner-iteration report.
+        #[arg(long, default_value_t = 500)]
+        cells: usize,
+        /// Viscosity (the table uses mu/dt).
+        #[arg(long, default_value_t = 2.5e-4)]
+        mu: f64,
+        /// Pinned pseudo-time step to examine (the paper's).
+        #[arg(long, default_value_t = 1.25e-7)]
+        dt_star: f64,
+        /// Output folder for stability.json and stability.png.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
     /// Print what an MCAP archive holds and a residual-convergence report.
     Inspect {
         /// The archive.
@@ -81,6 +99,12 @@ struct ValidateArgs {
     /// Keep mu fixed on every rung (the errors then stall at the viscous model error).
     #[arg(long)]
     fixed_mu: bool,
+    /// Time integrator.
+    #[arg(long, value_enum, default_value = "paper")]
+    scheme: SchemeArg,
+    /// Generalized-alpha spectral radius at infinity.
+    #[arg(long, default_value_t = 0.8)]
+    rho_inf: f64,
     /// Output folder for validate.json and validate.png.
     #[arg(long, default_value = "recordings")]
     out: PathBuf,
@@ -115,6 +139,12 @@ enum SceneArg {
 enum LawArg {
     Hooke,
     MooneyRivlin,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum SchemeArg {
+    Paper,
+    GeneralizedAlpha,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -164,6 +194,12 @@ struct RunArgs {
     /// Inner solver.
     #[arg(long, value_enum)]
     inner: Option<InnerArg>,
+    /// Time integrator: the paper's 5-level formula or generalized-alpha.
+    #[arg(long, value_enum)]
+    scheme: Option<SchemeArg>,
+    /// Generalized-alpha spectral radius at infinity, 0..=1 (default 0.8).
+    #[arg(long)]
+    rho_inf: Option<f64>,
     /// Inner tolerance on the position-equivalent residual.
     #[arg(long)]
     tol: Option<f64>,
@@ -174,7 +210,7 @@ struct RunArgs {
     #[arg(long)]
     dt_star: Option<f64>,
     /// RK stage coefficients a1,a2,a3,a4 (default Jameson's 0.25,0.3333,0.5,1).
-    #[arg(long, value_delimiter = ',', num_args = 4)]
+    #[arg(long, value_delimiter = ',')]
     rk_alpha: Option<Vec<f64>>,
     /// Turn loop (self-intersection) detection off.
     #[arg(long)]
@@ -323,6 +359,13 @@ fn to_config(a: &RunArgs) -> Result<RunConfig, ConfigError> {
             InnerSolver::Newton => return Err(rk_only("rk-alpha", s)),
         }
     }
+    match (a.scheme, a.rho_inf) {
+        (Some(SchemeArg::GeneralizedAlpha), r) => {
+            c.scheme = cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(0.8) }
+        }
+        (_, Some(r)) => return Err(bad("rho-inf", r, "applies only to --scheme generalized-alpha")),
+        _ => {}
+    }
     if a.no_loops {
         c.detect_loops = false;
     }
@@ -460,6 +503,92 @@ fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+fn run_stability(
+    dt: f64,
+    cells: usize,
+    mu: f64,
+    dt_star: f64,
+    out: &std::path::Path,
+) -> anyhow::Result<ExitCode> {
+    use cablesim::stability;
+    for (ok, p, v, e) in [
+        (dt.is_finite() && dt > 0.0 && dt <= 1.0, "dt", dt.to_string(), "expected 0 < dt <= 1"),
+        ((4..=1_000_000).contains(&cells), "cells", cells.to_string(), "expected 4..=1000000"),
+        (mu.is_finite() && (0.0..=10.0).contains(&mu), "mu", mu.to_string(), "expected 0 <= mu <= 10"),
+        (dt_star.is_finite() && dt_star > 0.0, "dt-star", dt_star.to_string(), "expected dt-star > 0"),
+    ] {
+        if !ok {
+            eprintln!("error: invalid {p} = {v}: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    }
+    let nu = mu / dt;
+    let cols = stability::columns(nu);
+    let zs: Vec<f64> = (0..=60).map(|k| 10f64.powf(-2.0 + 4.0 * k as f64 / 60.0)).collect();
+    let rows = stability::table(&zs, &cols);
+    println!("spectral radius per step of W'' = -w^2 W - mu w^2 W' (z = w dt, mu/dt = {nu})");
+    print!("{:>8}", "z");
+    for (name, ..) in &cols {
+        print!(" {name:>22}");
+    }
+    println!();
+    for r in rows.iter().step_by(5) {
+        print!("{:>8.3}", r.z);
+        for v in &r.radius {
+            print!(" {v:>22.8}");
+        }
+        println!();
+    }
+    let ds = 1.0 / cells as f64;
+    println!("\ngrid modes: z up to 2 dt/dS = {:.3} (dt = {dt}, {cells} cells)", 2.0 * dt / ds);
+    let mut inner = Vec::new();
+    for scheme in
+        [cablesim::scheme::TimeScheme::Paper, cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 }]
+    {
+        let c = stability::inner_contraction(scheme, dt, ds, mu, dt_star);
+        println!(
+            "inner RK4 ({}): spectrum [{:.4e}, {:.4e}], automatic dt* {:.4e} contracts by {:.4} per iteration; \
+             pinned dt* {:.4e}: {:.4}{}",
+            c.scheme,
+            c.spectrum.0,
+            c.spectrum.1,
+            c.dt_star_auto,
+            c.contraction_auto,
+            c.dt_star_pinned,
+            c.contraction_pinned,
+            if c.contraction_pinned >= 1.0 { " (diverges)" } else { "" }
+        );
+        inner.push(c);
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let json = serde_json::json!({ "mu_over_dt": nu, "columns": cols.iter().map(|c| c.0.clone()).collect::<Vec<_>>(), "rows": rows, "inner": inner });
+    std::fs::write(out.join("stability.json"), serde_json::to_string_pretty(&json)?)?;
+    let series: Vec<cablesim::plot::Series> = cols
+        .iter()
+        .enumerate()
+        .map(|(k, (name, ..))| {
+            cablesim::plot::line(name.clone(), rows.iter().map(|r| (r.z, r.radius[k])).collect())
+        })
+        .collect();
+    cablesim::plot::draw(
+        &out.join("stability.png"),
+        &cablesim::plot::Chart {
+            title: format!("Spectral radius per step, test equation of a grid mode (mu/dt = {nu})"),
+            x_label: "w dt".into(),
+            y_label: "spectral radius".into(),
+            x_scale: cablesim::plot::Scale::Log,
+            y_scale: cablesim::plot::Scale::Linear,
+            x_range: None,
+            y_range: Some((0.0, 1.1)),
+            equal_aspect: false,
+        },
+        &series,
+        (1000, 600),
+    )?;
+    println!("wrote {} and {}", out.join("stability.json").display(), out.join("stability.png").display());
+    Ok(ExitCode::SUCCESS)
+}
+
 fn run_validate(a: ValidateArgs) -> anyhow::Result<ExitCode> {
     use cablesim::validate;
     let newton = cablesim::inner::InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 };
@@ -504,7 +633,16 @@ fn run_validate(a: ValidateArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
+    if !(a.rho_inf.is_finite() && (0.0..=1.0).contains(&a.rho_inf)) {
+        eprintln!("error: invalid rho-inf = {}: expected a value in [0, 1]", a.rho_inf);
+        return Ok(ExitCode::from(2));
+    }
+    let scheme = match a.scheme {
+        SchemeArg::Paper => cablesim::scheme::TimeScheme::Paper,
+        SchemeArg::GeneralizedAlpha => cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: a.rho_inf },
+    };
     for l in &mut ladders {
+        l.scheme = scheme;
         l.cells = cells.clone();
         l.courant = a.courant;
         l.mu = a.mu;
@@ -550,6 +688,7 @@ fn run() -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Validate(a) => run_validate(a),
+        Command::Stability { dt, cells, mu, dt_star, out } => run_stability(dt, cells, mu, dt_star, &out),
         Command::Sweep { mu, steps, out } => {
             for &m in &mu {
                 if !(m.is_finite() && (0.0..=10.0).contains(&m)) {

@@ -40,8 +40,39 @@ pub fn rk_amplification(alpha: &[f64; 4], z: f64) -> f64 {
 /// 0.2766 (1 % from the optimum, where the optimum is flat).  Because `eta_1/dt^2`
 /// dominates, dt* follows dt^2, and the `1/dS^2` terms shrink it on finer grids.
 pub fn optimal_pseudo_step(alpha: &[f64; 4], lambda_lo: f64, lambda_hi: f64) -> (f64, f64) {
+    optimal_pseudo_step_complex(alpha, lambda_lo, lambda_hi, 0.0)
+}
+
+/// Amplification polynomial at a complex point `z = (re, im)`, returned as |g(z)|.
+pub fn rk_amplification_abs(alpha: &[f64; 4], re: f64, im: f64) -> f64 {
+    // Horner in complex arithmetic: g = 1 + a4 z (1 + a3 z (1 + a2 z (1 + a1 z))).
+    let mul = |(a, b): (f64, f64), (c, d): (f64, f64)| (a * c - b * d, a * d + b * c);
+    let mut acc = (1.0, 0.0);
+    for a in alpha {
+        let t = mul((a * re, a * im), acc);
+        acc = (1.0 + t.0, t.1);
+    }
+    acc.0.hypot(acc.1)
+}
+
+/// The minimax pseudo-time step when the operator also has an antisymmetric part of norm
+/// up to `lambda_im` (the follower pressure: `|p|/dS`): the spectrum lies in the box
+/// `[lambda_lo, lambda_hi] x [-lambda_im, lambda_im]`, whose corners and real end points are
+/// the worst cases of the (convex-region) amplification polynomial.
+pub fn optimal_pseudo_step_complex(
+    alpha: &[f64; 4],
+    lambda_lo: f64,
+    lambda_hi: f64,
+    lambda_im: f64,
+) -> (f64, f64) {
     let worst = |a: f64| {
-        rk_amplification(alpha, -a * lambda_lo).abs().max(rk_amplification(alpha, -a * lambda_hi).abs())
+        let mut w = 0.0f64;
+        for re in [lambda_lo, lambda_hi] {
+            for im in [0.0, lambda_im] {
+                w = w.max(rk_amplification_abs(alpha, -a * re, a * im));
+            }
+        }
+        w
     };
     // Coarse scan over (0, 4/lambda_hi] (past the real-axis stability limit of any
     // four-stage scheme with coefficients <= 1), then golden-section refinement around the
@@ -82,12 +113,69 @@ pub fn optimal_pseudo_step(alpha: &[f64; 4], lambda_lo: f64, lambda_hi: f64) -> 
 }
 
 /// Spectral bounds of the Jacobian of the residual (Eq. 20) for a state whose cells have
-/// squared wave speeds in `[c2_min, c2_max]` (Gershgorin on the staggered operator).
+/// squared wave speeds in `[c2_min, c2_max]` (Gershgorin on the staggered operator), for the
+/// paper's scheme at time step `dt`.
 pub fn spectral_bounds(dt: f64, ds: f64, mu: f64, c2_min: f64, c2_max: f64) -> (f64, f64) {
-    let mass = ETA[0] / (dt * dt);
+    spectral_bounds_for(ETA[0] / (dt * dt), BDF3[0] / dt, ds, mu, c2_min, c2_max)
+}
+
+/// The same for any scheme whose residual is `mass w + ... - L(w, kb w + ...)`.
+pub fn spectral_bounds_for(mass: f64, kb: f64, ds: f64, mu: f64, c2_min: f64, c2_max: f64) -> (f64, f64) {
     let lo = mass + 4.0 * c2_min.min(0.0) / (ds * ds);
-    let hi = mass + 4.0 * c2_max.max(0.0) / (ds * ds) + 4.0 * mu * BDF3[0] / (dt * ds * ds);
+    let hi = mass + 4.0 * c2_max.max(0.0) / (ds * ds) + 4.0 * mu * kb / (ds * ds);
     (lo, hi)
+}
+
+/// The time integrator.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "scheme", rename_all = "kebab-case")]
+pub enum TimeScheme {
+    /// The paper's 5-level third-order implicit formula (Eq. 19) with the BDF3 velocity.
+    Paper,
+    /// Generalized-alpha (Chung & Hulbert 1993): second order, unconditionally stable for
+    /// linear problems, high-frequency dissipation set by the spectral radius at infinity
+    /// `rho_inf` in [0, 1] (1: no numerical dissipation, the trapezoidal rule; 0:
+    /// asymptotic annihilation).
+    GeneralizedAlpha {
+        /// Spectral radius at infinite frequency.
+        rho_inf: f64,
+    },
+}
+
+impl TimeScheme {
+    /// Short name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TimeScheme::Paper => "paper",
+            TimeScheme::GeneralizedAlpha { .. } => "generalized-alpha",
+        }
+    }
+}
+
+/// Generalized-alpha parameters from `rho_inf` (Chung & Hulbert):
+/// `alpha_m = (2 rho - 1)/(rho + 1)`, `alpha_f = rho/(rho + 1)`,
+/// `gamma = 1/2 - alpha_m + alpha_f`, `beta = (1 - alpha_m + alpha_f)^2 / 4`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlphaCoefficients {
+    /// alpha_m.
+    pub alpha_m: f64,
+    /// alpha_f.
+    pub alpha_f: f64,
+    /// gamma.
+    pub gamma: f64,
+    /// beta.
+    pub beta: f64,
+}
+
+impl AlphaCoefficients {
+    /// The coefficients for a spectral radius at infinity.
+    pub fn new(rho_inf: f64) -> Self {
+        let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+        let alpha_f = rho_inf / (rho_inf + 1.0);
+        let gamma = 0.5 - alpha_m + alpha_f;
+        let beta = 0.25 * (1.0 - alpha_m + alpha_f).powi(2);
+        AlphaCoefficients { alpha_m, alpha_f, gamma, beta }
+    }
 }
 
 #[cfg(test)]
@@ -133,6 +221,20 @@ mod tests {
             .abs()
             .max(rk_amplification(&JAMESON_RK4, -1.25e-7 * hi).abs());
         assert!((paper - 0.2766).abs() < 5e-4, "{paper}");
+    }
+
+    #[test]
+    fn complex_amplification_matches_the_real_polynomial_on_the_real_axis() {
+        for z in [-2.7, -1.6, -0.3, 0.0, 0.4] {
+            assert!(
+                (rk_amplification_abs(&JAMESON_RK4, z, 0.0) - rk_amplification(&JAMESON_RK4, z).abs()).abs()
+                    < 1e-14
+            );
+        }
+        // On the imaginary axis the classical four-stage polynomial has |g(i y)| <= 1 up to
+        // y = 2 sqrt(2).
+        assert!(rk_amplification_abs(&JAMESON_RK4, 0.0, 2.8) <= 1.0);
+        assert!(rk_amplification_abs(&JAMESON_RK4, 0.0, 2.9) > 1.0);
     }
 
     #[test]

@@ -19,8 +19,10 @@ use crate::blocktri::{self, BlockTriWorkspace};
 use crate::diagnostics::{EnergyBudget, EnergySnapshot, Powers};
 use crate::inner::{InnerOptions, InnerSolver, PseudoStep};
 use crate::loops::{LoopEvent, LoopTracker};
-use crate::model::{CableModel, Law, V2};
-use crate::scheme::{optimal_pseudo_step, spectral_bounds, BDF3, ETA};
+use crate::model::{CableModel, EndMotion, Law, V2};
+use crate::scheme::{
+    optimal_pseudo_step_complex, spectral_bounds_for, AlphaCoefficients, TimeScheme, BDF3, ETA,
+};
 
 /// How the levels before t = 0 are supplied (the 5-level scheme needs W^0 .. W^{-3}).
 #[derive(Debug, Clone)]
@@ -42,6 +44,17 @@ pub struct Problem {
     pub dt: f64,
     /// Start-up history.
     pub initial: InitialHistory,
+    /// Time integrator.
+    pub scheme: TimeScheme,
+}
+
+/// State carried by the generalized-alpha integrator: velocity and acceleration of the
+/// newest level (the paper's scheme carries positions only).
+#[derive(Debug, Clone)]
+struct AlphaState {
+    c: AlphaCoefficients,
+    v: Vec<V2>,
+    a: Vec<V2>,
 }
 
 /// Why a step failed.  Every variant carries where and when, so a run can stop with a
@@ -261,6 +274,8 @@ pub struct Stepper {
     bt: BlockTriWorkspace,
     residuals: Vec<f64>,
     budget: EnergyBudget,
+    scheme: TimeScheme,
+    alpha: Option<AlphaState>,
     loops: Option<LoopTracker>,
     last: Option<StepStats>,
     total_residual_evals: u64,
@@ -285,13 +300,23 @@ impl Stepper {
         let n = problem.cells;
         let dt = problem.dt;
         let ds = 1.0 / n as f64;
+        // Residual `mass w + cin - L(w, kb w + vh)`: the paper's scheme solves for W^{n+1};
+        // generalized-alpha for the intermediate configuration y = x_{n+1-alpha_f}, whose
+        // acceleration and velocity are linear in y with these slopes.
+        let (mass, kb) = match problem.scheme {
+            TimeScheme::Paper => (ETA[0] / (dt * dt), BDF3[0] / dt),
+            TimeScheme::GeneralizedAlpha { rho_inf } => {
+                let c = AlphaCoefficients::new(rho_inf);
+                ((1.0 - c.alpha_m) / ((1.0 - c.alpha_f) * c.beta * dt * dt), c.gamma / (c.beta * dt))
+            }
+        };
         let disc = Disc {
             n,
             ds,
             inv_ds: n as f64,
-            mass: ETA[0] / (dt * dt),
-            kb: BDF3[0] / dt,
-            rho_scale: dt * dt / ETA[0],
+            mass,
+            kb,
+            rho_scale: 1.0 / mass,
             mu: problem.model.mu,
             law: problem.model.law,
         };
@@ -329,6 +354,8 @@ impl Stepper {
             bt: BlockTriWorkspace::default(),
             residuals: Vec::with_capacity(64),
             budget: EnergyBudget::default(),
+            scheme: problem.scheme,
+            alpha: None,
             loops: detect_loops.then(LoopTracker::default),
             last: None,
             total_residual_evals: 0,
@@ -337,14 +364,37 @@ impl Stepper {
         if s.model.forcing.is_some() {
             s.loads.body = Some(vec![V2::zeros(); n + 1]);
         }
-        // Level-0 diagnostics: velocity of W^0 from W^{-1..-3}, flux at W^0, loads at t = 0.
+        // Level-0 diagnostics: velocity of W^0 from W^{-1..-3} (exact from rest), flux at
+        // W^0, loads at t = 0.
+        let inv_dt = 1.0 / dt;
         for i in 0..=n {
-            s.vh[i] = (s.hist[1][i] * BDF3[1] + s.hist[2][i] * BDF3[2] + s.hist[3][i] * BDF3[3]) / dt;
+            s.vel[i] = (s.hist[0][i] * BDF3[0]
+                + s.hist[1][i] * BDF3[1]
+                + s.hist[2][i] * BDF3[2]
+                + s.hist[3][i] * BDF3[3])
+                * inv_dt;
+            s.vh[i] = s.vel[i];
             s.cin[i] = V2::zeros();
         }
         s.set_loads(0, 0.0);
         let w0 = s.hist[0].clone();
-        evaluate(&s.disc, &w0, &s.cin, &s.vh, &s.loads, &mut s.eval, Want::Residual);
+        // mass = kb = 0: the residual is -L(W^0, v^0), the flux uses v^0.
+        let d0 = Disc { mass: 0.0, kb: 0.0, ..s.disc };
+        evaluate(&d0, &w0, &s.cin, &s.vh, &s.loads, &mut s.eval, Want::Residual);
+        if let TimeScheme::GeneralizedAlpha { rho_inf } = s.scheme {
+            // Initial acceleration from the equation of motion; the ends follow their paths.
+            let mut a = vec![V2::zeros(); n + 1];
+            for i in 1..n {
+                a[i] = -s.eval.res[i];
+            }
+            for (i, end) in [(0, &s.model.left), (n, &s.model.right)] {
+                if let EndMotion::Path(_) = end {
+                    let h = 1e-4;
+                    a[i] = (end.position(h) - end.position(0.0) * 2.0 + end.position(-h)) / (h * h);
+                }
+            }
+            s.alpha = Some(AlphaState { c: AlphaCoefficients::new(rho_inf), v: s.vel.clone(), a });
+        }
         s.w = w0;
         let powers = s.level_diagnostics();
         s.budget.start(powers);
@@ -383,14 +433,11 @@ impl Stepper {
         }
     }
 
-    /// Velocities, energies and powers of the level held in `w` (whose residual evaluation
-    /// has just filled `eval.flux` and `eval.lam`).
+    /// Energies and powers of the level held in `w` with velocities `vel` (whose residual
+    /// evaluation has just filled `eval.flux` and `eval.lam`).
     fn level_diagnostics(&mut self) -> Powers {
         let d = self.disc;
         let n = d.n;
-        for i in 0..=n {
-            self.vel[i] = self.w[i] * d.kb + self.vh[i];
-        }
         let mut elastic = 0.0;
         for &lam in &self.eval.lam {
             elastic += d.law.strain_energy(lam);
@@ -430,20 +477,9 @@ impl Stepper {
     /// Advances one step.  On error the state is left at the last accepted level.
     pub fn step(&mut self) -> Result<StepStats, StepError> {
         let d = self.disc;
-        let n = d.n;
         let level = self.step + 1;
         let t1 = level as f64 * self.dt;
-        self.prepare_history_terms();
-        {
-            // Predictor: cubic extrapolation, exact for a cubic path.
-            let [h0, h1, h2, h3] = &self.hist;
-            for i in 0..=n {
-                self.w[i] = h0[i] * 4.0 - h1[i] * 6.0 + h2[i] * 4.0 - h3[i];
-            }
-        }
-        self.w[0] = self.model.left.position(t1);
-        self.w[n] = self.model.right.position(t1);
-        self.set_loads(level, t1);
+        self.prepare_step(level);
         self.residuals.clear();
 
         let (iterations, evals, rho, dt_star) = match self.opts.solver {
@@ -452,6 +488,7 @@ impl Stepper {
         };
         self.total_residual_evals += evals as u64;
         self.total_inner_iterations += iterations as u64;
+        self.finish_level(level, t1);
 
         let powers = self.level_diagnostics();
         let energy = self.budget.advance(self.dt, powers);
@@ -489,6 +526,96 @@ impl Stepper {
         };
         self.last = Some(stats);
         Ok(stats)
+    }
+
+    /// Sets up the residual of the next level: history terms, predictor, prescribed ends,
+    /// loads.  Returns the time at which the forces are evaluated.
+    fn prepare_step(&mut self, level: u64) -> f64 {
+        let n = self.disc.n;
+        let dt = self.dt;
+        let t1 = level as f64 * dt;
+        match &self.alpha {
+            None => {
+                self.prepare_history_terms();
+                // Predictor: cubic extrapolation, exact for a cubic path.
+                let [h0, h1, h2, h3] = &self.hist;
+                for i in 0..=n {
+                    self.w[i] = h0[i] * 4.0 - h1[i] * 6.0 + h2[i] * 4.0 - h3[i];
+                }
+                self.w[0] = self.model.left.position(t1);
+                self.w[n] = self.model.right.position(t1);
+                self.set_loads(level, t1);
+                t1
+            }
+            Some(st) => {
+                // With y = (1-af) x_{n+1} + af x_n:
+                //   a_{n+1} = y / ((1-af) beta dt^2) + A0,
+                //   A0 = -(x_n/(1-af) + dt v_n + dt^2 (1/2 - beta) a_n) / (beta dt^2),
+                //   residual (1-am) a_{n+1} + am a_n - L(y, v_af, t_af),
+                //   v_af = (1-af) v_{n+1} + af v_n = (gamma/(beta dt)) y + vh.
+                let c = st.c;
+                let x = &self.hist[0];
+                let bdt2 = c.beta * dt * dt;
+                let af1 = 1.0 - c.alpha_f;
+                for i in 0..=n {
+                    let (v, a) = (st.v[i], st.a[i]);
+                    let a0 = -(x[i] / af1 + v * dt + a * (dt * dt * (0.5 - c.beta))) / bdt2;
+                    self.cin[i] = a0 * (1.0 - c.alpha_m) + a * c.alpha_m;
+                    self.vh[i] = (v + a * (dt * (1.0 - c.gamma)) + a0 * (dt * c.gamma)) * af1 + v * c.alpha_f;
+                    // Predictor: the Taylor step x_n + dt v_n + dt^2/2 a_n, mapped to y.
+                    let xp = x[i] + v * dt + a * (0.5 * dt * dt);
+                    self.w[i] = xp * af1 + x[i] * c.alpha_f;
+                }
+                let t0 = t1 - dt;
+                self.w[0] = self.model.left.position(t1) * af1 + self.model.left.position(t0) * c.alpha_f;
+                self.w[n] = self.model.right.position(t1) * af1 + self.model.right.position(t0) * c.alpha_f;
+                let t_af = t0 + af1 * dt;
+                self.set_loads(level, t_af);
+                t_af
+            }
+        }
+    }
+
+    /// Turns the converged unknown into the new level in `w`, with its velocities in `vel`
+    /// and (for generalized-alpha) the flux and stretch of the new level re-evaluated.
+    fn finish_level(&mut self, level: u64, t1: f64) {
+        let n = self.disc.n;
+        let dt = self.dt;
+        match &mut self.alpha {
+            None => {
+                for i in 0..=n {
+                    self.vel[i] = self.w[i] * self.disc.kb + self.vh[i];
+                }
+            }
+            Some(st) => {
+                let c = st.c;
+                let x = &self.hist[0];
+                let bdt2 = c.beta * dt * dt;
+                let af1 = 1.0 - c.alpha_f;
+                for i in 0..=n {
+                    let xn1 = if i == 0 {
+                        self.model.left.position(t1)
+                    } else if i == n {
+                        self.model.right.position(t1)
+                    } else {
+                        (self.w[i] - x[i] * c.alpha_f) / af1
+                    };
+                    let (v, a) = (st.v[i], st.a[i]);
+                    let a_new = (xn1 - x[i] - v * dt - a * (dt * dt * (0.5 - c.beta))) / bdt2;
+                    let v_new = v + (a * (1.0 - c.gamma) + a_new * c.gamma) * dt;
+                    st.a[i] = a_new;
+                    st.v[i] = v_new;
+                    self.vel[i] = v_new;
+                    self.w[i] = xn1;
+                    self.vh[i] = v_new;
+                }
+                // Flux (elastic + viscous with v_{n+1}) and stretch of the new level, loads at
+                // t_{n+1}, for the diagnostics and the energy budget.
+                self.set_loads(level, t1);
+                let d0 = Disc { mass: 0.0, kb: 0.0, ..self.disc };
+                evaluate(&d0, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
+            }
+        }
     }
 
     /// History terms of the inertia (Eq. 22) and of the BDF3 velocity for the next level.
@@ -554,13 +681,19 @@ impl Stepper {
         let mut rho =
             evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::WaveSpeeds);
         let mut evals = 1u32;
-        let (lo, hi) = spectral_bounds(self.dt, d.ds, d.mu, self.eval.c2_min, self.eval.c2_max);
+        let (lo, hi) = spectral_bounds_for(d.mass, d.kb, d.ds, d.mu, self.eval.c2_min, self.eval.c2_max);
+        // The follower pressure adds an antisymmetric part of norm <= |p|/dS.
+        let im = match self.loads.pressure {
+            Some((p0, p1)) => self.loads.p[p0..=p1].iter().fold(0.0f64, |m, p| m.max(p.abs())) * d.inv_ds,
+            None => 0.0,
+        };
+        // A compressed state can push the Gershgorin lower bound below zero; the bound is
+        // pessimistic, so keep a positive floor and let the iteration report divergence if
+        // the operator really is indefinite.
+        let auto = || optimal_pseudo_step_complex(&alpha, lo.max(0.05 * d.mass), hi, im).0;
         let dts = match dt_star {
             PseudoStep::Fixed(v) => v,
-            // A compressed state can push the Gershgorin lower bound below zero; the bound is
-            // pessimistic, so keep a positive floor and let the iteration report divergence
-            // if the operator really is indefinite.
-            PseudoStep::Auto => optimal_pseudo_step(&alpha, lo.max(0.05 * d.mass), hi).0,
+            PseudoStep::Auto => auto(),
         };
         self.residuals.push(rho);
         let rho_first = rho;
@@ -583,12 +716,12 @@ impl Stepper {
                             "the pinned --dt-star {v:.3e} leaves the pseudo-time stability region of \
                              this step's operator (spectrum [{lo:.3e}, {hi:.3e}], optimal dt* {:.3e}); \
                              omit --dt-star for the automatic choice",
-                            optimal_pseudo_step(&alpha, lo.max(0.05 * d.mass), hi).0
+                            auto()
                         ),
                         PseudoStep::Auto => format!(
-                            "compression (smallest squared wave speed {:.3}) makes the implicit operator \
-                             indefinite (spectrum lower bound {lo:.3e}), so no pseudo-time step \
-                             converges; use --inner newton",
+                            "no pseudo-time step converges for this operator (spectrum [{lo:.3e}, {hi:.3e}], \
+                             smallest squared wave speed {:.3}, pressure part {im:.3e}: compression or a \
+                             large Courant number); use --inner newton",
                             self.eval.c2_min
                         ),
                     },
@@ -686,8 +819,21 @@ impl Stepper {
                 self.w[i] -= self.delta[i - 1];
             }
             it += 1;
+            let rho_old = rho;
             rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
             evals += 1;
+            // Backtracking: far from the solution (large steps, strong nonlinearity) a full
+            // Newton step can increase the residual; halve it (up to 6 times) until it does not.
+            let mut frac = 1.0;
+            // (NaN counts as not smaller: a non-finite trial step is also backed off.)
+            while rho.partial_cmp(&rho_old) != Some(std::cmp::Ordering::Less) && frac > 1.0 / 64.0 {
+                frac *= 0.5;
+                for i in 1..n {
+                    self.w[i] += self.delta[i - 1] * frac;
+                }
+                rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+                evals += 1;
+            }
             self.residuals.push(rho);
         }
     }
@@ -767,15 +913,19 @@ impl Stepper {
         &self.model
     }
 
-    /// Residual of Eq. 20 for the next step at an arbitrary iterate `w` (N+1 nodes), with
+    /// The time integrator.
+    pub fn scheme(&self) -> TimeScheme {
+        self.scheme
+    }
+
+    /// Residual of the next step's implicit system at an arbitrary iterate `w` (N+1 nodes), with
     /// the exact block-tridiagonal Jacobian as dense rows: for tests (Jacobian against
     /// finite differences) and tools.  Does not advance the state.
     pub fn probe_next_residual(&mut self, w: &[V2]) -> (Vec<V2>, nalgebra::DMatrix<f64>) {
         let d = self.disc;
         let n = d.n;
         let level = self.step + 1;
-        self.prepare_history_terms();
-        self.set_loads(level, level as f64 * self.dt);
+        self.prepare_step(level);
         evaluate(&d, w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
         self.assemble_jacobian();
         let m = n - 1;

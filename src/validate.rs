@@ -56,6 +56,8 @@ pub struct Ladder {
     pub times: Vec<f64>,
     /// Inner solver.
     pub inner: InnerOptions,
+    /// Time integrator.
+    pub scheme: crate::scheme::TimeScheme,
 }
 
 /// Runs one rung.
@@ -70,6 +72,7 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
     cfg.cells = cells;
     cfg.dt = dt;
     cfg.inner = l.inner;
+    cfg.scheme = l.scheme;
     cfg.detect_loops = false;
     let last = *l.times.last().expect("times");
     cfg.steps = (last / dt).round() as u64;
@@ -145,9 +148,10 @@ pub fn table(l: &Ladder, rungs: &[Rung]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:?}, V = {}, mu = {:e}{}, Courant {}: exact lam1 = {:.6}, theta = {:.4} deg, U = {:.6}",
+        "{:?}, V = {}, {:?}, mu = {:e}{}, Courant {}: exact lam1 = {:.6}, theta = {:.4} deg, U = {:.6}",
         l.law,
         l.speed,
+        l.scheme,
         l.mu,
         if l.scale_mu_with_grid { format!(" x {}/N", l.cells[0]) } else { String::new() },
         l.courant,
@@ -203,6 +207,7 @@ pub fn default_ladders(inner: InnerOptions) -> Vec<Ladder> {
                 cells: vec![125, 250, 500, 1000, 2000],
                 times: vec![0.2, 0.4, 0.6, 0.8],
                 inner,
+                scheme: crate::scheme::TimeScheme::Paper,
             });
         }
     }

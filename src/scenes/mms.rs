@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 use crate::config::RunConfig;
 use crate::model::{CableModel, EndMotion, Forcing, Law, V2};
+use crate::scheme::TimeScheme;
 use crate::stepper::{InitialHistory, Problem};
 
 use super::{Reference, Scenario};
@@ -97,8 +98,13 @@ impl Forcing for Manufactured {
     }
 }
 
-/// Builds a manufactured-solution scenario for explicit parameters.
+/// Builds a manufactured-solution scenario for explicit parameters (the paper's scheme).
 pub fn scenario(m: Manufactured, cells: usize, dt: f64, steps: u64) -> Scenario {
+    scenario_with(m, cells, dt, steps, TimeScheme::Paper)
+}
+
+/// The same with a chosen time integrator.
+pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme: TimeScheme) -> Scenario {
     let m = Arc::new(m);
     let nodes = |t: f64| -> Vec<V2> { (0..=cells).map(|i| m.position(i as f64 / cells as f64, t)).collect() };
     let levels = [nodes(0.0), nodes(-dt), nodes(-2.0 * dt), nodes(-3.0 * dt)];
@@ -112,7 +118,7 @@ pub fn scenario(m: Manufactured, cells: usize, dt: f64, steps: u64) -> Scenario 
         right: EndMotion::Fixed(V2::new(1.0 + m.eps, 0.0)),
     };
     Scenario {
-        problem: Problem { model, cells, dt, initial: InitialHistory::Levels(levels) },
+        problem: Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme },
         steps,
         reference: Some(m),
     }
@@ -120,7 +126,7 @@ pub fn scenario(m: Manufactured, cells: usize, dt: f64, steps: u64) -> Scenario 
 
 /// Builds the scene from a configuration.
 pub fn build(cfg: &RunConfig) -> Scenario {
-    scenario(Manufactured::new(cfg.law, cfg.mu, cfg.pressure), cfg.cells, cfg.dt, cfg.steps)
+    scenario_with(Manufactured::new(cfg.law, cfg.mu, cfg.pressure), cfg.cells, cfg.dt, cfg.steps, cfg.scheme)
 }
 
 #[cfg(test)]

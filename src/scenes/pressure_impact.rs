@@ -37,6 +37,7 @@ pub fn build(cfg: &RunConfig) -> Scenario {
             cells: cfg.cells,
             dt: cfg.dt,
             initial: InitialHistory::Rest(straight_at_rest_centred(cfg.cells)),
+            scheme: cfg.scheme,
         },
         steps: cfg.steps,
         reference: None,

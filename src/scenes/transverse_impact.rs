@@ -28,6 +28,7 @@ pub fn build(cfg: &RunConfig) -> Scenario {
             cells: cfg.cells,
             dt: cfg.dt,
             initial: InitialHistory::Rest(straight_at_rest(cfg.cells)),
+            scheme: cfg.scheme,
         },
         steps: cfg.steps,
         // Validated config: the speed is admissible, so the exact solution exists.

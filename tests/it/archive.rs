@@ -155,7 +155,9 @@ fn an_interrupted_run_leaves_both_files_finished_and_readable() {
 #[test]
 fn a_diverging_run_stops_with_a_diagnosis_and_leaves_valid_files() {
     let dir = tempdir("diverge");
-    // A pinned pseudo-time step 8x the stable one: the RK inner iteration blows up on step 1.
+    // A pinned pseudo-time step 8x the stable one: the RK inner iteration blows up on step 1,
+    // and the message quotes the optimal step of that step (the paper grid's 1.263e-7; the
+    // follower pressure's antisymmetric part, |p|/dS = 1.5e6, is too small here to move it).
     let out = cablesim()
         .args([
             "run",

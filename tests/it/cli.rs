@@ -26,6 +26,14 @@ fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
         (&["--inner", "rk4", "--dt-star=-3"], "dt-star"),
         (&["--t-end=-1"], "t-end"),
         (&["--speed", "1"], "speed"),
+        (&["--scheme", "generalized-alpha", "--rho-inf", "2"], "rho-inf"),
+        (&["--rho-inf", "0.5"], "rho-inf"),
+        (&["--log-every", "0"], "log-every"),
+        (&["--pressure-steps", "200000"], "pressure-steps"),
+        (&["--cells", "3"], "cells"),
+        (&["--steps", "0"], "steps"),
+        (&["--max-inner", "0"], "max-inner"),
+        (&["--inner", "rk4", "--rk-alpha", "0.25,0.5,2,1"], "rk-alpha"),
     ];
     for (args, name) in cases {
         let out =

@@ -5,6 +5,7 @@ mod common;
 mod archive;
 mod cli;
 mod energy;
+mod hard_cases;
 mod orders;
 mod solvers;
 mod symmetry;

@@ -36,3 +36,43 @@ fn mms_space_order_is_two_at_fixed_small_dt() {
         assert!(o.iter().all(|&p| (1.8..=2.2).contains(&p)), "{law:?} space orders {o:?}{t}");
     }
 }
+
+/// Generalized-alpha is second order (for every rho_inf): on the same manufactured solution
+/// at 1000 cells, halving dt from 1/80 to 1/640 cuts the error by ~4.  (At the coarse end
+/// rho_inf near 1 shows up to 2.6, a pre-asymptotic cancellation; the finest pair must be
+/// within [1.8, 2.5] and every pair at least 1.8.)
+#[test]
+fn generalized_alpha_time_order_is_two() {
+    use cablesim::scenes::mms;
+    use cablesim::scheme::TimeScheme;
+    for rho in [0.8, 0.0] {
+        let m = Manufactured::new(cablesim::model::Law::Hooke, 1e-2, 0.5);
+        let dts = [1.0 / 80.0, 1.0 / 160.0, 1.0 / 320.0, 1.0 / 640.0];
+        let errs: Vec<f64> = dts
+            .iter()
+            .map(|&dt| {
+                let steps = (0.5 / dt) as u64;
+                let sc =
+                    mms::scenario_with(m, 1000, dt, steps, TimeScheme::GeneralizedAlpha { rho_inf: rho });
+                let mut s = cablesim::stepper::Stepper::new(sc.problem, crate::common::newton(1e-12), false);
+                for _ in 0..steps {
+                    s.step().unwrap();
+                }
+                let t = s.time();
+                s.positions()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        (p - cablesim::scenes::Reference::position(&m, i as f64 / 1000.0, t)).amax()
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        let o = orders(&errs);
+        let t = table("dt", &dts, &errs);
+        assert!(
+            o.iter().all(|&p| p >= 1.8) && (1.8..=2.5).contains(o.last().unwrap()),
+            "rho_inf {rho}: {o:?}{t}"
+        );
+    }
+}

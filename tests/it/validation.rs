@@ -21,6 +21,7 @@ fn angle_error_at_the_paper_resolution_is_ten_times_below_the_papers() {
         cells: vec![500],
         times: vec![0.8],
         inner: newton(1e-12),
+        scheme: cablesim::scheme::TimeScheme::Paper,
     };
     let r = cablesim::validate::run_rung(&l, 500);
     assert!(r.failure.is_none(), "{:?}", r.failure);
