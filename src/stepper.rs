@@ -779,9 +779,13 @@ impl Stepper {
                     residual: rho,
                     node: self.eval.worst,
                     stretch: self.worst_stretch_near(self.eval.worst),
-                    hint: "Newton left its convergence basin (a cell near zero length?); try \
-                           a smaller --dt"
-                        .to_string(),
+                    hint: if self.worst_stretch_near(self.eval.worst) < 1e-3 {
+                        "a cell has collapsed to (nearly) zero length: the tension direction r_S/lam is \
+                         undefined there"
+                            .to_string()
+                    } else {
+                        "Newton left its convergence basin; try a smaller --dt".to_string()
+                    },
                 });
             }
             if it >= self.opts.max_iter {

@@ -226,3 +226,22 @@ fn mooney_rivlin_extremes_and_near_limit_speed() {
     assert_eq!(e.parameter, "speed");
     assert!(e.expected.contains("0.573"), "{e}");
 }
+
+/// A segment of exactly zero length: the tension direction r_S/lam is undefined (0/0).  The
+/// first step stops with a diagnosis naming the node next to the collapsed cell and its
+/// stretch 0, instead of producing NaNs silently.
+#[test]
+fn a_collapsed_segment_stops_the_first_step_with_a_diagnosis() {
+    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    let mut sc = cablesim::scenes::build(&cfg).unwrap();
+    if let cablesim::stepper::InitialHistory::Rest(p) = &mut sc.problem.initial {
+        p[101] = p[100]; // cell 100 has zero length
+    }
+    let mut s = cablesim::stepper::Stepper::new(sc.problem, cfg.inner, false);
+    let e = s.step().unwrap_err();
+    let msg = e.to_string();
+    eprintln!("{msg}");
+    assert!(msg.contains("step 1 ") && (msg.contains("node 100") || msg.contains("node 101")), "{msg}");
+    assert!(msg.contains("stretch there") && msg.contains(" 0.0000"), "{msg}");
+    assert!(msg.contains("collapsed") && msg.contains("tension direction"), "{msg}");
+}
