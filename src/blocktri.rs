@@ -47,34 +47,54 @@ pub fn solve_in_place(
     if n == 0 {
         return Ok(());
     }
+    // Explicit 2x2 inverse: the same formula for a block and its mirror image (so the
+    // mirror symmetry stays exact), one division, and a single finiteness test that also
+    // catches a zero determinant.
     let invert = |m: Matrix2<f64>, row: usize| -> Result<Matrix2<f64>, SingularPivot> {
-        match m.try_inverse() {
-            Some(inv) if inv.iter().all(|v| v.is_finite()) => Ok(inv),
-            _ => Err(SingularPivot { row }),
+        let (a, b, c, d) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+        let r = 1.0 / (a * d - b * c);
+        if r.is_finite() && r != 0.0 {
+            Ok(Matrix2::new(d * r, -b * r, -c * r, a * r))
+        } else {
+            Err(SingularPivot { row })
         }
     };
     let k = n / 2;
-    // Top part, rows 0..k: P_i = D_i - L_i P_{i-1}^{-1} U_{i-1},  y_i = b_i - L_i P_{i-1}^{-1} y_{i-1}.
-    for i in 0..k {
+    // Top part, rows 0..k: P_i = D_i - L_i P_{i-1}^{-1} U_{i-1},  y_i = b_i - L_i P_{i-1}^{-1} y_{i-1};
+    // bottom part, rows n-1 down to k+1, its mirror image.  The two elimination chains are
+    // independent: interleaving them lets the processor overlap their latencies (each row
+    // waits on the previous row's inverse), and each chain still performs exactly the same
+    // operations as alone, so the mirror exactness holds.
+    let top = |i: usize, rhs: &mut [V2], inv: &mut [Matrix2<f64>]| -> Result<(), SingularPivot> {
         let mut piv = diag[i];
         if i > 0 {
-            let m = lower[i] * ws.inv_pivot[i - 1];
+            let m = lower[i] * inv[i - 1];
             piv -= m * upper[i - 1];
             let prev = rhs[i - 1];
             rhs[i] -= m * prev;
         }
-        ws.inv_pivot[i] = invert(piv, i)?;
-    }
-    // Bottom part, rows n-1 down to k+1, the mirror image of the top part.
-    for i in (k + 1..n).rev() {
+        inv[i] = invert(piv, i)?;
+        Ok(())
+    };
+    let bottom = |i: usize, rhs: &mut [V2], inv: &mut [Matrix2<f64>]| -> Result<(), SingularPivot> {
         let mut piv = diag[i];
         if i + 1 < n {
-            let m = upper[i] * ws.inv_pivot[i + 1];
+            let m = upper[i] * inv[i + 1];
             piv -= m * lower[i + 1];
             let next = rhs[i + 1];
             rhs[i] -= m * next;
         }
-        ws.inv_pivot[i] = invert(piv, i)?;
+        inv[i] = invert(piv, i)?;
+        Ok(())
+    };
+    let nb = n - 1 - k; // rows in the bottom part
+    for j in 0..k.max(nb) {
+        if j < k {
+            top(j, rhs, &mut ws.inv_pivot)?;
+        }
+        if j < nb {
+            bottom(n - 1 - j, rhs, &mut ws.inv_pivot)?;
+        }
     }
     // The twist row takes both sides.
     let mut piv = diag[k];
@@ -91,14 +111,18 @@ pub fn solve_in_place(
     }
     ws.inv_pivot[k] = invert(piv, k)?;
     rhs[k] = ws.inv_pivot[k] * y;
-    // Substitute outwards: up with U, down with L.
-    for i in (0..k).rev() {
-        let next = rhs[i + 1];
-        rhs[i] = ws.inv_pivot[i] * (rhs[i] - upper[i] * next);
-    }
-    for i in k + 1..n {
-        let prev = rhs[i - 1];
-        rhs[i] = ws.inv_pivot[i] * (rhs[i] - lower[i] * prev);
+    // Substitute outwards, up with U and down with L, interleaved likewise.
+    for j in 1..=k.max(nb) {
+        if j <= k {
+            let i = k - j;
+            let next = rhs[i + 1];
+            rhs[i] = ws.inv_pivot[i] * (rhs[i] - upper[i] * next);
+        }
+        if j <= nb {
+            let i = k + j;
+            let prev = rhs[i - 1];
+            rhs[i] = ws.inv_pivot[i] * (rhs[i] - lower[i] * prev);
+        }
     }
     Ok(())
 }

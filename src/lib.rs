@@ -14,6 +14,7 @@
 //! * [`runner::run`] and [`runner::Sink`]: the run loop and its observers ([`sinks`]).
 
 pub mod archive;
+pub mod bench;
 pub mod blocktri;
 pub mod config;
 pub mod diagnostics;

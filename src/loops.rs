@@ -2,9 +2,17 @@
 //!
 //! The cable folds past itself (paper Sec. II.B): every crossing of two non-adjacent
 //! segments closes a loop, the stretch of cable between the two crossing parameters
-//! `s_start < s_end`.  Detection uses a uniform grid (spatial hash) whose cell size follows
-//! the mean segment length, so a step costs O(N + pairs sharing a grid cell), not O(N^2);
-//! all buffers are reused, nothing is allocated per step once the grid has reached its size.
+//! `s_start < s_end`.  Detection never costs O(N^2):
+//!
+//! * the polyline is split into maximal x-monotone chains; a chain is the graph of a
+//!   function of x and cannot cross itself, so only pairs of chains whose bounding boxes
+//!   overlap are examined, each by a merge walk along x in O(len1 + len2).  A nearly straight
+//!   cable is one chain: O(N) with a tiny constant;
+//! * when the cable is wrinkled into many chains (more than [`MAX_CHAINS`]), a uniform grid
+//!   (spatial hash) whose cell size follows the mean segment length is used instead:
+//!   O(N + pairs sharing a grid cell).
+//!
+//! All buffers are reused: nothing is allocated per step once they have reached their size.
 //! Tracking matches each crossing to the nearest crossing of the previous step in
 //! `(s_start, s_end)`; an unmatched new crossing is a loop that formed, an unmatched old one
 //! a loop that closed.
@@ -28,6 +36,32 @@ pub struct Crossing {
     pub position: [f64; 2],
 }
 
+/// A maximal run of segments along which x never changes direction.
+#[derive(Debug, Clone, Copy)]
+struct Chain {
+    first: usize,
+    last: usize,
+    increasing: bool,
+    xmin: f64,
+    xmax: f64,
+    ymin: f64,
+    ymax: f64,
+}
+
+/// Above this many x-monotone chains the grid search is used.
+pub const MAX_CHAINS: usize = 48;
+
+/// Which search a call used (for tests and cost counters).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    /// Chosen from the number of chains.
+    Auto,
+    /// x-monotone chains.
+    Chains,
+    /// Uniform grid.
+    Grid,
+}
+
 /// Finds every crossing of non-adjacent segments of a polyline.
 #[derive(Debug, Default, Clone)]
 pub struct CrossingFinder {
@@ -35,6 +69,7 @@ pub struct CrossingFinder {
     entries: Vec<(u32, u32)>, // (grid cell, segment)
     sorted: Vec<u32>,
     fill: Vec<u32>,
+    chains: Vec<Chain>,
     /// Crossings found by the last call.
     pub crossings: Vec<Crossing>,
     /// Segment pairs tested exactly by the last call (a cost counter).
@@ -70,18 +105,158 @@ pub fn segment_intersection(p0: V2, p1: V2, q0: V2, q1: V2) -> Option<(f64, f64)
 impl CrossingFinder {
     /// Finds all crossings of the polyline `pts` (node `i` at material coordinate `i * ds`).
     pub fn find(&mut self, pts: &[V2], ds: f64) -> &[Crossing] {
+        self.find_with(pts, ds, Strategy::Auto)
+    }
+
+    /// [`Self::find`] with a forced strategy (both give the same crossings).
+    pub fn find_with(&mut self, pts: &[V2], ds: f64, strategy: Strategy) -> &[Crossing] {
         self.crossings.clear();
         self.pairs_tested = 0;
         let nseg = pts.len().saturating_sub(1);
-        if nseg < 3 {
+        if nseg < 3 || !pts.iter().all(|p| p.x.is_finite() && p.y.is_finite()) {
             return &self.crossings;
         }
+        let use_chains = match strategy {
+            Strategy::Chains => {
+                self.build_chains(pts, usize::MAX);
+                true
+            }
+            Strategy::Grid => false,
+            Strategy::Auto => self.build_chains(pts, MAX_CHAINS),
+        };
+        if use_chains {
+            self.chain_pairs(pts, ds);
+        } else {
+            self.grid_search(pts, ds);
+        }
+        self.crossings.sort_by(|p, q| p.s_start.total_cmp(&q.s_start).then(p.s_end.total_cmp(&q.s_end)));
+        &self.crossings
+    }
+
+    /// Splits the polyline into x-monotone chains; false if there are more than `limit`.
+    fn build_chains(&mut self, pts: &[V2], limit: usize) -> bool {
+        self.chains.clear();
+        let nseg = pts.len() - 1;
+        let mut k = 0;
+        while k < nseg {
+            let first = k;
+            // Direction of the chain: the first segment with dx != 0 (a vertical start
+            // joins either direction).
+            let mut dir = 0i8;
+            let (mut xmin, mut xmax) = (pts[k].x, pts[k].x);
+            let (mut ymin, mut ymax) = (pts[k].y, pts[k].y);
+            while k < nseg {
+                let dx = pts[k + 1].x - pts[k].x;
+                let d = if dx > 0.0 {
+                    1
+                } else if dx < 0.0 {
+                    -1
+                } else {
+                    0
+                };
+                if dir == 0 {
+                    dir = d;
+                } else if d != 0 && d != dir {
+                    break;
+                }
+                let q = pts[k + 1];
+                xmin = xmin.min(q.x);
+                xmax = xmax.max(q.x);
+                ymin = ymin.min(q.y);
+                ymax = ymax.max(q.y);
+                k += 1;
+            }
+            self.chains.push(Chain { first, last: k - 1, increasing: dir >= 0, xmin, xmax, ymin, ymax });
+            if self.chains.len() > limit {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Tests every pair of chains whose boxes overlap by a merge walk along x.
+    fn chain_pairs(&mut self, pts: &[V2], ds: f64) {
+        let nc = self.chains.len();
+        for c1 in 0..nc {
+            for c2 in c1 + 1..nc {
+                let (a, b) = (self.chains[c1], self.chains[c2]);
+                if a.xmax < b.xmin || b.xmax < a.xmin || a.ymax < b.ymin || b.ymax < a.ymin {
+                    continue;
+                }
+                // Segment indices of each chain in increasing x.
+                let seg = |c: &Chain, i: usize| if c.increasing { c.first + i } else { c.last - i };
+                let (na, nb) = (a.last - a.first + 1, b.last - b.first + 1);
+                let xr = |k: usize| {
+                    let (p, q) = (pts[k].x, pts[k + 1].x);
+                    (p.min(q), p.max(q))
+                };
+                let (mut i, mut j) = (0usize, 0usize);
+                while i < na && j < nb {
+                    let (sa, sb) = (seg(&a, i), seg(&b, j));
+                    let (a0, a1) = xr(sa);
+                    let (b0, b1) = xr(sb);
+                    if a0 <= b1 && b0 <= a1 {
+                        self.test_pair(pts, ds, sa.min(sb), sa.max(sb));
+                    }
+                    if a1 < b1 {
+                        i += 1;
+                    } else if b1 < a1 {
+                        j += 1;
+                    } else {
+                        // Both end at the same x: the next segments of either may still
+                        // overlap the current one of the other only at that point; advance
+                        // both after testing the two cross pairs.
+                        if i + 1 < na {
+                            let n = seg(&a, i + 1);
+                            let (n0, _) = xr(n);
+                            if n0 <= b1 {
+                                self.test_pair(pts, ds, n.min(sb), n.max(sb));
+                            }
+                        }
+                        if j + 1 < nb {
+                            let n = seg(&b, j + 1);
+                            let (n0, _) = xr(n);
+                            if n0 <= a1 {
+                                self.test_pair(pts, ds, n.min(sa), n.max(sa));
+                            }
+                        }
+                        i += 1;
+                        j += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Exact test of segments a < b (skipping neighbours), recording a crossing.
+    #[inline]
+    fn test_pair(&mut self, pts: &[V2], ds: f64, a: usize, b: usize) {
+        if b <= a + 1 {
+            return;
+        }
+        let (p0, p1, q0, q1) = (pts[a], pts[a + 1], pts[b], pts[b + 1]);
+        if p0.y.max(p1.y) < q0.y.min(q1.y) || q0.y.max(q1.y) < p0.y.min(p1.y) {
+            return;
+        }
+        self.pairs_tested += 1;
+        if let Some((u, v)) = segment_intersection(p0, p1, q0, q1) {
+            let x = p0 + (p1 - p0) * u;
+            self.crossings.push(Crossing {
+                seg_a: a,
+                seg_b: b,
+                s_start: (a as f64 + u) * ds,
+                s_end: (b as f64 + v) * ds,
+                position: [x.x, x.y],
+            });
+        }
+    }
+
+    /// The uniform-grid search (many chains).
+    fn grid_search(&mut self, pts: &[V2], ds: f64) {
+        let nseg = pts.len() - 1;
         let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         let mut total_len = 0.0;
         for (k, p) in pts.iter().enumerate() {
-            if !(p.x.is_finite() && p.y.is_finite()) {
-                return &self.crossings;
-            }
             xmin = xmin.min(p.x);
             xmax = xmax.max(p.x);
             ymin = ymin.min(p.y);
@@ -172,8 +347,6 @@ impl CrossingFinder {
                 }
             }
         }
-        self.crossings.sort_by(|p, q| p.s_start.total_cmp(&q.s_start).then(p.s_end.total_cmp(&q.s_end)));
-        &self.crossings
     }
 }
 

@@ -75,6 +75,11 @@ enum Command {
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
     },
+    /// Benchmarks: work-precision study, throughput, kernel micro-benchmarks, peer rows.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
     /// Print what an MCAP archive holds and a residual-convergence report.
     Inspect {
         /// The archive.
@@ -108,6 +113,55 @@ struct ValidateArgs {
     /// Output folder for validate.json and validate.png.
     #[arg(long, default_value = "recordings")]
     out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Error against wall time for every scheme x inner solver (transverse impact, MMS).
+    WorkPrecision {
+        /// The full profile (minutes) instead of the short one (seconds, for CI).
+        #[arg(long)]
+        full: bool,
+        /// Output folder for work_precision.json and the PNGs.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// The paper's run per inner solver, logging off and default.
+    Throughput {
+        /// Steps (the paper's 100,000 by default).
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
+        /// Repeats (median).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Output folder (the logged runs' files go to a temporary folder).
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// Micro-benchmarks of the hot kernels on a state of the paper's run.
+    Kernels {
+        /// Steps of the paper's run before timing (4093: the deepest compression, loops live).
+        #[arg(long, default_value_t = 4093)]
+        steps_before: u64,
+    },
+    /// Hooke transverse-impact rows for the peer comparison (bench/peers/compare.py).
+    Peer {
+        /// Cells.
+        #[arg(long, value_delimiter = ',', default_value = "25,50,100,200,400,800")]
+        cells: Vec<usize>,
+        /// End speed.
+        #[arg(long, default_value_t = 0.5)]
+        speed: f64,
+        /// Comparison time.
+        #[arg(long, default_value_t = 0.4)]
+        t_end: f64,
+        /// Repeats (median).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// JSON output.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -244,8 +298,7 @@ struct RunArgs {
     log_every: u64,
 }
 
-/// Default shape decimation, chosen from the logging-cost measurements in the README.
-const DEFAULT_LOG_EVERY: u64 = 50;
+use cablesim::sinks::DEFAULT_LOG_EVERY;
 
 fn bad(parameter: &'static str, value: impl ToString, expected: &str) -> ConfigError {
     ConfigError { parameter, value: value.to_string(), expected: expected.to_string() }
@@ -503,6 +556,84 @@ fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
+fn run_bench(what: BenchCommand) -> anyhow::Result<ExitCode> {
+    use cablesim::bench;
+    match what {
+        BenchCommand::WorkPrecision { full, out } => {
+            std::fs::create_dir_all(&out)?;
+            let samples =
+                bench::work_precision(if full { bench::Profile::Full } else { bench::Profile::Short });
+            print!("{}", bench::table(&samples));
+            std::fs::write(out.join("work_precision.json"), serde_json::to_string_pretty(&samples)?)?;
+            for f in bench::plots(&out, &samples)? {
+                println!("wrote {}", f.display());
+            }
+            let failed = samples.iter().filter(|s| s.failure.is_some()).count();
+            println!(
+                "{} runs, {failed} failed (a failure is a measured outcome, not an error of the command)",
+                samples.len()
+            );
+        }
+        BenchCommand::Throughput { steps, repeats, out } => {
+            if !(1..=10_000_000).contains(&steps) || !(1..=100).contains(&repeats) {
+                eprintln!(
+                    "error: invalid steps = {steps} or repeats = {repeats}: expected 1..=1e7 and 1..=100"
+                );
+                return Ok(ExitCode::from(2));
+            }
+            std::fs::create_dir_all(&out)?;
+            let tmp = std::env::temp_dir().join(format!("cablesim-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&tmp)?;
+            let rows = bench::throughput(steps, repeats, &tmp);
+            let _ = std::fs::remove_dir_all(&tmp);
+            println!(
+                "{:<8} {:<8} {:>10} {:>12} {:>13} {:>10}",
+                "inner", "logging", "wall s", "steps/s", "ns/node-step", "it/step"
+            );
+            for r in &rows {
+                println!(
+                    "{:<8} {:<8} {:>10.3} {:>12.0} {:>13.1} {:>10.3}",
+                    r.inner,
+                    r.logging,
+                    r.wall_seconds,
+                    r.steps_per_second,
+                    r.ns_per_node_step,
+                    r.inner_iterations_per_step
+                );
+            }
+            std::fs::write(out.join("throughput.json"), serde_json::to_string_pretty(&rows)?)?;
+        }
+        BenchCommand::Kernels { steps_before } => {
+            if steps_before > 1_000_000 {
+                eprintln!("error: invalid steps-before = {steps_before}: expected at most 1000000");
+                return Ok(ExitCode::from(2));
+            }
+            let k = bench::kernels(steps_before);
+            println!("{}", serde_json::to_string_pretty(&k)?);
+        }
+        BenchCommand::Peer { cells, speed, t_end, repeats, json } => {
+            if cells.iter().any(|&n| n < 4) || !(t_end > 0.0 && t_end < 1.0) || !(speed > 0.0 && speed < 5.0)
+            {
+                eprintln!("error: invalid peer settings: expected cells >= 4, 0 < t-end < 1, 0 < speed < 5");
+                return Ok(ExitCode::from(2));
+            }
+            let rows = bench::peer(&cells, speed, t_end, repeats);
+            print!("{}", bench::table(&rows));
+            if let Some(p) = json {
+                let flat: Vec<serde_json::Value> = rows
+                    .iter()
+                    .map(|r| {
+                        serde_json::json!({"method": r.method, "cells": r.cells, "dt": r.dt, "l1": r.error,
+                            "wall_seconds": r.wall_seconds, "steps": r.steps, "failure": r.failure})
+                    })
+                    .collect();
+                std::fs::write(p, serde_json::to_string_pretty(&flat)?)?;
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn run_stability(
     dt: f64,
     cells: usize,
@@ -688,6 +819,7 @@ fn run() -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Validate(a) => run_validate(a),
+        Command::Bench { what } => run_bench(what),
         Command::Stability { dt, cells, mu, dt_star, out } => run_stability(dt, cells, mu, dt_star, &out),
         Command::Sweep { mu, steps, out } => {
             for &m in &mu {

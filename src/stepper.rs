@@ -917,6 +917,36 @@ impl Stepper {
         &self.model
     }
 
+    /// Micro-benchmark hook: sets up the next step's system (history terms, predictor,
+    /// loads) without solving it.
+    pub fn bench_prepare(&mut self) {
+        self.prepare_step(self.step + 1);
+    }
+
+    /// Micro-benchmark hook: one residual evaluation at the prepared predictor, with the
+    /// cell stiffnesses for the Jacobian when `jacobian`.
+    pub fn bench_residual(&mut self, jacobian: bool) -> f64 {
+        let want = if jacobian { Want::Jacobian } else { Want::Residual };
+        evaluate(&self.disc, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, want)
+    }
+
+    /// Micro-benchmark hook: Jacobian assembly and the block-tridiagonal solve of one Newton
+    /// update (after [`Self::bench_residual`] with `jacobian`).
+    pub fn bench_newton_solve(&mut self) -> bool {
+        self.assemble_jacobian();
+        for i in 1..self.disc.n {
+            self.delta[i - 1] = self.eval.res[i];
+        }
+        blocktri::solve_in_place(
+            &self.blk_diag,
+            &self.blk_lower,
+            &self.blk_upper,
+            &mut self.delta,
+            &mut self.bt,
+        )
+        .is_ok()
+    }
+
     /// The time integrator.
     pub fn scheme(&self) -> TimeScheme {
         self.scheme

@@ -7,6 +7,10 @@ pub mod proto;
 pub mod rerun_sink;
 pub mod summary;
 
+/// Default shape decimation of the Rerun and MCAP sinks (`--log-every`), chosen from the
+/// logging-cost measurements in the README.
+pub const DEFAULT_LOG_EVERY: u64 = 50;
+
 pub use mcap_sink::McapSink;
 pub use progress::ProgressSink;
 pub use rerun_sink::{RerunSink, RerunTargets};
