@@ -231,9 +231,13 @@ pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize) -> Vec<Samp
     let mut out = Vec::new();
     let ga = Method { scheme: TimeScheme::GeneralizedAlpha { rho_inf: 0.8 }, inner: InnerSolver::Newton };
     let paper = Method { scheme: TimeScheme::Paper, inner: InnerSolver::Newton };
-    for (m, cn) in [(ga, 0.25), (ga, 1.0), (paper, 0.25)] {
+    for (m, cn) in [(ga, 0.25), (ga, 1.0), (ga, 2.0), (paper, 0.25)] {
         for &n in cells {
-            let cfg = impact_config(Law::Hooke, speed, n, cn, t_end, m);
+            let mut cfg = impact_config(Law::Hooke, speed, n, cn, t_end, m);
+            // A solve tolerance matched to the accuracy sought: 1e-8 in position per step
+            // (the L1 errors compared are 1e-5 .. 1e-3), so Newton mostly stops after one
+            // update.
+            cfg.inner.tol = 1e-8;
             let label = format!("cablesim {} Cn {cn}", m.label());
             out.push(measure("peer hooke transverse impact", label, &cfg, repeats, |s| l1_error(&exact, s)));
         }
@@ -292,14 +296,17 @@ pub fn plots(
         let series: Vec<crate::plot::Series> = methods
             .iter()
             .map(|m| {
-                crate::plot::marked(
+                let mut line = crate::plot::marked(
                     m.to_string(),
                     samples
                         .iter()
                         .filter(|s| s.case == *case && s.method == *m && s.failure.is_none())
                         .map(|s| (s.wall_seconds, s.error))
                         .collect(),
-                )
+                );
+                // Pseudo-time RK dashed, Newton solid.
+                line.dashed = m.contains("rk4");
+                line
             })
             .collect();
         let f = dir.join(format!("work_precision_{k}.png"));

@@ -147,7 +147,7 @@ enum BenchCommand {
     /// Hooke transverse-impact rows for the peer comparison (bench/peers/compare.py).
     Peer {
         /// Cells.
-        #[arg(long, value_delimiter = ',', default_value = "25,50,100,200,400,800")]
+        #[arg(long, value_delimiter = ',', default_value = "25,50,100,200,400,800,1600")]
         cells: Vec<usize>,
         /// End speed.
         #[arg(long, default_value_t = 0.5)]

@@ -383,6 +383,9 @@ def run_moordyn(N: int, variant: str, V: float, t_end: float, p: dict, workdir: 
 def run_cablesim(cells, V: float, t_end: float, workdir: str) -> dict:
     exe = os.environ.get("CABLESIM_BIN", "cablesim")
     jpath = os.path.join(workdir, "cablesim_peer.json")
+    # One rung finer than the peers' finest, so that "time to the same error" can be
+    # interpolated at the peers' most accurate point too.
+    cells = tuple(cells) + (2 * max(cells),)
     cmd = [exe, "bench", "peer", "--cells", ",".join(str(c) for c in cells), "--speed", repr(V),
            "--t-end", repr(t_end), "--json", jpath]
     res = {"command": " ".join(cmd), "rows": []}
