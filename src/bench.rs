@@ -312,16 +312,12 @@ pub fn plots(
         let f = dir.join(format!("work_precision_{k}.png"));
         crate::plot::draw(
             &f,
-            &crate::plot::Chart {
-                title: format!("Work-precision: {case}"),
-                x_label: "wall time per run, s (median)".into(),
-                y_label: "error".into(),
-                x_scale: crate::plot::Scale::Log,
-                y_scale: crate::plot::Scale::Log,
-                x_range: None,
-                y_range: None,
-                equal_aspect: false,
-            },
+            &crate::plot::Chart::new(
+                format!("Work-precision: {case}"),
+                "wall time per run, s (median)",
+                "error",
+            )
+            .log_log(),
             &series,
             (1100, 700),
         )?;

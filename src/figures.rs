@@ -49,16 +49,7 @@ pub fn pressure_events() -> Vec<(&'static str, &'static str, f64)> {
 pub const OFFSETS: [f64; 4] = [-0.1, -0.05, 0.05, 0.1];
 
 fn chart(title: String, x: &str, y: &str, equal: bool) -> Chart {
-    Chart {
-        title,
-        x_label: x.into(),
-        y_label: y.into(),
-        x_scale: Scale::Linear,
-        y_scale: Scale::Linear,
-        x_range: None,
-        y_range: None,
-        equal_aspect: equal,
-    }
+    Chart { equal_aspect: equal, ..Chart::new(title, x, y) }
 }
 
 /// Writes every figure into `dir`; returns the files written.

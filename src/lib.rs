@@ -23,6 +23,7 @@ pub mod figures;
 pub mod inner;
 pub mod loops;
 pub mod model;
+pub mod parallel;
 pub mod plot;
 pub mod runner;
 pub mod scenes;

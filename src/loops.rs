@@ -333,17 +333,7 @@ impl CrossingFinder {
                     if cy(oy) * nx + cx(ox) != c {
                         continue;
                     }
-                    self.pairs_tested += 1;
-                    if let Some((u, v)) = segment_intersection(p0, p1, q0, q1) {
-                        let x = p0 + (p1 - p0) * u;
-                        self.crossings.push(Crossing {
-                            seg_a: a,
-                            seg_b: b,
-                            s_start: (a as f64 + u) * ds,
-                            s_end: (b as f64 + v) * ds,
-                            position: [x.x, x.y],
-                        });
-                    }
+                    self.test_pair(pts, ds, a, b);
                 }
             }
         }

@@ -704,14 +704,13 @@ fn run_stability(
     cablesim::plot::draw(
         &out.join("stability.png"),
         &cablesim::plot::Chart {
-            title: format!("Spectral radius per step, test equation of a grid mode (mu/dt = {nu})"),
-            x_label: "w dt".into(),
-            y_label: "spectral radius".into(),
             x_scale: cablesim::plot::Scale::Log,
-            y_scale: cablesim::plot::Scale::Linear,
-            x_range: None,
             y_range: Some((0.0, 1.1)),
-            equal_aspect: false,
+            ..cablesim::plot::Chart::new(
+                format!("Spectral radius per step, test equation of a grid mode (mu/dt = {nu})"),
+                "w dt",
+                "spectral radius",
+            )
         },
         &series,
         (1000, 600),

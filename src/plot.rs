@@ -210,6 +210,27 @@ fn draw_linear(path: &Path, chart: &Chart, series: &[Series], size: (u32, u32)) 
     Ok(())
 }
 
+impl Chart {
+    /// A chart with these labels, linear axes and data-fitted ranges.
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+        Chart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
+            x_range: None,
+            y_range: None,
+            equal_aspect: false,
+        }
+    }
+
+    /// The same with logarithmic axes.
+    pub fn log_log(self) -> Self {
+        Chart { x_scale: Scale::Log, y_scale: Scale::Log, ..self }
+    }
+}
+
 /// A plain line series.
 pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
     Series { label: label.into(), points, markers: false, dashed: false }

@@ -136,22 +136,7 @@ pub fn study(mu: f64, steps: u64) -> LoopStudy {
 
 /// Runs [`study`] for every viscosity, in parallel on the available cores.
 pub fn sweep(mus: &[f64], steps: u64) -> Vec<LoopStudy> {
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(mus.len().max(1));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|sc| {
-        for _ in 0..threads {
-            sc.spawn(|| loop {
-                let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&mu) = mus.get(j) else { break };
-                let r = study(mu, steps);
-                results.lock().expect("no panics while locked").push((j, r));
-            });
-        }
-    });
-    let mut v = results.into_inner().expect("joined");
-    v.sort_by_key(|(j, _)| *j);
-    v.into_iter().map(|(_, r)| r).collect()
+    crate::parallel::map(mus, |&mu| study(mu, steps))
 }
 
 /// A text table of a sweep.
@@ -207,16 +192,11 @@ pub fn write_outputs(dir: &std::path::Path, studies: &[LoopStudy]) -> Result<(),
         .collect();
     crate::plot::draw(
         &dir.join("sweep.png"),
-        &crate::plot::Chart {
-            title: "Pressure impact: loops formed per interaction window against viscosity".into(),
-            x_label: "interaction (t)".into(),
-            y_label: "loops formed".into(),
-            x_scale: crate::plot::Scale::Linear,
-            y_scale: crate::plot::Scale::Linear,
-            x_range: None,
-            y_range: None,
-            equal_aspect: false,
-        },
+        &crate::plot::Chart::new(
+            "Pressure impact: loops formed per interaction window against viscosity",
+            "interaction (t)",
+            "loops formed",
+        ),
         &series,
         (1000, 600),
     )

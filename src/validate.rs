@@ -113,21 +113,9 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
 pub fn run_ladders(ladders: &[Ladder]) -> Vec<Vec<Rung>> {
     let jobs: Vec<(usize, usize)> =
         ladders.iter().enumerate().flat_map(|(i, l)| l.cells.iter().map(move |&c| (i, c))).collect();
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(jobs.len().max(1));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|sc| {
-        for _ in 0..threads {
-            sc.spawn(|| loop {
-                let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&(i, c)) = jobs.get(j) else { break };
-                let r = run_rung(&ladders[i], c);
-                results.lock().expect("no panics while locked").push((i, r));
-            });
-        }
-    });
+    let rungs = crate::parallel::map(&jobs, |&(i, c)| (i, run_rung(&ladders[i], c)));
     let mut out: Vec<Vec<Rung>> = vec![Vec::new(); ladders.len()];
-    for (i, r) in results.into_inner().expect("threads joined") {
+    for (i, r) in rungs {
         out[i].push(r);
     }
     for v in &mut out {
@@ -374,16 +362,12 @@ pub fn write_outputs(
     let t = ladders.first().and_then(|l| l.times.last()).copied().unwrap_or(0.0);
     crate::plot::draw(
         &png,
-        &crate::plot::Chart {
-            title: format!("Transverse impact: L1 profile error at t = {t} (Courant 0.25, mu ~ dS)"),
-            x_label: "cells N".into(),
-            y_label: "L1 error of r(S)".into(),
-            x_scale: crate::plot::Scale::Log,
-            y_scale: crate::plot::Scale::Log,
-            x_range: None,
-            y_range: None,
-            equal_aspect: false,
-        },
+        &crate::plot::Chart::new(
+            format!("Transverse impact: L1 profile error at t = {t} (Courant 0.25, mu ~ dS)"),
+            "cells N",
+            "L1 error of r(S)",
+        )
+        .log_log(),
         &series,
         (900, 600),
     )?;
