@@ -152,14 +152,15 @@ impl RerunLogger {
             .recording_name(name)
             .recording_started(0i64)
             .with_blueprint(blueprint());
-        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        if let Some(f) = &targets.file {
-            sinks.push(Box::new(FileSink::new(f).map_err(err)?));
-        }
+        // Spawn (and fail) before creating the file, so a missing viewer leaves no empty file.
         let mut url = targets.connect.clone();
         if targets.spawn {
             let info = rerun::spawn(&rerun::SpawnOptions::default()).map_err(err)?;
             url = Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
+        }
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        if let Some(f) = &targets.file {
+            sinks.push(Box::new(FileSink::new(f).map_err(err)?));
         }
         if let Some(u) = url {
             let uri: rerun::external::re_uri::ProxyUri = u.parse().map_err(err)?;
