@@ -55,6 +55,8 @@ struct AlphaState {
     c: AlphaCoefficients,
     v: Vec<V2>,
     a: Vec<V2>,
+    /// Acceleration of the level before, for the predictor's jerk estimate.
+    a_prev: Vec<V2>,
 }
 
 /// Why a step failed.  Every variant carries where and when, so a run can stop with a
@@ -393,7 +395,12 @@ impl Stepper {
                     a[i] = (end.position(h) - end.position(0.0) * 2.0 + end.position(-h)) / (h * h);
                 }
             }
-            s.alpha = Some(AlphaState { c: AlphaCoefficients::new(rho_inf), v: s.vel.clone(), a });
+            s.alpha = Some(AlphaState {
+                c: AlphaCoefficients::new(rho_inf),
+                v: s.vel.clone(),
+                a_prev: a.clone(),
+                a,
+            });
         }
         s.w = w0;
         let powers = s.level_diagnostics();
@@ -562,8 +569,10 @@ impl Stepper {
                     let a0 = -(x[i] / af1 + v * dt + a * (dt * dt * (0.5 - c.beta))) / bdt2;
                     self.cin[i] = a0 * (1.0 - c.alpha_m) + a * c.alpha_m;
                     self.vh[i] = (v + a * (dt * (1.0 - c.gamma)) + a0 * (dt * c.gamma)) * af1 + v * c.alpha_f;
-                    // Predictor: the Taylor step x_n + dt v_n + dt^2/2 a_n, mapped to y.
-                    let xp = x[i] + v * dt + a * (0.5 * dt * dt);
+                    // Predictor: the Taylor step x_n + dt v_n + dt^2/2 a_n + dt^3/6 j_n with the
+                    // jerk j_n ~ (a_n - a_{n-1})/dt, mapped to y (one Newton update then
+                    // usually suffices).
+                    let xp = x[i] + v * dt + (a * 0.5 + (a - st.a_prev[i]) * (1.0 / 6.0)) * (dt * dt);
                     self.w[i] = xp * af1 + x[i] * c.alpha_f;
                 }
                 let t0 = t1 - dt;
@@ -603,6 +612,7 @@ impl Stepper {
                     let (v, a) = (st.v[i], st.a[i]);
                     let a_new = (xn1 - x[i] - v * dt - a * (dt * dt * (0.5 - c.beta))) / bdt2;
                     let v_new = v + (a * (1.0 - c.gamma) + a_new * c.gamma) * dt;
+                    st.a_prev[i] = a;
                     st.a[i] = a_new;
                     st.v[i] = v_new;
                     self.vel[i] = v_new;
