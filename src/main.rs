@@ -140,7 +140,7 @@ enum BenchCommand {
     },
     /// Micro-benchmarks of the hot kernels on a state of the paper's run.
     Kernels {
-        /// Steps of the paper's run before timing (4093: the deepest compression, loops live).
+        /// Steps of the paper's run before timing (4093: second interaction, loops alive).
         #[arg(long, default_value_t = 4093)]
         steps_before: u64,
     },
