@@ -17,7 +17,7 @@ use crate::sinks::rerun_sink::{series_row, RerunLogger, RerunTargets};
 #[derive(Debug, thiserror::Error)]
 pub enum ArchiveError {
     /// The file could not be read.
-    #[error("reading {path}: {source}")]
+    #[error("reading {path}")]
     Io {
         /// The file.
         path: String,
@@ -26,10 +26,10 @@ pub enum ArchiveError {
         source: std::io::Error,
     },
     /// The MCAP structure is invalid.
-    #[error("invalid MCAP: {0}")]
+    #[error("invalid MCAP")]
     Mcap(#[from] mcap::McapError),
     /// A message did not decode with its schema.
-    #[error("message on {topic} at log time {log_time} ns does not decode: {source}")]
+    #[error("message on {topic} at log time {log_time} ns does not decode")]
     Decode {
         /// Channel topic.
         topic: String,
@@ -46,7 +46,7 @@ pub enum ArchiveError {
     #[error("the run configuration in the archive is invalid: {0}")]
     Config(String),
     /// Writing the recording failed.
-    #[error("{0}")]
+    #[error("writing the recording")]
     Sink(#[from] crate::runner::SinkError),
 }
 

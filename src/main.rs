@@ -538,7 +538,7 @@ fn run_scene(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(e) = finished.sink_error {
-        eprintln!("error: output failed: {e}");
+        eprintln!("error: output failed: {:#}", anyhow::Error::from(e));
         return Ok(ExitCode::from(1));
     }
     Ok(match outcome.status {

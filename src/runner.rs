@@ -14,7 +14,7 @@ use crate::stepper::{StepError, StepStats, Stepper};
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
     /// An I/O error of a file-writing sink.
-    #[error("{sink}: {source}")]
+    #[error("{sink}")]
     Io {
         /// Which sink.
         sink: &'static str,
@@ -23,7 +23,7 @@ pub enum SinkError {
         source: std::io::Error,
     },
     /// A back end's own error.
-    #[error("{sink}: {source}")]
+    #[error("{sink}")]
     Backend {
         /// Which sink.
         sink: &'static str,
