@@ -411,7 +411,7 @@ pub fn kernels(steps_before: u64) -> KernelTimes {
 pub struct Throughput {
     /// Inner solver.
     pub inner: String,
-    /// "off" or "default" (`--log-every` 50, .rrd + .mcap).
+    /// "off", "rrd" or "mcap" alone, or "default" (both, `--log-every` 50).
     pub logging: String,
     /// Median wall time of the run, seconds.
     pub wall_seconds: f64,
@@ -424,13 +424,16 @@ pub struct Throughput {
 }
 
 /// The paper's run (500 cells, `steps` steps, loop detection on) per inner solver, logging
-/// off and with the default logging into `dir`; wall time is the median of `repeats`.
+/// off, each file alone, and the default (both files) into `dir`; wall time is the median of
+/// `repeats`.  The RK rows are measured off and default only.
 pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Throughput> {
     use crate::runner::Sink;
     use crate::sinks::{McapSink, RerunSink, RerunTargets, DEFAULT_LOG_EVERY};
     let mut out = Vec::new();
     for inner in [InnerSolver::Newton, RunConfig::rk4_default()] {
-        for logging in ["off", "default"] {
+        let variants: &[&str] =
+            if inner.name() == "newton" { &["off", "rrd", "mcap", "default"] } else { &["off", "default"] };
+        for &logging in variants {
             let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
             cfg.steps = steps;
             cfg.inner.solver = inner;
@@ -449,8 +452,10 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
                 );
                 let mut mc = McapSink::new(&dir.join("bench.mcap"), DEFAULT_LOG_EVERY);
                 let mut sinks: Vec<&mut dyn Sink> = Vec::new();
-                if logging == "default" {
+                if logging == "default" || logging == "rrd" {
                     sinks.push(&mut rr);
+                }
+                if logging == "default" || logging == "mcap" {
                     sinks.push(&mut mc);
                 }
                 let t0 = Instant::now();
