@@ -143,6 +143,18 @@ pub enum TimeScheme {
 }
 
 impl TimeScheme {
+    /// Slopes of the implicit residual `mass w + ... - L(w, kb w + ...)` in its unknown
+    /// (W^{n+1} for the paper's scheme, x_{n+1-alpha_f} for generalized-alpha) at step `dt`.
+    pub fn residual_slopes(&self, dt: f64) -> (f64, f64) {
+        match *self {
+            TimeScheme::Paper => (ETA[0] / (dt * dt), BDF3[0] / dt),
+            TimeScheme::GeneralizedAlpha { rho_inf } => {
+                let c = AlphaCoefficients::new(rho_inf);
+                ((1.0 - c.alpha_m) / ((1.0 - c.alpha_f) * c.beta * dt * dt), c.gamma / (c.beta * dt))
+            }
+        }
+    }
+
     /// Short name.
     pub fn name(&self) -> &'static str {
         match self {

@@ -156,13 +156,7 @@ pub struct InnerContraction {
 /// [`InnerContraction`] for a scheme on a grid.
 pub fn inner_contraction(scheme: TimeScheme, dt: f64, ds: f64, mu: f64, pinned: f64) -> InnerContraction {
     use crate::scheme::{optimal_pseudo_step, rk_amplification, spectral_bounds_for, JAMESON_RK4};
-    let (mass, kb) = match scheme {
-        TimeScheme::Paper => (ETA[0] / (dt * dt), BDF3[0] / dt),
-        TimeScheme::GeneralizedAlpha { rho_inf } => {
-            let c = AlphaCoefficients::new(rho_inf);
-            ((1.0 - c.alpha_m) / ((1.0 - c.alpha_f) * c.beta * dt * dt), c.gamma / (c.beta * dt))
-        }
-    };
+    let (mass, kb) = scheme.residual_slopes(dt);
     let (lo, hi) = spectral_bounds_for(mass, kb, ds, mu, 0.0, 1.0);
     let (auto, rate) = optimal_pseudo_step(&JAMESON_RK4, lo, hi);
     let worst = |a: f64| {

@@ -305,13 +305,7 @@ impl Stepper {
         // Residual `mass w + cin - L(w, kb w + vh)`: the paper's scheme solves for W^{n+1};
         // generalized-alpha for the intermediate configuration y = x_{n+1-alpha_f}, whose
         // acceleration and velocity are linear in y with these slopes.
-        let (mass, kb) = match problem.scheme {
-            TimeScheme::Paper => (ETA[0] / (dt * dt), BDF3[0] / dt),
-            TimeScheme::GeneralizedAlpha { rho_inf } => {
-                let c = AlphaCoefficients::new(rho_inf);
-                ((1.0 - c.alpha_m) / ((1.0 - c.alpha_f) * c.beta * dt * dt), c.gamma / (c.beta * dt))
-            }
-        };
+        let (mass, kb) = problem.scheme.residual_slopes(dt);
         let disc = Disc {
             n,
             ds,
