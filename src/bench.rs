@@ -346,10 +346,12 @@ pub struct KernelTimes {
     pub cells: usize,
     /// Residual evaluation, ns.
     pub residual_ns: f64,
-    /// Residual evaluation with the cell stiffnesses, ns.
-    pub residual_with_jacobian_ns: f64,
-    /// Jacobian assembly + twisted block-tridiagonal solve, ns.
-    pub newton_solve_ns: f64,
+    /// Assembly of the block-tridiagonal Newton matrix (cell stiffnesses included), ns.
+    pub jacobian_ns: f64,
+    /// Twisted block factorisation, ns.
+    pub factor_ns: f64,
+    /// Forward and back substitution with an existing factorisation, ns.
+    pub substitute_ns: f64,
     /// Loop search (x-monotone chains), ns.
     pub loop_search_ns: f64,
     /// Loop search forced onto the uniform grid, ns.
@@ -369,13 +371,14 @@ pub fn kernels(steps_before: u64) -> KernelTimes {
     let (b, r) = (31, 200);
     s.bench_prepare();
     let residual_ns = time_kernel(b, r, || {
-        std::hint::black_box(s.bench_residual(false));
+        std::hint::black_box(s.bench_residual());
     });
-    let residual_with_jacobian_ns = time_kernel(b, r, || {
-        std::hint::black_box(s.bench_residual(true));
+    let jacobian_ns = time_kernel(b, r, || s.bench_assemble());
+    let factor_ns = time_kernel(b, r, || {
+        std::hint::black_box(s.bench_factor());
     });
-    let newton_solve_ns = time_kernel(b, r, || {
-        std::hint::black_box(s.bench_newton_solve());
+    let substitute_ns = time_kernel(b, r, || {
+        std::hint::black_box(s.bench_substitute());
     });
     let pts = s.positions().to_vec();
     let ds = s.ds();
@@ -398,8 +401,9 @@ pub fn kernels(steps_before: u64) -> KernelTimes {
     KernelTimes {
         cells: cfg.cells,
         residual_ns,
-        residual_with_jacobian_ns,
-        newton_solve_ns,
+        jacobian_ns,
+        factor_ns,
+        substitute_ns,
         loop_search_ns,
         loop_search_grid_ns,
         step_ns,

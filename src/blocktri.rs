@@ -5,15 +5,31 @@
 //! `eta_1/dt^2 I` makes the matrix block diagonally dominant for tension states at moderate
 //! Courant numbers, and the matrix is block SPD for pure tension at any Courant number (the
 //! pressure term only adds a small antisymmetric part).  A singular pivot block is reported.
+//!
+//! The factorisation ([`Factorization::factor`]) and the substitutions
+//! ([`Factorization::solve`]) are separate: one factorisation serves any number of
+//! right-hand sides, and the kernel benchmark times the two apart.
 
 use nalgebra::Matrix2;
 
 use crate::model::V2;
 
-/// Reusable workspace for [`solve_in_place`]: no allocation per solve.
+/// The twisted factorisation of one block-tridiagonal matrix, and its workspace: no
+/// allocation per factorisation once the size is reached.
+///
+/// Row `i` of the top part (`i < k`) stores the multiplier `M_i = L_i P_{i-1}^{-1}`, the
+/// inverse pivot `P_i^{-1}` and `G_i = P_i^{-1} U_i`; the bottom part (`i > k`) stores the
+/// mirror images (`U_i P_{i+1}^{-1}` and `P_i^{-1} L_i`); the twist row `k` takes a
+/// multiplier from each side.
 #[derive(Debug, Default, Clone)]
-pub struct BlockTriWorkspace {
-    inv_pivot: Vec<Matrix2<f64>>,
+pub struct Factorization {
+    mult: Vec<Matrix2<f64>>,
+    inv: Vec<Matrix2<f64>>,
+    back: Vec<Matrix2<f64>>,
+    /// The twist row's multiplier from the bottom side (`mult[k]` holds the top one).
+    twist_mult_bottom: Matrix2<f64>,
+    /// Order of the factorised matrix (0 before the first factorisation).
+    n: usize,
 }
 
 /// Error of the block elimination: pivot block `row` is singular (or not finite).
@@ -23,107 +39,178 @@ pub struct SingularPivot {
     pub row: usize,
 }
 
-/// Solves `A x = rhs` in place (`rhs` becomes `x`) for the block-tridiagonal `A` with
-/// diagonal blocks `diag[i]`, sub-diagonal blocks `lower[i]` (coupling row i to i-1,
-/// `lower[0]` unused) and super-diagonal blocks `upper[i]` (row i to i+1, last unused).
-///
-/// Twisted factorisation: eliminate from the top and from the bottom towards the middle
-/// row `k = n/2`, solve there, substitute outwards.  Same cost as the one-sided Thomas
-/// algorithm, and mirror-exact: when `A` and `rhs` are the images of themselves under the
-/// reflection row `i <-> n-1-i` conjugated by `diag(-1, 1)` (the mirror-symmetric pressure
-/// impact), both halves perform the same floating-point operations up to exact sign flips,
-/// so the solution is mirror-symmetric bit for bit.  A one-sided sweep breaks the symmetry
-/// at round-off level, which the compressive instability then amplifies.
+/// Adjugate of a 2x2 block: `inv(m) = adj(m) / det(m)`.
+#[inline(always)]
+fn adj(m: &Matrix2<f64>) -> Matrix2<f64> {
+    Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)])
+}
+
+/// `1/det(m)`, or the singular row.  One division, and a single finiteness test that also
+/// catches a zero determinant.  The same formula for a block and its mirror image (so the
+/// mirror symmetry stays exact).
+#[inline(always)]
+fn inv_det(m: &Matrix2<f64>, row: usize) -> Result<f64, SingularPivot> {
+    let r = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
+    if r.is_finite() && r != 0.0 {
+        Ok(r)
+    } else {
+        Err(SingularPivot { row })
+    }
+}
+
+impl Factorization {
+    /// Order of the last factorised matrix.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True before the first factorisation (or after one of an empty matrix).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Factorises the block-tridiagonal matrix with diagonal blocks `diag[i]`, sub-diagonal
+    /// blocks `lower[i]` (coupling row i to i-1, `lower[0]` unused) and super-diagonal
+    /// blocks `upper[i]` (row i to i+1, last unused).
+    ///
+    /// Twisted factorisation: eliminate from the top and from the bottom towards the middle
+    /// row `k = n/2`.  Same cost as the one-sided Thomas algorithm, and mirror-exact: when
+    /// the matrix is the image of itself under the reflection row `i <-> n-1-i` conjugated
+    /// by `diag(-1, 1)` (the mirror-symmetric pressure impact), both halves perform the same
+    /// floating-point operations up to exact sign flips, so solutions of mirror-symmetric
+    /// systems are mirror-symmetric bit for bit.  A one-sided sweep breaks the symmetry at
+    /// round-off level, which the compressive instability then amplifies.
+    ///
+    /// Each row waits on the previous row's pivot.  The pivot recursion is written
+    /// `P_i = D_i - (L_i adj(P_{i-1}) U_{i-1}) / det(P_{i-1})` so that the products run in
+    /// parallel with the determinant and its division, and only the division and one fused
+    /// update remain on the critical path; the two elimination chains are interleaved so the
+    /// processor overlaps their latencies.
+    pub fn factor(
+        &mut self,
+        diag: &[Matrix2<f64>],
+        lower: &[Matrix2<f64>],
+        upper: &[Matrix2<f64>],
+    ) -> Result<(), SingularPivot> {
+        let n = diag.len();
+        debug_assert!(lower.len() == n && upper.len() == n);
+        self.n = 0;
+        self.mult.resize(n, Matrix2::zeros());
+        self.inv.resize(n, Matrix2::zeros());
+        self.back.resize(n, Matrix2::zeros());
+        if n == 0 {
+            return Ok(());
+        }
+        let k = n / 2;
+        let nb = n - 1 - k; // rows in the bottom part
+                            // Pivot of the previous row on each side, its adjugate and 1/det.
+        let mut top_piv = diag[0];
+        let mut bot_piv = diag[n - 1];
+        let (mut top_r, mut bot_r) = (0.0, 0.0);
+        for j in 0..k.max(nb) {
+            if j < k {
+                let i = j;
+                if i > 0 {
+                    let x = lower[i] * adj(&top_piv);
+                    let y = x * upper[i - 1];
+                    self.mult[i] = x * top_r;
+                    top_piv = diag[i] - y * top_r;
+                }
+                top_r = inv_det(&top_piv, i)?;
+                self.inv[i] = adj(&top_piv) * top_r;
+                self.back[i] = self.inv[i] * upper[i];
+            }
+            if j < nb {
+                let i = n - 1 - j;
+                if j > 0 {
+                    let x = upper[i] * adj(&bot_piv);
+                    let y = x * lower[i + 1];
+                    self.mult[i] = x * bot_r;
+                    bot_piv = diag[i] - y * bot_r;
+                }
+                bot_r = inv_det(&bot_piv, i)?;
+                self.inv[i] = adj(&bot_piv) * bot_r;
+                self.back[i] = self.inv[i] * lower[i];
+            }
+        }
+        // The twist row takes both sides.
+        let mut piv = diag[k];
+        if k > 0 {
+            let x = lower[k] * adj(&top_piv);
+            let y = x * upper[k - 1];
+            self.mult[k] = x * top_r;
+            piv -= y * top_r;
+        }
+        if k + 1 < n {
+            let x = upper[k] * adj(&bot_piv);
+            let y = x * lower[k + 1];
+            self.twist_mult_bottom = x * bot_r;
+            piv -= y * bot_r;
+        }
+        let r = inv_det(&piv, k)?;
+        self.inv[k] = adj(&piv) * r;
+        self.n = n;
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` in place (`rhs` becomes `x`) with the last factorisation.
+    /// `rhs.len()` must equal [`Self::len`].
+    pub fn solve(&self, rhs: &mut [V2]) {
+        let n = self.n;
+        assert_eq!(rhs.len(), n, "right-hand side of the wrong size for this factorisation");
+        if n == 0 {
+            return;
+        }
+        let k = n / 2;
+        let nb = n - 1 - k;
+        // Forward: y_i = b_i - M_i y_{i-1} from the top, the mirror image from the bottom.
+        for j in 1..k.max(nb) {
+            if j < k {
+                let prev = rhs[j - 1];
+                rhs[j] -= self.mult[j] * prev;
+            }
+            if j < nb {
+                let i = n - 1 - j;
+                let next = rhs[i + 1];
+                rhs[i] -= self.mult[i] * next;
+            }
+        }
+        let mut y = rhs[k];
+        if k > 0 {
+            y -= self.mult[k] * rhs[k - 1];
+        }
+        if k + 1 < n {
+            y -= self.twist_mult_bottom * rhs[k + 1];
+        }
+        rhs[k] = self.inv[k] * y;
+        // Substitute outwards: x_i = P_i^{-1} y_i - G_i x_{i+1} up, the mirror image down.
+        for j in 1..=k.max(nb) {
+            if j <= k {
+                let i = k - j;
+                let next = rhs[i + 1];
+                rhs[i] = self.inv[i] * rhs[i] - self.back[i] * next;
+            }
+            if j <= nb {
+                let i = k + j;
+                let prev = rhs[i - 1];
+                rhs[i] = self.inv[i] * rhs[i] - self.back[i] * prev;
+            }
+        }
+    }
+}
+
+/// Factorises and solves `A x = rhs` in place (`rhs` becomes `x`); see
+/// [`Factorization::factor`] for the block layout.
 pub fn solve_in_place(
     diag: &[Matrix2<f64>],
     lower: &[Matrix2<f64>],
     upper: &[Matrix2<f64>],
     rhs: &mut [V2],
-    ws: &mut BlockTriWorkspace,
+    ws: &mut Factorization,
 ) -> Result<(), SingularPivot> {
-    let n = diag.len();
-    debug_assert!(lower.len() == n && upper.len() == n && rhs.len() == n);
-    ws.inv_pivot.resize(n, Matrix2::zeros());
-    if n == 0 {
-        return Ok(());
-    }
-    // Explicit 2x2 inverse: the same formula for a block and its mirror image (so the
-    // mirror symmetry stays exact), one division, and a single finiteness test that also
-    // catches a zero determinant.
-    let invert = |m: Matrix2<f64>, row: usize| -> Result<Matrix2<f64>, SingularPivot> {
-        let (a, b, c, d) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
-        let r = 1.0 / (a * d - b * c);
-        if r.is_finite() && r != 0.0 {
-            Ok(Matrix2::new(d * r, -b * r, -c * r, a * r))
-        } else {
-            Err(SingularPivot { row })
-        }
-    };
-    let k = n / 2;
-    // Top part, rows 0..k: P_i = D_i - L_i P_{i-1}^{-1} U_{i-1},  y_i = b_i - L_i P_{i-1}^{-1} y_{i-1};
-    // bottom part, rows n-1 down to k+1, its mirror image.  The two elimination chains are
-    // independent: interleaving them lets the processor overlap their latencies (each row
-    // waits on the previous row's inverse), and each chain still performs exactly the same
-    // operations as alone, so the mirror exactness holds.
-    let top = |i: usize, rhs: &mut [V2], inv: &mut [Matrix2<f64>]| -> Result<(), SingularPivot> {
-        let mut piv = diag[i];
-        if i > 0 {
-            let m = lower[i] * inv[i - 1];
-            piv -= m * upper[i - 1];
-            let prev = rhs[i - 1];
-            rhs[i] -= m * prev;
-        }
-        inv[i] = invert(piv, i)?;
-        Ok(())
-    };
-    let bottom = |i: usize, rhs: &mut [V2], inv: &mut [Matrix2<f64>]| -> Result<(), SingularPivot> {
-        let mut piv = diag[i];
-        if i + 1 < n {
-            let m = upper[i] * inv[i + 1];
-            piv -= m * lower[i + 1];
-            let next = rhs[i + 1];
-            rhs[i] -= m * next;
-        }
-        inv[i] = invert(piv, i)?;
-        Ok(())
-    };
-    let nb = n - 1 - k; // rows in the bottom part
-    for j in 0..k.max(nb) {
-        if j < k {
-            top(j, rhs, &mut ws.inv_pivot)?;
-        }
-        if j < nb {
-            bottom(n - 1 - j, rhs, &mut ws.inv_pivot)?;
-        }
-    }
-    // The twist row takes both sides.
-    let mut piv = diag[k];
-    let mut y = rhs[k];
-    if k > 0 {
-        let m = lower[k] * ws.inv_pivot[k - 1];
-        piv -= m * upper[k - 1];
-        y -= m * rhs[k - 1];
-    }
-    if k + 1 < n {
-        let m = upper[k] * ws.inv_pivot[k + 1];
-        piv -= m * lower[k + 1];
-        y -= m * rhs[k + 1];
-    }
-    ws.inv_pivot[k] = invert(piv, k)?;
-    rhs[k] = ws.inv_pivot[k] * y;
-    // Substitute outwards, up with U and down with L, interleaved likewise.
-    for j in 1..=k.max(nb) {
-        if j <= k {
-            let i = k - j;
-            let next = rhs[i + 1];
-            rhs[i] = ws.inv_pivot[i] * (rhs[i] - upper[i] * next);
-        }
-        if j <= nb {
-            let i = k + j;
-            let prev = rhs[i - 1];
-            rhs[i] = ws.inv_pivot[i] * (rhs[i] - lower[i] * prev);
-        }
-    }
+    debug_assert!(rhs.len() == diag.len());
+    ws.factor(diag, lower, upper)?;
+    ws.solve(rhs);
     Ok(())
 }
 
@@ -168,7 +255,7 @@ mod tests {
             let rhs = nalgebra::DVector::from_iterator(2 * n, b.iter().flat_map(|v| [v.x, v.y]));
             let x_dense = dense.lu().solve(&rhs).unwrap();
             let mut x = b.clone();
-            solve_in_place(&diag, &lower, &upper, &mut x, &mut BlockTriWorkspace::default()).unwrap();
+            solve_in_place(&diag, &lower, &upper, &mut x, &mut Factorization::default()).unwrap();
             for i in 0..n {
                 // Well-conditioned (dominance 4 vs off-diagonal sums below 2): agreement to a
                 // few ulps times n.

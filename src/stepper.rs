@@ -15,7 +15,7 @@
 use nalgebra::Matrix2;
 use std::sync::Arc;
 
-use crate::blocktri::{self, BlockTriWorkspace};
+use crate::blocktri::Factorization;
 use crate::diagnostics::{EnergyBudget, EnergySnapshot, Powers};
 use crate::inner::{InnerOptions, InnerSolver, PseudoStep};
 use crate::loops::{LoopEvent, LoopTracker};
@@ -162,91 +162,221 @@ struct Eval {
     res: Vec<V2>,
     flux: Vec<V2>,
     lam: Vec<f64>,
-    /// Symmetric `dF_j/da_j` per cell: (xx, xy, yy), filled when a Jacobian is requested.
-    kmat: Vec<[f64; 3]>,
+    /// `T/lam` per cell (scratch of the evaluation).
+    tov: Vec<f64>,
     /// Range of squared wave speeds over the cells, filled on request.
     c2_min: f64,
     c2_max: f64,
-    /// Node with the largest residual component.
-    worst: usize,
+}
+
+impl Eval {
+    /// Interior node with the largest residual component (the first non-finite one if any):
+    /// only failure reports need it, so it is found on demand.
+    fn worst_node(&self) -> usize {
+        let n = self.lam.len();
+        let mut worst = -1.0f64;
+        let mut at = 1;
+        for i in 1..n {
+            let m = self.res[i].x.abs().max(self.res[i].y.abs());
+            if !m.is_finite() {
+                return i;
+            }
+            if m > worst {
+                worst = m;
+                at = i;
+            }
+        }
+        at
+    }
 }
 
 #[derive(Clone, Copy, PartialEq)]
 enum Want {
+    /// Flux, stretch and residual.
     Residual,
+    /// Also the range of wave speeds (the RK pseudo-step needs it).
     WaveSpeeds,
-    Jacobian,
+    /// Flux and stretch only (the diagnostics of a new level): no residual, returns 0.
+    Flux,
 }
 
 /// Residual of Eq. 20 at the iterate `w` (all N+1 nodes; ends prescribed), returning the
-/// position-equivalent max norm over the interior nodes.
+/// position-equivalent max norm over the interior nodes.  The Jacobian is assembled
+/// separately ([`assemble_jacobian`]) from the stretches this leaves in `e.lam`, only when a
+/// factorisation is due.
 fn evaluate(d: &Disc, w: &[V2], cin: &[V2], vh: &[V2], loads: &Loads, e: &mut Eval, want: Want) -> f64 {
+    // One copy of the kernel per law, so the constitutive law is inlined into the loop.
+    match d.law {
+        Law::Hooke => {
+            evaluate_law(d, w, cin, vh, loads, e, want, |l| Law::Hooke.tension_over_stretch_and_slope(l))
+        }
+        law @ Law::MooneyRivlin { .. } => {
+            evaluate_law(d, w, cin, vh, loads, e, want, move |l| law.tension_over_stretch_and_slope(l))
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn evaluate_law(
+    d: &Disc,
+    w: &[V2],
+    cin: &[V2],
+    vh: &[V2],
+    loads: &Loads,
+    e: &mut Eval,
+    want: Want,
+    law: impl Fn(f64) -> (f64, f64),
+) -> f64 {
     let n = d.n;
-    let jac = want == Want::Jacobian;
     let speeds = want == Want::WaveSpeeds;
     let mut c2_min = f64::INFINITY;
     let mut c2_max = f64::NEG_INFINITY;
-    let visc = d.mu != 0.0;
-    let mu_kb = d.mu * d.kb;
-    let mut v_prev = w[0] * d.kb + vh[0];
+    let (w, flux, lam_out, tov) = (&w[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
+    // Separate passes over the cells (squared stretch, its root, the law, the flux) so the
+    // square roots and the divisions of the law run two cells per instruction: these
+    // throughput-bound operations are most of a residual's cost.
     for j in 0..n {
         let a = (w[j + 1] - w[j]) * d.inv_ds;
-        let lam = a.norm();
-        let (to, sl) = d.law.tension_over_stretch_and_slope(lam);
-        let mut f = a * to;
-        if visc {
+        lam_out[j] = a.norm_squared();
+    }
+    for l in lam_out.iter_mut() {
+        *l = l.sqrt();
+    }
+    for (t, &l) in tov.iter_mut().zip(lam_out.iter()) {
+        *t = law(l).0;
+    }
+    if d.mu != 0.0 {
+        let vis = d.mu * d.inv_ds;
+        let mut v_prev = w[0] * d.kb + vh[0];
+        for j in 0..n {
+            let a = (w[j + 1] - w[j]) * d.inv_ds;
             let v_next = w[j + 1] * d.kb + vh[j + 1];
-            f += (v_next - v_prev) * (d.mu * d.inv_ds);
+            flux[j] = a * tov[j] + (v_next - v_prev) * vis;
             v_prev = v_next;
         }
-        e.flux[j] = f;
-        e.lam[j] = lam;
-        if jac {
-            // dF/da = (T/lam) I + (T' - T/lam) t t^T + mu kb I,   t = a/lam.
-            let t = a / lam;
-            let g = sl - to;
-            let diag = to + mu_kb;
-            e.kmat[j] = [diag + g * t.x * t.x, g * t.x * t.y, diag + g * t.y * t.y];
+    } else {
+        for j in 0..n {
+            let a = (w[j + 1] - w[j]) * d.inv_ds;
+            flux[j] = a * tov[j];
         }
-        if speeds {
+    }
+    if speeds {
+        for &l in lam_out.iter() {
+            let (to, sl) = law(l);
             c2_min = c2_min.min(to).min(sl);
             c2_max = c2_max.max(to).max(sl);
         }
     }
-    for i in 1..n {
-        e.res[i] = w[i] * d.mass + cin[i] - (e.flux[i] - e.flux[i - 1]) * d.inv_ds;
-    }
-    if let Some((p0, p1)) = loads.pressure {
-        let h = 0.5 * d.inv_ds;
-        for i in p0..=p1 {
-            let rs = (w[i + 1] - w[i - 1]) * h;
-            e.res[i] -= V2::new(-rs.y, rs.x) * loads.p[i];
-        }
-    }
-    if let Some(body) = &loads.body {
-        for i in 1..n {
-            e.res[i] -= body[i];
-        }
-    }
-    let mut worst = 0.0f64;
-    let mut at = 1;
-    for i in 1..n {
-        let m = e.res[i].x.abs().max(e.res[i].y.abs());
-        // NaN compares false: keep scanning, and report NaN below.
-        if m > worst || m.is_nan() {
-            worst = m;
-            at = i;
-            if m.is_nan() {
-                break;
-            }
-        }
-    }
-    e.worst = at;
     if speeds {
         e.c2_min = c2_min;
         e.c2_max = c2_max;
     }
+    if want == Want::Flux {
+        return 0.0;
+    }
+    let res = &mut e.res[..=n];
+    let mut worst = 0.0f64;
+    let mut nan = false;
+    // max |R_i|_inf, fused into the assembly when no load follows (f64::max skips NaN, so
+    // NaN is tracked on the side and reported as the norm).
+    let mut fold = |r: &V2| {
+        let m = r.x.abs().max(r.y.abs());
+        nan |= m.is_nan();
+        worst = worst.max(m);
+    };
+    let loaded = loads.pressure.is_some() || loads.body.is_some();
+    for i in 1..n {
+        res[i] = w[i] * d.mass + cin[i] - (flux[i] - flux[i - 1]) * d.inv_ds;
+        if !loaded {
+            fold(&res[i]);
+        }
+    }
+    if loaded {
+        if let Some((p0, p1)) = loads.pressure {
+            let h = 0.5 * d.inv_ds;
+            for i in p0..=p1 {
+                let rs = (w[i + 1] - w[i - 1]) * h;
+                res[i] -= V2::new(-rs.y, rs.x) * loads.p[i];
+            }
+        }
+        if let Some(body) = &loads.body {
+            for i in 1..n {
+                res[i] -= body[i];
+            }
+        }
+        for r in &res[1..n] {
+            fold(r);
+        }
+    }
+    if nan {
+        return f64::NAN;
+    }
     worst * d.rho_scale
+}
+
+/// Block-tridiagonal Jacobian of the residual on the interior nodes (row u = node u+1) at
+/// the iterate `w` whose stretches `lam` the last evaluation left:
+/// `D = mass I + (K_{i-1} + K_i)/dS^2`, `L = -K_{i-1}/dS^2 + P_i`, `U = -K_i/dS^2 - P_i`,
+/// with the cell stiffness `K_j = dF_j/da_j = (T/lam) I + (T' - T/lam) t t^T + mu kb I`
+/// (`t = a_j/lam_j`) and `P_i = p_i/(2 dS) [[0,-1],[1,0]]` from the follower pressure
+/// (central r_S).
+fn assemble_jacobian(d: &Disc, w: &[V2], lam: &[f64], loads: &Loads, m: &mut JacobianBlocks) {
+    match d.law {
+        Law::Hooke => assemble_law(d, w, lam, loads, m, |l| Law::Hooke.tension_over_stretch_and_slope(l)),
+        law @ Law::MooneyRivlin { .. } => {
+            assemble_law(d, w, lam, loads, m, move |l| law.tension_over_stretch_and_slope(l))
+        }
+    }
+}
+
+#[inline(always)]
+fn assemble_law(
+    d: &Disc,
+    w: &[V2],
+    lam: &[f64],
+    loads: &Loads,
+    m: &mut JacobianBlocks,
+    law: impl Fn(f64) -> (f64, f64),
+) {
+    let n = d.n;
+    let inv_ds2 = d.inv_ds * d.inv_ds;
+    let mu_kb = d.mu * d.kb;
+    let cell = |j: usize| {
+        let l = lam[j];
+        let t = (w[j + 1] - w[j]) * (d.inv_ds / l);
+        let (to, sl) = law(l);
+        let g = (sl - to) * inv_ds2;
+        let diag = (to + mu_kb) * inv_ds2;
+        let gx = g * t.x;
+        Matrix2::new(diag + gx * t.x, gx * t.y, gx * t.y, diag + g * t.y * t.y)
+    };
+    let mut kl = cell(0);
+    for i in 1..n {
+        let u = i - 1;
+        let kr = cell(i);
+        // Parenthesised so that a node and its mirror image add in the same order.
+        m.diag[u] = Matrix2::identity() * d.mass + (kl + kr);
+        m.lower[u] = -kl;
+        m.upper[u] = -kr;
+        kl = kr;
+    }
+    if let Some((p0, p1)) = loads.pressure {
+        for i in p0..=p1 {
+            let c = loads.p[i] * 0.5 * d.inv_ds;
+            let rot = Matrix2::new(0.0, -c, c, 0.0);
+            m.upper[i - 1] -= rot;
+            m.lower[i - 1] += rot;
+        }
+    }
+}
+
+/// The blocks of the Newton matrix.
+#[derive(Debug, Clone, Default)]
+struct JacobianBlocks {
+    diag: Vec<Matrix2<f64>>,
+    lower: Vec<Matrix2<f64>>,
+    upper: Vec<Matrix2<f64>>,
 }
 
 /// Advances the scheme of Eq. 19 one step at a time; owns the state, its history and every
@@ -269,17 +399,17 @@ pub struct Stepper {
     eval: Eval,
     loads: Loads,
     rk_base: Vec<V2>,
-    blk_diag: Vec<Matrix2<f64>>,
-    blk_lower: Vec<Matrix2<f64>>,
-    blk_upper: Vec<Matrix2<f64>>,
+    jac: JacobianBlocks,
     delta: Vec<V2>,
-    bt: BlockTriWorkspace,
+    bt: Factorization,
     residuals: Vec<f64>,
     budget: EnergyBudget,
     scheme: TimeScheme,
     alpha: Option<AlphaState>,
     loops: Option<LoopTracker>,
     last: Option<StepStats>,
+    /// Smallest stretch, its cell, and the largest stretch of the newest level.
+    stretch_range: (f64, usize, f64),
     total_residual_evals: u64,
     total_inner_iterations: u64,
 }
@@ -338,22 +468,25 @@ impl Stepper {
                 res: z.clone(),
                 flux: vec![V2::zeros(); n],
                 lam: vec![1.0; n],
-                kmat: vec![[0.0; 3]; n],
+                tov: vec![0.0; n],
                 ..Default::default()
             },
             loads: Loads { pressure: None, p: vec![0.0; n + 1], body: None },
             rk_base: z.clone(),
-            blk_diag: vec![Matrix2::zeros(); m],
-            blk_lower: vec![Matrix2::zeros(); m],
-            blk_upper: vec![Matrix2::zeros(); m],
+            jac: JacobianBlocks {
+                diag: vec![Matrix2::zeros(); m],
+                lower: vec![Matrix2::zeros(); m],
+                upper: vec![Matrix2::zeros(); m],
+            },
             delta: vec![V2::zeros(); m],
-            bt: BlockTriWorkspace::default(),
+            bt: Factorization::default(),
             residuals: Vec::with_capacity(64),
             budget: EnergyBudget::default(),
             scheme: problem.scheme,
             alpha: None,
             loops: detect_loops.then(LoopTracker::default),
             last: None,
+            stretch_range: (1.0, 0, 1.0),
             total_residual_evals: 0,
             total_inner_iterations: 0,
         };
@@ -439,15 +572,27 @@ impl Stepper {
     fn level_diagnostics(&mut self) -> Powers {
         let d = self.disc;
         let n = d.n;
-        let mut elastic = 0.0;
-        for &lam in &self.eval.lam {
-            elastic += d.law.strain_energy(lam);
+        // One pass over the cells: strain energy, the stretch range, and the kinetic energy
+        // of the interior nodes (node j+1 with cell j).
+        let (mut elastic, mut kinetic) = (0.0, 0.0);
+        let (mut lmin, mut lmax, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+        let vel = &self.vel[..=n];
+        let energy = |lam: f64| d.law.strain_energy(lam);
+        for (j, &lam) in self.eval.lam[..n].iter().enumerate() {
+            elastic += energy(lam);
+            if lam < lmin {
+                lmin = lam;
+                at = j;
+            }
+            if lam > lmax {
+                lmax = lam;
+            }
+            if j + 1 < n {
+                kinetic += vel[j + 1].norm_squared();
+            }
         }
+        self.stretch_range = (lmin, at, lmax);
         elastic *= d.ds;
-        let mut kinetic = 0.0;
-        for v in &self.vel[1..n] {
-            kinetic += v.norm_squared();
-        }
         kinetic *= 0.5 * d.ds;
         let mut dissipation = 0.0;
         if d.mu != 0.0 {
@@ -493,14 +638,7 @@ impl Stepper {
 
         let powers = self.level_diagnostics();
         let energy = self.budget.advance(self.dt, powers);
-        let (mut lmin, mut lmax, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
-        for (j, &l) in self.eval.lam.iter().enumerate() {
-            if l < lmin {
-                lmin = l;
-                at = j;
-            }
-            lmax = lmax.max(l);
-        }
+        let (lmin, at, lmax) = self.stretch_range;
         // Accept: rotate the history so hist[0] = W^{n+1}; `w` takes the oldest buffer.
         self.hist.rotate_right(1);
         std::mem::swap(&mut self.hist[0], &mut self.w);
@@ -558,9 +696,10 @@ impl Stepper {
                 let x = &self.hist[0];
                 let bdt2 = c.beta * dt * dt;
                 let af1 = 1.0 - c.alpha_f;
+                let (inv_af1, inv_bdt2) = (1.0 / af1, 1.0 / bdt2);
                 for i in 0..=n {
                     let (v, a) = (st.v[i], st.a[i]);
-                    let a0 = -(x[i] / af1 + v * dt + a * (dt * dt * (0.5 - c.beta))) / bdt2;
+                    let a0 = -(x[i] * inv_af1 + v * dt + a * (dt * dt * (0.5 - c.beta))) * inv_bdt2;
                     self.cin[i] = a0 * (1.0 - c.alpha_m) + a * c.alpha_m;
                     self.vh[i] = (v + a * (dt * (1.0 - c.gamma)) + a0 * (dt * c.gamma)) * af1 + v * c.alpha_f;
                     // Predictor: the Taylor step x_n + dt v_n + dt^2/2 a_n + dt^3/6 j_n with the
@@ -594,17 +733,18 @@ impl Stepper {
                 let c = st.c;
                 let x = &self.hist[0];
                 let bdt2 = c.beta * dt * dt;
-                let af1 = 1.0 - c.alpha_f;
+                let (inv_af1, inv_bdt2) = (1.0 / (1.0 - c.alpha_f), 1.0 / bdt2);
+                let (left, right) = (self.model.left.position(t1), self.model.right.position(t1));
                 for i in 0..=n {
                     let xn1 = if i == 0 {
-                        self.model.left.position(t1)
+                        left
                     } else if i == n {
-                        self.model.right.position(t1)
+                        right
                     } else {
-                        (self.w[i] - x[i] * c.alpha_f) / af1
+                        (self.w[i] - x[i] * c.alpha_f) * inv_af1
                     };
                     let (v, a) = (st.v[i], st.a[i]);
-                    let a_new = (xn1 - x[i] - v * dt - a * (dt * dt * (0.5 - c.beta))) / bdt2;
+                    let a_new = (xn1 - x[i] - v * dt - a * (dt * dt * (0.5 - c.beta))) * inv_bdt2;
                     let v_new = v + (a * (1.0 - c.gamma) + a_new * c.gamma) * dt;
                     st.a_prev[i] = a;
                     st.a[i] = a_new;
@@ -617,7 +757,7 @@ impl Stepper {
                 // t_{n+1}, for the diagnostics and the energy budget.
                 self.set_loads(level, t1);
                 let d0 = Disc { mass: 0.0, kb: 0.0, ..self.disc };
-                evaluate(&d0, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
+                evaluate(&d0, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Flux);
             }
         }
     }
@@ -630,33 +770,6 @@ impl Stepper {
         for i in 0..=self.disc.n {
             self.cin[i] = (h0[i] * ETA[1] + h1[i] * ETA[2] + h2[i] * ETA[3] + h3[i] * ETA[4]) * inv_dt2;
             self.vh[i] = (h0[i] * BDF3[1] + h1[i] * BDF3[2] + h2[i] * BDF3[3]) * inv_dt;
-        }
-    }
-
-    /// Block-tridiagonal Jacobian of the residual on the interior nodes (row u = node u+1)
-    /// from the cell stiffnesses of the last evaluation:
-    /// `D = mass I + (K_{i-1} + K_i)/dS^2`, `L = -K_{i-1}/dS^2 + P_i`, `U = -K_i/dS^2 - P_i`,
-    /// with `P_i = p_i/(2 dS) [[0,-1],[1,0]]` from the follower pressure (central r_S).
-    fn assemble_jacobian(&mut self) {
-        let d = self.disc;
-        let inv_ds2 = d.inv_ds * d.inv_ds;
-        let km = |k: &[f64; 3]| Matrix2::new(k[0], k[1], k[1], k[2]) * inv_ds2;
-        for i in 1..d.n {
-            let u = i - 1;
-            let kl = km(&self.eval.kmat[i - 1]);
-            let kr = km(&self.eval.kmat[i]);
-            // Parenthesised so that a node and its mirror image add in the same order.
-            self.blk_diag[u] = Matrix2::identity() * d.mass + (kl + kr);
-            self.blk_lower[u] = -kl;
-            self.blk_upper[u] = -kr;
-        }
-        if let Some((p0, p1)) = self.loads.pressure {
-            for i in p0..=p1 {
-                let c = self.loads.p[i] * 0.5 * d.inv_ds;
-                let rot = Matrix2::new(0.0, -c, c, 0.0);
-                self.blk_upper[i - 1] -= rot;
-                self.blk_lower[i - 1] += rot;
-            }
         }
     }
 
@@ -713,8 +826,8 @@ impl Stepper {
                     solver: "rk4",
                     iteration: it,
                     residual: rho,
-                    node: self.eval.worst,
-                    stretch: self.worst_stretch_near(self.eval.worst),
+                    node: self.eval.worst_node(),
+                    stretch: self.worst_stretch_near(self.eval.worst_node()),
                     hint: match dt_star {
                         PseudoStep::Fixed(v) => format!(
                             "the pinned --dt-star {v:.3e} leaves the pseudo-time stability region of \
@@ -739,8 +852,8 @@ impl Stepper {
                     iterations: it,
                     residual: rho,
                     tol: self.opts.tol,
-                    node: self.eval.worst,
-                    stretch: self.worst_stretch_near(self.eval.worst),
+                    node: self.eval.worst_node(),
+                    stretch: self.worst_stretch_near(self.eval.worst_node()),
                 });
             }
             // One multistage cycle: W_k = W_0 - alpha_k dt* R(W_{k-1}).
@@ -765,7 +878,7 @@ impl Stepper {
     fn solve_newton(&mut self, level: u64, t1: f64) -> Result<(u32, u32, f64, Option<f64>), StepError> {
         let d = self.disc;
         let n = d.n;
-        let mut rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+        let mut rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
         let mut evals = 1u32;
         self.residuals.push(rho);
         let rho_first = rho;
@@ -781,9 +894,9 @@ impl Stepper {
                     solver: "newton",
                     iteration: it,
                     residual: rho,
-                    node: self.eval.worst,
-                    stretch: self.worst_stretch_near(self.eval.worst),
-                    hint: if self.worst_stretch_near(self.eval.worst) < 1e-3 {
+                    node: self.eval.worst_node(),
+                    stretch: self.worst_stretch_near(self.eval.worst_node()),
+                    hint: if self.worst_stretch_near(self.eval.worst_node()) < 1e-3 {
                         "a cell has collapsed to (nearly) zero length: the tension direction r_S/lam is \
                          undefined there"
                             .to_string()
@@ -800,21 +913,12 @@ impl Stepper {
                     iterations: it,
                     residual: rho,
                     tol: self.opts.tol,
-                    node: self.eval.worst,
-                    stretch: self.worst_stretch_near(self.eval.worst),
+                    node: self.eval.worst_node(),
+                    stretch: self.worst_stretch_near(self.eval.worst_node()),
                 });
             }
-            self.assemble_jacobian();
-            for i in 1..n {
-                self.delta[i - 1] = self.eval.res[i];
-            }
-            if let Err(e) = blocktri::solve_in_place(
-                &self.blk_diag,
-                &self.blk_lower,
-                &self.blk_upper,
-                &mut self.delta,
-                &mut self.bt,
-            ) {
+            assemble_jacobian(&d, &self.w, &self.eval.lam, &self.loads, &mut self.jac);
+            if let Err(e) = self.bt.factor(&self.jac.diag, &self.jac.lower, &self.jac.upper) {
                 let node = e.row + 1;
                 return Err(StepError::SingularJacobian {
                     step: level,
@@ -824,22 +928,26 @@ impl Stepper {
                 });
             }
             for i in 1..n {
+                self.delta[i - 1] = self.eval.res[i];
+            }
+            self.bt.solve(&mut self.delta);
+            for i in 1..n {
                 self.w[i] -= self.delta[i - 1];
             }
             it += 1;
             let rho_old = rho;
-            rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+            rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
             evals += 1;
             // Backtracking: far from the solution (large steps, strong nonlinearity) a full
             // Newton step can increase the residual; halve it (up to 6 times) until it does not.
-            let mut frac = 1.0;
             // (NaN counts as not smaller: a non-finite trial step is also backed off.)
+            let mut frac = 1.0;
             while rho.partial_cmp(&rho_old) != Some(std::cmp::Ordering::Less) && frac > 1.0 / 64.0 {
                 frac *= 0.5;
                 for i in 1..n {
                     self.w[i] += self.delta[i - 1] * frac;
                 }
-                rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
+                rho = evaluate(&d, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
                 evals += 1;
             }
             self.residuals.push(rho);
@@ -927,28 +1035,29 @@ impl Stepper {
         self.prepare_step(self.step + 1);
     }
 
-    /// Micro-benchmark hook: one residual evaluation at the prepared predictor, with the
-    /// cell stiffnesses for the Jacobian when `jacobian`.
-    pub fn bench_residual(&mut self, jacobian: bool) -> f64 {
-        let want = if jacobian { Want::Jacobian } else { Want::Residual };
-        evaluate(&self.disc, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, want)
+    /// Micro-benchmark hook: one residual evaluation at the prepared predictor.
+    pub fn bench_residual(&mut self) -> f64 {
+        evaluate(&self.disc, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual)
     }
 
-    /// Micro-benchmark hook: Jacobian assembly and the block-tridiagonal solve of one Newton
-    /// update (after [`Self::bench_residual`] with `jacobian`).
-    pub fn bench_newton_solve(&mut self) -> bool {
-        self.assemble_jacobian();
+    /// Micro-benchmark hook: the Newton matrix at the last evaluated iterate.
+    pub fn bench_assemble(&mut self) {
+        assemble_jacobian(&self.disc, &self.w, &self.eval.lam, &self.loads, &mut self.jac);
+    }
+
+    /// Micro-benchmark hook: the twisted block factorisation of the assembled matrix.
+    pub fn bench_factor(&mut self) -> bool {
+        self.bt.factor(&self.jac.diag, &self.jac.lower, &self.jac.upper).is_ok()
+    }
+
+    /// Micro-benchmark hook: the forward and back substitutions with the last factorisation,
+    /// on the last residual.
+    pub fn bench_substitute(&mut self) -> f64 {
         for i in 1..self.disc.n {
             self.delta[i - 1] = self.eval.res[i];
         }
-        blocktri::solve_in_place(
-            &self.blk_diag,
-            &self.blk_lower,
-            &self.blk_upper,
-            &mut self.delta,
-            &mut self.bt,
-        )
-        .is_ok()
+        self.bt.solve(&mut self.delta);
+        self.delta[0].x
     }
 
     /// The time integrator.
@@ -964,17 +1073,17 @@ impl Stepper {
         let n = d.n;
         let level = self.step + 1;
         self.prepare_step(level);
-        evaluate(&d, w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Jacobian);
-        self.assemble_jacobian();
+        evaluate(&d, w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Residual);
+        assemble_jacobian(&d, w, &self.eval.lam, &self.loads, &mut self.jac);
         let m = n - 1;
         let mut jac = nalgebra::DMatrix::<f64>::zeros(2 * m, 2 * m);
         for u in 0..m {
-            jac.view_mut((2 * u, 2 * u), (2, 2)).copy_from(&self.blk_diag[u]);
+            jac.view_mut((2 * u, 2 * u), (2, 2)).copy_from(&self.jac.diag[u]);
             if u > 0 {
-                jac.view_mut((2 * u, 2 * u - 2), (2, 2)).copy_from(&self.blk_lower[u]);
+                jac.view_mut((2 * u, 2 * u - 2), (2, 2)).copy_from(&self.jac.lower[u]);
             }
             if u + 1 < m {
-                jac.view_mut((2 * u, 2 * u + 2), (2, 2)).copy_from(&self.blk_upper[u]);
+                jac.view_mut((2 * u, 2 * u + 2), (2, 2)).copy_from(&self.jac.upper[u]);
             }
         }
         (self.eval.res[1..n].to_vec(), jac)
