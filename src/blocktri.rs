@@ -17,15 +17,14 @@ use crate::model::V2;
 /// The twisted factorisation of one block-tridiagonal matrix, and its workspace: no
 /// allocation per factorisation once the size is reached.
 ///
-/// Row `i` of the top part (`i < k`) stores the multiplier `M_i = L_i P_{i-1}^{-1}`, the
-/// inverse pivot `P_i^{-1}` and `G_i = P_i^{-1} U_i`; the bottom part (`i > k`) stores the
-/// mirror images (`U_i P_{i+1}^{-1}` and `P_i^{-1} L_i`); the twist row `k` takes a
-/// multiplier from each side.
+/// Row `i` of the top part (`i < k`) stores the multiplier `M_i = L_i P_{i-1}^{-1}` and the
+/// inverse pivot `P_i^{-1}`; the bottom part (`i > k`) stores the mirror image
+/// `U_i P_{i+1}^{-1}`; the twist row `k` takes a multiplier from each side.  The back
+/// substitution reads the off-diagonal blocks of the matrix itself.
 #[derive(Debug, Default, Clone)]
 pub struct Factorization {
     mult: Vec<Matrix2<f64>>,
     inv: Vec<Matrix2<f64>>,
-    back: Vec<Matrix2<f64>>,
     /// The twist row's multiplier from the bottom side (`mult[k]` holds the top one).
     twist_mult_bottom: Matrix2<f64>,
     /// Order of the factorised matrix (0 before the first factorisation).
@@ -92,18 +91,45 @@ impl Factorization {
         lower: &[Matrix2<f64>],
         upper: &[Matrix2<f64>],
     ) -> Result<(), SingularPivot> {
+        self.eliminate::<false>(diag, lower, upper, &mut [])
+    }
+
+    /// Factorises as [`Self::factor`] and solves `A x = rhs` in place: the forward
+    /// elimination of `rhs` rides along the factorisation (its short dependency chain hides
+    /// under the pivots' longer one), then one back substitution.
+    pub fn factor_solve(
+        &mut self,
+        diag: &[Matrix2<f64>],
+        lower: &[Matrix2<f64>],
+        upper: &[Matrix2<f64>],
+        rhs: &mut [V2],
+    ) -> Result<(), SingularPivot> {
+        assert_eq!(rhs.len(), diag.len(), "right-hand side of the wrong size for this matrix");
+        self.eliminate::<true>(diag, lower, upper, rhs)?;
+        self.back_substitute(lower, upper, rhs);
+        Ok(())
+    }
+
+    /// The twisted elimination, with the forward elimination of `rhs` when `RHS`; leaves
+    /// `rhs[k]` solved.
+    fn eliminate<const RHS: bool>(
+        &mut self,
+        diag: &[Matrix2<f64>],
+        lower: &[Matrix2<f64>],
+        upper: &[Matrix2<f64>],
+        rhs: &mut [V2],
+    ) -> Result<(), SingularPivot> {
         let n = diag.len();
         debug_assert!(lower.len() == n && upper.len() == n);
         self.n = 0;
         self.mult.resize(n, Matrix2::zeros());
         self.inv.resize(n, Matrix2::zeros());
-        self.back.resize(n, Matrix2::zeros());
         if n == 0 {
             return Ok(());
         }
         let k = n / 2;
         let nb = n - 1 - k; // rows in the bottom part
-                            // Pivot of the previous row on each side, its adjugate and 1/det.
+                            // Pivot of the previous row on each side, and its 1/det.
         let mut top_piv = diag[0];
         let mut bot_piv = diag[n - 1];
         let (mut top_r, mut bot_r) = (0.0, 0.0);
@@ -113,24 +139,32 @@ impl Factorization {
                 if i > 0 {
                     let x = lower[i] * adj(&top_piv);
                     let y = x * upper[i - 1];
-                    self.mult[i] = x * top_r;
+                    let m = x * top_r;
+                    self.mult[i] = m;
                     top_piv = diag[i] - y * top_r;
+                    if RHS {
+                        let prev = rhs[i - 1];
+                        rhs[i] -= m * prev;
+                    }
                 }
                 top_r = inv_det(&top_piv, i)?;
                 self.inv[i] = adj(&top_piv) * top_r;
-                self.back[i] = self.inv[i] * upper[i];
             }
             if j < nb {
                 let i = n - 1 - j;
                 if j > 0 {
                     let x = upper[i] * adj(&bot_piv);
                     let y = x * lower[i + 1];
-                    self.mult[i] = x * bot_r;
+                    let m = x * bot_r;
+                    self.mult[i] = m;
                     bot_piv = diag[i] - y * bot_r;
+                    if RHS {
+                        let next = rhs[i + 1];
+                        rhs[i] -= m * next;
+                    }
                 }
                 bot_r = inv_det(&bot_piv, i)?;
                 self.inv[i] = adj(&bot_piv) * bot_r;
-                self.back[i] = self.inv[i] * lower[i];
             }
         }
         // The twist row takes both sides.
@@ -150,12 +184,28 @@ impl Factorization {
         let r = inv_det(&piv, k)?;
         self.inv[k] = adj(&piv) * r;
         self.n = n;
+        if RHS {
+            self.solve_twist_row(rhs);
+        }
         Ok(())
     }
 
-    /// Solves `A x = rhs` in place (`rhs` becomes `x`) with the last factorisation.
-    /// `rhs.len()` must equal [`Self::len`].
-    pub fn solve(&self, rhs: &mut [V2]) {
+    /// `x_k` from the eliminated right-hand side.
+    fn solve_twist_row(&self, rhs: &mut [V2]) {
+        let (n, k) = (self.n, self.n / 2);
+        let mut y = rhs[k];
+        if k > 0 {
+            y -= self.mult[k] * rhs[k - 1];
+        }
+        if k + 1 < n {
+            y -= self.twist_mult_bottom * rhs[k + 1];
+        }
+        rhs[k] = self.inv[k] * y;
+    }
+
+    /// Solves `A x = rhs` in place (`rhs` becomes `x`) with the last factorisation of `A`,
+    /// whose off-diagonal blocks are passed again.  `rhs.len()` must equal [`Self::len`].
+    pub fn solve(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
         let n = self.n;
         assert_eq!(rhs.len(), n, "right-hand side of the wrong size for this factorisation");
         if n == 0 {
@@ -163,7 +213,8 @@ impl Factorization {
         }
         let k = n / 2;
         let nb = n - 1 - k;
-        // Forward: y_i = b_i - M_i y_{i-1} from the top, the mirror image from the bottom.
+        // Forward: y_i = b_i - M_i y_{i-1} from the top, the mirror image from the bottom
+        // (the same operations as in the fused elimination).
         for j in 1..k.max(nb) {
             if j < k {
                 let prev = rhs[j - 1];
@@ -175,25 +226,29 @@ impl Factorization {
                 rhs[i] -= self.mult[i] * next;
             }
         }
-        let mut y = rhs[k];
-        if k > 0 {
-            y -= self.mult[k] * rhs[k - 1];
+        self.solve_twist_row(rhs);
+        self.back_substitute(lower, upper, rhs);
+    }
+
+    /// Substitute outwards from the twist row: `x_i = P_i^{-1} (y_i - U_i x_{i+1})` up, the
+    /// mirror image down.
+    fn back_substitute(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
+        let n = self.n;
+        if n == 0 {
+            return;
         }
-        if k + 1 < n {
-            y -= self.twist_mult_bottom * rhs[k + 1];
-        }
-        rhs[k] = self.inv[k] * y;
-        // Substitute outwards: x_i = P_i^{-1} y_i - G_i x_{i+1} up, the mirror image down.
+        let k = n / 2;
+        let nb = n - 1 - k;
         for j in 1..=k.max(nb) {
             if j <= k {
                 let i = k - j;
                 let next = rhs[i + 1];
-                rhs[i] = self.inv[i] * rhs[i] - self.back[i] * next;
+                rhs[i] = self.inv[i] * (rhs[i] - upper[i] * next);
             }
             if j <= nb {
                 let i = k + j;
                 let prev = rhs[i - 1];
-                rhs[i] = self.inv[i] * rhs[i] - self.back[i] * prev;
+                rhs[i] = self.inv[i] * (rhs[i] - lower[i] * prev);
             }
         }
     }
@@ -208,10 +263,7 @@ pub fn solve_in_place(
     rhs: &mut [V2],
     ws: &mut Factorization,
 ) -> Result<(), SingularPivot> {
-    debug_assert!(rhs.len() == diag.len());
-    ws.factor(diag, lower, upper)?;
-    ws.solve(rhs);
-    Ok(())
+    ws.factor_solve(diag, lower, upper, rhs)
 }
 
 #[cfg(test)]
@@ -256,6 +308,13 @@ mod tests {
             let x_dense = dense.lu().solve(&rhs).unwrap();
             let mut x = b.clone();
             solve_in_place(&diag, &lower, &upper, &mut x, &mut Factorization::default()).unwrap();
+            // The separate factorisation and substitution perform the same operations as
+            // the fused elimination: bit-for-bit the same solution.
+            let mut f = Factorization::default();
+            f.factor(&diag, &lower, &upper).unwrap();
+            let mut x2 = b.clone();
+            f.solve(&lower, &upper, &mut x2);
+            assert_eq!(x, x2, "n={n}");
             for i in 0..n {
                 // Well-conditioned (dominance 4 vs off-diagonal sums below 2): agreement to a
                 // few ulps times n.

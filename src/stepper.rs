@@ -59,6 +59,52 @@ struct AlphaState {
     a_prev: Vec<V2>,
 }
 
+/// Per-step constants of the generalized-alpha update, and the per-node set-up of a step.
+#[derive(Debug, Clone, Copy)]
+struct AlphaStep {
+    c: AlphaCoefficients,
+    dt: f64,
+    af1: f64,
+    inv_af1: f64,
+    inv_bdt2: f64,
+    /// `dt^2 (1/2 - beta)`.
+    dt2_half_minus_beta: f64,
+}
+
+impl AlphaStep {
+    fn new(c: AlphaCoefficients, dt: f64) -> Self {
+        let af1 = 1.0 - c.alpha_f;
+        AlphaStep {
+            c,
+            dt,
+            af1,
+            inv_af1: 1.0 / af1,
+            inv_bdt2: 1.0 / (c.beta * dt * dt),
+            dt2_half_minus_beta: dt * dt * (0.5 - c.beta),
+        }
+    }
+
+    /// History terms `(cin, vh)` of the residual and the predicted unknown `y` of a node
+    /// from its newest level `(x, v, a)` and the acceleration before `a_prev`.
+    ///
+    /// With y = (1-af) x_{n+1} + af x_n:
+    ///   a_{n+1} = y / ((1-af) beta dt^2) + A0,
+    ///   A0 = -(x_n/(1-af) + dt v_n + dt^2 (1/2 - beta) a_n) / (beta dt^2),
+    ///   residual (1-am) a_{n+1} + am a_n - L(y, v_af, t_af),
+    ///   v_af = (1-af) v_{n+1} + af v_n = (gamma/(beta dt)) y + vh.
+    #[inline(always)]
+    fn prepare(&self, x: V2, v: V2, a: V2, a_prev: V2) -> (V2, V2, V2) {
+        let (c, dt) = (self.c, self.dt);
+        let a0 = -(x * self.inv_af1 + v * dt + a * self.dt2_half_minus_beta) * self.inv_bdt2;
+        let cin = a0 * (1.0 - c.alpha_m) + a * c.alpha_m;
+        let vh = (v + a * (dt * (1.0 - c.gamma)) + a0 * (dt * c.gamma)) * self.af1 + v * c.alpha_f;
+        // Predictor: the Taylor step x_n + dt v_n + dt^2/2 a_n + dt^3/6 j_n with the jerk
+        // j_n ~ (a_n - a_{n-1})/dt, mapped to y (one Newton update then usually suffices).
+        let xp = x + v * dt + (a * 0.5 + (a - a_prev) * (1.0 / 6.0)) * (dt * dt);
+        (cin, vh, xp * self.af1 + x * c.alpha_f)
+    }
+}
+
 /// Why a step failed.  Every variant carries where and when, so a run can stop with a
 /// diagnosis.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -196,8 +242,9 @@ enum Want {
     Residual,
     /// Also the range of wave speeds (the RK pseudo-step needs it).
     WaveSpeeds,
-    /// Flux and stretch only (the diagnostics of a new level): no residual, returns 0.
-    Flux,
+    /// Stretch of every cell and the flux of the two end cells only (the diagnostics of a
+    /// new level): no residual, returns 0.
+    Stretch,
 }
 
 /// Residual of Eq. 20 at the iterate `w` (all N+1 nodes; ends prescribed), returning the
@@ -243,23 +290,18 @@ fn evaluate_law(
     for l in lam_out.iter_mut() {
         *l = l.sqrt();
     }
+    let vis = d.mu * d.inv_ds;
+    let vel = |i: usize| w[i] * d.kb + vh[i];
+    if want == Want::Stretch {
+        // The budget's boundary power needs the flux of the two end cells only.
+        for j in [0, n - 1] {
+            let a = (w[j + 1] - w[j]) * d.inv_ds;
+            flux[j] = a * law(lam_out[j]).0 + (vel(j + 1) - vel(j)) * vis;
+        }
+        return 0.0;
+    }
     for (t, &l) in tov.iter_mut().zip(lam_out.iter()) {
         *t = law(l).0;
-    }
-    if d.mu != 0.0 {
-        let vis = d.mu * d.inv_ds;
-        let mut v_prev = w[0] * d.kb + vh[0];
-        for j in 0..n {
-            let a = (w[j + 1] - w[j]) * d.inv_ds;
-            let v_next = w[j + 1] * d.kb + vh[j + 1];
-            flux[j] = a * tov[j] + (v_next - v_prev) * vis;
-            v_prev = v_next;
-        }
-    } else {
-        for j in 0..n {
-            let a = (w[j + 1] - w[j]) * d.inv_ds;
-            flux[j] = a * tov[j];
-        }
     }
     if speeds {
         for &l in lam_out.iter() {
@@ -267,13 +309,8 @@ fn evaluate_law(
             c2_min = c2_min.min(to).min(sl);
             c2_max = c2_max.max(to).max(sl);
         }
-    }
-    if speeds {
         e.c2_min = c2_min;
         e.c2_max = c2_max;
-    }
-    if want == Want::Flux {
-        return 0.0;
     }
     let res = &mut e.res[..=n];
     let mut worst = 0.0f64;
@@ -286,10 +323,34 @@ fn evaluate_law(
         worst = worst.max(m);
     };
     let loaded = loads.pressure.is_some() || loads.body.is_some();
-    for i in 1..n {
-        res[i] = w[i] * d.mass + cin[i] - (flux[i] - flux[i - 1]) * d.inv_ds;
-        if !loaded {
-            fold(&res[i]);
+    // Flux of each cell and, in the same pass, the residual of the node it closes.
+    let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
+    let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
+    if d.mu != 0.0 {
+        let mut v_prev = vel(1);
+        f_prev += (v_prev - vel(0)) * vis;
+        flux[0] = f_prev;
+        for j in 1..n {
+            let v_next = vel(j + 1);
+            let f = (w[j + 1] - w[j]) * (d.inv_ds * tov[j]) + (v_next - v_prev) * vis;
+            v_prev = v_next;
+            flux[j] = f;
+            res[j] = node(j, f_prev, f);
+            if !loaded {
+                fold(&res[j]);
+            }
+            f_prev = f;
+        }
+    } else {
+        flux[0] = f_prev;
+        for j in 1..n {
+            let f = (w[j + 1] - w[j]) * (d.inv_ds * tov[j]);
+            flux[j] = f;
+            res[j] = node(j, f_prev, f);
+            if !loaded {
+                fold(&res[j]);
+            }
+            f_prev = f;
         }
     }
     if loaded {
@@ -410,6 +471,8 @@ pub struct Stepper {
     last: Option<StepStats>,
     /// Smallest stretch, its cell, and the largest stretch of the newest level.
     stretch_range: (f64, usize, f64),
+    /// Level whose per-node set-up (history terms, predictor) is already in place.
+    prepared: Option<u64>,
     total_residual_evals: u64,
     total_inner_iterations: u64,
 }
@@ -487,6 +550,7 @@ impl Stepper {
             loops: detect_loops.then(LoopTracker::default),
             last: None,
             stretch_range: (1.0, 0, 1.0),
+            prepared: None,
             total_residual_evals: 0,
             total_inner_iterations: 0,
         };
@@ -693,20 +757,16 @@ impl Stepper {
                 //   residual (1-am) a_{n+1} + am a_n - L(y, v_af, t_af),
                 //   v_af = (1-af) v_{n+1} + af v_n = (gamma/(beta dt)) y + vh.
                 let c = st.c;
-                let x = &self.hist[0];
-                let bdt2 = c.beta * dt * dt;
                 let af1 = 1.0 - c.alpha_f;
-                let (inv_af1, inv_bdt2) = (1.0 / af1, 1.0 / bdt2);
-                for i in 0..=n {
-                    let (v, a) = (st.v[i], st.a[i]);
-                    let a0 = -(x[i] * inv_af1 + v * dt + a * (dt * dt * (0.5 - c.beta))) * inv_bdt2;
-                    self.cin[i] = a0 * (1.0 - c.alpha_m) + a * c.alpha_m;
-                    self.vh[i] = (v + a * (dt * (1.0 - c.gamma)) + a0 * (dt * c.gamma)) * af1 + v * c.alpha_f;
-                    // Predictor: the Taylor step x_n + dt v_n + dt^2/2 a_n + dt^3/6 j_n with the
-                    // jerk j_n ~ (a_n - a_{n-1})/dt, mapped to y (one Newton update then
-                    // usually suffices).
-                    let xp = x[i] + v * dt + (a * 0.5 + (a - st.a_prev[i]) * (1.0 / 6.0)) * (dt * dt);
-                    self.w[i] = xp * af1 + x[i] * c.alpha_f;
+                // The finish of the previous step has usually prepared the nodes already
+                // (consumed here: a retried step sets them up afresh).
+                if self.prepared.take() != Some(level) {
+                    let k = AlphaStep::new(c, dt);
+                    let x = &self.hist[0];
+                    for i in 0..=n {
+                        (self.cin[i], self.vh[i], self.w[i]) =
+                            k.prepare(x[i], st.v[i], st.a[i], st.a_prev[i]);
+                    }
                 }
                 let t0 = t1 - dt;
                 self.w[0] = self.model.left.position(t1) * af1 + self.model.left.position(t0) * c.alpha_f;
@@ -730,10 +790,11 @@ impl Stepper {
                 }
             }
             Some(st) => {
-                let c = st.c;
-                let x = &self.hist[0];
-                let bdt2 = c.beta * dt * dt;
-                let (inv_af1, inv_bdt2) = (1.0 / (1.0 - c.alpha_f), 1.0 / bdt2);
+                let k = AlphaStep::new(st.c, dt);
+                let (x, next) = {
+                    let [h0, _, _, h3] = &mut self.hist;
+                    (&*h0, h3)
+                };
                 let (left, right) = (self.model.left.position(t1), self.model.right.position(t1));
                 for i in 0..=n {
                     let xn1 = if i == 0 {
@@ -741,23 +802,27 @@ impl Stepper {
                     } else if i == n {
                         right
                     } else {
-                        (self.w[i] - x[i] * c.alpha_f) * inv_af1
+                        (self.w[i] - x[i] * k.c.alpha_f) * k.inv_af1
                     };
                     let (v, a) = (st.v[i], st.a[i]);
-                    let a_new = (xn1 - x[i] - v * dt - a * (dt * dt * (0.5 - c.beta))) * inv_bdt2;
-                    let v_new = v + (a * (1.0 - c.gamma) + a_new * c.gamma) * dt;
+                    let a_new = (xn1 - x[i] - v * dt - a * k.dt2_half_minus_beta) * k.inv_bdt2;
+                    let v_new = v + (a * (1.0 - k.c.gamma) + a_new * k.c.gamma) * dt;
                     st.a_prev[i] = a;
                     st.a[i] = a_new;
                     st.v[i] = v_new;
                     self.vel[i] = v_new;
                     self.w[i] = xn1;
-                    self.vh[i] = v_new;
+                    // The next step's history terms and predictor while the node is at hand;
+                    // the predictor goes to the buffer that becomes the iterate once the
+                    // levels rotate.
+                    (self.cin[i], self.vh[i], next[i]) = k.prepare(xn1, v_new, a_new, a);
                 }
-                // Flux (elastic + viscous with v_{n+1}) and stretch of the new level, loads at
-                // t_{n+1}, for the diagnostics and the energy budget.
+                self.prepared = Some(level + 1);
+                // Stretch of the new level and flux of its end cells (elastic + viscous with
+                // v_{n+1}), loads at t_{n+1}, for the diagnostics and the energy budget.
                 self.set_loads(level, t1);
                 let d0 = Disc { mass: 0.0, kb: 0.0, ..self.disc };
-                evaluate(&d0, &self.w, &self.cin, &self.vh, &self.loads, &mut self.eval, Want::Flux);
+                evaluate(&d0, &self.w, &self.cin, &self.vel, &self.loads, &mut self.eval, Want::Stretch);
             }
         }
     }
@@ -918,7 +983,12 @@ impl Stepper {
                 });
             }
             assemble_jacobian(&d, &self.w, &self.eval.lam, &self.loads, &mut self.jac);
-            if let Err(e) = self.bt.factor(&self.jac.diag, &self.jac.lower, &self.jac.upper) {
+            for i in 1..n {
+                self.delta[i - 1] = self.eval.res[i];
+            }
+            if let Err(e) =
+                self.bt.factor_solve(&self.jac.diag, &self.jac.lower, &self.jac.upper, &mut self.delta)
+            {
                 let node = e.row + 1;
                 return Err(StepError::SingularJacobian {
                     step: level,
@@ -927,10 +997,6 @@ impl Stepper {
                     stretch: self.worst_stretch_near(node),
                 });
             }
-            for i in 1..n {
-                self.delta[i - 1] = self.eval.res[i];
-            }
-            self.bt.solve(&mut self.delta);
             for i in 1..n {
                 self.w[i] -= self.delta[i - 1];
             }
@@ -1056,7 +1122,7 @@ impl Stepper {
         for i in 1..self.disc.n {
             self.delta[i - 1] = self.eval.res[i];
         }
-        self.bt.solve(&mut self.delta);
+        self.bt.solve(&self.jac.lower, &self.jac.upper, &mut self.delta);
         self.delta[0].x
     }
 
