@@ -112,6 +112,10 @@ impl Factorization {
 
     /// The twisted elimination, with the forward elimination of `rhs` when `RHS`; leaves
     /// `rhs[k]` solved.
+    ///
+    /// Written with iterators over pre-split slices (top rows forward, bottom rows backward)
+    /// so the loop carries no bounds checks, and the previous row's pivot and eliminated
+    /// right-hand side stay in registers.
     fn eliminate<const RHS: bool>(
         &mut self,
         diag: &[Matrix2<f64>],
@@ -120,7 +124,8 @@ impl Factorization {
         rhs: &mut [V2],
     ) -> Result<(), SingularPivot> {
         let n = diag.len();
-        debug_assert!(lower.len() == n && upper.len() == n);
+        assert!(lower.len() == n && upper.len() == n, "block arrays of different lengths");
+        assert!(!RHS || rhs.len() == n, "right-hand side of the wrong size for this matrix");
         self.n = 0;
         self.mult.resize(n, Matrix2::zeros());
         self.inv.resize(n, Matrix2::zeros());
@@ -129,64 +134,82 @@ impl Factorization {
         }
         let k = n / 2;
         let nb = n - 1 - k; // rows in the bottom part
-                            // Pivot of the previous row on each side, and its 1/det.
-        let mut top_piv = diag[0];
-        let mut bot_piv = diag[n - 1];
-        let (mut top_r, mut bot_r) = (0.0, 0.0);
-        for j in 0..k.max(nb) {
-            if j < k {
-                let i = j;
-                if i > 0 {
-                    let x = lower[i] * adj(&top_piv);
-                    let y = x * upper[i - 1];
-                    let m = x * top_r;
-                    self.mult[i] = m;
-                    top_piv = diag[i] - y * top_r;
-                    if RHS {
-                        let prev = rhs[i - 1];
-                        rhs[i] -= m * prev;
-                    }
-                }
-                top_r = inv_det(&top_piv, i)?;
-                self.inv[i] = adj(&top_piv) * top_r;
+                            // Rows 0..k on top, k the twist, k+1..n at the bottom.
+        let (mult_top, mult_rest) = self.mult.split_at_mut(k);
+        let (inv_top, inv_rest) = self.inv.split_at_mut(k);
+        let (mult_twist, mult_bot) = mult_rest.split_at_mut(1);
+        let (inv_twist, inv_bot) = inv_rest.split_at_mut(1);
+        let (rhs_top, rhs_rest) = if RHS { rhs.split_at_mut(k) } else { (&mut [][..], &mut [][..]) };
+        let (rhs_twist, rhs_bot) = if RHS { rhs_rest.split_at_mut(1) } else { (&mut [][..], &mut [][..]) };
+        // Per side: the previous row's pivot, its 1/det, and its eliminated right-hand side.
+        let mut top = (diag[0], 0.0, V2::zeros());
+        let mut bot = (diag[n - 1], 0.0, V2::zeros());
+        if k > 0 {
+            top.1 = inv_det(&top.0, 0)?;
+            inv_top[0] = adj(&top.0) * top.1;
+            if RHS {
+                top.2 = rhs_top[0];
             }
-            if j < nb {
-                let i = n - 1 - j;
-                if j > 0 {
-                    let x = upper[i] * adj(&bot_piv);
-                    let y = x * lower[i + 1];
-                    let m = x * bot_r;
-                    self.mult[i] = m;
-                    bot_piv = diag[i] - y * bot_r;
-                    if RHS {
-                        let next = rhs[i + 1];
-                        rhs[i] -= m * next;
-                    }
-                }
-                bot_r = inv_det(&bot_piv, i)?;
-                self.inv[i] = adj(&bot_piv) * bot_r;
+        }
+        if nb > 0 {
+            bot.1 = inv_det(&bot.0, n - 1)?;
+            inv_bot[nb - 1] = adj(&bot.0) * bot.1;
+            if RHS {
+                bot.2 = rhs_bot[nb - 1];
+            }
+        }
+        // Rows after each side's first, up to the twist (empty ranges for n <= 3).
+        let top_rows = k.min(1)..k;
+        let bot_rows = (k + 1).min(n - 1)..n - 1;
+        let mut t_it = top_rows
+            .clone()
+            .zip(diag[top_rows.clone()].iter().zip(lower[top_rows.clone()].iter()))
+            .zip(upper[..top_rows.len()].iter())
+            .zip(mult_top[top_rows.clone()].iter_mut().zip(inv_top[top_rows.clone()].iter_mut()));
+        let mut b_it = bot_rows
+            .clone()
+            .rev()
+            .zip(diag[bot_rows.clone()].iter().rev().zip(upper[bot_rows.clone()].iter().rev()))
+            .zip(lower[bot_rows.start + 1..].iter().rev())
+            .zip(mult_bot[..bot_rows.len()].iter_mut().rev().zip(inv_bot[..bot_rows.len()].iter_mut().rev()));
+        let mut t_rhs = rhs_top.iter_mut().skip(1);
+        let mut b_rhs = rhs_bot.iter_mut().rev().skip(1);
+        loop {
+            let t = t_it.next();
+            let b = b_it.next();
+            if t.is_none() && b.is_none() {
+                break;
+            }
+            if let Some((((i, (d, c)), c_back), (m, inv))) = t {
+                row::<RHS>(&mut top, d, c, c_back, m, inv, t_rhs.next(), i)?;
+            }
+            if let Some((((i, (d, c)), c_back), (m, inv))) = b {
+                row::<RHS>(&mut bot, d, c, c_back, m, inv, b_rhs.next(), i)?;
             }
         }
         // The twist row takes both sides.
         let mut piv = diag[k];
+        let mut y = if RHS { rhs_twist[0] } else { V2::zeros() };
         if k > 0 {
-            let x = lower[k] * adj(&top_piv);
-            let y = x * upper[k - 1];
-            self.mult[k] = x * top_r;
-            piv -= y * top_r;
+            let x = lower[k] * adj(&top.0);
+            let m = x * top.1;
+            mult_twist[0] = m;
+            piv -= (x * upper[k - 1]) * top.1;
+            y -= m * top.2;
         }
         if k + 1 < n {
-            let x = upper[k] * adj(&bot_piv);
-            let y = x * lower[k + 1];
-            self.twist_mult_bottom = x * bot_r;
-            piv -= y * bot_r;
+            let x = upper[k] * adj(&bot.0);
+            let m = x * bot.1;
+            self.twist_mult_bottom = m;
+            piv -= (x * lower[k + 1]) * bot.1;
+            y -= m * bot.2;
         }
         let r = inv_det(&piv, k)?;
-        self.inv[k] = adj(&piv) * r;
-        self.n = n;
+        inv_twist[0] = adj(&piv) * r;
         if RHS {
-            self.solve_twist_row(rhs);
+            rhs_twist[0] = inv_twist[0] * y;
         }
+        self.n = n;
         Ok(())
     }
 
@@ -231,27 +254,69 @@ impl Factorization {
     }
 
     /// Substitute outwards from the twist row: `x_i = P_i^{-1} (y_i - U_i x_{i+1})` up, the
-    /// mirror image down.
+    /// mirror image down (iterators over pre-split slices, the neighbour in a register).
     fn back_substitute(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
         let n = self.n;
         if n == 0 {
             return;
         }
         let k = n / 2;
-        let nb = n - 1 - k;
-        for j in 1..=k.max(nb) {
-            if j <= k {
-                let i = k - j;
-                let next = rhs[i + 1];
-                rhs[i] = self.inv[i] * (rhs[i] - upper[i] * next);
+        let (top, rest) = rhs.split_at_mut(k);
+        let (twist, bot) = rest.split_at_mut(1);
+        let (mut up, mut down) = (twist[0], twist[0]);
+        let mut t_it = top.iter_mut().rev().zip(self.inv[..k].iter().rev().zip(upper[..k].iter().rev()));
+        let mut b_it = bot.iter_mut().zip(self.inv[k + 1..n].iter().zip(lower[k + 1..n].iter()));
+        loop {
+            let t = t_it.next();
+            let b = b_it.next();
+            if t.is_none() && b.is_none() {
+                break;
             }
-            if j <= nb {
-                let i = k + j;
-                let prev = rhs[i - 1];
-                rhs[i] = self.inv[i] * (rhs[i] - lower[i] * prev);
+            if let Some((x, (inv, u))) = t {
+                *x = inv * (*x - u * up);
+                up = *x;
+            }
+            if let Some((x, (inv, l))) = b {
+                *x = inv * (*x - l * down);
+                down = *x;
             }
         }
     }
+}
+
+/// One elimination row: from the previous pivot `p` (with `r = 1/det p`) and its eliminated
+/// right-hand side `y` in `state`, through the coupling blocks `c` (this row to the previous
+/// one) and `c_back` (the previous row to this one).  The products `c adj(p)` and
+/// `c adj(p) c_back` do not wait on the division, so only `1/det`, one scaling and one
+/// subtraction sit on the chain from pivot to pivot.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn row<const RHS: bool>(
+    state: &mut (Matrix2<f64>, f64, V2),
+    d: &Matrix2<f64>,
+    c: &Matrix2<f64>,
+    c_back: &Matrix2<f64>,
+    mult: &mut Matrix2<f64>,
+    inv: &mut Matrix2<f64>,
+    b: Option<&mut V2>,
+    index: usize,
+) -> Result<(), SingularPivot> {
+    let (p, r, y) = *state;
+    let x = c * adj(&p);
+    let m = x * r;
+    *mult = m;
+    let piv = d - (x * c_back) * r;
+    let r_new = inv_det(&piv, index)?;
+    *inv = adj(&piv) * r_new;
+    let mut y_new = V2::zeros();
+    if RHS {
+        if let Some(b) = b {
+            *b -= m * y;
+            y_new = *b;
+        }
+    }
+    *state = (piv, r_new, y_new);
+    Ok(())
 }
 
 /// Factorises and solves `A x = rhs` in place (`rhs` becomes `x`); see

@@ -48,12 +48,11 @@ pub struct Problem {
     pub scheme: TimeScheme,
 }
 
-/// State carried by the generalized-alpha integrator: velocity and acceleration of the
-/// newest level (the paper's scheme carries positions only).
+/// State carried by the generalized-alpha integrator: the acceleration of the newest level
+/// (its velocity is the stepper's `vel`; the paper's scheme carries positions only).
 #[derive(Debug, Clone)]
 struct AlphaState {
     c: AlphaCoefficients,
-    v: Vec<V2>,
     a: Vec<V2>,
     /// Acceleration of the level before, for the predictor's jerk estimate.
     a_prev: Vec<V2>,
@@ -586,12 +585,7 @@ impl Stepper {
                     a[i] = (end.position(h) - end.position(0.0) * 2.0 + end.position(-h)) / (h * h);
                 }
             }
-            s.alpha = Some(AlphaState {
-                c: AlphaCoefficients::new(rho_inf),
-                v: s.vel.clone(),
-                a_prev: a.clone(),
-                a,
-            });
+            s.alpha = Some(AlphaState { c: AlphaCoefficients::new(rho_inf), a_prev: a.clone(), a });
         }
         s.w = w0;
         let powers = s.level_diagnostics();
@@ -765,7 +759,7 @@ impl Stepper {
                     let x = &self.hist[0];
                     for i in 0..=n {
                         (self.cin[i], self.vh[i], self.w[i]) =
-                            k.prepare(x[i], st.v[i], st.a[i], st.a_prev[i]);
+                            k.prepare(x[i], self.vel[i], st.a[i], st.a_prev[i]);
                     }
                 }
                 let t0 = t1 - dt;
@@ -796,6 +790,8 @@ impl Stepper {
                     (&*h0, h3)
                 };
                 let (left, right) = (self.model.left.position(t1), self.model.right.position(t1));
+                // a_n becomes the level before: swap the buffers rather than copy.
+                std::mem::swap(&mut st.a, &mut st.a_prev);
                 for i in 0..=n {
                     let xn1 = if i == 0 {
                         left
@@ -804,12 +800,10 @@ impl Stepper {
                     } else {
                         (self.w[i] - x[i] * k.c.alpha_f) * k.inv_af1
                     };
-                    let (v, a) = (st.v[i], st.a[i]);
+                    let (v, a) = (self.vel[i], st.a_prev[i]);
                     let a_new = (xn1 - x[i] - v * dt - a * k.dt2_half_minus_beta) * k.inv_bdt2;
                     let v_new = v + (a * (1.0 - k.c.gamma) + a_new * k.c.gamma) * dt;
-                    st.a_prev[i] = a;
                     st.a[i] = a_new;
-                    st.v[i] = v_new;
                     self.vel[i] = v_new;
                     self.w[i] = xn1;
                     // The next step's history terms and predictor while the node is at hand;
