@@ -41,6 +41,8 @@ pub struct Sample {
     pub error: f64,
     /// Median wall time of the step loop, seconds.
     pub wall_seconds: f64,
+    /// Every repeat's wall time, seconds (the peer script takes their minimum).
+    pub walls: Vec<f64>,
     /// Residual evaluations.
     pub residual_evals: u64,
     /// Inner iterations.
@@ -105,6 +107,7 @@ fn measure(
         steps: cfg.steps,
         error: f64::NAN,
         wall_seconds: f64::NAN,
+        walls: Vec::new(),
         residual_evals: 0,
         inner_iterations: 0,
         ns_per_node_step: f64::NAN,
@@ -131,6 +134,7 @@ fn measure(
         out.residual_evals = s.total_residual_evals();
         out.inner_iterations = s.total_inner_iterations();
     }
+    out.walls = walls.clone();
     out.wall_seconds = median(walls);
     out.ns_per_node_step = out.wall_seconds * 1e9 / (cfg.cells as f64 * cfg.steps as f64);
     out
@@ -226,7 +230,9 @@ pub fn work_precision(profile: Profile) -> Vec<Sample> {
 }
 
 /// Rows for the peer comparison: the Hooke transverse impact at the given cells.
-pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize) -> Vec<Sample> {
+/// Rows of the peer comparison: generalized-alpha at Courant 0.25, 1 and 2 and the paper's
+/// scheme at 0.25, all with Newton at tolerance `tol`.
+pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize, tol: f64) -> Vec<Sample> {
     let exact = TransverseImpact::new(Law::Hooke, speed, 1.0).expect("admissible");
     let mut out = Vec::new();
     let ga = Method { scheme: TimeScheme::GeneralizedAlpha { rho_inf: 0.8 }, inner: InnerSolver::Newton };
@@ -234,10 +240,9 @@ pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize) -> Vec<Samp
     for (m, cn) in [(ga, 0.25), (ga, 1.0), (ga, 2.0), (paper, 0.25)] {
         for &n in cells {
             let mut cfg = impact_config(Law::Hooke, speed, n, cn, t_end, m);
-            // A solve tolerance matched to the accuracy sought: 1e-8 in position per step
-            // (the L1 errors compared are 1e-5 .. 1e-3), so Newton mostly stops after one
-            // update.
-            cfg.inner.tol = 1e-8;
+            // A solve tolerance matched to the accuracy sought (the L1 errors compared are
+            // 1e-5 .. 1e-3): at the default 1e-7 Newton mostly stops after one update.
+            cfg.inner.tol = tol;
             let label = format!("cablesim {} Cn {cn}", m.label());
             out.push(measure("peer hooke transverse impact", label, &cfg, repeats, |s| l1_error(&exact, s)));
         }

@@ -158,6 +158,10 @@ enum BenchCommand {
         /// Repeats (median).
         #[arg(long, default_value_t = 3)]
         repeats: usize,
+        /// Newton tolerance (position-equivalent residual; 1e-15 ..= 1e-3).  The default 1e-7
+        /// moves the L1 errors of the rows by at most 0.11 % against a 1e-10 solve.
+        #[arg(long, default_value_t = 1e-7)]
+        tol: f64,
         /// JSON output.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -611,20 +615,30 @@ fn run_bench(what: BenchCommand) -> anyhow::Result<ExitCode> {
             let k = bench::kernels(steps_before);
             println!("{}", serde_json::to_string_pretty(&k)?);
         }
-        BenchCommand::Peer { cells, speed, t_end, repeats, json } => {
-            if cells.iter().any(|&n| n < 4) || !(t_end > 0.0 && t_end < 1.0) || !(speed > 0.0 && speed < 5.0)
-            {
-                eprintln!("error: invalid peer settings: expected cells >= 4, 0 < t-end < 1, 0 < speed < 5");
+        BenchCommand::Peer { cells, speed, t_end, repeats, tol, json } => {
+            let bad = if let Some(n) = cells.iter().find(|&&n| n < 4) {
+                Some(format!("invalid cells = {n}: expected integers >= 4"))
+            } else if !(t_end > 0.0 && t_end < 1.0) {
+                Some(format!("invalid t-end = {t_end}: expected 0 < t-end < 1 (the exact solution's range)"))
+            } else if !(speed > 0.0 && speed < 5.0) {
+                Some(format!("invalid speed = {speed}: expected 0 < speed < 5"))
+            } else if !(1e-15..=1e-3).contains(&tol) {
+                Some(format!("invalid tol = {tol}: expected a number in [1e-15, 1e-3]"))
+            } else {
+                None
+            };
+            if let Some(msg) = bad {
+                eprintln!("error: {msg}");
                 return Ok(ExitCode::from(2));
             }
-            let rows = bench::peer(&cells, speed, t_end, repeats);
+            let rows = bench::peer(&cells, speed, t_end, repeats, tol);
             print!("{}", bench::table(&rows));
             if let Some(p) = json {
                 let flat: Vec<serde_json::Value> = rows
                     .iter()
                     .map(|r| {
                         serde_json::json!({"method": r.method, "cells": r.cells, "dt": r.dt, "l1": r.error,
-                            "wall_seconds": r.wall_seconds, "steps": r.steps, "failure": r.failure})
+                            "wall_seconds": r.wall_seconds, "walls": r.walls, "steps": r.steps, "failure": r.failure})
                     })
                     .collect();
                 std::fs::write(p, serde_json::to_string_pretty(&flat)?)?;

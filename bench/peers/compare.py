@@ -10,7 +10,10 @@ WHAT IT MEASURES
     every resolution N (cells / segments) it records
       * the L1 profile error at t_end: trapezoid rule over the N+1 nodes
         (node i at S = i/N) of |r_num(S) - r_exact(S)|,
-      * the wall time of the time loop only (median of 3 repeats),
+      * the wall time of the time loop only: the minimum of 5 repeats, for
+        every tool (this VM's timings vary by up to +-50 % within a minute as
+        neighbours load the host; the minimum is the least disturbed estimate
+        of the cost, as in Python's timeit; medians are kept in the JSON),
       * the number of time steps,
     then prints one table per tool and the "time to reach the same L1 error":
     for each L1 error MoorDyn achieves, the wall time every other tool needs
@@ -20,7 +23,7 @@ WHAT IT MEASURES
 HOW TO RUN (from the repository root)
     CABLESIM_BIN=target/release/cablesim \
         $HOME/.cache/cablesim-venv/bin/python bench/peers/compare.py
-    flags: --quick (N = 25..200, < 1 min), --out PATH (default
+    flags: --quick (N = 25..200, < 1 min; full: N = 25..1600), --out PATH (default
     bench/peers/results.json relative to the current directory), --speed V
     (default 0.5), --t-end T (default 0.4, must be < 1).
     cablesim rows come from `$CABLESIM_BIN bench peer --cells ... --speed V
@@ -43,16 +46,23 @@ FAIRNESS NOTES
       grows with N and with dtM.  Two MoorDyn configurations are therefore run:
         "moordyn RK2 BA=0"   BA = 0, dtM = C*dS with C the LARGEST value of
                              (0.5, 0.25, 0.125, 0.0625, 0.03125) that is stable;
-        "moordyn RK2 damped" dtM = 0.5*dS (the CFL-style step) and the SMALLEST
-                             BA of (0, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3,
-                             2e-3, 5e-3) that is stable (BA in units of EA*L/c,
-                             i.e. the same number as cablesim's mu, but acting on
-                             the axial strain rate only).
-      "Stable" = the run completes without a MoorDyn NaN error and the largest
+        "moordyn RK2 damped" dtM = C*dS with C = 0.5 (the CFL-style step), else
+                             0.25, and the SMALLEST BA of (0, 1e-5, 2e-5, 5e-5,
+                             1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3) that is stable
+                             at that C (BA in units of EA*L/c, i.e. the same
+                             number as cablesim's mu, but acting on the axial
+                             strain rate only).  Too much BA is unstable too:
+                             the damping term's own explicit limit is
+                             dtM ~ dS^2/BA.
+      "Stable" = the run completes without a MoorDyn NaN error, the largest
       node speed at t_end is <= 1.5 x the largest exact material speed
-      (max(V, lam1 - 1)); unstable runs blow up far beyond that.  The stability
-      search runs are not timed; the chosen configuration is then re-run 3
-      times and timed.  dtM is rounded so that t_end/dtM is an integer; the
+      (max(V, lam1 - 1)), and it has grown by at most 3 % since t_end/2.  The
+      growth test catches weak instabilities that have not blown up yet: at
+      N = 1600, dtM = 0.5 dS and BA = 1e-4 the largest speed grows from 0.593
+      at t = 0.2 to 0.678 at t = 0.4 (L1 error 2.5e-4, three times that at
+      N = 800), while the stable runs grow by 0.3-1.9 % (the kink's overshoot
+      settling).  The stability search runs are not timed; the chosen
+      configuration is then re-run 3 times and timed.  dtM is rounded so that t_end/dtM is an integer; the
       coupled end is stepped once per dtM with x = (0, -V t_k, 0) and
       xd = (0, -V, 0) at the start of each step (MoorDyn extrapolates coupled
       points linearly inside a step, which is exact for this motion).  The time
@@ -65,13 +75,15 @@ FAIRNESS NOTES
       order system y = (r_interior, v_interior), vectorised numpy RHS,
       solve_ivp RK45 and DOP853 (adaptive, rtol = 1e-8, atol = 1e-10: the time
       error, estimated by the RK45-vs-DOP853 profile distance, is printed and
-      is orders of magnitude below the spatial error).  Wall = median of 3
+      is orders of magnitude below the spatial error).  Wall = minimum of 5
       solve_ivp calls (Python RHS overhead included: this is the cost of the
       "straightforward scipy" approach, not of an optimised MOL).  Steps are
       the accepted steps (counted in a separate, untimed run).
     * cablesim: its own rows (implicit schemes, fixed dt = Cn*dS, Rust, release
       build); see `cablesim bench peer --help`.  Its method labels say which
-      scheme, inner solver and Courant number each row uses.
+      scheme, inner solver and Courant number each row uses.  Newton stops at
+      the position-equivalent residual 1e-7 (`--tol`), which moves the L1
+      errors by at most 0.11 % against a 1e-10 solve.
     * All tools run single-threaded on the same machine; nothing else should
       run at the same time.
 """
@@ -95,13 +107,14 @@ import numpy as np
 import scipy
 from scipy.integrate import DOP853, RK45, solve_ivp
 
-REPEATS = 3
-FULL_CELLS = (25, 50, 100, 200, 400, 800)
+REPEATS = 5
+FULL_CELLS = (25, 50, 100, 200, 400, 800, 1600)
 QUICK_CELLS = (25, 50, 100, 200)
 MD_COURANTS = (0.5, 0.25, 0.125, 0.0625, 0.03125)
-MD_DAMPED_COURANT = 0.5
+MD_DAMPED_COURANTS = (0.5, 0.25)
 MD_BAS = (0.0, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3)
 STABLE_SPEED_FACTOR = 1.5
+STABLE_GROWTH = 1.03
 MOL_RTOL, MOL_ATOL = 1e-8, 1e-10
 
 
@@ -150,6 +163,11 @@ def l1_error(P: np.ndarray, t: float, V: float, p: dict) -> float:
 
 def median(xs):
     return float(np.median(np.asarray(xs, dtype=float)))
+
+
+def timing(walls) -> dict:
+    """The reported wall time (the minimum of the repeats) and the median beside it."""
+    return {"wall_seconds": float(min(walls)), "wall_median": median(walls), "walls": list(walls)}
 
 
 # --------------------------------------------------------------------------- scipy MOL
@@ -216,8 +234,7 @@ def run_mol(N: int, method: str, V: float, t_end: float, p: dict) -> dict:
         "steps": steps,
         "nfev": int(sol.nfev),
         "l1": l1_error(P, t_end, V, p),
-        "wall_seconds": median(walls),
-        "walls": walls,
+        **timing(walls),
         "min_stretch": float(np.linalg.norm(a, axis=1).min()),
         "rtol": MOL_RTOL,
         "atol": MOL_ATOL,
@@ -279,8 +296,12 @@ def quiet_fds(logpath: str):
         os.close(fd)
 
 
-def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V: float) -> dict:
-    """One MoorDyn run; returns the final profile, node speeds and the loop wall time."""
+def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V: float,
+                 probe_mid: bool = False) -> dict:
+    """One MoorDyn run; returns the final profile, node speeds and the loop wall time.
+
+    With `probe_mid` it also records the largest node speed after step n//2 (for the
+    stability test; the probe costs Python calls, so timed runs go without)."""
     path = os.path.join(workdir, f"line_N{N}.txt")
     with open(path, "w") as fh:
         fh.write(moordyn_input(N, dtM, BA))
@@ -300,16 +321,26 @@ def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V
         info = {"scheme": cmd.get_tscheme(system), "md_dt": cmd.get_dt(system), "md_cfl": cmd.get_cfl(system)}
         xd = [0.0, -V, 0.0]
         failure = None
+        vmax_mid = float("nan")
+        mid = n // 2 if probe_mid else -1
         t0 = time.perf_counter()
         try:
             for k in range(n):
                 tk = k * dtM
                 md.Step(system, [0.0, -V * tk, 0.0], xd, tk, dtM)
+                if k + 1 == mid:
+                    vmid = np.array([md.GetLineNodeVel(line, i) for i in range(N + 1)])
+                    vmax_mid = float(np.linalg.norm(vmid, axis=1).max())
         except RuntimeError as e:  # MoorDyn raises on NaN states
             failure = f"step {k}: {e}"
         wall = time.perf_counter() - t0
-        P = np.array([md.GetLineNodePos(line, i) for i in range(N + 1)])
-        Vn = np.array([md.GetLineNodeVel(line, i) for i in range(N + 1)])
+        try:
+            P = np.array([md.GetLineNodePos(line, i) for i in range(N + 1)])
+            Vn = np.array([md.GetLineNodeVel(line, i) for i in range(N + 1)])
+        except RuntimeError as e:  # a NaN state cannot even be read back
+            failure = failure or f"reading the state: {e}"
+            P = np.full((N + 1, 3), np.nan)
+            Vn = np.full((N + 1, 3), np.nan)
     finally:
         with quiet_fds(log):
             md.Close(system)
@@ -318,6 +349,7 @@ def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V
         "P": P[:, :2],
         "max_abs_z": float(np.abs(P[:, 2]).max()) if ok else float("nan"),
         "vmax": float(np.linalg.norm(Vn, axis=1).max()) if ok else float("inf"),
+        "vmax_mid": vmax_mid,
         "wall": wall,
         "failure": failure,
         **info,
@@ -333,16 +365,19 @@ def run_moordyn(N: int, variant: str, V: float, t_end: float, p: dict, workdir: 
         candidates = [(C, 0.0) for C in MD_COURANTS]
         label = "moordyn RK2 BA=0"
     else:
-        candidates = [(MD_DAMPED_COURANT, BA) for BA in MD_BAS]
+        candidates = [(C, BA) for C in MD_DAMPED_COURANTS for BA in MD_BAS]
         label = "moordyn RK2 damped"
     tried = []
     chosen = None
     for C, BA in candidates:
         n = max(1, math.ceil(t_end * N / C - 1e-9))
         dtM = t_end / n
-        r = moordyn_once(md, cmoordyn, workdir, N, dtM, n, BA, V)
-        stable = r["failure"] is None and r["vmax"] <= vlimit
-        tried.append({"courant": dtM * N, "BA": BA, "vmax": r["vmax"], "stable": bool(stable), "failure": r["failure"]})
+        r = moordyn_once(md, cmoordyn, workdir, N, dtM, n, BA, V, probe_mid=True)
+        # (n = 1: no midpoint; NaN compares false, so only the bound applies.)
+        grew = r["vmax"] > STABLE_GROWTH * r["vmax_mid"]
+        stable = r["failure"] is None and r["vmax"] <= vlimit and not grew
+        tried.append({"courant": dtM * N, "BA": BA, "vmax": r["vmax"], "vmax_mid": r["vmax_mid"],
+                      "stable": bool(stable), "failure": r["failure"]})
         if stable:
             chosen = (C, BA, n, dtM, r)
             break
@@ -363,8 +398,7 @@ def run_moordyn(N: int, variant: str, V: float, t_end: float, p: dict, workdir: 
         "BA": BA,
         "steps": n,
         "l1": l1_error(r["P"], t_end, V, p),
-        "wall_seconds": median(walls),
-        "walls": walls,
+        **timing(walls),
         "vmax": r["vmax"],
         "max_abs_z": r["max_abs_z"],
         "scheme": r["scheme"],
@@ -387,7 +421,7 @@ def run_cablesim(cells, V: float, t_end: float, workdir: str) -> dict:
     # interpolated at the peers' most accurate point too.
     cells = tuple(cells) + (2 * max(cells),)
     cmd = [exe, "bench", "peer", "--cells", ",".join(str(c) for c in cells), "--speed", repr(V),
-           "--t-end", repr(t_end), "--json", jpath]
+           "--t-end", repr(t_end), "--repeats", str(REPEATS), "--json", jpath]
     res = {"command": " ".join(cmd), "rows": []}
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=480)
@@ -411,7 +445,11 @@ def run_cablesim(cells, V: float, t_end: float, workdir: str) -> dict:
     for row in raw:
         l1 = row.get("l1", row.get("error"))
         r = {"method": str(row.get("method")), "cells": int(row.get("cells")), "dt": row.get("dt"),
-             "l1": l1, "wall_seconds": row.get("wall_seconds"), "steps": row.get("steps")}
+             "l1": l1, "steps": row.get("steps")}
+        if row.get("walls"):
+            r.update(timing(row["walls"]))
+        else:
+            r["wall_seconds"] = row.get("wall_seconds")
         if row.get("failure"):
             r["failure"] = row["failure"]
         res["rows"].append(r)
@@ -478,7 +516,7 @@ def main(argv=None) -> int:
         pass
     print(f"Hooke transverse impact, V = {V}, t_end = {t_end}: lam1 = {p['lam1']:.6f}, "
           f"U = {p['U']:.6f}, theta = {p['theta_deg']:.3f} deg")
-    print(f"N = {list(cells)}; {REPEATS} timed repeats (median); python {platform.python_version()}, "
+    print(f"N = {list(cells)}; {REPEATS} timed repeats (minimum); python {platform.python_version()}, "
           f"numpy {np.__version__}, scipy {scipy.__version__}, moordyn {md_version}, {os.cpu_count()} cpus")
     t_start = time.perf_counter()
     workdir = tempfile.mkdtemp(prefix="cablesim-peers-")
@@ -511,11 +549,12 @@ def main(argv=None) -> int:
     mdx = [("C=dt*N", lambda r: f"{r['courant']:.4g}", 7), ("BA", lambda r: f"{r['BA']:.0e}" if r["BA"] else "0", 6),
            ("vmax", lambda r: f"{r['vmax']:.3f}", 6), ("|md-MOL|", lambda r: f"{r.get('dist_to_mol', float('nan')):.1e}", 8)]
     print_table(f"MoorDyn {md_version}, RK2 (default), BA = 0, largest stable dtM", md_rows["bare"], mdx)
-    print_table(f"MoorDyn {md_version}, RK2 (default), dtM = {MD_DAMPED_COURANT}*dS, smallest stable BA",
+    print_table(f"MoorDyn {md_version}, RK2 (default), dtM = C*dS with C in {MD_DAMPED_COURANTS}, smallest stable BA",
                 md_rows["damped"], mdx)
     print("   (|md-MOL| = L1 distance to the time-exact solution of the same semi-discretisation,"
           " i.e. MoorDyn's time error + damping effect; vmax = largest node speed, stable if"
-          f" <= {STABLE_SPEED_FACTOR * max(V, p['phi']):.3f})")
+          f" <= {STABLE_SPEED_FACTOR * max(V, p['phi']):.3f} and grown by <= {100 * (STABLE_GROWTH - 1):.0f} %"
+          " since t_end/2)")
     molx = [("nfev", lambda r: str(r["nfev"]), 7)]
     print_table(f"scipy solve_ivp RK45 (rtol {MOL_RTOL:g}, atol {MOL_ATOL:g}), MOL mu = 0", mol["RK45"],
                 molx + [("|RK45-DOP853|", lambda r: f"{r.get('dist_to_dop853', float('nan')):.1e}", 13)])
@@ -575,7 +614,7 @@ def main(argv=None) -> int:
         "platform": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
                      "moordyn": md_version, "cpus": os.cpu_count(), "machine": platform.machine()},
         "settings": {"repeats": REPEATS, "mol_rtol": MOL_RTOL, "mol_atol": MOL_ATOL, "md_courants": MD_COURANTS,
-                     "md_damped_courant": MD_DAMPED_COURANT, "md_bas": MD_BAS,
+                     "md_damped_courants": MD_DAMPED_COURANTS, "md_stable_growth": STABLE_GROWTH, "md_bas": MD_BAS,
                      "md_stable_speed_limit": STABLE_SPEED_FACTOR * max(V, p["phi"])},
         "moordyn": {"bare": clean(md_rows["bare"]), "damped": clean(md_rows["damped"]), "console_errors": md_log_errors},
         "scipy": {"RK45": clean(mol["RK45"]), "DOP853": clean(mol["DOP853"])},

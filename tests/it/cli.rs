@@ -43,6 +43,18 @@ fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
         assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
+    // The peer benchmark's own settings.
+    for (args, name) in [
+        (&["--tol", "0"][..], "tol"),
+        (&["--cells", "25,3"][..], "cells"),
+        (&["--t-end", "1.5"][..], "t-end"),
+        (&["--speed=-1"][..], "speed"),
+    ] {
+        let out = cablesim().args(["bench", "peer"]).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
+    }
     // clap's own rejections (unknown scene, malformed numbers) also exit with 2.
     for args in [&["run", "no-such-scene"][..], &["run", "mms", "--cells", "x"]] {
         let out = cablesim().args(args).output().unwrap();
