@@ -17,6 +17,8 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, SyncSender};
+use std::thread::JoinHandle;
 
 use crate::loops::{LoopEvent, LoopEventKind};
 use crate::runner::{Outcome, RunContext, Sink, SinkError, Status};
@@ -40,14 +42,84 @@ struct Channels {
     log: u16,
 }
 
+/// Messages handed to the writer thread at a time (one wake-up of the thread per batch, not
+/// per message: a run writes ~300,000 messages, most of them 50-byte diagnostics).
+const BATCH: usize = 512;
+/// Batches queued for the writer thread before the solver waits.
+const QUEUE: usize = 16;
+
+type Batch = Vec<(mcap::records::MessageHeader, Vec<u8>)>;
+
+type McapWriter = mcap::Writer<BufWriter<File>>;
+
+/// The thread that owns the MCAP writer: chunking, zstd compression and indexing run there,
+/// beside the solver (the archive costs the solve little on two cores).  Messages arrive
+/// encoded, in order, over a bounded channel; the first write error ends the thread and is
+/// reported by the next send or by `finish`.
+struct WriterThread {
+    tx: SyncSender<Batch>,
+    handle: JoinHandle<Result<(), mcap::McapError>>,
+    pending: Batch,
+}
+
+impl WriterThread {
+    fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
+        let (tx, rx) = sync_channel::<Batch>(QUEUE);
+        let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
+            let written =
+                rx.into_iter().flatten().try_for_each(|(h, data)| w.write_to_known_channel(&h, &data));
+            // The sender is gone: the run has ended; close the file (summary, index, footer).
+            match written.and_then(|()| w.finish()) {
+                Ok(_) => Ok(()),
+                Err(e) => {
+                    abandon(w);
+                    Err(e)
+                }
+            }
+        })?;
+        Ok(WriterThread { tx, handle, pending: Vec::with_capacity(BATCH) })
+    }
+
+    /// Queues one message; hands the batch over when full.  `false` when the thread has
+    /// stopped (on a write error).
+    fn push(&mut self, header: mcap::records::MessageHeader, data: Vec<u8>) -> bool {
+        self.pending.push((header, data));
+        self.pending.len() < BATCH || self.flush()
+    }
+
+    fn flush(&mut self) -> bool {
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+        batch.is_empty() || self.tx.send(batch).is_ok()
+    }
+
+    /// Waits for the thread: `Ok` once the file is complete, or the write error it hit.
+    fn join(mut self) -> Result<(), SinkError> {
+        self.flush();
+        drop(self.tx);
+        match self.handle.join() {
+            Ok(r) => r.map_err(err),
+            Err(_) => Err(SinkError::Backend {
+                sink: "mcap",
+                source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread panicked"),
+            }),
+        }
+    }
+}
+
+/// Drops a writer that has failed without running its destructor: mcap 0.25's `Drop`
+/// finishes the file again and panics ("self.writer should never be None") once a write has
+/// failed.  The file is incomplete anyway; its handle closes when the process exits.
+fn abandon(w: McapWriter) {
+    std::mem::forget(w);
+}
+
 /// Writes `<name>.mcap`.
 pub struct McapSink {
     path: PathBuf,
     log_every: u64,
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    writer: Option<WriterThread>,
     ch: Option<Channels>,
     seq: u32,
-    buf: Vec<u8>,
     /// Messages written per topic (for summaries and tests).
     pub counts: BTreeMap<&'static str, u64>,
 }
@@ -94,7 +166,6 @@ impl McapSink {
             writer: None,
             ch: None,
             seq: 0,
-            buf: Vec::with_capacity(1 << 16),
             counts: BTreeMap::new(),
         }
     }
@@ -106,22 +177,58 @@ impl McapSink {
         log_time: u64,
         msg: &impl prost::Message,
     ) -> Result<(), SinkError> {
-        self.buf.clear();
-        msg.encode(&mut self.buf).expect("Vec grows");
-        let w = self.writer.as_mut().expect("started");
+        let data = msg.encode_to_vec();
         self.seq = self.seq.wrapping_add(1);
-        w.write_to_known_channel(
-            &mcap::records::MessageHeader {
-                channel_id: channel,
-                sequence: self.seq,
-                log_time,
-                publish_time: log_time,
-            },
-            &self.buf,
-        )
-        .map_err(err)?;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time,
+            publish_time: log_time,
+        };
+        let w = self.writer.as_mut().expect("started");
+        if !w.push(header, data) {
+            // The thread stopped on a write error: report it (the file is incomplete).
+            let t = self.writer.take().expect("checked");
+            return Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
+                sink: "mcap",
+                source: Box::<dyn std::error::Error + Send + Sync>::from(
+                    "the MCAP writer thread stopped early",
+                ),
+            }));
+        }
         *self.counts.entry(topic).or_insert(0) += 1;
         Ok(())
+    }
+
+    /// Schemas, channels and the run's metadata record.
+    fn register(w: &mut McapWriter, ctx: &RunContext, log_every: u64) -> Result<Channels, SinkError> {
+        let project = proto::cablesim_schema();
+        let none = BTreeMap::new();
+        let mut channel = |schema: &str, data: &[u8], topic: &str| -> Result<u16, SinkError> {
+            let id = w.add_schema(schema, "protobuf", data).map_err(err)?;
+            w.add_channel(id, topic, "protobuf", &none).map_err(err)
+        };
+        let ch = Channels {
+            state: channel("cablesim.CableState", &project, "/cable/state")?,
+            checkpoint: channel("cablesim.CableState", &project, "/cable/checkpoint")?,
+            scene: channel("foxglove.SceneUpdate", &proto::scene_update_schema(), "/cable/scene")?,
+            diag: channel("cablesim.StepDiagnostics", &project, "/diagnostics")?,
+            residual: channel("cablesim.InnerResidual", &project, "/solver/residual")?,
+            loop_events: channel("cablesim.LoopEvent", &project, "/loops/events")?,
+            log: channel("foxglove.Log", &proto::log_schema(), "/events")?,
+        };
+        let mut md: BTreeMap<String, String> = super::rerun_sink::run_properties(ctx, log_every)
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        md.insert("mcap_crate".to_string(), "0.25".to_string());
+        md.insert("steps_planned".to_string(), ctx.steps.to_string());
+        if let Some(r) = ctx.reference {
+            md.insert("reference".to_string(), r.describe());
+        }
+        w.write_metadata(&mcap::records::Metadata { name: "cablesim.run".into(), metadata: md })
+            .map_err(err)?;
+        Ok(ch)
     }
 
     /// Archives the state on `/cable/state` (with the Foxglove scene), or, as a
@@ -230,33 +337,15 @@ impl Sink for McapSink {
             .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
             .create(BufWriter::new(file))
             .map_err(err)?;
-        let project = proto::cablesim_schema();
-        let none = BTreeMap::new();
-        let mut channel = |schema: &str, data: &[u8], topic: &str| -> Result<u16, SinkError> {
-            let id = w.add_schema(schema, "protobuf", data).map_err(err)?;
-            w.add_channel(id, topic, "protobuf", &none).map_err(err)
+        let registered = Self::register(&mut w, ctx, self.log_every);
+        let ch = match registered {
+            Ok(ch) => ch,
+            Err(e) => {
+                abandon(w);
+                return Err(e);
+            }
         };
-        let ch = Channels {
-            state: channel("cablesim.CableState", &project, "/cable/state")?,
-            checkpoint: channel("cablesim.CableState", &project, "/cable/checkpoint")?,
-            scene: channel("foxglove.SceneUpdate", &proto::scene_update_schema(), "/cable/scene")?,
-            diag: channel("cablesim.StepDiagnostics", &project, "/diagnostics")?,
-            residual: channel("cablesim.InnerResidual", &project, "/solver/residual")?,
-            loop_events: channel("cablesim.LoopEvent", &project, "/loops/events")?,
-            log: channel("foxglove.Log", &proto::log_schema(), "/events")?,
-        };
-        let mut md: BTreeMap<String, String> = super::rerun_sink::run_properties(ctx, self.log_every)
-            .into_iter()
-            .map(|(k, v)| (k.to_string(), v))
-            .collect();
-        md.insert("mcap_crate".to_string(), "0.25".to_string());
-        md.insert("steps_planned".to_string(), ctx.steps.to_string());
-        if let Some(r) = ctx.reference {
-            md.insert("reference".to_string(), r.describe());
-        }
-        w.write_metadata(&mcap::records::Metadata { name: "cablesim.run".into(), metadata: md })
-            .map_err(err)?;
-        self.writer = Some(w);
+        self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
         self.ch = Some(ch);
         self.write_shape(s, true)?;
         self.write_shape(s, false)
@@ -312,8 +401,6 @@ impl Sink for McapSink {
             line: 0,
         };
         self.write("/events", ch.log, ns(s.time()) + 1_000_000, &log)?;
-        let mut w = self.writer.take().expect("checked");
-        w.finish().map_err(err)?;
-        Ok(())
+        self.writer.take().expect("checked").join()
     }
 }

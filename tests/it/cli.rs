@@ -111,3 +111,23 @@ pub fn tempdir(tag: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// A disk that fills up (the archive's path is a link to `/dev/full`) is an output error:
+/// exit 1 naming the archive and the cause, no panic (mcap 0.25's writer panics if dropped
+/// after a failed write; the sink must not drop it), and the summary is still written.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_is_reported_as_an_output_error_without_a_panic() {
+    let dir = tempdir("full-disk");
+    std::os::unix::fs::symlink("/dev/full", dir.join("full.mcap")).unwrap();
+    let out = cablesim()
+        .args(["run", "pressure-impact", "--steps", "300", "--quiet", "--no-rrd", "--name", "full", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("output failed: mcap") && err.contains("No space left"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(dir.join("full.summary.json").is_file());
+}
