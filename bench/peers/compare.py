@@ -54,15 +54,19 @@ FAIRNESS NOTES
                              strain rate only).  Too much BA is unstable too:
                              the damping term's own explicit limit is
                              dtM ~ dS^2/BA.
-      "Stable" = the run completes without a MoorDyn NaN error, the largest
-      node speed at t_end is <= 1.5 x the largest exact material speed
-      (max(V, lam1 - 1)), and it has grown by at most 3 % since t_end/2.  The
-      growth test catches weak instabilities that have not blown up yet: at
-      N = 1600, dtM = 0.5 dS and BA = 1e-4 the largest speed grows from 0.593
-      at t = 0.2 to 0.678 at t = 0.4 (L1 error 2.5e-4, three times that at
-      N = 800), while the stable runs grow by 0.3-1.9 % (the kink's overshoot
-      settling).  The stability search runs are not timed; the chosen
-      configuration is then re-run 3 times and timed.  dtM is rounded so that t_end/dtM is an integer; the
+      "Stable" = the run completes without a MoorDyn NaN error and the largest
+      node speed at t_end is at most 5 % above that of the time-exact solution
+      of the same semi-discretisation (the scipy DOP853 run below; without it,
+      1.5 x the largest exact material speed max(V, lam1 - 1)).  The 5 % bound
+      catches weak instabilities that have not blown up yet: at N = 1600,
+      dtM = 0.5 dS the largest speed is 0.678 with BA = 1e-4 and 0.625 with
+      BA = 2e-4 against 0.584 time-exact (L1 errors 2.5e-4 and 1.7e-4, worse
+      than at N = 800), while the accepted runs lie within -2 % .. +3.3 % of it
+      (MoorDyn's time error and damping).  A test on the growth of the largest
+      speed over time was tried and dropped: the time-exact solution's own
+      largest speed grows by 3.6 % from t = 0.2 to 0.4 at N = 25 (the kink's
+      overshoot forming).  The stability search runs are not timed; the chosen
+      configuration is then re-run 5 times and timed.  dtM is rounded so that t_end/dtM is an integer; the
       coupled end is stepped once per dtM with x = (0, -V t_k, 0) and
       xd = (0, -V, 0) at the start of each step (MoorDyn extrapolates coupled
       points linearly inside a step, which is exact for this motion).  The time
@@ -114,7 +118,7 @@ MD_COURANTS = (0.5, 0.25, 0.125, 0.0625, 0.03125)
 MD_DAMPED_COURANTS = (0.5, 0.25)
 MD_BAS = (0.0, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3)
 STABLE_SPEED_FACTOR = 1.5
-STABLE_GROWTH = 1.03
+STABLE_OVER_REFERENCE = 1.05
 MOL_RTOL, MOL_ATOL = 1e-8, 1e-10
 
 
@@ -228,6 +232,9 @@ def run_mol(N: int, method: str, V: float, t_end: float, p: dict) -> dict:
         steps += 1
     P = mol_profile(sol.y[:, -1], N, V, t_end)
     a = np.diff(P, axis=0) * N
+    M = N - 1
+    vel = sol.y[2 * M :, -1].reshape(2, M)
+    vmax = max(V, float(np.sqrt(vel[0] ** 2 + vel[1] ** 2).max()))
     return {
         "method": f"scipy {method}",
         "cells": N,
@@ -236,6 +243,7 @@ def run_mol(N: int, method: str, V: float, t_end: float, p: dict) -> dict:
         "l1": l1_error(P, t_end, V, p),
         **timing(walls),
         "min_stretch": float(np.linalg.norm(a, axis=1).min()),
+        "vmax": vmax,
         "rtol": MOL_RTOL,
         "atol": MOL_ATOL,
         "_profile": P,
@@ -296,12 +304,8 @@ def quiet_fds(logpath: str):
         os.close(fd)
 
 
-def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V: float,
-                 probe_mid: bool = False) -> dict:
-    """One MoorDyn run; returns the final profile, node speeds and the loop wall time.
-
-    With `probe_mid` it also records the largest node speed after step n//2 (for the
-    stability test; the probe costs Python calls, so timed runs go without)."""
+def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V: float) -> dict:
+    """One MoorDyn run; returns the final profile, node speeds and the loop wall time."""
     path = os.path.join(workdir, f"line_N{N}.txt")
     with open(path, "w") as fh:
         fh.write(moordyn_input(N, dtM, BA))
@@ -321,16 +325,11 @@ def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V
         info = {"scheme": cmd.get_tscheme(system), "md_dt": cmd.get_dt(system), "md_cfl": cmd.get_cfl(system)}
         xd = [0.0, -V, 0.0]
         failure = None
-        vmax_mid = float("nan")
-        mid = n // 2 if probe_mid else -1
         t0 = time.perf_counter()
         try:
             for k in range(n):
                 tk = k * dtM
                 md.Step(system, [0.0, -V * tk, 0.0], xd, tk, dtM)
-                if k + 1 == mid:
-                    vmid = np.array([md.GetLineNodeVel(line, i) for i in range(N + 1)])
-                    vmax_mid = float(np.linalg.norm(vmid, axis=1).max())
         except RuntimeError as e:  # MoorDyn raises on NaN states
             failure = f"step {k}: {e}"
         wall = time.perf_counter() - t0
@@ -349,18 +348,23 @@ def moordyn_once(md, cmd, workdir: str, N: int, dtM: float, n: int, BA: float, V
         "P": P[:, :2],
         "max_abs_z": float(np.abs(P[:, 2]).max()) if ok else float("nan"),
         "vmax": float(np.linalg.norm(Vn, axis=1).max()) if ok else float("inf"),
-        "vmax_mid": vmax_mid,
         "wall": wall,
         "failure": failure,
         **info,
     }
 
 
-def run_moordyn(N: int, variant: str, V: float, t_end: float, p: dict, workdir: str, ref=None) -> dict:
+def run_moordyn(N: int, variant: str, V: float, t_end: float, p: dict, workdir: str, ref=None,
+                ref_vmax=None) -> dict:
+    """`ref`, `ref_vmax`: profile and largest node speed at t_end of the time-exact solution
+    of the same semi-discretisation (None if unavailable)."""
     import cmoordyn
     import moordyn as md
 
-    vlimit = STABLE_SPEED_FACTOR * max(V, p["phi"])
+    if ref_vmax is not None and math.isfinite(ref_vmax):
+        vlimit = STABLE_OVER_REFERENCE * ref_vmax
+    else:
+        vlimit = STABLE_SPEED_FACTOR * max(V, p["phi"])
     if variant == "bare":
         candidates = [(C, 0.0) for C in MD_COURANTS]
         label = "moordyn RK2 BA=0"
@@ -372,11 +376,9 @@ def run_moordyn(N: int, variant: str, V: float, t_end: float, p: dict, workdir: 
     for C, BA in candidates:
         n = max(1, math.ceil(t_end * N / C - 1e-9))
         dtM = t_end / n
-        r = moordyn_once(md, cmoordyn, workdir, N, dtM, n, BA, V, probe_mid=True)
-        # (n = 1: no midpoint; NaN compares false, so only the bound applies.)
-        grew = r["vmax"] > STABLE_GROWTH * r["vmax_mid"]
-        stable = r["failure"] is None and r["vmax"] <= vlimit and not grew
-        tried.append({"courant": dtM * N, "BA": BA, "vmax": r["vmax"], "vmax_mid": r["vmax_mid"],
+        r = moordyn_once(md, cmoordyn, workdir, N, dtM, n, BA, V)
+        stable = r["failure"] is None and r["vmax"] <= vlimit
+        tried.append({"courant": dtM * N, "BA": BA, "vmax": r["vmax"], "vmax_limit": vlimit,
                       "stable": bool(stable), "failure": r["failure"]})
         if stable:
             chosen = (C, BA, n, dtM, r)
@@ -526,7 +528,7 @@ def main(argv=None) -> int:
         for N in cells:
             for m in ("RK45", "DOP853"):
                 mol[m].append(run_mol(N, m, V, t_end, p))
-        refs = {r["cells"]: r["_profile"] for r in mol["DOP853"] if "_profile" in r}
+        refs = {r["cells"]: (r["_profile"], r["vmax"]) for r in mol["DOP853"] if "_profile" in r}
         for a, b in zip(mol["RK45"], mol["DOP853"]):
             if "_profile" in a and "_profile" in b:
                 a["dist_to_dop853"] = l1_distance(a["_profile"], b["_profile"])
@@ -534,7 +536,8 @@ def main(argv=None) -> int:
         md_rows = {"bare": [], "damped": []}
         for N in cells:
             for v in ("bare", "damped"):
-                md_rows[v].append(run_moordyn(N, v, V, t_end, p, workdir, refs.get(N)))
+                ref, ref_vmax = refs.get(N, (None, None))
+                md_rows[v].append(run_moordyn(N, v, V, t_end, p, workdir, ref, ref_vmax))
         # 3. cablesim
         cs = run_cablesim(cells, V, t_end, workdir)
         log = os.path.join(workdir, "moordyn_console.log")
@@ -553,8 +556,8 @@ def main(argv=None) -> int:
                 md_rows["damped"], mdx)
     print("   (|md-MOL| = L1 distance to the time-exact solution of the same semi-discretisation,"
           " i.e. MoorDyn's time error + damping effect; vmax = largest node speed, stable if"
-          f" <= {STABLE_SPEED_FACTOR * max(V, p['phi']):.3f} and grown by <= {100 * (STABLE_GROWTH - 1):.0f} %"
-          " since t_end/2)")
+          f" <= {STABLE_OVER_REFERENCE:.2f} x the time-exact solution's, or <="
+          f" {STABLE_SPEED_FACTOR * max(V, p['phi']):.3f} without it)")
     molx = [("nfev", lambda r: str(r["nfev"]), 7)]
     print_table(f"scipy solve_ivp RK45 (rtol {MOL_RTOL:g}, atol {MOL_ATOL:g}), MOL mu = 0", mol["RK45"],
                 molx + [("|RK45-DOP853|", lambda r: f"{r.get('dist_to_dop853', float('nan')):.1e}", 13)])
@@ -614,7 +617,7 @@ def main(argv=None) -> int:
         "platform": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
                      "moordyn": md_version, "cpus": os.cpu_count(), "machine": platform.machine()},
         "settings": {"repeats": REPEATS, "mol_rtol": MOL_RTOL, "mol_atol": MOL_ATOL, "md_courants": MD_COURANTS,
-                     "md_damped_courants": MD_DAMPED_COURANTS, "md_stable_growth": STABLE_GROWTH, "md_bas": MD_BAS,
+                     "md_damped_courants": MD_DAMPED_COURANTS, "md_stable_over_reference": STABLE_OVER_REFERENCE, "md_bas": MD_BAS,
                      "md_stable_speed_limit": STABLE_SPEED_FACTOR * max(V, p["phi"])},
         "moordyn": {"bare": clean(md_rows["bare"]), "damped": clean(md_rows["damped"]), "console_errors": md_log_errors},
         "scipy": {"RK45": clean(mol["RK45"]), "DOP853": clean(mol["DOP853"])},
