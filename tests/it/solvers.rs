@@ -113,3 +113,27 @@ fn newton_jacobian_matches_finite_differences() {
         assert!(worst <= 1e-6 * scale, "{law:?}: worst |J - FD| = {worst:e} vs scale {scale:e}");
     }
 }
+
+/// Generalized-alpha sets up each step's history terms and predictor in the previous
+/// step's finishing pass; a step that has to set them up itself (here: after probing the
+/// next residual, which consumes the prepared set-up) must take exactly the same step.
+/// Compared bit for bit over 300 steps of the loaded, viscous pressure impact, probing at
+/// every third step.
+#[test]
+fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
+    let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    cfg.scheme = cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
+    let sc = cablesim::scenes::build(&cfg).unwrap();
+    let mut fused = Stepper::new(sc.problem, newton(1e-12), false);
+    let mut probed = fused.clone();
+    for k in 0..300 {
+        if k % 3 == 0 {
+            let w = probed.positions().to_vec();
+            probed.probe_next_residual(&w);
+        }
+        fused.step().unwrap_or_else(|e| panic!("{e}"));
+        probed.step().unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(fused.positions(), probed.positions(), "step {}", k + 1);
+        assert_eq!(fused.velocities(), probed.velocities(), "step {}", k + 1);
+    }
+}
