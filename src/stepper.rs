@@ -222,10 +222,11 @@ impl Eval {
         let mut worst = -1.0f64;
         let mut at = 1;
         for i in 1..n {
-            let m = self.res[i].x.abs().max(self.res[i].y.abs());
-            if !m.is_finite() {
+            let r = self.res[i];
+            if !(r.x.is_finite() && r.y.is_finite()) {
                 return i;
             }
+            let m = r.x.abs().max(r.y.abs());
             if m > worst {
                 worst = m;
                 at = i;
@@ -317,9 +318,8 @@ fn evaluate_law(
     // max |R_i|_inf, fused into the assembly when no load follows (f64::max skips NaN, so
     // NaN is tracked on the side and reported as the norm).
     let mut fold = |r: &V2| {
-        let m = r.x.abs().max(r.y.abs());
-        nan |= m.is_nan();
-        worst = worst.max(m);
+        nan |= r.x.is_nan() | r.y.is_nan();
+        worst = worst.max(r.x.abs().max(r.y.abs()));
     };
     let loaded = loads.pressure.is_some() || loads.body.is_some();
     // Flux of each cell and, in the same pass, the residual of the node it closes.
@@ -468,6 +468,8 @@ pub struct Stepper {
     alpha: Option<AlphaState>,
     loops: Option<LoopTracker>,
     last: Option<StepStats>,
+    /// Stretch of each cell of the newest accepted level.
+    stretch: Vec<f64>,
     /// Smallest stretch, its cell, and the largest stretch of the newest level.
     stretch_range: (f64, usize, f64),
     /// Level whose per-node set-up (history terms, predictor) is already in place.
@@ -548,6 +550,7 @@ impl Stepper {
             alpha: None,
             loops: detect_loops.then(LoopTracker::default),
             last: None,
+            stretch: vec![1.0; n],
             stretch_range: (1.0, 0, 1.0),
             prepared: None,
             total_residual_evals: 0,
@@ -593,6 +596,7 @@ impl Stepper {
         if let Some(t) = &mut s.loops {
             t.update(0, 0.0, &s.w, ds, &s.eval.lam);
         }
+        s.stretch.clone_from(&s.eval.lam);
         s
     }
 
@@ -708,6 +712,10 @@ impl Stepper {
             }
             None => 0,
         };
+        // The accepted level keeps its stretches: the next evaluation (of a step that may
+        // fail, or of a probe) overwrites the scratch ones.  A swap, not a copy: every
+        // evaluation rewrites all of `eval.lam`.
+        std::mem::swap(&mut self.stretch, &mut self.eval.lam);
         let stats = StepStats {
             step: level,
             time: t1,
@@ -1053,7 +1061,7 @@ impl Stepper {
     }
     /// Cell stretches of the newest accepted level.
     pub fn stretch(&self) -> &[f64] {
-        &self.eval.lam
+        &self.stretch
     }
     /// Position-equivalent residual after each inner iteration of the last step
     /// (index 0: the predictor).

@@ -120,7 +120,9 @@ pub struct McapSink {
     writer: Option<WriterThread>,
     ch: Option<Channels>,
     seq: u32,
-    /// Messages written per topic (for summaries and tests).
+    /// Messages archived per topic (for summaries and tests).  Counted as they are handed
+    /// to the writer thread; emptied when the archive could not be completed, since an
+    /// unfinished file has no summary to check them against.
     pub counts: BTreeMap<&'static str, u64>,
 }
 
@@ -188,6 +190,7 @@ impl McapSink {
         let w = self.writer.as_mut().expect("started");
         if !w.push(header, data) {
             // The thread stopped on a write error: report it (the file is incomplete).
+            self.counts.clear();
             let t = self.writer.take().expect("checked");
             return Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
                 sink: "mcap",
@@ -401,6 +404,10 @@ impl Sink for McapSink {
             line: 0,
         };
         self.write("/events", ch.log, ns(s.time()) + 1_000_000, &log)?;
-        self.writer.take().expect("checked").join()
+        let done = self.writer.take().expect("checked").join();
+        if done.is_err() {
+            self.counts.clear();
+        }
+        done
     }
 }

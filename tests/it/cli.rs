@@ -114,7 +114,8 @@ pub fn tempdir(tag: &str) -> std::path::PathBuf {
 
 /// A disk that fills up (the archive's path is a link to `/dev/full`) is an output error:
 /// exit 1 naming the archive and the cause, no panic (mcap 0.25's writer panics if dropped
-/// after a failed write; the sink must not drop it), and the summary is still written.
+/// after a failed write; the sink must not drop it), and the summary is still written
+/// without message counts for the unfinished archive.
 #[cfg(target_os = "linux")]
 #[test]
 fn a_full_disk_is_reported_as_an_output_error_without_a_panic() {
@@ -129,5 +130,8 @@ fn a_full_disk_is_reported_as_an_output_error_without_a_panic() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("output failed: mcap") && err.contains("No space left"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
-    assert!(dir.join("full.summary.json").is_file());
+    // The summary is written, and claims no archived messages for the unfinished archive.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("full.summary.json")).unwrap()).unwrap();
+    assert_eq!(v["archive_messages"], serde_json::json!({}), "{v}");
 }

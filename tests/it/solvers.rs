@@ -137,3 +137,37 @@ fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
         assert_eq!(fused.velocities(), probed.velocities(), "step {}", k + 1);
     }
 }
+
+/// `stretch()` is the stretch of `positions()` after every accepted step, and stays so when
+/// a step fails (the failed iterate's stretches must not leak into the final state a
+/// diverging run archives) or the next residual is probed.  Both schemes, bit for bit (the
+/// same formula, |r_{j+1} - r_j| N).
+#[test]
+fn the_stretch_reported_is_that_of_the_accepted_level_even_after_a_failed_step() {
+    for scheme in
+        [cablesim::scheme::TimeScheme::Paper, cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 }]
+    {
+        let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
+        cfg.scheme = scheme;
+        let sc = cablesim::scenes::build(&cfg).unwrap();
+        let n = cfg.cells;
+        let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+        let of_positions = |s: &Stepper| -> Vec<f64> {
+            let p = s.positions();
+            (0..n).map(|j| ((p[j + 1] - p[j]) * n as f64).norm()).collect()
+        };
+        for k in 0..60 {
+            if k % 5 == 4 {
+                // One Newton update at tolerance 1e-15 cannot converge: the step fails.
+                s.set_inner(InnerOptions { tol: 1e-15, max_iter: 1, ..newton(1e-12) });
+                assert!(s.step().is_err(), "{scheme:?}: step {} should fail", k + 1);
+                assert_eq!(s.stretch(), &of_positions(&s)[..], "{scheme:?}: after a failed step");
+                s.set_inner(newton(1e-12));
+                let w = s.positions().to_vec();
+                s.probe_next_residual(&w);
+            }
+            s.step().unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.stretch(), &of_positions(&s)[..], "{scheme:?}: step {}", k + 1);
+        }
+    }
+}
