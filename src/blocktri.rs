@@ -58,16 +58,6 @@ fn inv_det(m: &Matrix2<f64>, row: usize) -> Result<f64, SingularPivot> {
 }
 
 impl Factorization {
-    /// Order of the last factorised matrix.
-    pub fn len(&self) -> usize {
-        self.n
-    }
-
-    /// True before the first factorisation (or after one of an empty matrix).
-    pub fn is_empty(&self) -> bool {
-        self.n == 0
-    }
-
     /// Factorises the block-tridiagonal matrix with diagonal blocks `diag[i]`, sub-diagonal
     /// blocks `lower[i]` (coupling row i to i-1, `lower[0]` unused) and super-diagonal
     /// blocks `upper[i]` (row i to i+1, last unused).
@@ -227,7 +217,7 @@ impl Factorization {
     }
 
     /// Solves `A x = rhs` in place (`rhs` becomes `x`) with the last factorisation of `A`,
-    /// whose off-diagonal blocks are passed again.  `rhs.len()` must equal [`Self::len`].
+    /// whose off-diagonal blocks are passed again.  `rhs` must have one entry per block row.
     pub fn solve(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
         let n = self.n;
         assert_eq!(rhs.len(), n, "right-hand side of the wrong size for this factorisation");
