@@ -3,12 +3,12 @@
 //!
 //! `cargo run --release --example mms_orders`
 
-use cablesim::inner::{InnerOptions, InnerSolver, PseudoStep};
-use cablesim::model::Law;
+use cablesim::core::inner::rk::JAMESON_RK4;
+use cablesim::core::inner::{InnerOptions, InnerSolver, PseudoStep};
+use cablesim::core::model::Law;
+use cablesim::core::stepper::Stepper;
 use cablesim::scenes::mms::{self, Manufactured};
 use cablesim::scenes::Reference;
-use cablesim::scheme::JAMESON_RK4;
-use cablesim::stepper::Stepper;
 
 fn error(m: Manufactured, inner: InnerOptions, cells: usize, dt: f64, t_end: f64) -> (f64, f64) {
     let steps = (t_end / dt).round() as u64;

@@ -5,31 +5,19 @@
 //! implicit 5-level scheme of the seed paper with an inner iteration per step
 //! (pseudo-time Runge–Kutta as in the paper, or Newton on the block-tridiagonal Jacobian).
 //!
-//! Principal types:
-//! * [`model::CableModel`]: the physics (law, viscosity, loads, end motions);
-//! * [`stepper::Problem`] and [`stepper::Stepper`]: the discretisation and the scheme,
-//!   driven one `step()` at a time, with no I/O;
-//! * [`inner::InnerOptions`]: which inner solver and when it stops;
-//! * [`config::RunConfig`]: the validated run configuration; [`scenes`]: the catalogue;
-//! * [`runner::run`] and [`runner::Sink`]: the run loop and its observers ([`sinks`]).
+//! The folders are layers; each uses only the layers below it (checked by the test
+//! `layers::dependencies_point_one_way`, see `ARCHITECTURE.md`):
+//!
+//! * [`studies`] and [`output`]: many-run studies (validation, sweeps, figures, benchmarks,
+//!   stability) and the run's observers (Rerun, MCAP, summary, progress, plots, archive reading);
+//! * [`run`]: the run loop, its per-step record and the sink trait every output implements;
+//! * [`scenes`]: the catalogue of scenes, the validated run configuration and the reference
+//!   solutions with their error norms;
+//! * [`core`]: the model, the implicit system, the time schemes, the inner solvers and the
+//!   stepper that composes them.  No I/O.
 
-pub mod archive;
-pub mod bench;
-pub mod blocktri;
-pub mod config;
-pub mod diagnostics;
-pub mod exact;
-pub mod figures;
-pub mod inner;
-pub mod loops;
-pub mod model;
-pub mod parallel;
-pub mod plot;
-pub mod runner;
+pub mod core;
+pub mod output;
+pub mod run;
 pub mod scenes;
-pub mod scheme;
-pub mod sinks;
-pub mod stability;
-pub mod stepper;
-pub mod study;
-pub mod validate;
+pub mod studies;

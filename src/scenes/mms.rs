@@ -15,12 +15,53 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use crate::config::RunConfig;
-use crate::model::{CableModel, EndMotion, Forcing, Law, V2};
-use crate::scheme::TimeScheme;
-use crate::stepper::{InitialHistory, Problem};
+use crate::core::inner::InnerOptions;
 
-use super::{Reference, Scenario};
+use crate::core::model::{CableModel, EndMotion, Forcing, Law, V2};
+use crate::core::scheme::TimeScheme;
+use crate::core::stepper::{InitialHistory, Problem};
+use crate::scenes::config::{
+    check_range, newton_default, param, ConfigError, ParamInfo, RunConfig, SceneDef, SceneKind,
+};
+use crate::scenes::reference::{Reference, Scenario};
+
+/// The catalogue entry.
+pub const SCENE: SceneDef = SceneDef {
+    kind: SceneKind::Mms,
+    name: "mms",
+    summary: "manufactured smooth solution with its source term (all terms active): observed orders 3 in time, 2 in space",
+    params: &["pressure"],
+    defaults,
+    check,
+    help,
+    build,
+};
+
+fn defaults() -> RunConfig {
+    RunConfig {
+        scene: SceneKind::Mms,
+        cells: 200,
+        dt: 2e-3,
+        steps: 250,
+        law: Law::Hooke,
+        mu: 1e-2,
+        speed: 0.0,
+        pressure: 0.5,
+        pressure_half_width: 0,
+        pressure_steps: 0,
+        inner: InnerOptions { tol: 1e-13, ..newton_default() },
+        scheme: TimeScheme::Paper,
+        detect_loops: false,
+    }
+}
+
+fn check(cfg: &RunConfig) -> Result<(), ConfigError> {
+    check_range("pressure", cfg.pressure, -100.0, 100.0, false)
+}
+
+fn help(d: &RunConfig) -> Vec<ParamInfo> {
+    vec![param("--pressure", d.pressure, "amplitude of the smooth pressure, -100..=100")]
+}
 
 /// Parameters of the manufactured solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +112,10 @@ impl Reference for Manufactured {
 
     fn describe(&self) -> String {
         format!("manufactured solution {self:?}")
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 
@@ -125,7 +170,7 @@ pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme:
 }
 
 /// Builds the scene from a configuration.
-pub fn build(cfg: &RunConfig) -> Scenario {
+fn build(cfg: &RunConfig) -> Scenario {
     scenario_with(Manufactured::new(cfg.law, cfg.mu, cfg.pressure), cfg.cells, cfg.dt, cfg.steps, cfg.scheme)
 }
 

@@ -1,51 +1,98 @@
-//! The scene catalogue: each scene is one file; this module lists them, documents their
-//! parameters and turns a validated [`RunConfig`] into a [`Scenario`].
+//! The scene catalogue: the one place that knows each scene's name, parameters, defaults,
+//! checks, help text and reference solution.  Each scene is one module exporting its
+//! [`SceneDef`]; [`CATALOGUE`] lists them, and everything else asks the catalogue.
 
-use std::sync::Arc;
-
-use crate::config::{ConfigError, RunConfig, SceneKind};
-use crate::model::V2;
-use crate::stepper::Problem;
-
+pub mod config;
 pub mod mms;
 pub mod pressure_impact;
+pub mod reference;
 pub mod transverse_impact;
 
-/// A solution to compare against (exact or manufactured).
-pub trait Reference: Send + Sync {
-    /// Position of material point `s` at time `t`.
-    fn position(&self, s: f64, t: f64) -> V2;
-    /// Short description for logs and summaries.
-    fn describe(&self) -> String;
-    /// A label for viewers.
-    fn describe_short(&self) -> String {
-        "reference".to_string()
+use crate::core::model::Law;
+use crate::core::scheme::TimeScheme;
+pub use config::{ConfigError, ParamInfo, RunConfig, SceneDef, SceneKind};
+pub use reference::{Reference, Scenario};
+
+use config::param;
+
+/// Every scene, in the order `cablesim scenes` lists them.
+pub const CATALOGUE: [SceneDef; 3] = [pressure_impact::SCENE, transverse_impact::SCENE, mms::SCENE];
+
+/// The catalogue entry of a scene.
+pub fn def(kind: SceneKind) -> &'static SceneDef {
+    CATALOGUE.iter().find(|d| d.kind == kind).expect("every scene kind is in the catalogue")
+}
+
+impl SceneKind {
+    /// CLI name.
+    pub fn name(&self) -> &'static str {
+        def(*self).name
+    }
+
+    /// Parses a CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        CATALOGUE.iter().find(|d| d.name == s).map(|d| d.kind)
+    }
+
+    /// Whether the scene has its own parameter `flag` (name without dashes).
+    pub fn has_param(&self, flag: &str) -> bool {
+        def(*self).params.contains(&flag)
     }
 }
 
-/// A ready-to-run scene.
-#[derive(Clone)]
-pub struct Scenario {
-    /// The discrete problem.
-    pub problem: Problem,
-    /// Steps to take.
-    pub steps: u64,
-    /// Reference solution, where the scene has one.
-    pub reference: Option<Arc<dyn Reference>>,
+impl RunConfig {
+    /// The scene's defaults (the paper's values where the paper gives them).
+    pub fn defaults(scene: SceneKind) -> Self {
+        (def(scene).defaults)()
+    }
+
+    /// Checks every field against its range and the fields against each other.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.check_common()?;
+        (def(self.scene).check)(self)?;
+        self.check_numerics()
+    }
+
+    /// A file-name stem that identifies the run: scene plus the overrides that differ from
+    /// the scene's defaults.
+    pub fn default_name(&self) -> String {
+        let d = RunConfig::defaults(self.scene);
+        let mut s = self.scene.name().to_string();
+        if self.cells != d.cells {
+            s += &format!("_n{}", self.cells);
+        }
+        if self.dt != d.dt {
+            s += &format!("_dt{:e}", self.dt);
+        }
+        if self.steps != d.steps {
+            s += &format!("_k{}", self.steps);
+        }
+        if self.law != d.law {
+            match self.law {
+                Law::Hooke => s += "_hooke",
+                Law::MooneyRivlin { beta } => s += &format!("_mr{beta}"),
+            }
+        }
+        if self.mu != d.mu {
+            s += &format!("_mu{:e}", self.mu);
+        }
+        if self.speed != d.speed {
+            s += &format!("_v{}", self.speed);
+        }
+        if self.pressure != d.pressure {
+            s += &format!("_p{}", self.pressure);
+        }
+        if self.inner.solver.name() != d.inner.solver.name() {
+            s += &format!("_{}", self.inner.solver.name());
+        }
+        if let TimeScheme::GeneralizedAlpha { rho_inf } = self.scheme {
+            s += &format!("_ga{rho_inf}");
+        }
+        s
+    }
 }
 
-/// One documented parameter of a scene.
-#[derive(Debug, Clone)]
-pub struct ParamInfo {
-    /// CLI flag.
-    pub flag: &'static str,
-    /// Default value, printed.
-    pub default: String,
-    /// Meaning and valid range.
-    pub help: &'static str,
-}
-
-/// A catalogue entry.
+/// A catalogue entry as `cablesim scenes` prints it.
 #[derive(Debug, Clone)]
 pub struct SceneInfo {
     /// The scene.
@@ -56,51 +103,32 @@ pub struct SceneInfo {
     pub params: Vec<ParamInfo>,
 }
 
-fn p(flag: &'static str, default: impl ToString, help: &'static str) -> ParamInfo {
-    ParamInfo { flag, default: default.to_string(), help }
-}
-
-/// The catalogue, for `cablesim scenes`.
+/// The catalogue with the parameters and defaults of each scene, for `cablesim scenes`.
 pub fn catalogue() -> Vec<SceneInfo> {
-    SceneKind::ALL
-        .into_iter()
-        .map(|kind| {
-            let d = RunConfig::defaults(kind);
+    CATALOGUE
+        .iter()
+        .map(|s| {
+            let d = (s.defaults)();
             let mut params = vec![
-                p("--cells", d.cells, "cells N, 4..=1000000"),
-                p("--dt", d.dt, "time step, 0 < dt <= 1"),
-                p("--steps", d.steps, "steps, 1..=1e9 (or --t-end T)"),
-                p("--law", d.law.name(), "hooke | mooney-rivlin"),
+                param("--cells", d.cells, "cells N, 4..=1000000"),
+                param("--dt", d.dt, "time step, 0 < dt <= 1"),
+                param("--steps", d.steps, "steps, 1..=1e9 (or --t-end T)"),
+                param("--law", d.law.name(), "hooke | mooney-rivlin"),
             ];
-            if let crate::model::Law::MooneyRivlin { beta } = d.law {
-                params.push(p("--beta", beta, "Mooney-Rivlin beta = C1/(C1+C2), 0..=1"));
+            if let Law::MooneyRivlin { beta } = d.law {
+                params.push(param("--beta", beta, "Mooney-Rivlin beta = C1/(C1+C2), 0..=1"));
             }
-            params.push(p("--mu", d.mu, "Voigt loss coefficient, 0..=10"));
-            let summary = match kind {
-                SceneKind::PressureImpact => {
-                    params.push(p("--pressure", d.pressure, "follower pressure |p|, -1e6..=1e6"));
-                    params.push(p(
-                        "--pressure-half-width",
-                        d.pressure_half_width,
-                        "patch half-width k in cells (2k+1 nodes)",
-                    ));
-                    params.push(p("--pressure-steps", d.pressure_steps, "load duration n in steps"));
-                    "paper Sec. V: top-hat follower pressure on a Hooke cable, ends fixed at (0,0) and (1,0); loops form where waves interact"
-                }
-                SceneKind::TransverseImpact => {
-                    params.push(p("--speed", d.speed, "end speed V (pulled along -y), 0 < V < admissibility limit"));
-                    "paper Sec. IV: end S=0 pulled transversely at constant speed, end S=1 fixed; exact self-similar solution until t = 1"
-                }
-                SceneKind::Mms => {
-                    params.push(p("--pressure", d.pressure, "amplitude of the smooth pressure, -100..=100"));
-                    "manufactured smooth solution with its source term (all terms active): observed orders 3 in time, 2 in space"
-                }
-            };
-            params.push(p("--inner", d.inner.solver.name(), "newton | rk4"));
-            params.push(p("--tol", d.inner.tol, "inner tolerance on the position-equivalent residual, 1e-15..=1e-3"));
-            params.push(p("--max-inner", d.inner.max_iter, "inner iteration cap, 1..=100000"));
-            params.push(p("--dt-star", "auto", "pin the RK pseudo-time step (paper: 1.25e-7)"));
-            SceneInfo { kind, summary, params }
+            params.push(param("--mu", d.mu, "Voigt loss coefficient, 0..=10"));
+            params.extend((s.help)(&d));
+            params.push(param("--inner", d.inner.solver.name(), "newton | rk4"));
+            params.push(param(
+                "--tol",
+                d.inner.tol,
+                "inner tolerance on the position-equivalent residual, 1e-15..=1e-3",
+            ));
+            params.push(param("--max-inner", d.inner.max_iter, "inner iteration cap, 1..=100000"));
+            params.push(param("--dt-star", "auto", "pin the RK pseudo-time step (paper: 1.25e-7)"));
+            SceneInfo { kind: s.kind, summary: s.summary, params }
         })
         .collect()
 }
@@ -108,21 +136,21 @@ pub fn catalogue() -> Vec<SceneInfo> {
 /// Builds the scene of a configuration (validated here first).
 pub fn build(cfg: &RunConfig) -> Result<Scenario, ConfigError> {
     cfg.validate()?;
-    Ok(match cfg.scene {
-        SceneKind::PressureImpact => pressure_impact::build(cfg),
-        SceneKind::TransverseImpact => transverse_impact::build(cfg),
-        SceneKind::Mms => mms::build(cfg),
-    })
+    Ok((def(cfg.scene).build)(cfg))
 }
 
-/// A straight, unstretched cable from (0,0) to (1,0) at rest.
-pub fn straight_at_rest(cells: usize) -> Vec<V2> {
-    (0..=cells).map(|i| V2::new(i as f64 / cells as f64, 0.0)).collect()
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// A straight, unstretched cable from (-1/2, 0) to (1/2, 0) at rest, written so that node
-/// `N - i` is the exact floating-point mirror `x -> -x` of node `i`.
-pub fn straight_at_rest_centred(cells: usize) -> Vec<V2> {
-    let half = cells as f64 / 2.0;
-    (0..=cells).map(|i| V2::new((i as f64 - half) / cells as f64, 0.0)).collect()
+    #[test]
+    fn the_catalogue_lists_every_scene_kind_once_with_valid_defaults() {
+        for k in SceneKind::ALL {
+            assert_eq!(CATALOGUE.iter().filter(|d| d.kind == k).count(), 1, "{k:?}");
+            let d = RunConfig::defaults(k);
+            assert_eq!(d.scene, k);
+            d.validate().unwrap();
+            assert_eq!(SceneKind::from_name(k.name()), Some(k));
+        }
+    }
 }

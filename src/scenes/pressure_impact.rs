@@ -10,14 +10,75 @@
 //! exactly symmetric.  In the paper's frame `1 - x` rounds, and the round-off asymmetry is
 //! amplified by the compressive instability (measured: 1e-2 after 4000 steps).
 
-use crate::config::RunConfig;
-use crate::model::{CableModel, EndMotion, PressurePatch, V2};
-use crate::stepper::{InitialHistory, Problem};
+use crate::core::model::{CableModel, EndMotion, Law, PressurePatch, V2};
+use crate::core::scheme::TimeScheme;
+use crate::core::stepper::{InitialHistory, Problem};
+use crate::scenes::config::{
+    bad, check_range, newton_default, param, ConfigError, ParamInfo, RunConfig, SceneDef, SceneKind,
+};
+use crate::scenes::reference::{straight_at_rest_centred, Scenario};
 
-use super::{straight_at_rest_centred, Scenario};
+/// The catalogue entry.
+pub const SCENE: SceneDef = SceneDef {
+    kind: SceneKind::PressureImpact,
+    name: "pressure-impact",
+    summary: "paper Sec. V: top-hat follower pressure on a Hooke cable, ends fixed at (0,0) and (1,0); loops form where waves interact",
+    params: &["pressure", "pressure-half-width", "pressure-steps"],
+    defaults,
+    check,
+    help,
+    build,
+};
+
+/// The paper's values (Sec. V).
+fn defaults() -> RunConfig {
+    RunConfig {
+        scene: SceneKind::PressureImpact,
+        cells: 500,
+        dt: 5e-4,
+        steps: 100_000,
+        law: Law::Hooke,
+        mu: 2.5e-4,
+        speed: 0.0,
+        pressure: 3000.0,
+        pressure_half_width: 4,
+        pressure_steps: 10,
+        inner: newton_default(),
+        scheme: TimeScheme::Paper,
+        detect_loops: true,
+    }
+}
+
+fn check(cfg: &RunConfig) -> Result<(), ConfigError> {
+    check_range("pressure", cfg.pressure, -1e6, 1e6, false)?;
+    let loaded = 2 * cfg.pressure_half_width + 1;
+    if loaded > cfg.cells - 1 {
+        return Err(bad(
+            "pressure-half-width",
+            cfg.pressure_half_width,
+            format!("expected 2k+1 = {loaded} loaded nodes to fit in the {} interior nodes", cfg.cells - 1),
+        ));
+    }
+    if cfg.pressure_steps > cfg.steps {
+        return Err(bad(
+            "pressure-steps",
+            cfg.pressure_steps,
+            format!("expected at most the run's {} steps", cfg.steps),
+        ));
+    }
+    Ok(())
+}
+
+fn help(d: &RunConfig) -> Vec<ParamInfo> {
+    vec![
+        param("--pressure", d.pressure, "follower pressure |p|, -1e6..=1e6"),
+        param("--pressure-half-width", d.pressure_half_width, "patch half-width k in cells (2k+1 nodes)"),
+        param("--pressure-steps", d.pressure_steps, "load duration n in steps"),
+    ]
+}
 
 /// Builds the scene.
-pub fn build(cfg: &RunConfig) -> Scenario {
+fn build(cfg: &RunConfig) -> Scenario {
     let pressure = (cfg.pressure != 0.0 && cfg.pressure_steps > 0).then_some(PressurePatch {
         magnitude: cfg.pressure,
         half_width_cells: cfg.pressure_half_width,

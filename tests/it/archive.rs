@@ -6,9 +6,9 @@ use std::process::Command;
 use std::sync::atomic::AtomicBool;
 use std::sync::OnceLock;
 
-use cablesim::config::{RunConfig, SceneKind};
-use cablesim::runner::{self, Sink, Status};
-use cablesim::sinks::{McapSink, RerunSink, RerunTargets};
+use cablesim::output::{McapSink, RerunSink, RerunTargets};
+use cablesim::run::{self as runner, RunOptions, Sink, Status};
+use cablesim::scenes::config::{RunConfig, SceneKind};
 
 use crate::cli::tempdir;
 
@@ -70,22 +70,19 @@ fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
     let scenario = cablesim::scenes::build(&cfg).unwrap();
     let direct = dir.join("run.rrd");
     let mcap = dir.join("run.mcap");
-    let mut rr = RerunSink::new(
-        RerunTargets { file: Some(direct.clone()), ..Default::default() },
-        7,
-        scenario.reference.clone(),
-    );
-    let mut mc = McapSink::new(&mcap, 7);
+    let mut rr = RerunSink::new(RerunTargets { file: Some(direct.clone()), ..Default::default() });
+    let mut mc = McapSink::new(&mcap);
+    let opts = RunOptions { log_every: 7, ..Default::default() };
     let finished = {
         let mut sinks: Vec<&mut dyn Sink> = vec![&mut rr, &mut mc];
-        runner::run(&cfg, "run", scenario, &mut sinks, &AtomicBool::new(false))
+        runner::run(&cfg, "run", scenario, &opts, &mut sinks, &AtomicBool::new(false))
     };
     assert!(finished.sink_error.is_none(), "{:?}", finished.sink_error);
     assert_eq!(finished.outcome.status, Status::Completed);
     let stepper = finished.stepper;
 
     let replayed = dir.join("run.replay.rrd");
-    let report = cablesim::archive::replay(
+    let report = cablesim::output::archive::replay(
         &mcap,
         &RerunTargets { file: Some(replayed.clone()), ..Default::default() },
     )
@@ -141,7 +138,7 @@ fn an_interrupted_run_leaves_both_files_finished_and_readable() {
     let summary = mcap::Summary::read(&buf).unwrap().expect("MCAP summary written");
     let n = summary.stats.expect("statistics").message_count;
     assert!(n > 1000, "{n} messages");
-    let report = cablesim::archive::inspect(&mcap).unwrap();
+    let report = cablesim::output::archive::inspect(&mcap).unwrap();
     assert!(report.contains("outcome: run interrupted after"), "{report}");
     // The recording has its footer.
     let out = rerun_cli().args(["rrd", "verify"]).arg(dir.join("int.rrd")).output().unwrap();
@@ -182,11 +179,49 @@ fn a_diverging_run_stops_with_a_diagnosis_and_leaves_valid_files() {
         assert!(err.contains(needle), "{needle:?} missing from: {err}");
     }
     assert!(!err.contains("panicked"), "{err}");
-    let report = cablesim::archive::inspect(&dir.join("dv.mcap")).unwrap();
+    let report = cablesim::output::archive::inspect(&dir.join("dv.mcap")).unwrap();
     assert!(report.contains("outcome: run stopped: step 1"), "{report}");
     let out = rerun_cli().args(["rrd", "verify"]).arg(dir.join("dv.rrd")).output().unwrap();
     assert!(out.status.success(), "rrd verify: {}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("dv.summary.json")).unwrap()).unwrap();
     assert_eq!(v["status"], "diverged");
+}
+
+/// A sink whose output breaks at one step (a disk that fills, a viewer that goes away).
+struct FailAt(u64);
+
+impl Sink for FailAt {
+    fn step(&mut self, r: &cablesim::run::StepRecord) -> Result<(), cablesim::run::SinkError> {
+        if r.step() == self.0 {
+            return Err(cablesim::run::SinkError::Io {
+                sink: "test",
+                source: std::io::Error::other("disk gone"),
+            });
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_sink_failing_mid_run_stops_it_as_output_failed_in_the_summary_and_the_archive() {
+    let dir = tempdir("sink-fails");
+    let cfg = RunConfig { steps: 300, ..RunConfig::defaults(SceneKind::PressureImpact) };
+    let scenario = cablesim::scenes::build(&cfg).unwrap();
+    let mcap = dir.join("fail.mcap");
+    let mut summary = cablesim::output::SummarySink::default();
+    let mut mc = McapSink::new(&mcap);
+    let mut fail = FailAt(120);
+    let finished = {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary, &mut mc, &mut fail];
+        runner::run(&cfg, "fail", scenario, &RunOptions::default(), &mut sinks, &AtomicBool::new(false))
+    };
+    // The run stopped at the failing step, and says so everywhere: not "completed".
+    assert_eq!(finished.outcome.status, Status::OutputFailed);
+    assert_eq!(finished.outcome.steps, 120);
+    let s = summary.summary.unwrap();
+    assert_eq!(s.status, Status::OutputFailed);
+    assert_eq!(s.error.as_deref(), Some("step 120: output failed: test: disk gone"));
+    let report = cablesim::output::archive::inspect(&mcap).unwrap();
+    assert!(report.contains("outcome: run stopped: step 120: output failed: test: disk gone"), "{report}");
 }

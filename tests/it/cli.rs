@@ -134,4 +134,55 @@ fn a_full_disk_is_reported_as_an_output_error_without_a_panic() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("full.summary.json")).unwrap()).unwrap();
     assert_eq!(v["archive_messages"], serde_json::json!({}), "{v}");
+    // And the run is not "completed": its archive is incomplete.
+    assert_eq!(v["status"], "output-failed", "{v}");
+}
+
+/// Every subcommand with numeric flags refuses a bad value the same way: exit 2, the
+/// parameter's name, the value and the valid range, nothing written.
+#[test]
+fn every_subcommand_names_the_parameter_and_its_range_for_a_bad_flag() {
+    let out_dir = tempdir("bad-flags-all");
+    let o = out_dir.to_str().unwrap();
+    let cases: &[(&[&str], &str, &str)] = &[
+        (&["run", "transverse-impact", "--speed", "9"], "speed", "expected 0 < speed <"),
+        (&["run", "mms", "--pressure", "1e3"], "pressure", "[-100, 100]"),
+        (&["run", "mms", "--speed", "0.5"], "speed", "parameter of transverse-impact"),
+        (&["run", "pressure-impact", "--name", "a/b"], "name", "without path separators"),
+        (&["validate", "--cells", "4"], "cells", "[8, 1000000]"),
+        (&["validate", "--courant", "0"], "courant", "0 < courant <= 16"),
+        (&["validate", "--mu=-1"], "mu", "0 <= mu <= 10"),
+        (&["validate", "--scheme", "generalized-alpha", "--rho-inf", "3"], "rho-inf", "[0, 1]"),
+        (&["validate", "--speeds", "3"], "speeds", "admissib"),
+        (&["sweep", "--mu", "0.1,nan"], "mu", "[0, 10]"),
+        (&["sweep", "--steps", "0"], "steps", "[1, 1000000000]"),
+        (&["sweep", "--steps", "5"], "pressure-steps", "at most the run's 5 steps"),
+        (&["stability", "--dt", "2"], "dt", "0 < dt <= 1"),
+        (&["stability", "--cells", "2"], "cells", "4..=1000000"),
+        (&["stability", "--mu", "11"], "mu", "0 <= mu <= 10"),
+        (&["stability", "--dt-star", "0"], "dt-star", "dt-star > 0"),
+        (&["bench", "throughput", "--steps", "5"], "steps", "[10, 10000000]"),
+        (&["bench", "throughput", "--repeats", "0"], "repeats", "[1, 100]"),
+        (&["bench", "kernels", "--steps-before", "2000000"], "steps-before", "[0, 1000000]"),
+        (&["bench", "peer", "--repeats", "0"], "repeats", "[1, 100]"),
+        (&["bench", "peer", "--tol", "1"], "tol", "0.001]"),
+    ];
+    for (args, name, range) in cases {
+        let out = cablesim().args(*args).args(["--out", o]).output();
+        // `bench kernels` and `bench peer` have no --out: run them without it.
+        let out = match out {
+            Ok(x) if String::from_utf8_lossy(&x.stderr).contains("unexpected argument '--out'") => {
+                cablesim().args(*args).output().unwrap()
+            }
+            x => x.unwrap(),
+        };
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
+        assert!(err.contains(range), "{args:?}: range {range:?} missing from: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    // Nothing was written for any refused command.
+    let left: Vec<_> = std::fs::read_dir(&out_dir).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
 }

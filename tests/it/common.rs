@@ -1,11 +1,11 @@
 //! Helpers shared by the integration tests.
 
-use cablesim::config::RunConfig;
-use cablesim::inner::{InnerOptions, InnerSolver};
-use cablesim::model::{Law, V2};
+use cablesim::core::inner::{InnerOptions, InnerSolver};
+use cablesim::core::model::{Law, V2};
+use cablesim::core::stepper::Stepper;
+use cablesim::scenes::config::RunConfig;
 use cablesim::scenes::mms::{self, Manufactured};
 use cablesim::scenes::Reference;
-use cablesim::stepper::Stepper;
 
 /// Newton to near machine precision: inner errors stay far below discretisation errors.
 pub fn newton(tol: f64) -> InnerOptions {

@@ -1,7 +1,7 @@
 //! The energy budget E_T + D - W_p - W_b - W_s = E_T(0) closes, to a tolerance that shrinks
 //! with dt.
 
-use cablesim::config::{RunConfig, SceneKind};
+use cablesim::scenes::config::{RunConfig, SceneKind};
 use cablesim::scenes::mms::Manufactured;
 
 use crate::common::{mms_error, newton, orders, run_to_end, table};
@@ -11,7 +11,7 @@ use crate::common::{mms_error, newton, orders, run_to_end, table};
 /// scheme is third order, the quadrature of the powers is third-order Adams–Moulton).
 #[test]
 fn energy_budget_error_shrinks_with_dt_on_a_smooth_solution() {
-    let m = Manufactured::new(cablesim::model::Law::Hooke, 1e-2, 0.5);
+    let m = Manufactured::new(cablesim::core::model::Law::Hooke, 1e-2, 0.5);
     let dts = [1.0 / 100.0, 1.0 / 200.0, 1.0 / 400.0, 1.0 / 800.0];
     let mut errs = Vec::new();
     for &dt in &dts {
@@ -68,7 +68,7 @@ fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_fu
     let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
     cfg.detect_loops = false;
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = cablesim::stepper::Stepper::new(sc.problem, cfg.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.inner, false);
     let marks = [2_000u64, 4_000, 10_000, 20_000, 40_000, 100_000];
     let mut at_marks = Vec::new();
     let mut err_at_1 = 0.0;

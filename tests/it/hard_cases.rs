@@ -4,16 +4,16 @@
 
 use std::sync::atomic::AtomicBool;
 
-use cablesim::config::{RunConfig, SceneKind};
-use cablesim::exact::TransverseImpact;
-use cablesim::inner::{InnerOptions, InnerSolver};
-use cablesim::model::Law;
-use cablesim::runner::{self, Finished, RunError, Status};
-use cablesim::scheme::TimeScheme;
+use cablesim::core::inner::{InnerOptions, InnerSolver};
+use cablesim::core::model::Law;
+use cablesim::core::scheme::TimeScheme;
+use cablesim::run::{self as runner, Finished, RunError, RunOptions, Status};
+use cablesim::scenes::config::{RunConfig, SceneKind};
+use cablesim::scenes::transverse_impact::exact::TransverseImpact;
 
 fn run(cfg: &RunConfig) -> Finished {
     let sc = cablesim::scenes::build(cfg).expect("valid config");
-    runner::run(cfg, "hard-case", sc, &mut [], &AtomicBool::new(false))
+    runner::run(cfg, "hard-case", sc, &RunOptions::default(), &mut [], &AtomicBool::new(false))
 }
 
 fn ga(rho_inf: f64) -> TimeScheme {
@@ -60,7 +60,7 @@ fn inviscid_pressure_impact_with_generalized_alpha_stays_bounded_through_near_co
     c.mu = 0.0;
     c.scheme = ga(0.8);
     let sc = cablesim::scenes::build(&c).unwrap();
-    let mut s = cablesim::stepper::Stepper::new(sc.problem, c.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, c.inner, false);
     let (mut lmin, mut lmax, mut emax) = (f64::INFINITY, 0.0f64, 0.0f64);
     for _ in 0..c.steps {
         let st = s.step().unwrap_or_else(|e| panic!("{e}"));
@@ -199,7 +199,7 @@ fn a_4000_cell_grid_runs_through_the_first_interaction() {
 #[test]
 fn mooney_rivlin_extremes_and_near_limit_speed() {
     for (beta, v) in [(0.0, 0.5), (1.0, 1.0), (0.6, 1.16)] {
-        let l = cablesim::validate::Ladder {
+        let l = cablesim::studies::validate::Ladder {
             law: Law::MooneyRivlin { beta },
             speed: v,
             mu: 2.5e-4,
@@ -210,7 +210,7 @@ fn mooney_rivlin_extremes_and_near_limit_speed() {
             inner: InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 },
             scheme: TimeScheme::Paper,
         };
-        let r = cablesim::validate::run_rung(&l, 500);
+        let r = cablesim::studies::validate::run_rung(&l, 500);
         assert!(r.failure.is_none(), "beta {beta}: {:?}", r.failure);
         let e = r.errors[0];
         eprintln!(
@@ -234,10 +234,10 @@ fn mooney_rivlin_extremes_and_near_limit_speed() {
 fn a_collapsed_segment_stops_the_first_step_with_a_diagnosis() {
     let cfg = RunConfig::defaults(SceneKind::PressureImpact);
     let mut sc = cablesim::scenes::build(&cfg).unwrap();
-    if let cablesim::stepper::InitialHistory::Rest(p) = &mut sc.problem.initial {
+    if let cablesim::core::stepper::InitialHistory::Rest(p) = &mut sc.problem.initial {
         p[101] = p[100]; // cell 100 has zero length
     }
-    let mut s = cablesim::stepper::Stepper::new(sc.problem, cfg.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.inner, false);
     let e = s.step().unwrap_err();
     let msg = e.to_string();
     eprintln!("{msg}");

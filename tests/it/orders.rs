@@ -43,10 +43,10 @@ fn mms_space_order_is_two_at_fixed_small_dt() {
 /// within [1.8, 2.5] and every pair at least 1.8.)
 #[test]
 fn generalized_alpha_time_order_is_two() {
+    use cablesim::core::scheme::TimeScheme;
     use cablesim::scenes::mms;
-    use cablesim::scheme::TimeScheme;
     for rho in [0.8, 0.0] {
-        let m = Manufactured::new(cablesim::model::Law::Hooke, 1e-2, 0.5);
+        let m = Manufactured::new(cablesim::core::model::Law::Hooke, 1e-2, 0.5);
         let dts = [1.0 / 80.0, 1.0 / 160.0, 1.0 / 320.0, 1.0 / 640.0];
         let errs: Vec<f64> = dts
             .iter()
@@ -54,7 +54,8 @@ fn generalized_alpha_time_order_is_two() {
                 let steps = (0.5 / dt) as u64;
                 let sc =
                     mms::scenario_with(m, 1000, dt, steps, TimeScheme::GeneralizedAlpha { rho_inf: rho });
-                let mut s = cablesim::stepper::Stepper::new(sc.problem, crate::common::newton(1e-12), false);
+                let mut s =
+                    cablesim::core::stepper::Stepper::new(sc.problem, crate::common::newton(1e-12), false);
                 for _ in 0..steps {
                     s.step().unwrap();
                 }

@@ -1,16 +1,16 @@
 //! The two inner solvers agree, and Newton's Jacobian is the derivative of the residual.
 
-use cablesim::config::{RunConfig, SceneKind};
-use cablesim::inner::{InnerOptions, PseudoStep};
-use cablesim::model::{Law, V2};
-use cablesim::scheme::JAMESON_RK4;
-use cablesim::stepper::Stepper;
+use cablesim::core::inner::rk::JAMESON_RK4;
+use cablesim::core::inner::{InnerOptions, PseudoStep};
+use cablesim::core::model::{Law, V2};
+use cablesim::core::stepper::Stepper;
+use cablesim::scenes::config::{RunConfig, SceneKind};
 
 use crate::common::newton;
 
 fn rk4(tol: f64) -> InnerOptions {
     InnerOptions {
-        solver: cablesim::inner::InnerSolver::Rk4 { alpha: JAMESON_RK4, dt_star: PseudoStep::Auto },
+        solver: cablesim::core::inner::InnerSolver::Rk4 { alpha: JAMESON_RK4, dt_star: PseudoStep::Auto },
         tol,
         max_iter: 300,
     }
@@ -122,7 +122,7 @@ fn newton_jacobian_matches_finite_differences() {
 #[test]
 fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
     let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-    cfg.scheme = cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
+    cfg.scheme = cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
     let sc = cablesim::scenes::build(&cfg).unwrap();
     let mut fused = Stepper::new(sc.problem, newton(1e-12), false);
     let mut probed = fused.clone();
@@ -144,9 +144,10 @@ fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
 /// same formula, |r_{j+1} - r_j| N).
 #[test]
 fn the_stretch_reported_is_that_of_the_accepted_level_even_after_a_failed_step() {
-    for scheme in
-        [cablesim::scheme::TimeScheme::Paper, cablesim::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 }]
-    {
+    for scheme in [
+        cablesim::core::scheme::TimeScheme::Paper,
+        cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 },
+    ] {
         let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
         cfg.scheme = scheme;
         let sc = cablesim::scenes::build(&cfg).unwrap();

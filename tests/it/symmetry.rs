@@ -1,6 +1,6 @@
 //! The pressure impact is mirror-symmetric about S = 1/2; the scheme must keep it so.
 
-use cablesim::config::{RunConfig, SceneKind};
+use cablesim::scenes::config::{RunConfig, SceneKind};
 
 use crate::common::{mirror_error, newton, run_to_end};
 

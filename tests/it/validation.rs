@@ -1,8 +1,8 @@
 //! Validation against the exact transverse-impact solution (paper Sec. IV).
 
-use cablesim::inner::InnerOptions;
-use cablesim::model::Law;
-use cablesim::validate::{checks, default_ladders, run_ladders, table, Ladder};
+use cablesim::core::inner::InnerOptions;
+use cablesim::core::model::Law;
+use cablesim::studies::validate::{checks, default_ladders, run_ladders, table, Ladder};
 
 use crate::common::newton;
 
@@ -21,9 +21,9 @@ fn angle_error_at_the_paper_resolution_is_ten_times_below_the_papers() {
         cells: vec![500],
         times: vec![0.8],
         inner: newton(1e-12),
-        scheme: cablesim::scheme::TimeScheme::Paper,
+        scheme: cablesim::core::scheme::TimeScheme::Paper,
     };
-    let r = cablesim::validate::run_rung(&l, 500);
+    let r = cablesim::studies::validate::run_rung(&l, 500);
     assert!(r.failure.is_none(), "{:?}", r.failure);
     let e = r.errors[0];
     eprintln!("{}", table(&l, std::slice::from_ref(&r)));
@@ -53,4 +53,22 @@ fn validation_ladders_converge_monotonically_for_both_laws_and_three_speeds() {
         assert!(c.passed, "{}: {}\n{report}", c.name, c.detail);
     }
     assert_eq!(cs.iter().filter(|c| c.name.contains("monotonically")).count(), 6);
+}
+
+/// The studies run through the runner, so its watchdog guards them: the inviscid pressure
+/// impact with the paper's scheme grows without bound (its undamped modes amplify by about
+/// 1 + (5/12)(w dt)^4 per step), and the sweep's run reports the watchdog's diagnosis
+/// instead of looping on to a non-finite state or a meaningless loop count.
+#[test]
+fn a_study_run_that_trips_the_watchdog_reports_it() {
+    use cablesim::run::RunError;
+    use cablesim::studies::RunFailure;
+    let st = cablesim::studies::sweep::study(0.0, 20_000);
+    let f = st.failure.clone().expect("the inviscid run must be stopped");
+    // Measured: stopped at step 75 (t = 0.0375), unexplained energy 7.3 against a scale of
+    // 14.6 (the limit is half the scale).  Before the studies ran through the runner, the
+    // same study stepped on to its last step.
+    assert!(matches!(f, RunFailure::Run(RunError::EnergyGrowth { .. })), "{f}");
+    assert!(st.steps < 1000, "stopped at step {}", st.steps);
+    assert!(f.to_string().contains("inviscid run with the 5-level scheme"), "{f}");
 }

@@ -1,0 +1,286 @@
+//! The command line: flag types (clap).  Every value is checked in [`super::convert`].
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use cablesim::core::scheme::DEFAULT_RHO_INF;
+use cablesim::run::DEFAULT_LOG_EVERY;
+use cablesim::scenes::CATALOGUE;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "cablesim",
+    version,
+    about = "Nonlinear dynamics of a 2D elastic cable (implicit 5-level scheme)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// List the scenes with their parameters and defaults.
+    Scenes,
+    /// Run a scene.
+    Run(Box<RunArgs>),
+    /// Rebuild the Rerun recording of a run from its MCAP archive alone.
+    Replay(ReplayArgs),
+    /// Validate against the exact transverse-impact solution on a ladder of grids.
+    Validate(ValidateArgs),
+    /// Write the paper's figures (PNG) into OUT/figures.
+    Figures {
+        /// Output folder (figures go to OUT/figures).
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// Looping study of the pressure impact against viscosity, in parallel.
+    Sweep {
+        /// Viscosities.
+        #[arg(long, value_delimiter = ',', default_value = "1e-4,1.5e-4,2.5e-4,5e-4,1e-3")]
+        mu: Vec<f64>,
+        /// Steps of each run (default: the paper's horizon).
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
+        /// Output folder for sweep.json and sweep.png.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// Amplification factors of the integrators and the inner-iteration contraction.
+    Stability {
+        /// Time step of the inner-iteration report.
+        #[arg(long, default_value_t = 5e-4)]
+        dt: f64,
+        /// Cells of the inner-iteration report.
+        #[arg(long, default_value_t = 500)]
+        cells: usize,
+        /// Viscosity (the table uses mu/dt).
+        #[arg(long, default_value_t = 2.5e-4)]
+        mu: f64,
+        /// Pinned pseudo-time step to examine (the paper's).
+        #[arg(long, default_value_t = 1.25e-7)]
+        dt_star: f64,
+        /// Output folder for stability.json and stability.png.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// Benchmarks: work-precision study, throughput, kernel micro-benchmarks, peer rows.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+    /// Print what an MCAP archive holds and a residual-convergence report.
+    Inspect {
+        /// The archive.
+        file: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct ValidateArgs {
+    /// Cells of the rungs.
+    #[arg(long, value_delimiter = ',', default_value = "125,250,500,1000,2000")]
+    pub cells: Vec<usize>,
+    /// End speeds.
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1")]
+    pub speeds: Vec<f64>,
+    /// Courant number dt/dS.
+    #[arg(long, default_value_t = 0.25)]
+    pub courant: f64,
+    /// Viscosity on the first rung (scaled with dS unless --fixed-mu).
+    #[arg(long, default_value_t = 1e-3)]
+    pub mu: f64,
+    /// Keep mu fixed on every rung (the errors then stall at the viscous model error).
+    #[arg(long)]
+    pub fixed_mu: bool,
+    /// Time integrator.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub scheme: SchemeArg,
+    /// Generalized-alpha spectral radius at infinity.
+    #[arg(long, default_value_t = DEFAULT_RHO_INF)]
+    pub rho_inf: f64,
+    /// Output folder for validate.json and validate.png.
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Error against wall time for every scheme x inner solver (transverse impact, MMS).
+    WorkPrecision {
+        /// The full profile (minutes) instead of the short one (seconds, for CI).
+        #[arg(long)]
+        full: bool,
+        /// Output folder for work_precision.json and the PNGs.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// The paper's run per inner solver, logging off and default.
+    Throughput {
+        /// Steps (the paper's 100,000 by default).
+        #[arg(long, default_value_t = 100_000)]
+        steps: u64,
+        /// Repeats (median).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Output folder (the logged runs' files go to a temporary folder).
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
+    /// Micro-benchmarks of the hot kernels on a state of the paper's run.
+    Kernels {
+        /// Steps of the paper's run before timing (4093: second interaction, loops alive).
+        #[arg(long, default_value_t = 4093)]
+        steps_before: u64,
+    },
+    /// Hooke transverse-impact rows for the peer comparison (bench/peers/compare.py).
+    Peer {
+        /// Cells.
+        #[arg(long, value_delimiter = ',', default_value = "25,50,100,200,400,800,1600")]
+        cells: Vec<usize>,
+        /// End speed.
+        #[arg(long, default_value_t = 0.5)]
+        speed: f64,
+        /// Comparison time.
+        #[arg(long, default_value_t = 0.4)]
+        t_end: f64,
+        /// Repeats (median).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Newton tolerance (position-equivalent residual; 1e-15 ..= 1e-3).  The default 1e-7
+        /// moves the L1 errors of the rows by at most 0.11 % against a 1e-10 solve.
+        #[arg(long, default_value_t = 1e-7)]
+        tol: f64,
+        /// JSON output.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    /// The MCAP archive written by `cablesim run`.
+    pub file: PathBuf,
+    /// The recording to write (default: the archive's path with `.replay.rrd`).
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
+    /// Do not write a file (stream only).
+    #[arg(long)]
+    pub no_rrd: bool,
+    /// Also stream to a spawned Rerun viewer.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Also stream to a Rerun viewer at this URL.
+    #[arg(long)]
+    pub connect: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum LawArg {
+    Hooke,
+    MooneyRivlin,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum SchemeArg {
+    Paper,
+    GeneralizedAlpha,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum InnerArg {
+    Rk4,
+    Newton,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Scene to run (see `cablesim scenes`).
+    #[arg(value_parser = clap::builder::PossibleValuesParser::new(CATALOGUE.iter().map(|d| d.name)))]
+    pub scene: String,
+    /// Number of cells N.
+    #[arg(long)]
+    pub cells: Option<usize>,
+    /// Time step.
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Simulated duration (rounded to whole steps).
+    #[arg(long, conflicts_with = "steps")]
+    pub t_end: Option<f64>,
+    /// Number of steps.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Voigt loss coefficient mu.
+    #[arg(long)]
+    pub mu: Option<f64>,
+    /// Constitutive law.
+    #[arg(long, value_enum)]
+    pub law: Option<LawArg>,
+    /// Mooney–Rivlin beta (with --law mooney-rivlin).
+    #[arg(long)]
+    pub beta: Option<f64>,
+    /// End speed of the transverse impact.
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Pressure magnitude |p| (pressure-impact) or amplitude (mms).
+    #[arg(long)]
+    pub pressure: Option<f64>,
+    /// Pressure patch half-width k in cells (pressure-impact).
+    #[arg(long)]
+    pub pressure_half_width: Option<usize>,
+    /// Pressure duration n in steps (pressure-impact).
+    #[arg(long)]
+    pub pressure_steps: Option<u64>,
+    /// Inner solver.
+    #[arg(long, value_enum)]
+    pub inner: Option<InnerArg>,
+    /// Time integrator: the paper's 5-level formula or generalized-alpha.
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Generalized-alpha spectral radius at infinity, 0..=1 (default 0.8).
+    #[arg(long)]
+    pub rho_inf: Option<f64>,
+    /// Inner tolerance on the position-equivalent residual.
+    #[arg(long)]
+    pub tol: Option<f64>,
+    /// Inner iteration cap.
+    #[arg(long)]
+    pub max_inner: Option<u32>,
+    /// Pin the pseudo-time step of the RK inner solver (paper: 1.25e-7).
+    #[arg(long)]
+    pub dt_star: Option<f64>,
+    /// RK stage coefficients a1,a2,a3,a4 (default Jameson's 0.25,0.3333,0.5,1).
+    #[arg(long, value_delimiter = ',')]
+    pub rk_alpha: Option<Vec<f64>>,
+    /// Turn loop (self-intersection) detection off.
+    #[arg(long)]
+    pub no_loops: bool,
+    /// Output folder.
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+    /// Run name (file stem); derived from scene and overrides by default.
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Also write the summary JSON here (it is always written to OUT/NAME.summary.json).
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// No human summary on standard output.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Do not write OUT/NAME.rrd.
+    #[arg(long)]
+    pub no_rrd: bool,
+    /// Do not write OUT/NAME.mcap.
+    #[arg(long)]
+    pub no_mcap: bool,
+    /// Also stream to a spawned Rerun viewer (needs `rerun` on PATH).
+    #[arg(long)]
+    pub spawn: bool,
+    /// Also stream to a Rerun viewer at this URL (rerun+http://HOST:PORT/proxy).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// Log the cable shape every K steps (scalar series and events are never decimated).
+    #[arg(long, default_value_t = DEFAULT_LOG_EVERY)]
+    pub log_every: u64,
+}

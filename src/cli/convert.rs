@@ -1,0 +1,312 @@
+//! The one place where flags become validated, typed configurations.  Every check names the
+//! parameter, the value and the valid range ([`ConfigError`]); the caller exits with 2.
+
+use std::path::PathBuf;
+
+use cablesim::core::inner::{InnerSolver, PseudoStep, RK4_DEFAULT_MAX_ITER};
+use cablesim::core::model::{Law, PAPER_MOONEY_RIVLIN_BETA};
+use cablesim::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
+use cablesim::output::RerunTargets;
+use cablesim::scenes::config::{bad, check_range, newton_default};
+use cablesim::scenes::transverse_impact::exact::TransverseImpact;
+use cablesim::scenes::{ConfigError, RunConfig, SceneKind};
+use cablesim::studies::stability::StabilityConfig;
+use cablesim::studies::validate::{self, Ladder};
+
+use super::args::{BenchCommand, InnerArg, LawArg, ReplayArgs, RunArgs, SchemeArg, ValidateArgs};
+
+/// A run as the command line asks for it.
+pub struct RunRequest {
+    /// The validated configuration.
+    pub cfg: RunConfig,
+    /// Run name (file stem).
+    pub name: String,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Extra copy of the summary.
+    pub summary: Option<PathBuf>,
+    /// Where the recording goes.
+    pub rerun: RerunTargets,
+    /// The archive, unless `--no-mcap`.
+    pub mcap: Option<PathBuf>,
+    /// Shape decimation.
+    pub log_every: u64,
+    /// No human summary, no progress bar.
+    pub quiet: bool,
+}
+
+fn scheme(s: SchemeArg, rho_inf: f64) -> Result<TimeScheme, ConfigError> {
+    Ok(match s {
+        SchemeArg::Paper => TimeScheme::Paper,
+        SchemeArg::GeneralizedAlpha => {
+            check_range("rho-inf", rho_inf, 0.0, 1.0, false)?;
+            TimeScheme::GeneralizedAlpha { rho_inf }
+        }
+    })
+}
+
+fn finite_positive(parameter: &'static str, v: f64, expected: &str) -> Result<f64, ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(parameter, v, expected))
+    }
+}
+
+fn int_in(parameter: &'static str, v: u64, lo: u64, hi: u64) -> Result<u64, ConfigError> {
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(bad(parameter, v, format!("expected an integer in [{lo}, {hi}]")))
+    }
+}
+
+/// `cablesim run`.
+pub fn run(a: &RunArgs) -> Result<RunRequest, ConfigError> {
+    let scene =
+        SceneKind::from_name(&a.scene).ok_or_else(|| bad("scene", &a.scene, "expected a catalogue name"))?;
+    let mut c = RunConfig::defaults(scene);
+    if let Some(v) = a.cells {
+        c.cells = v;
+    }
+    if let Some(v) = a.dt {
+        c.dt = v;
+    }
+    if let Some(t) = a.t_end {
+        finite_positive("t-end", t, "expected a finite duration > 0")?;
+        check_range("dt", c.dt, 0.0, 1.0, true)?;
+        let k = (t / c.dt).round();
+        if !(1.0..=1e9).contains(&k) {
+            return Err(bad("t-end", t, "expected t-end / dt in [1, 1e9] steps"));
+        }
+        c.steps = k as u64;
+    }
+    if let Some(v) = a.steps {
+        c.steps = v;
+    }
+    if let Some(v) = a.mu {
+        c.mu = v;
+    }
+    match a.law {
+        Some(LawArg::Hooke) => c.law = Law::Hooke,
+        Some(LawArg::MooneyRivlin) if !matches!(c.law, Law::MooneyRivlin { .. }) => {
+            c.law = Law::MooneyRivlin { beta: PAPER_MOONEY_RIVLIN_BETA };
+        }
+        _ => {}
+    }
+    if let Some(b) = a.beta {
+        match &mut c.law {
+            Law::MooneyRivlin { beta } => *beta = b,
+            Law::Hooke => return Err(bad("beta", b, "beta applies only to --law mooney-rivlin")),
+        }
+    }
+    // The scene's own parameters: only where the catalogue says the scene has them.
+    let own = |flag: &'static str, given: Option<String>| match given {
+        Some(v) if !scene.has_param(flag) => {
+            let users: Vec<&str> = cablesim::scenes::CATALOGUE
+                .iter()
+                .filter(|d| d.params.contains(&flag))
+                .map(|d| d.name)
+                .collect();
+            Err(bad(
+                flag,
+                v,
+                format!(
+                    "the {} scene has no {flag}; it is a parameter of {}",
+                    scene.name(),
+                    users.join(", ")
+                ),
+            ))
+        }
+        _ => Ok(()),
+    };
+    own("speed", a.speed.map(|v| v.to_string()))?;
+    own("pressure", a.pressure.map(|v| v.to_string()))?;
+    own("pressure-half-width", a.pressure_half_width.map(|v| v.to_string()))?;
+    own("pressure-steps", a.pressure_steps.map(|v| v.to_string()))?;
+    if let Some(v) = a.speed {
+        c.speed = v;
+    }
+    if let Some(v) = a.pressure {
+        c.pressure = v;
+    }
+    if let Some(v) = a.pressure_half_width {
+        c.pressure_half_width = v;
+    }
+    if let Some(v) = a.pressure_steps {
+        c.pressure_steps = v;
+    }
+    match a.inner {
+        Some(InnerArg::Newton) => c.inner.solver = InnerSolver::Newton,
+        Some(InnerArg::Rk4) => {
+            c.inner.solver = RunConfig::rk4_default();
+            if a.max_inner.is_none() {
+                c.inner.max_iter = RK4_DEFAULT_MAX_ITER;
+            }
+        }
+        None => {}
+    }
+    if let Some(v) = a.tol {
+        c.inner.tol = v;
+    }
+    if let Some(v) = a.max_inner {
+        c.inner.max_iter = v;
+    }
+    let rk_only = |flag: &'static str, v: String| bad(flag, v, "applies only to --inner rk4");
+    if let Some(v) = a.dt_star {
+        match &mut c.inner.solver {
+            InnerSolver::Rk4 { dt_star, .. } => *dt_star = PseudoStep::Fixed(v),
+            InnerSolver::Newton => return Err(rk_only("dt-star", v.to_string())),
+        }
+    }
+    if let Some(v) = &a.rk_alpha {
+        let s = format!("{v:?}");
+        match &mut c.inner.solver {
+            InnerSolver::Rk4 { alpha, .. } => {
+                *alpha = v
+                    .as_slice()
+                    .try_into()
+                    .map_err(|_| bad("rk-alpha", &s, "expected four comma-separated coefficients"))?;
+            }
+            InnerSolver::Newton => return Err(rk_only("rk-alpha", s)),
+        }
+    }
+    match (a.scheme, a.rho_inf) {
+        (Some(SchemeArg::GeneralizedAlpha), r) => {
+            c.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(DEFAULT_RHO_INF) }
+        }
+        (_, Some(r)) => return Err(bad("rho-inf", r, "applies only to --scheme generalized-alpha")),
+        _ => {}
+    }
+    if a.no_loops {
+        c.detect_loops = false;
+    }
+    let log_every = int_in("log-every", a.log_every, 1, 1_000_000_000)?;
+    c.validate()?;
+    let name = a.name.clone().unwrap_or_else(|| c.default_name());
+    if name.is_empty() || name.contains(['/', '\\']) {
+        return Err(bad(
+            "name",
+            format!("{name:?}"),
+            "expected a non-empty file stem without path separators",
+        ));
+    }
+    let rrd = a.out.join(format!("{name}.rrd"));
+    Ok(RunRequest {
+        rerun: RerunTargets { file: (!a.no_rrd).then_some(rrd), spawn: a.spawn, connect: a.connect.clone() },
+        mcap: (!a.no_mcap).then(|| a.out.join(format!("{name}.mcap"))),
+        cfg: c,
+        name,
+        out: a.out.clone(),
+        summary: a.summary.clone(),
+        log_every,
+        quiet: a.quiet,
+    })
+}
+
+/// `cablesim replay`: the archive and the recording's targets.
+pub fn replay(a: &ReplayArgs) -> (PathBuf, RerunTargets) {
+    let rrd = a.rrd.clone().unwrap_or_else(|| a.file.with_extension("replay.rrd"));
+    (
+        rrd.clone(),
+        RerunTargets { file: (!a.no_rrd).then_some(rrd), spawn: a.spawn, connect: a.connect.clone() },
+    )
+}
+
+/// `cablesim validate`: the ladders to run.
+pub fn validate(a: &ValidateArgs) -> Result<Vec<Ladder>, ConfigError> {
+    let newton = newton_default();
+    let mut ladders = validate::default_ladders(newton);
+    let mut cells = a.cells.clone();
+    cells.sort_unstable();
+    cells.dedup();
+    if cells.is_empty() || cells[0] < 8 || cells[cells.len() - 1] > 1_000_000 {
+        return Err(bad("cells", format!("{:?}", a.cells), "expected cell counts in [8, 1000000]"));
+    }
+    if !(a.courant.is_finite() && a.courant > 0.0 && a.courant <= 16.0) {
+        return Err(bad("courant", a.courant, "expected 0 < courant <= 16"));
+    }
+    check_range("mu", a.mu, 0.0, 10.0, false).map_err(|_| bad("mu", a.mu, "expected 0 <= mu <= 10"))?;
+    let scheme =
+        scheme(a.scheme, a.rho_inf).map_err(|_| bad("rho-inf", a.rho_inf, "expected a value in [0, 1]"))?;
+    ladders.retain(|l| a.speeds.contains(&l.speed));
+    for &v in &a.speeds {
+        for law in [Law::MooneyRivlin { beta: PAPER_MOONEY_RIVLIN_BETA }, Law::Hooke] {
+            if TransverseImpact::new(law, v, 1.0).is_err() {
+                let limit = TransverseImpact::speed_limit(law, 1.0);
+                return Err(bad(
+                    "speeds",
+                    v,
+                    format!("expected 0 < speed < {limit:.6} (the admissibility limit for {law:?})"),
+                ));
+            }
+            if !ladders.iter().any(|l| l.law == law && l.speed == v) {
+                ladders.push(Ladder { law, speed: v, ..validate::default_ladders(newton)[0].clone() });
+            }
+        }
+    }
+    for l in &mut ladders {
+        l.scheme = scheme;
+        l.cells = cells.clone();
+        l.courant = a.courant;
+        l.mu = a.mu;
+        l.scale_mu_with_grid = !a.fixed_mu;
+    }
+    Ok(ladders)
+}
+
+/// `cablesim sweep`: the viscosities and the steps.
+pub fn sweep(mu: &[f64], steps: u64) -> Result<(), ConfigError> {
+    for &m in mu {
+        if !(m.is_finite() && (0.0..=10.0).contains(&m)) {
+            return Err(bad("mu", m, "expected a finite value in [0, 10]"));
+        }
+    }
+    int_in("steps", steps, 1, 1_000_000_000)?;
+    // The pressure impact's own checks (its load must fit in the run).
+    let mut c = RunConfig::defaults(SceneKind::PressureImpact);
+    c.steps = steps;
+    c.validate()
+}
+
+/// `cablesim stability`.
+pub fn stability(dt: f64, cells: usize, mu: f64, dt_star: f64) -> Result<StabilityConfig, ConfigError> {
+    if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+        return Err(bad("dt", dt, "expected 0 < dt <= 1"));
+    }
+    if !(4..=1_000_000).contains(&cells) {
+        return Err(bad("cells", cells, "expected 4..=1000000"));
+    }
+    if !(mu.is_finite() && (0.0..=10.0).contains(&mu)) {
+        return Err(bad("mu", mu, "expected 0 <= mu <= 10"));
+    }
+    finite_positive("dt-star", dt_star, "expected dt-star > 0")?;
+    Ok(StabilityConfig { dt, cells, mu, dt_star })
+}
+
+/// `cablesim bench`: checks the flags of each benchmark.
+pub fn bench(what: &BenchCommand) -> Result<(), ConfigError> {
+    match what {
+        BenchCommand::WorkPrecision { .. } => Ok(()),
+        BenchCommand::Throughput { steps, repeats, .. } => {
+            int_in("steps", *steps, 10, 10_000_000)?;
+            int_in("repeats", *repeats as u64, 1, 100).map(|_| ())
+        }
+        BenchCommand::Kernels { steps_before } => {
+            int_in("steps-before", *steps_before, 0, 1_000_000).map(|_| ())
+        }
+        BenchCommand::Peer { cells, speed, t_end, repeats, tol, .. } => {
+            if let Some(n) = cells.iter().find(|&&n| !(4..=1_000_000).contains(&n)) {
+                return Err(bad("cells", n, "expected integers in [4, 1000000]"));
+            }
+            if !(*t_end > 0.0 && *t_end < 1.0) {
+                return Err(bad("t-end", t_end, "expected 0 < t-end < 1 (the exact solution's range)"));
+            }
+            if !(*speed > 0.0 && *speed < 5.0) {
+                return Err(bad("speed", speed, "expected 0 < speed < 5"));
+            }
+            int_in("repeats", *repeats as u64, 1, 100)?;
+            check_range("tol", *tol, 1e-15, 1e-3, false)
+        }
+    }
+}

@@ -1,0 +1,130 @@
+//! What the commands print.
+
+use std::path::Path;
+
+use cablesim::core::inner::rk::JAMESON_RK4;
+use cablesim::output::RunSummary;
+use cablesim::studies::bench::Throughput;
+use cablesim::studies::stability::{StabilityConfig, StabilityReport};
+use cablesim::studies::validate::Check;
+
+use super::convert::RunRequest;
+
+/// `cablesim scenes`.
+pub fn scenes() {
+    for s in cablesim::scenes::catalogue() {
+        println!("{}\n  {}", s.kind.name(), s.summary);
+        for p in s.params {
+            println!("    {:<24} {:<14} {}", p.flag, p.default, p.help);
+        }
+        println!();
+    }
+    println!("Rk4 coefficients default to Jameson's {JAMESON_RK4:?}.");
+}
+
+/// The human summary of a run.
+pub fn run(req: &RunRequest, summary: &RunSummary, json: &Path) {
+    println!(
+        "{}: {:?} after {} steps (t = {:.4}) in {:.2} s ({:.0} steps/s)",
+        req.name,
+        summary.status,
+        summary.steps,
+        summary.time,
+        summary.wall_seconds,
+        summary.steps as f64 / summary.wall_seconds.max(1e-9)
+    );
+    println!(
+        "  stretch {:.4} (step {}) .. {:.4} (step {});  loops formed: {}",
+        summary.lambda_min,
+        summary.lambda_min_step,
+        summary.lambda_max,
+        summary.lambda_max_step,
+        summary.loops.len()
+    );
+    println!(
+        "  E_T {:.6e} -> {:.6e};  D {:.4e}  W_p {:.4e}  W_b {:.4e};  budget error {:.2e} (max {:.2e}, {:.2e} relative)",
+        summary.initial_energy,
+        summary.final_energy,
+        summary.dissipated,
+        summary.pressure_work,
+        summary.boundary_work,
+        summary.energy_budget_error,
+        summary.energy_budget_error_max,
+        summary.energy_budget_error_relative
+    );
+    println!(
+        "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
+        req.cfg.inner.solver.name(),
+        summary.inner_iterations_mean,
+        summary.inner_iterations_max,
+        summary.final_residual_max
+    );
+    println!("  summary: {}", json.display());
+    if let Some(f) = &req.rerun.file {
+        println!("  rerun:   {}", f.display());
+    }
+    if let Some(f) = &req.mcap {
+        println!("  mcap:    {}", f.display());
+    }
+}
+
+/// The validation checks; returns how many failed.
+pub fn checks(checks: &[Check]) -> usize {
+    let mut failed = 0;
+    for c in checks {
+        println!("{} {}: {}", if c.passed { "pass" } else { "FAIL" }, c.name, c.detail);
+        failed += usize::from(!c.passed);
+    }
+    failed
+}
+
+/// The stability table and the inner contraction.
+pub fn stability(c: &StabilityConfig, r: &StabilityReport) {
+    println!("spectral radius per step of W'' = -w^2 W - mu w^2 W' (z = w dt, mu/dt = {})", r.mu_over_dt);
+    print!("{:>8}", "z");
+    for name in &r.columns {
+        print!(" {name:>22}");
+    }
+    println!();
+    for row in r.rows.iter().step_by(5) {
+        print!("{:>8.3}", row.z);
+        for v in &row.radius {
+            print!(" {v:>22.8}");
+        }
+        println!();
+    }
+    println!("\ngrid modes: z up to 2 dt/dS = {:.3} (dt = {}, {} cells)", r.z_max, c.dt, c.cells);
+    for i in &r.inner {
+        println!(
+            "inner RK4 ({}): spectrum [{:.4e}, {:.4e}], automatic dt* {:.4e} contracts by {:.4} per iteration; \
+             pinned dt* {:.4e}: {:.4}{}",
+            i.scheme,
+            i.spectrum.0,
+            i.spectrum.1,
+            i.dt_star_auto,
+            i.contraction_auto,
+            i.dt_star_pinned,
+            i.contraction_pinned,
+            if i.contraction_pinned >= 1.0 { " (diverges)" } else { "" }
+        );
+    }
+}
+
+/// The throughput table.
+pub fn throughput(rows: &[Throughput]) {
+    println!(
+        "{:<8} {:<8} {:>10} {:>12} {:>13} {:>10}",
+        "inner", "logging", "wall s", "steps/s", "ns/node-step", "it/step"
+    );
+    for r in rows {
+        println!(
+            "{:<8} {:<8} {:>10.3} {:>12.0} {:>13.1} {:>10.3}",
+            r.inner,
+            r.logging,
+            r.wall_seconds,
+            r.steps_per_second,
+            r.ns_per_node_step,
+            r.inner_iterations_per_step
+        );
+    }
+}

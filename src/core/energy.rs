@@ -1,0 +1,174 @@
+//! Energy (paper Eq. 30) and its budget.
+//!
+//! `E_T = sum_cells dS w(lam_j) + sum_interior dS |v_i|^2 / 2` with `w` the strain energy
+//! density (`(lam-1)^2/2` for Hooke) and `v` the BDF3 velocity.  The semi-discrete system
+//! satisfies exactly (summation by parts on the staggered grid)
+//!
+//! ```text
+//! dE_T/dt = - P_D + P_p + P_b + P_s
+//! P_D = sum_cells mu |v_{j+1} - v_j|^2 / dS         (Voigt dissipation, >= 0)
+//! P_p = sum_interior dS p_i (-y_S, x_S)_i . v_i      (follower pressure)
+//! P_b = F_{N-1} . v_N - F_0 . v_0                   (work of the prescribed ends)
+//! P_s = sum_interior dS s_i . v_i                    (body force, manufactured solutions)
+//! ```
+//!
+//! so `E_T + D - W_p - W_b - W_s` stays at `E_T(0)` up to the time discretisation error.
+//! The time integrals are accumulated with the third-order Adams–Moulton rule
+//! `dt (5 P^{n+1} + 8 P^n - P^{n-1}) / 12` (trapezoid on the first step), consistent with
+//! the third-order scheme.  Over a run the weights sum to one per sample, so for the top-hat
+//! pressure patch the total is `dt * sum_m P^m` (the rectangle rule of a load acting on the
+//! steps 1..n); around the switch-off the kinetic energy of the BDF3 velocity lags the
+//! violent acceleration by a few steps, which shows as a transient in the budget error.
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::model::V2;
+use crate::core::system::ImplicitSystem;
+
+/// Energies and rates of one level.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Powers {
+    /// Kinetic energy of the interior nodes.
+    pub kinetic: f64,
+    /// Strain energy.
+    pub elastic: f64,
+    /// Viscous dissipation rate `P_D >= 0`.
+    pub dissipation: f64,
+    /// Power of the follower pressure.
+    pub pressure: f64,
+    /// Power of the prescribed ends.
+    pub boundary: f64,
+    /// Power of body forces.
+    pub source: f64,
+}
+
+/// Energies of one level and the accumulated budget terms.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergySnapshot {
+    /// Kinetic energy.
+    pub kinetic: f64,
+    /// Strain energy.
+    pub elastic: f64,
+    /// `E_T` = kinetic + elastic.
+    pub total: f64,
+    /// Viscous dissipation `D(t)` so far.
+    pub dissipated: f64,
+    /// Pressure work `W_p(t)` so far.
+    pub pressure_work: f64,
+    /// Work of the prescribed ends so far.
+    pub boundary_work: f64,
+    /// Work of body forces so far.
+    pub source_work: f64,
+    /// `E_T + D - W_p - W_b - W_s - E_T(0)`: zero for an exact integration.
+    pub budget_error: f64,
+}
+
+/// Accumulates the budget step by step.
+#[derive(Debug, Clone, Default)]
+pub struct EnergyBudget {
+    e0: f64,
+    prev: Powers,
+    prev2: Option<Powers>,
+    snap: EnergySnapshot,
+}
+
+fn am3(dt: f64, new: f64, cur: f64, old: Option<f64>) -> f64 {
+    match old {
+        Some(o) => dt * (5.0 * new + 8.0 * cur - o) / 12.0,
+        None => 0.5 * dt * (new + cur),
+    }
+}
+
+impl EnergyBudget {
+    /// Starts the budget at the initial level.
+    pub fn start(&mut self, p: Powers) {
+        self.e0 = p.kinetic + p.elastic;
+        self.prev = p;
+        self.prev2 = None;
+        self.snap =
+            EnergySnapshot { kinetic: p.kinetic, elastic: p.elastic, total: self.e0, ..Default::default() };
+    }
+
+    /// Adds one step of length `dt` ending at a level with powers `p`.
+    pub fn advance(&mut self, dt: f64, p: Powers) -> EnergySnapshot {
+        let o = self.prev2;
+        let c = self.prev;
+        let s = &mut self.snap;
+        s.dissipated += am3(dt, p.dissipation, c.dissipation, o.map(|o| o.dissipation));
+        s.pressure_work += am3(dt, p.pressure, c.pressure, o.map(|o| o.pressure));
+        s.boundary_work += am3(dt, p.boundary, c.boundary, o.map(|o| o.boundary));
+        s.source_work += am3(dt, p.source, c.source, o.map(|o| o.source));
+        s.kinetic = p.kinetic;
+        s.elastic = p.elastic;
+        s.total = p.kinetic + p.elastic;
+        s.budget_error = s.total + s.dissipated - s.pressure_work - s.boundary_work - s.source_work - self.e0;
+        self.prev2 = Some(c);
+        self.prev = p;
+        *s
+    }
+
+    /// Current snapshot.
+    pub fn snapshot(&self) -> EnergySnapshot {
+        self.snap
+    }
+
+    /// `E_T(0)`.
+    pub fn initial_energy(&self) -> f64 {
+        self.e0
+    }
+}
+
+/// Energies and powers of the level `w` with velocities `vel`, whose evaluation has just
+/// filled the stretches and the end fluxes of `sys` (loads of the level in `sys.loads`); also
+/// the smallest stretch, its cell and the largest stretch.
+pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64, usize, f64)) {
+    let d = sys.disc;
+    let n = d.n;
+    // One pass over the cells: strain energy, the stretch range, and the kinetic energy of
+    // the interior nodes (node j+1 with cell j).
+    let (mut elastic, mut kinetic) = (0.0, 0.0);
+    let (mut lmin, mut lmax, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+    let vel = &vel[..=n];
+    let energy = |lam: f64| d.law.strain_energy(lam);
+    for (j, &lam) in sys.eval.lam[..n].iter().enumerate() {
+        elastic += energy(lam);
+        if lam < lmin {
+            lmin = lam;
+            at = j;
+        }
+        if lam > lmax {
+            lmax = lam;
+        }
+        if j + 1 < n {
+            kinetic += vel[j + 1].norm_squared();
+        }
+    }
+    elastic *= d.ds;
+    kinetic *= 0.5 * d.ds;
+    let mut dissipation = 0.0;
+    if d.mu != 0.0 {
+        for j in 0..n {
+            dissipation += (vel[j + 1] - vel[j]).norm_squared();
+        }
+        dissipation *= d.mu * d.inv_ds;
+    }
+    let loads = &sys.loads;
+    let mut pressure = 0.0;
+    if let Some((p0, p1)) = loads.pressure {
+        // (w_{i+1} - w_{i-1})/2 = dS r_S carries the node weight dS already.
+        for i in p0..=p1 {
+            let rs = (w[i + 1] - w[i - 1]) * 0.5;
+            pressure += loads.p[i] * V2::new(-rs.y, rs.x).dot(&vel[i]);
+        }
+    }
+    let mut source = 0.0;
+    if let Some(body) = &loads.body {
+        for i in 1..n {
+            source += body[i].dot(&vel[i]);
+        }
+        source *= d.ds;
+    }
+    let flux = &sys.eval.flux;
+    let boundary = flux[n - 1].dot(&vel[n]) - flux[0].dot(&vel[0]);
+    (Powers { kinetic, elastic, dissipation, pressure, boundary, source }, (lmin, at, lmax))
+}

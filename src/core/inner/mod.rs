@@ -1,0 +1,53 @@
+//! The inner solvers that converge each step's implicit system (Eq. 20): the paper's
+//! pseudo-time Runge–Kutta iteration ([`rk`]) and Newton on the exact Jacobian ([`newton`]),
+//! sharing one stop rule ([`rule`]) and one set of options ([`options`]).
+
+pub mod newton;
+pub mod options;
+pub mod rk;
+pub mod rule;
+
+pub use options::{InnerOptions, InnerSolver, PseudoStep, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER};
+pub use rule::{InnerFailure, InnerStats, RkSpectrum, StopRule, Verdict};
+
+use crate::core::model::V2;
+use crate::core::system::ImplicitSystem;
+
+/// The inner solvers' working arrays (allocated once per run).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Workspace {
+    /// RK: the iterate at the start of a cycle.
+    rk_base: Vec<V2>,
+    /// Newton's arrays.
+    pub(crate) newton: newton::NewtonWork,
+}
+
+impl Workspace {
+    /// Arrays for `cells` cells.
+    pub(crate) fn new(cells: usize) -> Self {
+        Workspace {
+            rk_base: vec![V2::zeros(); cells + 1],
+            newton: newton::NewtonWork {
+                delta: vec![V2::zeros(); cells.saturating_sub(1)],
+                bt: Default::default(),
+            },
+        }
+    }
+}
+
+/// Converges the system `sys` from the predictor in `w` with the solver of `opts`, pushing
+/// the residual after each iteration (index 0: the predictor) onto `residuals`.
+pub(crate) fn solve(
+    opts: &InnerOptions,
+    sys: &mut ImplicitSystem,
+    w: &mut [V2],
+    ws: &mut Workspace,
+    residuals: &mut Vec<f64>,
+) -> Result<InnerStats, InnerFailure> {
+    match opts.solver {
+        InnerSolver::Rk4 { alpha, dt_star } => {
+            rk::solve(opts, alpha, dt_star, sys, w, &mut ws.rk_base, residuals)
+        }
+        InnerSolver::Newton => newton::solve(opts, sys, w, &mut ws.newton, residuals),
+    }
+}

@@ -1,0 +1,63 @@
+//! Options of the inner solvers that converge each step's implicit system (Eq. 20).
+
+use serde::{Deserialize, Serialize};
+
+/// How the pseudo-time step of the Runge–Kutta inner iteration is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PseudoStep {
+    /// Minimax-optimal for the spectral bounds of each step's operator
+    /// ([`crate::core::inner::rk::optimal_pseudo_step`]); 1.2625e-7 on the paper's grid at rest.
+    Auto,
+    /// Pinned (the paper used 1.25e-7), for exact reproduction.
+    Fixed(f64),
+}
+
+/// Default iteration cap of the Runge–Kutta inner solver (its contraction of about 0.28 per
+/// cycle needs some 25 cycles from a predictor at 1e-3 to 1e-12; 200 leaves room for the
+/// slow steps after a load switch-off).
+pub const RK4_DEFAULT_MAX_ITER: u32 = 200;
+
+/// Default iteration cap of Newton (quadratic convergence: 2-4 updates per step).
+pub const NEWTON_DEFAULT_MAX_ITER: u32 = 30;
+
+/// Which inner solver converges the implicit system of a step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum InnerSolver {
+    /// Pseudo-time multistage Runge–Kutta (paper Eqs. 20–23): `W_k = W_0 - alpha_k dt* R(W_{k-1})`.
+    Rk4 {
+        /// Stage coefficients, default Jameson's (1/4, 1/3, 1/2, 1).
+        alpha: [f64; 4],
+        /// Pseudo-time step.
+        dt_star: PseudoStep,
+    },
+    /// Newton with the exact Jacobian, block-tridiagonal (2x2) solve in O(N).
+    Newton,
+}
+
+impl InnerSolver {
+    /// Short name (`rk4` or `newton`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            InnerSolver::Rk4 { .. } => "rk4",
+            InnerSolver::Newton => "newton",
+        }
+    }
+}
+
+/// Stopping rule shared by both inner solvers.
+///
+/// The residual used everywhere is the *position-equivalent* residual
+/// `rho = (dt^2/eta_1) * max_i |R_i|_inf`: the size of the correction a Jacobi step on the
+/// mass term would make, in units of length (the cable has length 1).  The paper's "average
+/// residual" `mean |R|` is `rho * eta_1/dt^2` up to the mean-versus-max factor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InnerOptions {
+    /// The solver.
+    pub solver: InnerSolver,
+    /// Converged when `rho <= tol` (valid range 1e-15 ..= 1e-3).
+    pub tol: f64,
+    /// Iteration cap: more iterations than this is a convergence failure (1 ..= 100000).
+    pub max_iter: u32,
+}

@@ -1,0 +1,635 @@
+//! Self-intersections of the cable (loops) and their tracking over time.
+//!
+//! The cable folds past itself (paper Sec. II.B): every crossing of two non-adjacent
+//! segments closes a loop, the stretch of cable between the two crossing parameters
+//! `s_start < s_end`.  Detection never costs O(N^2):
+//!
+//! * the polyline is split into maximal x-monotone chains; a chain is the graph of a
+//!   function of x and cannot cross itself, so only pairs of chains whose bounding boxes
+//!   overlap are examined, each by a merge walk along x in O(len1 + len2).  A nearly straight
+//!   cable is one chain: O(N) with a tiny constant;
+//! * when the cable is wrinkled into many chains (more than [`MAX_CHAINS`]), a uniform grid
+//!   (spatial hash) whose cell size follows the mean segment length is used instead:
+//!   O(N + pairs sharing a grid cell).
+//!
+//! All buffers are reused: nothing is allocated per step once they have reached their size.
+//! Tracking matches each crossing to the nearest crossing of the previous step in
+//! `(s_start, s_end)`; an unmatched new crossing is a loop that formed, an unmatched old one
+//! a loop that closed.
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::model::V2;
+
+/// One crossing of segment `seg_a` with segment `seg_b` (`seg_a + 1 < seg_b`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Crossing {
+    /// First segment (cell) index.
+    pub seg_a: usize,
+    /// Second segment (cell) index.
+    pub seg_b: usize,
+    /// Material coordinate of the crossing on the first strand.
+    pub s_start: f64,
+    /// Material coordinate of the crossing on the second strand.
+    pub s_end: f64,
+    /// Crossing point.
+    pub position: [f64; 2],
+}
+
+/// A maximal run of segments along which x never changes direction.
+#[derive(Debug, Clone, Copy)]
+struct Chain {
+    first: usize,
+    last: usize,
+    increasing: bool,
+    xmin: f64,
+    xmax: f64,
+    ymin: f64,
+    ymax: f64,
+}
+
+/// Above this many x-monotone chains the grid search is used.
+pub const MAX_CHAINS: usize = 48;
+
+/// Which search a call used (for tests and cost counters).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strategy {
+    /// Chosen from the number of chains.
+    Auto,
+    /// x-monotone chains.
+    Chains,
+    /// Uniform grid.
+    Grid,
+}
+
+/// Finds every crossing of non-adjacent segments of a polyline.
+#[derive(Debug, Default, Clone)]
+pub struct CrossingFinder {
+    cell_start: Vec<u32>,
+    entries: Vec<(u32, u32)>, // (grid cell, segment)
+    sorted: Vec<u32>,
+    fill: Vec<u32>,
+    chains: Vec<Chain>,
+    /// Crossings found by the last call.
+    pub crossings: Vec<Crossing>,
+    /// Segment pairs tested exactly by the last call (a cost counter).
+    pub pairs_tested: usize,
+}
+
+#[inline]
+fn cross(a: V2, b: V2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// Intersection parameters `(u, v)` in `[0,1]^2` of segments `p0 p1` and `q0 q1`, if they
+/// properly intersect (parallel overlapping segments are not counted: measure zero).
+#[inline]
+pub fn segment_intersection(p0: V2, p1: V2, q0: V2, q1: V2) -> Option<(f64, f64)> {
+    let r = p1 - p0;
+    let s = q1 - q0;
+    let den = cross(r, s);
+    if den == 0.0 {
+        return None;
+    }
+    let qp = q0 - p0;
+    let u = cross(qp, s) / den;
+    let v = cross(qp, r) / den;
+    // Half-open on the upper end so a crossing exactly at a shared vertex counts once.
+    if (0.0..1.0).contains(&u) && (0.0..1.0).contains(&v) {
+        Some((u, v))
+    } else {
+        None
+    }
+}
+
+impl CrossingFinder {
+    /// Finds all crossings of the polyline `pts` (node `i` at material coordinate `i * ds`).
+    pub fn find(&mut self, pts: &[V2], ds: f64) -> &[Crossing] {
+        self.find_with(pts, ds, Strategy::Auto)
+    }
+
+    /// [`Self::find`] with a forced strategy (both give the same crossings).
+    pub fn find_with(&mut self, pts: &[V2], ds: f64, strategy: Strategy) -> &[Crossing] {
+        self.crossings.clear();
+        self.pairs_tested = 0;
+        let nseg = pts.len().saturating_sub(1);
+        if nseg < 3 || !pts.iter().all(|p| p.x.is_finite() && p.y.is_finite()) {
+            return &self.crossings;
+        }
+        let use_chains = match strategy {
+            Strategy::Chains => {
+                self.build_chains(pts, usize::MAX);
+                true
+            }
+            Strategy::Grid => false,
+            Strategy::Auto => self.build_chains(pts, MAX_CHAINS),
+        };
+        if use_chains {
+            self.chain_pairs(pts, ds);
+        } else {
+            self.grid_search(pts, ds);
+        }
+        self.crossings.sort_by(|p, q| p.s_start.total_cmp(&q.s_start).then(p.s_end.total_cmp(&q.s_end)));
+        &self.crossings
+    }
+
+    /// Splits the polyline into x-monotone chains; false if there are more than `limit`.
+    fn build_chains(&mut self, pts: &[V2], limit: usize) -> bool {
+        self.chains.clear();
+        let nseg = pts.len() - 1;
+        let mut k = 0;
+        while k < nseg {
+            let first = k;
+            // Direction of the chain: the first segment with dx != 0 (a vertical start
+            // joins either direction).
+            let mut dir = 0i8;
+            let (mut xmin, mut xmax) = (pts[k].x, pts[k].x);
+            let (mut ymin, mut ymax) = (pts[k].y, pts[k].y);
+            while k < nseg {
+                let dx = pts[k + 1].x - pts[k].x;
+                let d = if dx > 0.0 {
+                    1
+                } else if dx < 0.0 {
+                    -1
+                } else {
+                    0
+                };
+                if dir == 0 {
+                    dir = d;
+                } else if d != 0 && d != dir {
+                    break;
+                }
+                let q = pts[k + 1];
+                xmin = xmin.min(q.x);
+                xmax = xmax.max(q.x);
+                ymin = ymin.min(q.y);
+                ymax = ymax.max(q.y);
+                k += 1;
+            }
+            self.chains.push(Chain { first, last: k - 1, increasing: dir >= 0, xmin, xmax, ymin, ymax });
+            if self.chains.len() > limit {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Tests every pair of chains whose boxes overlap by a merge walk along x.
+    fn chain_pairs(&mut self, pts: &[V2], ds: f64) {
+        let nc = self.chains.len();
+        for c1 in 0..nc {
+            for c2 in c1 + 1..nc {
+                let (a, b) = (self.chains[c1], self.chains[c2]);
+                if a.xmax < b.xmin || b.xmax < a.xmin || a.ymax < b.ymin || b.ymax < a.ymin {
+                    continue;
+                }
+                // Segment indices of each chain in increasing x.
+                let seg = |c: &Chain, i: usize| if c.increasing { c.first + i } else { c.last - i };
+                let (na, nb) = (a.last - a.first + 1, b.last - b.first + 1);
+                let xr = |k: usize| {
+                    let (p, q) = (pts[k].x, pts[k + 1].x);
+                    (p.min(q), p.max(q))
+                };
+                let (mut i, mut j) = (0usize, 0usize);
+                while i < na && j < nb {
+                    let (sa, sb) = (seg(&a, i), seg(&b, j));
+                    let (a0, a1) = xr(sa);
+                    let (b0, b1) = xr(sb);
+                    if a0 <= b1 && b0 <= a1 {
+                        self.test_pair(pts, ds, sa.min(sb), sa.max(sb));
+                    }
+                    if a1 < b1 {
+                        i += 1;
+                    } else if b1 < a1 {
+                        j += 1;
+                    } else {
+                        // Both end at the same x: the next segments of either may still
+                        // overlap the current one of the other only at that point; advance
+                        // both after testing the two cross pairs.
+                        if i + 1 < na {
+                            let n = seg(&a, i + 1);
+                            let (n0, _) = xr(n);
+                            if n0 <= b1 {
+                                self.test_pair(pts, ds, n.min(sb), n.max(sb));
+                            }
+                        }
+                        if j + 1 < nb {
+                            let n = seg(&b, j + 1);
+                            let (n0, _) = xr(n);
+                            if n0 <= a1 {
+                                self.test_pair(pts, ds, n.min(sa), n.max(sa));
+                            }
+                        }
+                        i += 1;
+                        j += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Exact test of segments a < b (skipping neighbours), recording a crossing.
+    #[inline]
+    fn test_pair(&mut self, pts: &[V2], ds: f64, a: usize, b: usize) {
+        if b <= a + 1 {
+            return;
+        }
+        let (p0, p1, q0, q1) = (pts[a], pts[a + 1], pts[b], pts[b + 1]);
+        if p0.y.max(p1.y) < q0.y.min(q1.y) || q0.y.max(q1.y) < p0.y.min(p1.y) {
+            return;
+        }
+        self.pairs_tested += 1;
+        if let Some((u, v)) = segment_intersection(p0, p1, q0, q1) {
+            let x = p0 + (p1 - p0) * u;
+            self.crossings.push(Crossing {
+                seg_a: a,
+                seg_b: b,
+                s_start: (a as f64 + u) * ds,
+                s_end: (b as f64 + v) * ds,
+                position: [x.x, x.y],
+            });
+        }
+    }
+
+    /// The uniform-grid search (many chains).
+    fn grid_search(&mut self, pts: &[V2], ds: f64) {
+        let nseg = pts.len() - 1;
+        let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        let mut total_len = 0.0;
+        for (k, p) in pts.iter().enumerate() {
+            xmin = xmin.min(p.x);
+            xmax = xmax.max(p.x);
+            ymin = ymin.min(p.y);
+            ymax = ymax.max(p.y);
+            if k > 0 {
+                total_len += (p - pts[k - 1]).norm();
+            }
+        }
+        let w = (xmax - xmin).max(1e-300);
+        let h = (ymax - ymin).max(1e-300);
+        // Cell size: the mean segment length, but never more than ~4 cells per segment in
+        // total (keeps memory O(N) when the cable is stretched across a large box).
+        let mut cell = (total_len / nseg as f64).max(1e-300);
+        let max_cells = 4.0 * nseg as f64;
+        if (w / cell + 1.0) * (h / cell + 1.0) > max_cells {
+            cell = ((w * h) / max_cells).sqrt().max(w / max_cells).max(h / max_cells);
+        }
+        let nx = ((w / cell).floor() as usize + 1).min(1 << 20);
+        let ny = ((h / cell).floor() as usize + 1).min(1 << 20);
+        let ncell = nx * ny;
+        let cx = |x: f64| (((x - xmin) / cell) as usize).min(nx - 1);
+        let cy = |y: f64| (((y - ymin) / cell) as usize).min(ny - 1);
+
+        // Bin every segment into the cells its bounding box covers (counting sort).
+        self.entries.clear();
+        for k in 0..nseg {
+            let (a, b) = (pts[k], pts[k + 1]);
+            let (i0, i1) = (cx(a.x.min(b.x)), cx(a.x.max(b.x)));
+            let (j0, j1) = (cy(a.y.min(b.y)), cy(a.y.max(b.y)));
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    self.entries.push(((j * nx + i) as u32, k as u32));
+                }
+            }
+        }
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for &(c, _) in &self.entries {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(self.entries.len(), 0);
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.cell_start[..ncell]);
+        for &(c, k) in &self.entries {
+            let slot = &mut self.fill[c as usize];
+            self.sorted[*slot as usize] = k;
+            *slot += 1;
+        }
+        // Test pairs inside each cell.  A pair sharing several cells is reported only from
+        // the cell holding the lower-left corner of the overlap of the two bounding boxes.
+        for c in 0..ncell {
+            let (lo, hi) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            if hi - lo < 2 {
+                continue;
+            }
+            for ia in lo..hi {
+                let a = self.sorted[ia] as usize;
+                for ib in ia + 1..hi {
+                    let b = self.sorted[ib] as usize;
+                    let (a, b) = if a < b { (a, b) } else { (b, a) };
+                    if b <= a + 1 {
+                        continue;
+                    }
+                    let (p0, p1, q0, q1) = (pts[a], pts[a + 1], pts[b], pts[b + 1]);
+                    let ox = p0.x.min(p1.x).max(q0.x.min(q1.x));
+                    let oy = p0.y.min(p1.y).max(q0.y.min(q1.y));
+                    if ox > p0.x.max(p1.x).min(q0.x.max(q1.x)) || oy > p0.y.max(p1.y).min(q0.y.max(q1.y)) {
+                        continue;
+                    }
+                    if cy(oy) * nx + cx(ox) != c {
+                        continue;
+                    }
+                    self.test_pair(pts, ds, a, b);
+                }
+            }
+        }
+    }
+}
+
+/// Whether a loop event marks the birth or the end of a loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LoopEventKind {
+    /// A new crossing appeared.
+    Formed,
+    /// A crossing disappeared.
+    Closed,
+}
+
+/// A loop forming or closing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoopEvent {
+    /// Formed or closed.
+    pub kind: LoopEventKind,
+    /// Loop identifier, unique within a run (in order of formation).
+    pub id: u32,
+    /// Step at which the event was detected.
+    pub step: u64,
+    /// Simulation time of that step.
+    pub time: f64,
+    /// Material range of the loop (at formation, or last seen when closing).
+    pub s_start: f64,
+    /// End of the material range.
+    pub s_end: f64,
+    /// Crossing point.
+    pub position: [f64; 2],
+    /// Loops present after this event's step.
+    pub loops_now: usize,
+}
+
+/// The life of one loop, for summaries.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoopRecord {
+    /// Loop identifier.
+    pub id: u32,
+    /// Step at which it formed.
+    pub formed_step: u64,
+    /// Time at which it formed.
+    pub formed_time: f64,
+    /// Step at which it closed (`None`: still open at the end of the run).
+    pub closed_step: Option<u64>,
+    /// Time at which it closed.
+    pub closed_time: Option<f64>,
+    /// Material range at formation.
+    pub s_start: f64,
+    /// End of the material range at formation.
+    pub s_end: f64,
+    /// Crossing point at formation.
+    pub position: [f64; 2],
+    /// Largest material length `s_end - s_start` over its life.
+    pub max_s_length: f64,
+    /// Largest enclosed area over its life.
+    pub max_area: f64,
+    /// Smallest stretch inside the loop over its life.
+    pub min_stretch: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Live {
+    id: u32,
+    c: Crossing,
+}
+
+/// Tracks loops from step to step and keeps their records.
+#[derive(Debug, Clone, Default)]
+pub struct LoopTracker {
+    finder: CrossingFinder,
+    live: Vec<Live>,
+    next_live: Vec<Live>,
+    taken: Vec<bool>,
+    next_id: u32,
+    /// Events of the last update.
+    pub events: Vec<LoopEvent>,
+    /// Records of every loop so far, indexed by id.
+    pub records: Vec<LoopRecord>,
+}
+
+/// Shoelace area of the closed polygon crossing -> nodes -> crossing.
+fn loop_area(pts: &[V2], c: &Crossing) -> f64 {
+    let x = V2::new(c.position[0], c.position[1]);
+    let mut prev = x;
+    let mut twice = 0.0;
+    for p in &pts[c.seg_a + 1..=c.seg_b] {
+        twice += cross(prev, *p);
+        prev = *p;
+    }
+    twice += cross(prev, x);
+    0.5 * twice.abs()
+}
+
+impl LoopTracker {
+    /// Updates with the accepted state of `step` (`stretch[j]` is cell j's stretch).
+    /// Returns the events of this step.
+    pub fn update(&mut self, step: u64, time: f64, pts: &[V2], ds: f64, stretch: &[f64]) -> &[LoopEvent] {
+        self.events.clear();
+        self.finder.find(pts, ds);
+        let found = &self.finder.crossings;
+        self.taken.clear();
+        self.taken.resize(found.len(), false);
+        self.next_live.clear();
+        // Match each live loop to the nearest unclaimed crossing in (s_start, s_end), within
+        // a few cells or the loop's own material length, whichever is larger: crossings
+        // slide along the strands, fastest just after a loop is born (its size grows like
+        // the square root of time), but never by more than the loop's size in one step.
+        for l in &self.live {
+            let tol = (8.0 * ds).max(l.c.s_end - l.c.s_start);
+            let mut best: Option<(f64, usize)> = None;
+            for (k, c) in found.iter().enumerate() {
+                if self.taken[k] {
+                    continue;
+                }
+                let d = (c.s_start - l.c.s_start).abs() + (c.s_end - l.c.s_end).abs();
+                if d <= tol && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, k));
+                }
+            }
+            match best {
+                Some((_, k)) => {
+                    self.taken[k] = true;
+                    self.next_live.push(Live { id: l.id, c: found[k] });
+                }
+                None => self.events.push(LoopEvent {
+                    kind: LoopEventKind::Closed,
+                    id: l.id,
+                    step,
+                    time,
+                    s_start: l.c.s_start,
+                    s_end: l.c.s_end,
+                    position: l.c.position,
+                    loops_now: 0,
+                }),
+            }
+        }
+        for (k, c) in found.iter().enumerate() {
+            if self.taken[k] {
+                continue;
+            }
+            let id = self.next_id;
+            self.next_id += 1;
+            self.next_live.push(Live { id, c: *c });
+            self.events.push(LoopEvent {
+                kind: LoopEventKind::Formed,
+                id,
+                step,
+                time,
+                s_start: c.s_start,
+                s_end: c.s_end,
+                position: c.position,
+                loops_now: 0,
+            });
+            self.records.push(LoopRecord {
+                id,
+                formed_step: step,
+                formed_time: time,
+                closed_step: None,
+                closed_time: None,
+                s_start: c.s_start,
+                s_end: c.s_end,
+                position: c.position,
+                max_s_length: 0.0,
+                max_area: 0.0,
+                min_stretch: f64::INFINITY,
+            });
+        }
+        std::mem::swap(&mut self.live, &mut self.next_live);
+        let now = self.live.len();
+        for e in &mut self.events {
+            e.loops_now = now;
+            if e.kind == LoopEventKind::Closed {
+                let r = &mut self.records[e.id as usize];
+                r.closed_step = Some(step);
+                r.closed_time = Some(time);
+            }
+        }
+        for l in &self.live {
+            let r = &mut self.records[l.id as usize];
+            r.max_s_length = r.max_s_length.max(l.c.s_end - l.c.s_start);
+            r.max_area = r.max_area.max(loop_area(pts, &l.c));
+            let m = stretch[l.c.seg_a..=l.c.seg_b].iter().copied().fold(f64::INFINITY, f64::min);
+            r.min_stretch = r.min_stretch.min(m);
+        }
+        &self.events
+    }
+
+    /// Crossings (loops) present now.
+    pub fn live(&self) -> impl Iterator<Item = (u32, &Crossing)> {
+        self.live.iter().map(|l| (l.id, &l.c))
+    }
+
+    /// Number of loops present now.
+    pub fn count(&self) -> usize {
+        self.live.len()
+    }
+
+    /// Exact pair tests made by the last update (cost counter).
+    pub fn pairs_tested(&self) -> usize {
+        self.finder.pairs_tested
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Prolate cycloid `x = th - a sin th, y = -a cos th`, th in [-pi, pi], scaled to unit
+    /// length in x: one loop around the middle when a > 1, none when a < 1.
+    fn cycloid(n: usize, a: f64) -> Vec<V2> {
+        let pi = std::f64::consts::PI;
+        (0..=n)
+            .map(|i| {
+                let th = pi * (2.0 * i as f64 / n as f64 - 1.0);
+                V2::new(0.5 + (th - a * th.sin()) / (2.0 * pi), -a * th.cos() / (2.0 * pi))
+            })
+            .collect()
+    }
+
+    fn brute_force(pts: &[V2]) -> Vec<(usize, usize)> {
+        let mut v = Vec::new();
+        for a in 0..pts.len() - 1 {
+            for b in a + 2..pts.len() - 1 {
+                if segment_intersection(pts[a], pts[a + 1], pts[b], pts[b + 1]).is_some() {
+                    v.push((a, b));
+                }
+            }
+        }
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn grid_search_finds_exactly_the_crossings_of_a_brute_force_search() {
+        // Random walks (many crossings) and smooth curlicues, several sizes.
+        let mut s = 11u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut finder = CrossingFinder::default();
+        for n in [4usize, 10, 60, 300] {
+            for _ in 0..5 {
+                let mut p = V2::zeros();
+                let mut pts = vec![p];
+                for _ in 0..n {
+                    p += V2::new(rnd(), rnd());
+                    pts.push(p);
+                }
+                let mut got: Vec<_> = finder.find(&pts, 1.0).iter().map(|c| (c.seg_a, c.seg_b)).collect();
+                got.sort();
+                assert_eq!(got, brute_force(&pts), "n = {n}");
+            }
+        }
+        // A prolate cycloid with one loop at its middle.
+        let pts = cycloid(400, 1.5);
+        assert_eq!(finder.find(&pts, 1.0 / 400.0).len(), 1);
+        assert_eq!(brute_force(&pts).len(), 1);
+    }
+
+    #[test]
+    fn a_straight_cable_costs_no_pair_tests() {
+        let pts: Vec<V2> = (0..=1000).map(|i| V2::new(i as f64 * 1e-3, 0.0)).collect();
+        let mut f = CrossingFinder::default();
+        assert!(f.find(&pts, 1e-3).is_empty());
+        // Only neighbours share cells, and neighbours are skipped before the exact test.
+        assert_eq!(f.pairs_tested, 0);
+    }
+
+    #[test]
+    fn tracker_reports_formation_and_closing_once() {
+        let n = 200;
+        let ds = 1.0 / n as f64;
+        let mut t = LoopTracker::default();
+        let stretch = vec![1.0; n];
+        let mut formed = 0;
+        let mut closed = 0;
+        // The cycloid parameter ramps 0.95 -> 1.2 -> 0.95 in steps of 0.01: the loop forms
+        // when a passes 1 and closes when it falls back below 1.
+        let ramp: Vec<f64> = (0..=25).chain((0..25).rev()).map(|k| 0.955 + 0.01 * k as f64).collect();
+        for (k, a) in ramp.iter().enumerate() {
+            for e in t.update(k as u64, k as f64, &cycloid(n, *a), ds, &stretch) {
+                match e.kind {
+                    LoopEventKind::Formed => formed += 1,
+                    LoopEventKind::Closed => closed += 1,
+                }
+            }
+        }
+        assert_eq!((formed, closed), (1, 1));
+        let r = &t.records[0];
+        // a = 1.005 at step 5 (first a > 1); back to 0.995 at step 46.
+        assert_eq!((r.formed_step, r.closed_step), (5, Some(46)));
+        assert!(r.max_area > 0.0 && r.min_stretch == 1.0);
+    }
+}

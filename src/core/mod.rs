@@ -1,0 +1,13 @@
+//! The numerical core: the physics ([`model`]), the implicit system of a step and its exact
+//! Jacobian ([`system`]), the time schemes ([`scheme`]), the inner solvers ([`inner`]), the
+//! block-tridiagonal solver ([`blocktri`]), the energy budget ([`energy`]), loop detection
+//! ([`loops`]) and the [`stepper::Stepper`] that composes them.  No I/O in this layer.
+
+pub mod blocktri;
+pub mod energy;
+pub mod inner;
+pub mod loops;
+pub mod model;
+pub mod scheme;
+pub mod stepper;
+pub mod system;

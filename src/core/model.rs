@@ -1,0 +1,273 @@
+//! The physics: constitutive laws, viscosity, loads and boundary conditions of the
+//! nondimensional cable (paper Eqs. 17–18; corrected forms in `shared/paper/NOTES.md`).
+//!
+//! Units: length L = 1, force EA, time L*sqrt(rho/E); the small-strain longitudinal wave
+//! speed is 1 for every law here.  The equation of motion is
+//!
+//! ```text
+//! r_tt = d/dS [ (T(lam)/lam) r_S + mu r_St ] + p(S,t) (-y_S, x_S) + s(S,t),   lam = |r_S|
+//! ```
+//!
+//! where `s` is a body force used only by the manufactured-solution scene.
+
+use nalgebra::Vector2;
+use std::sync::Arc;
+
+/// A 2D vector in double precision.
+pub type V2 = Vector2<f64>;
+
+/// The Mooney–Rivlin `beta` of the paper's transverse-impact validation (Sec. IV).
+pub const PAPER_MOONEY_RIVLIN_BETA: f64 = 0.6;
+
+/// Constitutive law of the string: tension `T(lam)` as a function of the stretch.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "law", rename_all = "kebab-case")]
+pub enum Law {
+    /// Hooke's law with compression allowed (paper Eq. 10): `T = lam - 1`.
+    Hooke,
+    /// Uniaxial incompressible Mooney–Rivlin, `beta = C1/(C1+C2)` in `[0, 1]`, scaled so that
+    /// the small-strain wave speed is 1 (NOTES Sec. 2):
+    /// `T = (1/3) (beta + (1-beta)/lam) (lam - 1/lam^2)`.
+    MooneyRivlin { beta: f64 },
+}
+
+impl Law {
+    /// Tension `T(lam)`.
+    #[inline(always)]
+    pub fn tension(&self, lam: f64) -> f64 {
+        match *self {
+            Law::Hooke => lam - 1.0,
+            Law::MooneyRivlin { beta } => {
+                let il = 1.0 / lam;
+                (beta + (1.0 - beta) * il) * (lam - il * il) / 3.0
+            }
+        }
+    }
+
+    /// `T/lam` and `dT/dlam` together: what the residual and the Jacobian need.
+    #[inline(always)]
+    pub fn tension_over_stretch_and_slope(&self, lam: f64) -> (f64, f64) {
+        match *self {
+            Law::Hooke => (1.0 - 1.0 / lam, 1.0),
+            Law::MooneyRivlin { beta } => {
+                let il = 1.0 / lam;
+                let il3 = il * il * il;
+                let a = beta + (1.0 - beta) * il;
+                let t_over = a * (1.0 - il3) / 3.0;
+                let slope = (beta * (1.0 + 2.0 * il3) + 3.0 * (1.0 - beta) * il3 * il) / 3.0;
+                (t_over, slope)
+            }
+        }
+    }
+
+    /// `T/lam` alone (the squared transverse wave speed `c_T^2`).
+    #[inline(always)]
+    pub fn tension_over_stretch(&self, lam: f64) -> f64 {
+        self.tension_over_stretch_and_slope(lam).0
+    }
+
+    /// Squared longitudinal wave speed `c_L^2 = dT/dlam`.
+    #[inline(always)]
+    pub fn c_l2(&self, lam: f64) -> f64 {
+        self.tension_over_stretch_and_slope(lam).1
+    }
+
+    /// Squared transverse wave speed `c_T^2 = T/lam` (negative in compression).
+    #[inline(always)]
+    pub fn c_t2(&self, lam: f64) -> f64 {
+        self.tension_over_stretch(lam)
+    }
+
+    /// Strain energy per unit reference length, `w(lam) = integral_1^lam T`, so that
+    /// `E_T = integral w(lam) + |r_t|^2/2 dS` (paper Eq. 30 for Hooke).
+    #[inline(always)]
+    pub fn strain_energy(&self, lam: f64) -> f64 {
+        match *self {
+            Law::Hooke => 0.5 * (lam - 1.0) * (lam - 1.0),
+            Law::MooneyRivlin { beta } => {
+                let il = 1.0 / lam;
+                (beta * (0.5 * lam * lam + il - 1.5) + (1.0 - beta) * (lam + 0.5 * il * il - 1.5)) / 3.0
+            }
+        }
+    }
+
+    /// Short name used in file names and summaries.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Law::Hooke => "hooke",
+            Law::MooneyRivlin { .. } => "mooney-rivlin",
+        }
+    }
+}
+
+/// Motion prescribed at one end of the cable.
+#[derive(Clone)]
+pub enum EndMotion {
+    /// Fixed in space at this position.
+    Fixed(V2),
+    /// Starts at `start` and moves with constant velocity `velocity` for `t > 0`
+    /// (at rest for `t <= 0`: the impulsive start of the transverse impact).
+    ConstantVelocity { start: V2, velocity: V2 },
+    /// Any smooth prescribed path `t -> r(t)` (used by the manufactured solution).
+    Path(Arc<dyn Fn(f64) -> V2 + Send + Sync>),
+}
+
+impl std::fmt::Debug for EndMotion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EndMotion::Fixed(p) => write!(f, "Fixed({}, {})", p.x, p.y),
+            EndMotion::ConstantVelocity { start, velocity } => write!(
+                f,
+                "ConstantVelocity(start=({}, {}), velocity=({}, {}))",
+                start.x, start.y, velocity.x, velocity.y
+            ),
+            EndMotion::Path(_) => write!(f, "Path(<fn>)"),
+        }
+    }
+}
+
+impl EndMotion {
+    /// Position of the end at time `t`.
+    #[inline]
+    pub fn position(&self, t: f64) -> V2 {
+        match self {
+            EndMotion::Fixed(p) => *p,
+            EndMotion::ConstantVelocity { start, velocity } => {
+                if t > 0.0 {
+                    start + velocity * t
+                } else {
+                    *start
+                }
+            }
+            EndMotion::Path(f) => f(t),
+        }
+    }
+
+    /// Whether the end ever moves (a fixed end does no work).
+    pub fn moves(&self) -> bool {
+        !matches!(self, EndMotion::Fixed(_))
+    }
+}
+
+/// The follower pressure "top hat" of paper Eq. 29: magnitude `magnitude` on the nodes within
+/// `half_width_cells` cells of the middle of the cable, for the first `duration_steps` steps.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PressurePatch {
+    /// Nondimensional pressure `|p|` (positive pushes along `(-y_S, x_S)`, i.e. +y for a cable
+    /// lying along +x).
+    pub magnitude: f64,
+    /// Half-width `k` in cells: nodes `i` with `|i - N/2| <= k` are loaded (`2k+1` nodes for even N).
+    pub half_width_cells: usize,
+    /// Number of steps `n` during which the load acts: levels `t_1 .. t_n` carry it, level
+    /// `t_{n+1}` and later do not ("applied for 10 time steps before it is instantaneously
+    /// removed").
+    pub duration_steps: u64,
+}
+
+impl PressurePatch {
+    /// Loaded node range `[first, last]` on a grid of `cells` cells.
+    pub fn node_range(&self, cells: usize) -> (usize, usize) {
+        // |2i - N| <= 2k, written in integers so that odd N (middle between two nodes) works.
+        let n = cells as i64;
+        let k2 = 2 * self.half_width_cells as i64;
+        let first = ((n - k2) as f64 / 2.0).ceil().max(1.0) as usize;
+        let last = (((n + k2) as f64 / 2.0).floor() as i64).min(n - 1) as usize;
+        (first, last)
+    }
+}
+
+/// A smooth distributed load `p(S, t)` and body force `s(S, t)`, evaluated per node; used by
+/// the manufactured-solution scene only.
+pub trait Forcing: Send + Sync {
+    /// Follower pressure `p(S, t)` (multiplies `(-y_S, x_S)`).
+    fn pressure(&self, s: f64, t: f64) -> f64;
+    /// Body force `s(S, t)` per unit reference length.
+    fn body_force(&self, s: f64, t: f64) -> V2;
+}
+
+/// The complete physical model of one run.
+#[derive(Clone)]
+pub struct CableModel {
+    /// Constitutive law.
+    pub law: Law,
+    /// Voigt loss coefficient `mu` (0 disables the viscous term and its cost).
+    pub mu: f64,
+    /// Optional follower pressure patch (paper Eq. 29).
+    pub pressure: Option<PressurePatch>,
+    /// Optional smooth forcing (manufactured solutions).
+    pub forcing: Option<Arc<dyn Forcing>>,
+    /// Motion of the end at S = 0.
+    pub left: EndMotion,
+    /// Motion of the end at S = 1.
+    pub right: EndMotion,
+}
+
+impl std::fmt::Debug for CableModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CableModel")
+            .field("law", &self.law)
+            .field("mu", &self.mu)
+            .field("pressure", &self.pressure)
+            .field("forcing", &self.forcing.as_ref().map(|_| "<fn>"))
+            .field("left", &self.left)
+            .field("right", &self.right)
+            .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central difference of `f` at `x`; step 1e-5 gives a truncation error near 1e-10 for
+    /// these smooth functions, well below the 1e-7 relative tolerance used below.
+    fn fd(f: impl Fn(f64) -> f64, x: f64) -> f64 {
+        let h = 1e-5;
+        (f(x + h) - f(x - h)) / (2.0 * h)
+    }
+
+    #[test]
+    fn strain_energy_derivative_is_tension_and_tension_derivative_is_c_l2() {
+        for law in [
+            Law::Hooke,
+            Law::MooneyRivlin { beta: 0.0 },
+            Law::MooneyRivlin { beta: 0.6 },
+            Law::MooneyRivlin { beta: 1.0 },
+        ] {
+            for &lam in &[0.3, 0.7, 1.0, 1.3, 2.1, 3.5] {
+                let dw = fd(|l| law.strain_energy(l), lam);
+                let dt = fd(|l| law.tension(l), lam);
+                assert!((dw - law.tension(lam)).abs() < 1e-7 * (1.0 + dw.abs()), "{law:?} {lam}");
+                assert!((dt - law.c_l2(lam)).abs() < 1e-7 * (1.0 + dt.abs()), "{law:?} {lam}");
+                let (to, _) = law.tension_over_stretch_and_slope(lam);
+                assert!((to * lam - law.tension(lam)).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn every_law_has_unit_small_strain_wave_speed_and_zero_tension_at_rest() {
+        for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }, Law::MooneyRivlin { beta: 0.0 }] {
+            assert!((law.c_l2(1.0) - 1.0).abs() < 1e-15);
+            assert_eq!(law.tension(1.0), 0.0);
+            assert_eq!(law.strain_energy(1.0), 0.0);
+        }
+    }
+
+    #[test]
+    fn mooney_rivlin_matches_the_reference_transverse_speed() {
+        // NOTES Sec. 3: beta = 0.6, lam1 = 2.148039 gives U = c_T(lam1) = 0.485418.
+        let law = Law::MooneyRivlin { beta: 0.6 };
+        assert!((law.c_t2(2.148039).sqrt() - 0.485418).abs() < 2e-6);
+        assert!((Law::Hooke.c_t2(1.683850).sqrt() - 0.637278).abs() < 2e-6);
+    }
+
+    #[test]
+    fn pressure_patch_loads_nine_nodes_centred_on_the_middle() {
+        let p = PressurePatch { magnitude: 3000.0, half_width_cells: 4, duration_steps: 10 };
+        assert_eq!(p.node_range(500), (246, 254));
+        // Odd N: the middle S = 0.5 lies between nodes 2 and 3 of 5 cells; k = 1 takes 2..3.
+        let p1 = PressurePatch { half_width_cells: 1, ..p };
+        assert_eq!(p1.node_range(5), (2, 3));
+    }
+}

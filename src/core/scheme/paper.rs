@@ -1,0 +1,78 @@
+//! The paper's 5-level third-order implicit formula (Eq. 19) with the BDF3 velocity: its
+//! coefficients, the history terms of a step, its predictor and the velocity of a new level.
+
+// Node loops over parallel arrays.
+#![allow(clippy::needless_range_loop)]
+
+use crate::core::model::V2;
+use crate::core::system::ImplicitSystem;
+
+/// `eta_1 .. eta_5` of Eq. 19 (already divided by 12).
+pub const ETA: [f64; 5] = [35.0 / 12.0, -104.0 / 12.0, 114.0 / 12.0, -56.0 / 12.0, 11.0 / 12.0];
+
+/// Backward third-order first derivative on levels n+1, n, n-1, n-2 (divide by dt).
+pub const BDF3: [f64; 4] = [11.0 / 6.0, -18.0 / 6.0, 9.0 / 6.0, -2.0 / 6.0];
+
+/// History terms of the inertia (Eq. 22) and of the BDF3 velocity for the next level, and
+/// the predictor (cubic extrapolation, exact for a cubic path) in `w`; the ends of `w` are
+/// set by the caller.
+pub(crate) fn prepare(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2], dt: f64) {
+    let inv_dt2 = 1.0 / (dt * dt);
+    let inv_dt = 1.0 / dt;
+    let [h0, h1, h2, h3] = hist;
+    for i in 0..=sys.disc.n {
+        sys.cin[i] = (h0[i] * ETA[1] + h1[i] * ETA[2] + h2[i] * ETA[3] + h3[i] * ETA[4]) * inv_dt2;
+        sys.vh[i] = (h0[i] * BDF3[1] + h1[i] * BDF3[2] + h2[i] * BDF3[3]) * inv_dt;
+    }
+    for i in 0..=sys.disc.n {
+        w[i] = h0[i] * 4.0 - h1[i] * 6.0 + h2[i] * 4.0 - h3[i];
+    }
+}
+
+/// The BDF3 velocity of the converged level `w`.
+pub(crate) fn finish(sys: &ImplicitSystem, w: &[V2], vel: &mut [V2]) {
+    for i in 0..=sys.disc.n {
+        vel[i] = w[i] * sys.disc.kb + sys.vh[i];
+    }
+}
+
+/// The BDF3 velocity of the newest of four levels (exact from rest).
+pub(crate) fn level_velocity(hist: &[Vec<V2>; 4], dt: f64, vel: &mut [V2]) {
+    let inv_dt = 1.0 / dt;
+    for i in 0..vel.len() {
+        vel[i] = (hist[0][i] * BDF3[0] + hist[1][i] * BDF3[1] + hist[2][i] * BDF3[2] + hist[3][i] * BDF3[3])
+            * inv_dt;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eta_is_a_third_order_second_derivative() {
+        // Exact on polynomials up to degree 4 (order 3 for a second derivative): apply to
+        // t^k at t = 0 with levels t = 1, 0, -1, -2, -3 (dt = 1).
+        for k in 0..=5u32 {
+            let levels = [1.0f64, 0.0, -1.0, -2.0, -3.0];
+            let d2: f64 = ETA.iter().zip(levels).map(|(e, t)| e * t.powi(k as i32)).sum();
+            let exact = if k >= 2 { (k * (k - 1)) as f64 } else { 0.0 }; // d2/dt2 t^k at t=1
+            if k <= 4 {
+                assert!((d2 - exact).abs() < 1e-12, "k={k}: {d2} vs {exact}");
+            } else {
+                // degree 5: error -(5/6) * 5! = -100 relative to the exact 20.
+                assert!((d2 - exact + 100.0).abs() < 1e-9, "k=5: {d2}");
+            }
+        }
+    }
+
+    #[test]
+    fn bdf3_is_a_third_order_first_derivative() {
+        for k in 0..=3u32 {
+            let levels = [1.0f64, 0.0, -1.0, -2.0];
+            let d1: f64 = BDF3.iter().zip(levels).map(|(b, t)| b * t.powi(k as i32)).sum();
+            let exact = k as f64; // d/dt t^k at t = 1
+            assert!((d1 - exact).abs() < 1e-12, "k={k}");
+        }
+    }
+}

@@ -1,0 +1,518 @@
+//! The [`Stepper`]: advances a [`Problem`] one step at a time with the chosen time scheme
+//! and inner solver, keeping the levels, the energy budget and the loop tracker.  It only
+//! composes: the residual and Jacobian are in [`crate::core::system`], the schemes in
+//! [`crate::core::scheme`], the inner solvers in [`crate::core::inner`].  No I/O here.
+
+// Node loops over parallel arrays.
+#![allow(clippy::needless_range_loop)]
+
+use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot};
+use crate::core::inner::{self, InnerFailure, InnerOptions, RkSpectrum, Workspace};
+use crate::core::loops::{LoopEvent, LoopTracker};
+use crate::core::model::{CableModel, V2};
+use crate::core::scheme::{alpha::AlphaState, paper, TimeScheme};
+use crate::core::system::{Disc, ImplicitSystem, Want};
+
+/// How the levels before t = 0 are supplied (the 5-level scheme needs W^0 .. W^{-3}).
+#[derive(Debug, Clone)]
+pub enum InitialHistory {
+    /// At rest in these positions for all t <= 0: the constant history is exact.
+    Rest(Vec<V2>),
+    /// The exact levels `[W^0, W^{-1}, W^{-2}, W^{-3}]` (manufactured solution).
+    Levels([Vec<V2>; 4]),
+}
+
+/// Everything that defines one discrete initial-boundary-value problem.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// The physics.
+    pub model: CableModel,
+    /// Number of cells N (nodes N+1).
+    pub cells: usize,
+    /// Time step.
+    pub dt: f64,
+    /// Start-up history.
+    pub initial: InitialHistory,
+    /// Time integrator.
+    pub scheme: TimeScheme,
+}
+
+/// Why a step failed.  Every variant carries where and when, so a run can stop with a
+/// diagnosis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// The inner solver hit its iteration cap above the tolerance.
+    #[error(
+        "step {step} (t = {time:.6}): {solver} inner solve did not converge in {iterations} \
+         iterations: residual {residual:.3e} > tol {tol:.1e}, worst at node {node} \
+         (stretch there {stretch:.4})"
+    )]
+    NotConverged {
+        step: u64,
+        time: f64,
+        solver: &'static str,
+        iterations: u32,
+        residual: f64,
+        tol: f64,
+        node: usize,
+        stretch: f64,
+    },
+    /// The inner iteration blew up (residual grew by orders of magnitude or became NaN).
+    #[error(
+        "step {step} (t = {time:.6}): {solver} inner iteration diverged at iteration \
+         {iteration}: residual {residual:.3e}, worst at node {node} (stretch there at the last \
+         accepted step {stretch:.4}); {hint}"
+    )]
+    Diverged {
+        step: u64,
+        time: f64,
+        solver: &'static str,
+        iteration: u32,
+        residual: f64,
+        node: usize,
+        stretch: f64,
+        hint: String,
+    },
+    /// The Newton matrix was singular.
+    #[error(
+        "step {step} (t = {time:.6}): singular Jacobian block at node {node} (stretch there \
+         {stretch:.4}): the tension direction is undefined where a cell collapses"
+    )]
+    SingularJacobian { step: u64, time: f64, node: usize, stretch: f64 },
+}
+
+/// Figures of one accepted step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepStats {
+    /// Step number (1 for the first step).
+    pub step: u64,
+    /// Simulation time of the new level.
+    pub time: f64,
+    /// Inner iterations (RK cycles or Newton updates) taken.
+    pub inner_iterations: u32,
+    /// Residual evaluations taken (RK: 4 per cycle plus the check).
+    pub residual_evals: u32,
+    /// Position-equivalent residual of the accepted state.
+    pub final_residual: f64,
+    /// Pseudo-time step used (RK only).
+    pub dt_star: Option<f64>,
+    /// Smallest cell stretch.
+    pub lambda_min: f64,
+    /// Cell where it occurs.
+    pub lambda_min_cell: usize,
+    /// Largest cell stretch.
+    pub lambda_max: f64,
+    /// Energies and budget.
+    pub energy: EnergySnapshot,
+    /// Loops present after the step.
+    pub loops: usize,
+}
+
+/// The state a time scheme carries besides the levels: nothing for the paper's scheme, the
+/// acceleration for generalized-alpha.
+#[derive(Debug, Clone)]
+enum SchemeState {
+    Paper,
+    Alpha(AlphaState),
+}
+
+/// Advances the scheme one step at a time; owns the state, its history and every workspace
+/// (nothing is allocated per step).
+#[derive(Clone)]
+pub struct Stepper {
+    model: CableModel,
+    sys: ImplicitSystem,
+    dt: f64,
+    opts: InnerOptions,
+    step: u64,
+    /// `hist[k]` = W^{n-k}.
+    hist: [Vec<V2>; 4],
+    /// Current iterate / accepted new level.
+    w: Vec<V2>,
+    /// Velocity of the newest accepted level.
+    vel: Vec<V2>,
+    work: Workspace,
+    residuals: Vec<f64>,
+    budget: EnergyBudget,
+    scheme: SchemeState,
+    loops: Option<LoopTracker>,
+    last: Option<StepStats>,
+    /// Stretch of each cell of the newest accepted level.
+    stretch: Vec<f64>,
+    /// Smallest stretch, its cell, and the largest stretch of the newest level.
+    stretch_range: (f64, usize, f64),
+    total_residual_evals: u64,
+    total_inner_iterations: u64,
+}
+
+impl std::fmt::Debug for Stepper {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stepper")
+            .field("model", &self.model)
+            .field("cells", &self.sys.disc.n)
+            .field("dt", &self.dt)
+            .field("step", &self.step)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Stepper {
+    /// Builds the stepper.  The problem is assumed validated (see
+    /// [`crate::scenes::config`]); this only checks array sizes.
+    pub fn new(problem: Problem, opts: InnerOptions, detect_loops: bool) -> Self {
+        let n = problem.cells;
+        let dt = problem.dt;
+        let ds = 1.0 / n as f64;
+        // Residual `mass w + cin - L(w, kb w + vh)`: the paper's scheme solves for W^{n+1};
+        // generalized-alpha for the intermediate configuration y = x_{n+1-alpha_f}, whose
+        // acceleration and velocity are linear in y with these slopes.
+        let (mass, kb) = problem.scheme.residual_slopes(dt);
+        let disc = Disc {
+            n,
+            ds,
+            inv_ds: n as f64,
+            mass,
+            kb,
+            rho_scale: 1.0 / mass,
+            mu: problem.model.mu,
+            law: problem.model.law,
+        };
+        let hist = match problem.initial {
+            InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
+            InitialHistory::Levels(l) => l,
+        };
+        assert!(hist.iter().all(|h| h.len() == n + 1), "history levels must have N+1 nodes");
+        let sys = ImplicitSystem::new(disc, problem.model.forcing.is_some());
+        let mut s = Stepper {
+            model: problem.model,
+            sys,
+            dt,
+            opts,
+            step: 0,
+            w: hist[0].clone(),
+            hist,
+            vel: vec![V2::zeros(); n + 1],
+            work: Workspace::new(n),
+            residuals: Vec::with_capacity(64),
+            budget: EnergyBudget::default(),
+            scheme: SchemeState::Paper,
+            loops: detect_loops.then(LoopTracker::default),
+            last: None,
+            stretch: vec![1.0; n],
+            stretch_range: (1.0, 0, 1.0),
+            total_residual_evals: 0,
+            total_inner_iterations: 0,
+        };
+        // Level-0 diagnostics: velocity of W^0 from W^{-1..-3} (exact from rest), flux at
+        // W^0, loads at t = 0; the history term of the inertia is zero here.
+        paper::level_velocity(&s.hist, dt, &mut s.vel);
+        s.sys.set_loads(&s.model, 0, 0.0);
+        let w0 = s.hist[0].clone();
+        s.sys.forces(&w0, &s.vel, Want::Residual);
+        if let TimeScheme::GeneralizedAlpha { rho_inf } = problem.scheme {
+            s.scheme = SchemeState::Alpha(AlphaState::start(rho_inf, &s.sys.eval.res, &s.model));
+        }
+        s.w = w0;
+        let (powers, range) = level_powers(&s.sys, &s.w, &s.vel);
+        s.stretch_range = range;
+        s.budget.start(powers);
+        if let Some(t) = &mut s.loops {
+            t.update(0, 0.0, &s.w, ds, &s.sys.eval.lam);
+        }
+        s.stretch.clone_from(&s.sys.eval.lam);
+        s
+    }
+
+    /// Advances one step.  On error the state is left at the last accepted level.
+    pub fn step(&mut self) -> Result<StepStats, StepError> {
+        let level = self.step + 1;
+        let t1 = level as f64 * self.dt;
+        self.prepare_step(level);
+        self.residuals.clear();
+
+        let solved =
+            inner::solve(&self.opts, &mut self.sys, &mut self.w, &mut self.work, &mut self.residuals);
+        let st = solved.map_err(|f| self.step_error(f, level, t1))?;
+        self.total_residual_evals += st.residual_evals as u64;
+        self.total_inner_iterations += st.iterations as u64;
+        self.finish_level(level, t1);
+
+        let (powers, (lmin, at, lmax)) = level_powers(&self.sys, &self.w, &self.vel);
+        self.stretch_range = (lmin, at, lmax);
+        let energy = self.budget.advance(self.dt, powers);
+        // Accept: rotate the history so hist[0] = W^{n+1}; `w` takes the oldest buffer.
+        self.hist.rotate_right(1);
+        std::mem::swap(&mut self.hist[0], &mut self.w);
+        self.step = level;
+        let loops = match &mut self.loops {
+            Some(tr) => {
+                tr.update(level, t1, &self.hist[0], self.sys.disc.ds, &self.sys.eval.lam);
+                tr.count()
+            }
+            None => 0,
+        };
+        // The accepted level keeps its stretches: the next evaluation (of a step that may
+        // fail, or of a probe) overwrites the scratch ones.  A swap, not a copy: every
+        // evaluation rewrites all of `eval.lam`.
+        std::mem::swap(&mut self.stretch, &mut self.sys.eval.lam);
+        let stats = StepStats {
+            step: level,
+            time: t1,
+            inner_iterations: st.iterations,
+            residual_evals: st.residual_evals,
+            final_residual: st.residual,
+            dt_star: st.dt_star,
+            lambda_min: lmin,
+            lambda_min_cell: at,
+            lambda_max: lmax,
+            energy,
+            loops,
+        };
+        self.last = Some(stats);
+        Ok(stats)
+    }
+
+    /// Sets up the residual of the next level: history terms, predictor, prescribed ends,
+    /// loads.
+    fn prepare_step(&mut self, level: u64) {
+        let n = self.sys.disc.n;
+        let dt = self.dt;
+        let t1 = level as f64 * dt;
+        match &mut self.scheme {
+            SchemeState::Paper => {
+                paper::prepare(&mut self.sys, &self.hist, &mut self.w, dt);
+                self.w[0] = self.model.left.position(t1);
+                self.w[n] = self.model.right.position(t1);
+                self.sys.set_loads(&self.model, level, t1);
+            }
+            SchemeState::Alpha(st) => {
+                let t_af =
+                    st.prepare(level, dt, &self.model, &self.hist[0], &self.vel, &mut self.sys, &mut self.w);
+                self.sys.set_loads(&self.model, level, t_af);
+            }
+        }
+    }
+
+    /// Turns the converged unknown into the new level in `w`, with its velocities in `vel`
+    /// and (for generalized-alpha) the flux and stretch of the new level re-evaluated.
+    fn finish_level(&mut self, level: u64, t1: f64) {
+        match &mut self.scheme {
+            SchemeState::Paper => paper::finish(&self.sys, &self.w, &mut self.vel),
+            SchemeState::Alpha(st) => {
+                let (x, next) = {
+                    let [h0, _, _, h3] = &mut self.hist;
+                    (&*h0, h3)
+                };
+                st.finish(level, self.dt, &self.model, x, next, &mut self.sys, &mut self.w, &mut self.vel);
+                // Stretch of the new level and flux of its end cells (elastic + viscous with
+                // v_{n+1}), loads at t_{n+1}, for the diagnostics and the energy budget.
+                self.sys.set_loads(&self.model, level, t1);
+                self.sys.forces(&self.w, &self.vel, Want::Stretch);
+            }
+        }
+    }
+
+    /// The step error of an inner failure: where, when, and the stretch there.
+    fn step_error(&self, f: InnerFailure, step: u64, time: f64) -> StepError {
+        let solver = self.opts.solver.name();
+        match f {
+            InnerFailure::NotConverged { iterations, residual, node } => StepError::NotConverged {
+                step,
+                time,
+                solver,
+                iterations,
+                residual,
+                tol: self.opts.tol,
+                node,
+                stretch: self.worst_stretch_near(node),
+            },
+            InnerFailure::Diverged { iteration, residual, node, rk } => {
+                let stretch = self.worst_stretch_near(node);
+                StepError::Diverged {
+                    step,
+                    time,
+                    solver,
+                    iteration,
+                    residual,
+                    node,
+                    stretch,
+                    hint: match rk {
+                        Some(sp) => rk_hint(&sp),
+                        None if stretch < 1e-3 => "a cell has collapsed to (nearly) zero length: the \
+                            tension direction r_S/lam is undefined there"
+                            .to_string(),
+                        None => "Newton left its convergence basin; try a smaller --dt".to_string(),
+                    },
+                }
+            }
+            InnerFailure::Singular { node } => {
+                StepError::SingularJacobian { step, time, node, stretch: self.worst_stretch_near(node) }
+            }
+        }
+    }
+
+    /// Smallest stretch of the two cells around `node` in the last accepted level (the
+    /// state the failing step started from: the iterate itself may have blown up).
+    fn worst_stretch_near(&self, node: usize) -> f64 {
+        let n = self.sys.disc.n;
+        let h = &self.hist[0];
+        let cell = |j: usize| (h[j + 1] - h[j]).norm() * self.sys.disc.inv_ds;
+        let a = node.saturating_sub(1).min(n - 1);
+        let b = node.min(n - 1);
+        cell(a).min(cell(b))
+    }
+    /// Replaces the inner solver options (the next steps use them).
+    pub fn set_inner(&mut self, opts: InnerOptions) {
+        self.opts = opts;
+    }
+
+    /// Number of cells.
+    pub fn cells(&self) -> usize {
+        self.sys.disc.n
+    }
+    /// Cell length dS.
+    pub fn ds(&self) -> f64 {
+        self.sys.disc.ds
+    }
+    /// Time step.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Time of the newest accepted level.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+    /// Positions of the newest accepted level (N+1 nodes).
+    pub fn positions(&self) -> &[V2] {
+        &self.hist[0]
+    }
+    /// Velocities of the newest accepted level (BDF3 of the positions).
+    pub fn velocities(&self) -> &[V2] {
+        &self.vel
+    }
+    /// The four levels the next step uses, newest first (enough to restart exactly).
+    pub fn history(&self) -> &[Vec<V2>; 4] {
+        &self.hist
+    }
+    /// Cell stretches of the newest accepted level.
+    pub fn stretch(&self) -> &[f64] {
+        &self.stretch
+    }
+    /// Position-equivalent residual after each inner iteration of the last step
+    /// (index 0: the predictor).
+    pub fn residual_history(&self) -> &[f64] {
+        &self.residuals
+    }
+    /// Energies and budget of the newest level.
+    pub fn energy(&self) -> EnergySnapshot {
+        self.budget.snapshot()
+    }
+    /// Loop events detected by the last step.
+    pub fn loop_events(&self) -> &[LoopEvent] {
+        self.loops.as_ref().map(|t| t.events.as_slice()).unwrap_or(&[])
+    }
+    /// The loop tracker, when loop detection is on.
+    pub fn loop_tracker(&self) -> Option<&LoopTracker> {
+        self.loops.as_ref()
+    }
+    /// Statistics of the last step.
+    pub fn last_stats(&self) -> Option<&StepStats> {
+        self.last.as_ref()
+    }
+    /// Total residual evaluations so far.
+    pub fn total_residual_evals(&self) -> u64 {
+        self.total_residual_evals
+    }
+    /// Total inner iterations so far.
+    pub fn total_inner_iterations(&self) -> u64 {
+        self.total_inner_iterations
+    }
+    /// The model.
+    pub fn model(&self) -> &CableModel {
+        &self.model
+    }
+
+    /// Micro-benchmark hook: sets up the next step's system (history terms, predictor,
+    /// loads) without solving it.
+    pub fn bench_prepare(&mut self) {
+        self.prepare_step(self.step + 1);
+    }
+
+    /// Micro-benchmark hook: one residual evaluation at the prepared predictor.
+    pub fn bench_residual(&mut self) -> f64 {
+        self.sys.residual(&self.w, Want::Residual)
+    }
+
+    /// Micro-benchmark hook: the Newton matrix at the last evaluated iterate.
+    pub fn bench_assemble(&mut self) {
+        self.sys.assemble(&self.w);
+    }
+
+    /// Micro-benchmark hook: the twisted block factorisation of the assembled matrix.
+    pub fn bench_factor(&mut self) -> bool {
+        self.work.newton.bt.factor(&self.sys.jac.diag, &self.sys.jac.lower, &self.sys.jac.upper).is_ok()
+    }
+
+    /// Micro-benchmark hook: the forward and back substitutions with the last factorisation,
+    /// on the last residual.
+    pub fn bench_substitute(&mut self) -> f64 {
+        for i in 1..self.sys.disc.n {
+            self.work.newton.delta[i - 1] = self.sys.eval.res[i];
+        }
+        self.work.newton.bt.solve(&self.sys.jac.lower, &self.sys.jac.upper, &mut self.work.newton.delta);
+        self.work.newton.delta[0].x
+    }
+
+    /// The time integrator.
+    pub fn scheme(&self) -> TimeScheme {
+        match &self.scheme {
+            SchemeState::Paper => TimeScheme::Paper,
+            SchemeState::Alpha(st) => TimeScheme::GeneralizedAlpha { rho_inf: st.rho_inf() },
+        }
+    }
+
+    /// Residual of the next step's implicit system at an arbitrary iterate `w` (N+1 nodes), with
+    /// the exact block-tridiagonal Jacobian as dense rows: for tests (Jacobian against
+    /// finite differences) and tools.  Does not advance the state.
+    pub fn probe_next_residual(&mut self, w: &[V2]) -> (Vec<V2>, nalgebra::DMatrix<f64>) {
+        let n = self.sys.disc.n;
+        let level = self.step + 1;
+        self.prepare_step(level);
+        self.sys.residual(w, Want::Residual);
+        self.sys.assemble(w);
+        let m = n - 1;
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(2 * m, 2 * m);
+        for u in 0..m {
+            jac.view_mut((2 * u, 2 * u), (2, 2)).copy_from(&self.sys.jac.diag[u]);
+            if u > 0 {
+                jac.view_mut((2 * u, 2 * u - 2), (2, 2)).copy_from(&self.sys.jac.lower[u]);
+            }
+            if u + 1 < m {
+                jac.view_mut((2 * u, 2 * u + 2), (2, 2)).copy_from(&self.sys.jac.upper[u]);
+            }
+        }
+        (self.sys.eval.res[1..n].to_vec(), jac)
+    }
+}
+
+/// The hint of an RK divergence: the pinned pseudo-step outside the stability region, or no
+/// pseudo-step converging for the operator.
+fn rk_hint(sp: &RkSpectrum) -> String {
+    let RkSpectrum { lo, hi, im, c2_min, auto_dt_star, pinned } = *sp;
+    match pinned {
+        Some(v) => format!(
+            "the pinned --dt-star {v:.3e} leaves the pseudo-time stability region of this step's operator \
+             (spectrum [{lo:.3e}, {hi:.3e}], optimal dt* {auto_dt_star:.3e}); omit --dt-star for the \
+             automatic choice"
+        ),
+        None => format!(
+            "no pseudo-time step converges for this operator (spectrum [{lo:.3e}, {hi:.3e}], smallest \
+             squared wave speed {c2_min:.3}, pressure part {im:.3e}: compression or a large Courant \
+             number); use --inner newton"
+        ),
+    }
+}

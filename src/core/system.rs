@@ -1,0 +1,391 @@
+//! The implicit system of one step: the residual of Eq. 20 and its exact block-tridiagonal
+//! Jacobian, with the working arrays they fill.  Every time scheme writes its step as
+//!
+//! ```text
+//! R(w) = mass w + cin - L(w, kb w + vh) = 0
+//! ```
+//!
+//! for its unknown `w` (W^{n+1} for the paper's scheme, the intermediate configuration for
+//! generalized-alpha), with the history terms `cin`, `vh` and the slopes `mass`, `kb` of the
+//! scheme; `L` is the spatial operator below, the same for all schemes.
+//!
+//! Grid: N cells, nodes `i = 0..=N` at `S_i = i dS`.  Cell `j` (nodes j, j+1) carries the
+//! stretch `lam_j = |a_j|`, `a_j = (r_{j+1} - r_j)/dS`, and the flux
+//! `F_j = (T(lam_j)/lam_j) a_j + mu (v_{j+1} - v_j)/dS`.  Interior node `i` balances
+//! `(F_i - F_{i-1})/dS + p_i (-y_S, x_S)_i + s_i` (central `r_S` at the node) against the
+//! inertia.  Both ends are prescribed (fixed or moving); the unknowns are the interior nodes.
+
+// Stencil loops index several parallel arrays (positions, fluxes, residuals) at i-1, i, i+1:
+// index loops are the clearest form here.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::Matrix2;
+
+use crate::core::model::{CableModel, Law, V2};
+
+/// Per-node load of the current level: pressure on an index range, and body forces.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Loads {
+    /// Loaded node range (inclusive) and per-node pressure (only that range is read).
+    pub(crate) pressure: Option<(usize, usize)>,
+    pub(crate) p: Vec<f64>,
+    /// Body force per node (manufactured solutions only).
+    pub(crate) body: Option<Vec<V2>>,
+}
+
+/// The residual kernel's constants.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Disc {
+    pub(crate) n: usize,
+    pub(crate) ds: f64,
+    pub(crate) inv_ds: f64,
+    /// `eta_1 / dt^2`.
+    pub(crate) mass: f64,
+    /// `BDF3[0] / dt`.
+    pub(crate) kb: f64,
+    /// `dt^2 / eta_1`: position-equivalent residual scale.
+    pub(crate) rho_scale: f64,
+    pub(crate) mu: f64,
+    pub(crate) law: Law,
+}
+
+/// Arrays written by a residual evaluation.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Eval {
+    pub(crate) res: Vec<V2>,
+    pub(crate) flux: Vec<V2>,
+    pub(crate) lam: Vec<f64>,
+    /// `T/lam` per cell (scratch of the evaluation).
+    pub(crate) tov: Vec<f64>,
+    /// Range of squared wave speeds over the cells, filled on request.
+    pub(crate) c2_min: f64,
+    pub(crate) c2_max: f64,
+}
+
+impl Eval {
+    /// Interior node with the largest residual component (the first non-finite one if any):
+    /// only failure reports need it, so it is found on demand.
+    pub(crate) fn worst_node(&self) -> usize {
+        let n = self.lam.len();
+        let mut worst = -1.0f64;
+        let mut at = 1;
+        for i in 1..n {
+            let r = self.res[i];
+            if !(r.x.is_finite() && r.y.is_finite()) {
+                return i;
+            }
+            let m = r.x.abs().max(r.y.abs());
+            if m > worst {
+                worst = m;
+                at = i;
+            }
+        }
+        at
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+pub(crate) enum Want {
+    /// Flux, stretch and residual.
+    Residual,
+    /// Also the range of wave speeds (the RK pseudo-step needs it).
+    WaveSpeeds,
+    /// Stretch of every cell and the flux of the two end cells only (the diagnostics of a
+    /// new level): no residual, returns 0.
+    Stretch,
+}
+
+/// Residual of Eq. 20 at the iterate `w` (all N+1 nodes; ends prescribed), returning the
+/// position-equivalent max norm over the interior nodes.  The Jacobian is assembled
+/// separately ([`assemble_jacobian`]) from the stretches this leaves in `e.lam`, only when a
+/// factorisation is due.
+pub(crate) fn evaluate(
+    d: &Disc,
+    w: &[V2],
+    cin: &[V2],
+    vh: &[V2],
+    loads: &Loads,
+    e: &mut Eval,
+    want: Want,
+) -> f64 {
+    // One copy of the kernel per law, so the constitutive law is inlined into the loop.
+    match d.law {
+        Law::Hooke => {
+            evaluate_law(d, w, cin, vh, loads, e, want, |l| Law::Hooke.tension_over_stretch_and_slope(l))
+        }
+        law @ Law::MooneyRivlin { .. } => {
+            evaluate_law(d, w, cin, vh, loads, e, want, move |l| law.tension_over_stretch_and_slope(l))
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn evaluate_law(
+    d: &Disc,
+    w: &[V2],
+    cin: &[V2],
+    vh: &[V2],
+    loads: &Loads,
+    e: &mut Eval,
+    want: Want,
+    law: impl Fn(f64) -> (f64, f64),
+) -> f64 {
+    let n = d.n;
+    let speeds = want == Want::WaveSpeeds;
+    let mut c2_min = f64::INFINITY;
+    let mut c2_max = f64::NEG_INFINITY;
+    let (w, flux, lam_out, tov) = (&w[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
+    // Separate passes over the cells (squared stretch, its root, the law, the flux) so the
+    // square roots and the divisions of the law run two cells per instruction: these
+    // throughput-bound operations are most of a residual's cost.
+    for j in 0..n {
+        let a = (w[j + 1] - w[j]) * d.inv_ds;
+        lam_out[j] = a.norm_squared();
+    }
+    for l in lam_out.iter_mut() {
+        *l = l.sqrt();
+    }
+    let vis = d.mu * d.inv_ds;
+    let vel = |i: usize| w[i] * d.kb + vh[i];
+    if want == Want::Stretch {
+        // The budget's boundary power needs the flux of the two end cells only.
+        for j in [0, n - 1] {
+            let a = (w[j + 1] - w[j]) * d.inv_ds;
+            flux[j] = a * law(lam_out[j]).0 + (vel(j + 1) - vel(j)) * vis;
+        }
+        return 0.0;
+    }
+    for (t, &l) in tov.iter_mut().zip(lam_out.iter()) {
+        *t = law(l).0;
+    }
+    if speeds {
+        for &l in lam_out.iter() {
+            let (to, sl) = law(l);
+            c2_min = c2_min.min(to).min(sl);
+            c2_max = c2_max.max(to).max(sl);
+        }
+        e.c2_min = c2_min;
+        e.c2_max = c2_max;
+    }
+    let res = &mut e.res[..=n];
+    let mut worst = 0.0f64;
+    let mut nan = false;
+    // max |R_i|_inf, fused into the assembly when no load follows (f64::max skips NaN, so
+    // NaN is tracked on the side and reported as the norm).
+    let mut fold = |r: &V2| {
+        nan |= r.x.is_nan() | r.y.is_nan();
+        worst = worst.max(r.x.abs().max(r.y.abs()));
+    };
+    let loaded = loads.pressure.is_some() || loads.body.is_some();
+    // Flux of each cell and, in the same pass, the residual of the node it closes.
+    let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
+    let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
+    if d.mu != 0.0 {
+        let mut v_prev = vel(1);
+        f_prev += (v_prev - vel(0)) * vis;
+        flux[0] = f_prev;
+        for j in 1..n {
+            let v_next = vel(j + 1);
+            let f = (w[j + 1] - w[j]) * (d.inv_ds * tov[j]) + (v_next - v_prev) * vis;
+            v_prev = v_next;
+            flux[j] = f;
+            res[j] = node(j, f_prev, f);
+            if !loaded {
+                fold(&res[j]);
+            }
+            f_prev = f;
+        }
+    } else {
+        flux[0] = f_prev;
+        for j in 1..n {
+            let f = (w[j + 1] - w[j]) * (d.inv_ds * tov[j]);
+            flux[j] = f;
+            res[j] = node(j, f_prev, f);
+            if !loaded {
+                fold(&res[j]);
+            }
+            f_prev = f;
+        }
+    }
+    if loaded {
+        if let Some((p0, p1)) = loads.pressure {
+            let h = 0.5 * d.inv_ds;
+            for i in p0..=p1 {
+                let rs = (w[i + 1] - w[i - 1]) * h;
+                res[i] -= V2::new(-rs.y, rs.x) * loads.p[i];
+            }
+        }
+        if let Some(body) = &loads.body {
+            for i in 1..n {
+                res[i] -= body[i];
+            }
+        }
+        for r in &res[1..n] {
+            fold(r);
+        }
+    }
+    if nan {
+        return f64::NAN;
+    }
+    worst * d.rho_scale
+}
+
+/// Block-tridiagonal Jacobian of the residual on the interior nodes (row u = node u+1) at
+/// the iterate `w` whose stretches `lam` the last evaluation left:
+/// `D = mass I + (K_{i-1} + K_i)/dS^2`, `L = -K_{i-1}/dS^2 + P_i`, `U = -K_i/dS^2 - P_i`,
+/// with the cell stiffness `K_j = dF_j/da_j = (T/lam) I + (T' - T/lam) t t^T + mu kb I`
+/// (`t = a_j/lam_j`) and `P_i = p_i/(2 dS) [[0,-1],[1,0]]` from the follower pressure
+/// (central r_S).
+pub(crate) fn assemble_jacobian(d: &Disc, w: &[V2], lam: &[f64], loads: &Loads, m: &mut JacobianBlocks) {
+    match d.law {
+        Law::Hooke => assemble_law(d, w, lam, loads, m, |l| Law::Hooke.tension_over_stretch_and_slope(l)),
+        law @ Law::MooneyRivlin { .. } => {
+            assemble_law(d, w, lam, loads, m, move |l| law.tension_over_stretch_and_slope(l))
+        }
+    }
+}
+
+#[inline(always)]
+fn assemble_law(
+    d: &Disc,
+    w: &[V2],
+    lam: &[f64],
+    loads: &Loads,
+    m: &mut JacobianBlocks,
+    law: impl Fn(f64) -> (f64, f64),
+) {
+    let n = d.n;
+    let inv_ds2 = d.inv_ds * d.inv_ds;
+    let mu_kb = d.mu * d.kb;
+    let cell = |j: usize| {
+        let l = lam[j];
+        let t = (w[j + 1] - w[j]) * (d.inv_ds / l);
+        let (to, sl) = law(l);
+        let g = (sl - to) * inv_ds2;
+        let diag = (to + mu_kb) * inv_ds2;
+        let gx = g * t.x;
+        Matrix2::new(diag + gx * t.x, gx * t.y, gx * t.y, diag + g * t.y * t.y)
+    };
+    let mut kl = cell(0);
+    for i in 1..n {
+        let u = i - 1;
+        let kr = cell(i);
+        // Parenthesised so that a node and its mirror image add in the same order.
+        m.diag[u] = Matrix2::identity() * d.mass + (kl + kr);
+        m.lower[u] = -kl;
+        m.upper[u] = -kr;
+        kl = kr;
+    }
+    if let Some((p0, p1)) = loads.pressure {
+        for i in p0..=p1 {
+            let c = loads.p[i] * 0.5 * d.inv_ds;
+            let rot = Matrix2::new(0.0, -c, c, 0.0);
+            m.upper[i - 1] -= rot;
+            m.lower[i - 1] += rot;
+        }
+    }
+}
+
+/// The blocks of the Newton matrix.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct JacobianBlocks {
+    pub(crate) diag: Vec<Matrix2<f64>>,
+    pub(crate) lower: Vec<Matrix2<f64>>,
+    pub(crate) upper: Vec<Matrix2<f64>>,
+}
+
+/// The implicit system of the step being solved: its constants, history terms, loads, the
+/// arrays a residual evaluation fills and the Newton matrix.  One value, so the residual is
+/// `sys.residual(w)` wherever it is needed.
+#[derive(Debug, Clone)]
+pub(crate) struct ImplicitSystem {
+    /// Constants of the residual (grid, slopes, law, viscosity).
+    pub(crate) disc: Disc,
+    /// History term of the inertia per node.
+    pub(crate) cin: Vec<V2>,
+    /// History term of the velocity per node.
+    pub(crate) vh: Vec<V2>,
+    /// Loads of the level being solved.
+    pub(crate) loads: Loads,
+    /// What the last evaluation wrote.
+    pub(crate) eval: Eval,
+    /// The Newton matrix of the last assembly.
+    pub(crate) jac: JacobianBlocks,
+}
+
+impl ImplicitSystem {
+    /// A system on `disc`'s grid with zero history terms and no loads.
+    pub(crate) fn new(disc: Disc, body_force: bool) -> Self {
+        let n = disc.n;
+        let z = vec![V2::zeros(); n + 1];
+        let m = n.saturating_sub(1);
+        ImplicitSystem {
+            disc,
+            cin: z.clone(),
+            vh: z.clone(),
+            loads: Loads { pressure: None, p: vec![0.0; n + 1], body: body_force.then(|| z.clone()) },
+            eval: Eval {
+                res: z,
+                flux: vec![V2::zeros(); n],
+                lam: vec![1.0; n],
+                tov: vec![0.0; n],
+                ..Default::default()
+            },
+            jac: JacobianBlocks {
+                diag: vec![Matrix2::zeros(); m],
+                lower: vec![Matrix2::zeros(); m],
+                upper: vec![Matrix2::zeros(); m],
+            },
+        }
+    }
+
+    /// The residual at the iterate `w` (position-equivalent max norm; `want` says what else
+    /// to compute).
+    #[inline]
+    pub(crate) fn residual(&mut self, w: &[V2], want: Want) -> f64 {
+        evaluate(&self.disc, w, &self.cin, &self.vh, &self.loads, &mut self.eval, want)
+    }
+
+    /// The spatial operator alone at positions `w` with velocities `vel` (mass = kb = 0, the
+    /// history term `vh` replaced by `vel`; `cin` must be zero when `want` needs the
+    /// residual): the forces of a level, for its diagnostics and its acceleration.
+    pub(crate) fn forces(&mut self, w: &[V2], vel: &[V2], want: Want) -> f64 {
+        let d0 = Disc { mass: 0.0, kb: 0.0, ..self.disc };
+        evaluate(&d0, w, &self.cin, vel, &self.loads, &mut self.eval, want)
+    }
+
+    /// The Newton matrix at the iterate `w` of the last evaluation.
+    #[inline]
+    pub(crate) fn assemble(&mut self, w: &[V2]) {
+        assemble_jacobian(&self.disc, w, &self.eval.lam, &self.loads, &mut self.jac)
+    }
+
+    /// Loads acting at level `level` (time `t`): the pressure patch on levels 1..=n of its
+    /// duration, the smooth forcing at every level.
+    pub(crate) fn set_loads(&mut self, model: &CableModel, level: u64, t: f64) {
+        let n = self.disc.n;
+        self.loads.pressure = None;
+        if let Some(p) = &model.pressure {
+            if level >= 1 && level <= p.duration_steps && p.magnitude != 0.0 {
+                let (a, b) = p.node_range(n);
+                for i in a..=b {
+                    self.loads.p[i] = p.magnitude;
+                }
+                self.loads.pressure = Some((a, b));
+            }
+        }
+        if let Some(f) = &model.forcing {
+            let ds = self.disc.ds;
+            for i in 1..n {
+                self.loads.p[i] = f.pressure(i as f64 * ds, t);
+            }
+            self.loads.pressure = Some((1, n - 1));
+            if let Some(body) = &mut self.loads.body {
+                for (i, b) in body.iter_mut().enumerate().take(n).skip(1) {
+                    *b = f.body_force(i as f64 * ds, t);
+                }
+            }
+        }
+    }
+}

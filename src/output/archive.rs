@@ -1,0 +1,495 @@
+//! Reading the MCAP archive back: replay into a Rerun recording, and the `inspect` report
+//! (what the archive holds, and how the inner solver converged).
+//!
+//! Both stream the file's records in order (a linear read, so an archive whose summary was
+//! lost can still be read up to its last complete chunk).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use prost::Message as _;
+
+use crate::core::model::V2;
+use crate::core::stepper::StepStats;
+use crate::output::proto;
+use crate::output::rerun_sink::{RerunSink, RerunTargets};
+use crate::output::topics::{self, key};
+use crate::run::{Outcome, RunContext, RunError, Sink, StateView, Status, StepRecord};
+use crate::scenes::config::RunConfig;
+
+/// What reading an archive may fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum ArchiveError {
+    /// The file could not be read.
+    #[error("reading {path}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP structure is invalid.
+    #[error("invalid MCAP")]
+    Mcap(#[from] mcap::McapError),
+    /// A message did not decode with its schema.
+    #[error("message on {topic} at log time {log_time} ns does not decode")]
+    Decode {
+        /// Channel topic.
+        topic: String,
+        /// Its log time.
+        log_time: u64,
+        /// The error.
+        #[source]
+        source: prost::DecodeError,
+    },
+    /// The archive lacks the run metadata record.
+    #[error("the archive has no cablesim.run metadata record (not written by cablesim?)")]
+    NoRunMetadata,
+    /// The run configuration in the archive does not parse.
+    #[error("the run configuration in the archive is invalid: {0}")]
+    Config(String),
+    /// Writing the recording failed.
+    #[error("writing the recording")]
+    Sink(#[from] crate::run::SinkError),
+}
+
+/// One decoded message of the archive.
+#[derive(Debug, Clone)]
+pub enum Record {
+    /// `/cable/state`.
+    State(proto::CableState),
+    /// `/cable/checkpoint`: a state with the older levels.
+    Checkpoint(proto::CableState),
+    /// `/cable/scene`.
+    Scene(proto::SceneUpdate),
+    /// `/diagnostics`.
+    Diagnostics(proto::StepDiagnostics),
+    /// `/solver/residual`.
+    Residual(proto::InnerResidual),
+    /// `/loops/events`.
+    LoopEvent(proto::LoopEvent),
+    /// `/events`.
+    Log(proto::Log),
+}
+
+/// Per-channel figures.
+#[derive(Debug, Clone, Default)]
+pub struct ChannelInfo {
+    /// Schema name.
+    pub schema: String,
+    /// Message encoding.
+    pub encoding: String,
+    /// Messages.
+    pub count: u64,
+    /// First log time, ns.
+    pub first_ns: u64,
+    /// Last log time, ns.
+    pub last_ns: u64,
+    /// Whether log times never decreased.
+    pub monotonic: bool,
+}
+
+/// Streams an archive: calls `on_meta` for each metadata record and `on_record` for each
+/// message, in file order; returns the per-channel figures.
+pub fn stream(
+    path: &Path,
+    mut on_meta: impl FnMut(&str, &BTreeMap<String, String>),
+    mut on_record: impl FnMut(&str, u64, Record) -> Result<(), ArchiveError>,
+) -> Result<BTreeMap<String, ChannelInfo>, ArchiveError> {
+    let buf = std::fs::read(path)
+        .map_err(|source| ArchiveError::Io { path: path.display().to_string(), source })?;
+    let mut channels: BTreeMap<u16, (String, String, String)> = BTreeMap::new();
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut info: BTreeMap<String, ChannelInfo> = BTreeMap::new();
+    // Tolerate a missing end magic: an archive cut short still reads up to its last chunk.
+    for rec in mcap::read::ChunkFlattener::new_with_options(&buf, mcap::read::Options::IgnoreEndMagic.into())?
+    {
+        match rec? {
+            mcap::records::Record::Schema { header, .. } => {
+                schemas.insert(header.id, header.name.clone());
+            }
+            mcap::records::Record::Channel(c) => {
+                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                channels.insert(c.id, (c.topic.clone(), schema, c.message_encoding.clone()));
+            }
+            mcap::records::Record::Metadata(m) => on_meta(&m.name, &m.metadata),
+            mcap::records::Record::Message { header, data } => {
+                let Some((topic, schema, encoding)) = channels.get(&header.channel_id) else { continue };
+                let e = info.entry(topic.clone()).or_insert_with(|| ChannelInfo {
+                    schema: schema.clone(),
+                    encoding: encoding.clone(),
+                    first_ns: header.log_time,
+                    monotonic: true,
+                    ..Default::default()
+                });
+                if e.count > 0 && header.log_time < e.last_ns {
+                    e.monotonic = false;
+                }
+                e.count += 1;
+                e.last_ns = header.log_time;
+                let dec = |r: Result<Record, prost::DecodeError>| {
+                    r.map_err(|source| ArchiveError::Decode {
+                        topic: topic.clone(),
+                        log_time: header.log_time,
+                        source,
+                    })
+                };
+                let d = &data[..];
+                let record = match topic.as_str() {
+                    topics::STATE => dec(proto::CableState::decode(d).map(Record::State))?,
+                    topics::CHECKPOINT => dec(proto::CableState::decode(d).map(Record::Checkpoint))?,
+                    topics::SCENE => dec(proto::SceneUpdate::decode(d).map(Record::Scene))?,
+                    topics::DIAGNOSTICS => dec(proto::StepDiagnostics::decode(d).map(Record::Diagnostics))?,
+                    topics::RESIDUAL => dec(proto::InnerResidual::decode(d).map(Record::Residual))?,
+                    topics::LOOP_EVENTS => dec(proto::LoopEvent::decode(d).map(Record::LoopEvent))?,
+                    topics::EVENTS => dec(proto::Log::decode(d).map(Record::Log))?,
+                    _ => continue,
+                };
+                on_record(topic, header.log_time, record)?;
+            }
+            _ => {}
+        }
+    }
+    Ok(info)
+}
+
+/// The run metadata record of an archive.
+pub fn run_metadata(path: &Path) -> Result<BTreeMap<String, String>, ArchiveError> {
+    let mut md = None;
+    // Metadata precedes the messages; stop decoding at the first message.
+    let r = stream(
+        path,
+        |name, m| {
+            if name == topics::RUN_METADATA {
+                md = Some(m.clone());
+            }
+        },
+        |_, _, _| Err(ArchiveError::NoRunMetadata),
+    );
+    match (md, r) {
+        (Some(m), _) => Ok(m),
+        (None, Err(e)) if !matches!(e, ArchiveError::NoRunMetadata) => Err(e),
+        (None, _) => Err(ArchiveError::NoRunMetadata),
+    }
+}
+
+/// What a replay produced.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayReport {
+    /// Steps with diagnostics.
+    pub steps: u64,
+    /// Shapes logged.
+    pub shapes: u64,
+    /// Loop events.
+    pub loop_events: u64,
+    /// The last archived state (bit-exact copy of the run's final state).
+    pub final_state: Option<proto::CableState>,
+    /// The last checkpoint (the final state with its older levels: a restart point).
+    pub final_checkpoint: Option<proto::CableState>,
+}
+
+/// One archived step, gathered from its messages.
+#[derive(Default)]
+struct Gathered {
+    diag: Option<proto::StepDiagnostics>,
+    residuals: Vec<f64>,
+    events: Vec<crate::core::loops::LoopEvent>,
+    state: Option<proto::CableState>,
+}
+
+/// The positions of an archived state, checked against its own arrays.
+fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), ArchiveError> {
+    let n = s.x.len();
+    if n < 2 || s.y.len() != n || s.vx.len() != n || s.vy.len() != n || s.stretch.len() + 1 != n {
+        return Err(ArchiveError::Config(format!(
+            "the state of step {} has inconsistent arrays (x {}, y {}, vx {}, vy {}, stretch {})",
+            s.step,
+            n,
+            s.y.len(),
+            s.vx.len(),
+            s.vy.len(),
+            s.stretch.len()
+        )));
+    }
+    let p = s.x.iter().zip(&s.y).map(|(&x, &y)| V2::new(x, y)).collect();
+    let v = s.vx.iter().zip(&s.vy).map(|(&x, &y)| V2::new(x, y)).collect();
+    Ok((p, v))
+}
+
+/// The figures of an archived initial state (it has no diagnostics of its own).
+fn initial_stats(s: &proto::CableState) -> StepStats {
+    let lo = s.stretch.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = s.stretch.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    StepStats {
+        step: s.step,
+        time: s.time,
+        inner_iterations: 0,
+        residual_evals: 0,
+        final_residual: 0.0,
+        dt_star: None,
+        lambda_min: lo,
+        lambda_min_cell: 0,
+        lambda_max: hi,
+        energy: Default::default(),
+        loops: s.loop_ranges.len() / 2,
+    }
+}
+
+/// Rebuilds the Rerun recording of a run from its archive alone: the archive's messages
+/// become the run's records again and drive the same sink the run used, so the recording
+/// has the same entities, timelines and values as the direct one.
+pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, ArchiveError> {
+    let md = run_metadata(path)?;
+    let get = |k: &str| md.get(k).cloned().unwrap_or_default();
+    let cfg: RunConfig =
+        serde_json::from_str(&get(key::CONFIG)).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    let scenario = crate::scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    let log_every: u64 = get(key::LOG_EVERY).parse().map_err(|_| {
+        ArchiveError::Config(format!("log_every = {:?} is not an integer", get(key::LOG_EVERY)))
+    })?;
+    let name = get(key::NAME);
+    let has_reference = scenario.reference.is_some();
+    let ctx = RunContext {
+        config: &cfg,
+        name: &name,
+        reference: scenario.reference.clone(),
+        steps: scenario.steps,
+        log_every,
+    };
+    let mut sink = RerunSink::new(targets.clone());
+    let mut report = ReplayReport::default();
+    let mut started = false;
+    let mut pending = Gathered::default();
+    let mut outcome: Option<(String, i32)> = None;
+    let emit =
+        |sink: &mut RerunSink, g: &mut Gathered, report: &mut ReplayReport| -> Result<(), ArchiveError> {
+            let g = std::mem::take(g);
+            let Some(d) = g.diag else { return Ok(()) };
+            let pv = g.state.as_ref().map(positions).transpose()?;
+            let state = match (&g.state, &pv) {
+                (Some(s), Some((p, v))) => Some(StateView {
+                    positions: p,
+                    velocities: v,
+                    stretch: &s.stretch,
+                    loop_ranges: &s.loop_ranges,
+                    history: None,
+                }),
+                _ => None,
+            };
+            let rec = StepRecord {
+                stats: d.to_stats(),
+                residuals: &g.residuals,
+                loop_events: &g.events,
+                state,
+                log_shape: state.is_some(),
+                checkpoint: false,
+                reference_error: match (&g.state, has_reference) {
+                    (Some(s), true) => Some(s.reference_l1),
+                    _ => None,
+                },
+            };
+            report.steps += 1;
+            report.loop_events += g.events.len() as u64;
+            report.shapes += u64::from(state.is_some());
+            sink.step(&rec)?;
+            Ok(())
+        };
+    stream(
+        path,
+        |_, _| {},
+        |_, _, rec| {
+            match rec {
+                Record::Diagnostics(d) => {
+                    emit(&mut sink, &mut pending, &mut report)?;
+                    pending.diag = Some(d);
+                }
+                Record::Residual(r) => pending.residuals.push(r.residual),
+                Record::LoopEvent(e) => pending.events.push(e.to_event()),
+                Record::State(s) if !started => {
+                    let (p, v) = positions(&s)?;
+                    let initial = StepRecord {
+                        stats: initial_stats(&s),
+                        residuals: &[],
+                        loop_events: &[],
+                        state: Some(StateView {
+                            positions: &p,
+                            velocities: &v,
+                            stretch: &s.stretch,
+                            loop_ranges: &s.loop_ranges,
+                            history: None,
+                        }),
+                        log_shape: true,
+                        checkpoint: false,
+                        reference_error: has_reference.then_some(s.reference_l1),
+                    };
+                    sink.start(&ctx, &initial)?;
+                    started = true;
+                    report.shapes += 1;
+                    report.final_state = Some(s);
+                }
+                Record::State(s) => {
+                    report.final_state = Some(s.clone());
+                    pending.state = Some(s);
+                }
+                Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
+                    emit(&mut sink, &mut pending, &mut report)?;
+                    outcome = Some((l.message, l.level));
+                }
+                Record::Checkpoint(c) => report.final_checkpoint = Some(c),
+                Record::Log(_) | Record::Scene(_) => {}
+            }
+            Ok(())
+        },
+    )?;
+    emit(&mut sink, &mut pending, &mut report)?;
+    if !started {
+        return Err(ArchiveError::Config("the archive holds no initial state".into()));
+    }
+    // The outcome as the run recorded it; an archive cut short has none.
+    let (message, level) = outcome.unwrap_or_else(|| ("run interrupted (the archive ends early)".into(), 3));
+    let last = report.final_state.as_ref().map_or((0, 0.0), |s| (s.step, s.time));
+    let status = match level {
+        0..=2 => Status::Completed,
+        3 => Status::Interrupted,
+        _ => Status::Diverged,
+    };
+    let error = (level > 3)
+        .then(|| RunError::Recorded(message.strip_prefix("run stopped: ").unwrap_or(&message).to_string()));
+    let o = Outcome {
+        status,
+        steps: last.0,
+        time: last.1,
+        wall_seconds: 0.0,
+        error,
+        energy: Default::default(),
+        loops: Vec::new(),
+    };
+    let idle = StepRecord {
+        stats: initial_stats(report.final_state.as_ref().expect("started")),
+        residuals: &[],
+        loop_events: &[],
+        state: None,
+        log_shape: false,
+        checkpoint: false,
+        reference_error: None,
+    };
+    sink.finish(&o, &idle)?;
+    Ok(report)
+}
+
+/// The `inspect` report of an archive, as text.
+pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
+    use std::fmt::Write as _;
+    let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
+    let mut iters: Vec<(u64, f64, u32, f64)> = Vec::new(); // step, time, iterations, final residual
+    let mut hist = [0u64; 12];
+    let mut contraction_log_sum = 0.0;
+    let mut contraction_n = 0u64;
+    let mut step_rates: BTreeMap<u64, (f64, u32)> = BTreeMap::new();
+    let mut prev_res: Option<(u64, f64)> = None;
+    let mut events: Vec<proto::LoopEvent> = Vec::new();
+    let mut logs: Vec<String> = Vec::new();
+    let channels = stream(
+        path,
+        |name, m| meta.push((name.to_string(), m.clone())),
+        |_, _, rec| {
+            match rec {
+                Record::Diagnostics(d) => {
+                    hist[(d.inner_iterations as usize).min(11)] += 1;
+                    iters.push((d.step, d.time, d.inner_iterations, d.final_residual));
+                }
+                Record::Residual(r) => {
+                    if let Some((step, prev)) = prev_res {
+                        if step == r.step && prev > 0.0 && r.residual > 0.0 {
+                            let q = r.residual / prev;
+                            contraction_log_sum += q.ln();
+                            contraction_n += 1;
+                            let e = step_rates.entry(step).or_insert((0.0, 0));
+                            e.0 += q.ln();
+                            e.1 += 1;
+                        }
+                    }
+                    prev_res = Some((r.step, r.residual));
+                }
+                Record::LoopEvent(e) => events.push(e),
+                Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => logs.push(l.message),
+                _ => {}
+            }
+            Ok(())
+        },
+    )?;
+    let mut out = String::new();
+    let _ = writeln!(out, "archive {}", path.display());
+    for (name, m) in &meta {
+        let _ = writeln!(out, "metadata {name}:");
+        for (k, v) in m {
+            let _ = writeln!(out, "  {k} = {v}");
+        }
+    }
+    let _ = writeln!(out, "channels:");
+    let _ = writeln!(
+        out,
+        "  {:<18} {:<26} {:>9} {:>12} {:>12}  increasing",
+        "topic", "schema", "messages", "first t", "last t"
+    );
+    for (topic, c) in &channels {
+        let _ = writeln!(
+            out,
+            "  {topic:<18} {:<26} {:>9} {:>12.6} {:>12.6}  {}",
+            c.schema,
+            c.count,
+            c.first_ns as f64 * 1e-9,
+            c.last_ns as f64 * 1e-9,
+            if c.monotonic { "yes" } else { "NO" }
+        );
+    }
+    let formed = events.iter().filter(|e| e.kind == 0).count();
+    let _ =
+        writeln!(out, "loop events: {} ({} formed, {} closed)", events.len(), formed, events.len() - formed);
+    for e in events.iter().take(12) {
+        let _ = writeln!(out, "  {}", crate::output::style::loop_event_text(&e.to_event()));
+    }
+    if events.len() > 12 {
+        let _ = writeln!(out, "  ... {} more", events.len() - 12);
+    }
+    for l in &logs {
+        let _ = writeln!(out, "outcome: {l}");
+    }
+    let _ = writeln!(out, "residual convergence:");
+    if !iters.is_empty() {
+        let n = iters.len() as f64;
+        let mean = iters.iter().map(|x| x.2 as f64).sum::<f64>() / n;
+        let max = iters.iter().map(|x| x.2).max().unwrap_or(0);
+        let _ =
+            writeln!(out, "  steps {}; inner iterations per step: mean {mean:.3}, max {max}", iters.len());
+        let _ = write!(out, "  histogram (iterations: steps):");
+        for (k, c) in hist.iter().enumerate() {
+            if *c > 0 {
+                let label = if k == 11 { ">=11".to_string() } else { k.to_string() };
+                let _ = write!(out, " {label}: {c}");
+            }
+        }
+        let _ = writeln!(out);
+    }
+    if contraction_n > 0 {
+        let _ = writeln!(
+            out,
+            "  mean contraction factor per iteration (geometric): {:.4e} over {contraction_n} iterations",
+            (contraction_log_sum / contraction_n as f64).exp()
+        );
+    }
+    let mut worst = iters.clone();
+    worst.sort_by(|a, b| b.2.cmp(&a.2).then(b.3.total_cmp(&a.3)));
+    let _ = writeln!(out, "  worst-converging steps:");
+    let _ = writeln!(
+        out,
+        "  {:>8} {:>12} {:>10} {:>14} {:>14}",
+        "step", "time", "iterations", "final resid", "contraction"
+    );
+    for (step, time, it, res) in worst.iter().take(8) {
+        let rate = step_rates.get(step).map(|(s, n)| (s / *n as f64).exp()).unwrap_or(f64::NAN);
+        let _ = writeln!(out, "  {step:>8} {time:>12.6} {it:>10} {res:>14.3e} {rate:>14.3e}");
+    }
+    Ok(out)
+}

@@ -1,0 +1,384 @@
+//! The MCAP archive: chunked, zstd, indexed, with summary and statistics; protobuf messages
+//! with their schemas embedded.  Channels (log time = simulation time in ns, increasing):
+//!
+//! | topic | message | when |
+//! |---|---|---|
+//! | `/cable/state` | `cablesim.CableState` | every logged step, the initial and the final level |
+//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels | initial, every 10,000 steps, final |
+//! | `/cable/scene` | `foxglove.SceneUpdate` | every logged step (Foxglove 3D panel) |
+//! | `/diagnostics` | `cablesim.StepDiagnostics` | every step |
+//! | `/solver/residual` | `cablesim.InnerResidual` | every inner iteration (log time + iteration ns) |
+//! | `/loops/events` | `cablesim.LoopEvent` | each loop formed or closed |
+//! | `/events` | `foxglove.Log` | each loop event (WARN), and the run's end |
+//!
+//! A metadata record `cablesim.run` holds the full configuration (JSON) and versions.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, SyncSender};
+use std::thread::JoinHandle;
+
+use crate::core::loops::LoopEvent;
+use crate::output::style::{loop_event_text, run_properties, stretch_color};
+use crate::output::topics::{self, key, schema, MCAP_CRATE_VERSION};
+use crate::run::{Outcome, RunContext, Sink, SinkError, StateView, Status, StepRecord};
+
+use super::proto;
+
+/// Channel ids of the archive.
+#[derive(Debug, Clone, Copy)]
+struct Channels {
+    state: u16,
+    checkpoint: u16,
+    scene: u16,
+    diag: u16,
+    residual: u16,
+    loop_events: u16,
+    log: u16,
+}
+
+/// Messages handed to the writer thread at a time (one wake-up of the thread per batch, not
+/// per message: a run writes ~300,000 messages, most of them 50-byte diagnostics).
+const BATCH: usize = 512;
+/// Batches queued for the writer thread before the solver waits.
+const QUEUE: usize = 16;
+
+type Batch = Vec<(mcap::records::MessageHeader, Vec<u8>)>;
+
+type McapWriter = mcap::Writer<BufWriter<File>>;
+
+/// The thread that owns the MCAP writer: chunking, zstd compression and indexing run there,
+/// beside the solver (the archive costs the solve little on two cores).  Messages arrive
+/// encoded, in order, over a bounded channel; the first write error ends the thread and is
+/// reported by the next send or by `finish`.
+struct WriterThread {
+    tx: SyncSender<Batch>,
+    handle: JoinHandle<Result<(), mcap::McapError>>,
+    pending: Batch,
+}
+
+impl WriterThread {
+    fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
+        let (tx, rx) = sync_channel::<Batch>(QUEUE);
+        let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
+            let written =
+                rx.into_iter().flatten().try_for_each(|(h, data)| w.write_to_known_channel(&h, &data));
+            // The sender is gone: the run has ended; close the file (summary, index, footer).
+            match written.and_then(|()| w.finish()) {
+                Ok(_) => Ok(()),
+                Err(e) => {
+                    abandon(w);
+                    Err(e)
+                }
+            }
+        })?;
+        Ok(WriterThread { tx, handle, pending: Vec::with_capacity(BATCH) })
+    }
+
+    /// Queues one message; hands the batch over when full.  `false` when the thread has
+    /// stopped (on a write error).
+    fn push(&mut self, header: mcap::records::MessageHeader, data: Vec<u8>) -> bool {
+        self.pending.push((header, data));
+        self.pending.len() < BATCH || self.flush()
+    }
+
+    fn flush(&mut self) -> bool {
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+        batch.is_empty() || self.tx.send(batch).is_ok()
+    }
+
+    /// Waits for the thread: `Ok` once the file is complete, or the write error it hit.
+    fn join(mut self) -> Result<(), SinkError> {
+        self.flush();
+        drop(self.tx);
+        match self.handle.join() {
+            Ok(r) => r.map_err(err),
+            Err(_) => Err(SinkError::Backend {
+                sink: "mcap",
+                source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread panicked"),
+            }),
+        }
+    }
+}
+
+/// Drops a writer that has failed without running its destructor: mcap 0.25's `Drop`
+/// finishes the file again and panics ("self.writer should never be None") once a write has
+/// failed.  The file is incomplete anyway; its handle closes when the process exits.
+fn abandon(w: McapWriter) {
+    std::mem::forget(w);
+}
+
+/// Writes `<name>.mcap`.
+pub struct McapSink {
+    path: PathBuf,
+    writer: Option<WriterThread>,
+    ch: Option<Channels>,
+    /// Time step of the run (archived with every state).
+    dt: f64,
+    seq: u32,
+    /// Messages archived per topic (for summaries and tests).  Counted as they are handed
+    /// to the writer thread; emptied when the archive could not be completed, since an
+    /// unfinished file has no summary to check them against.
+    pub counts: BTreeMap<&'static str, u64>,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink").field("path", &self.path).field("counts", &self.counts).finish()
+    }
+}
+
+fn err(e: mcap::McapError) -> SinkError {
+    SinkError::Backend { sink: "mcap", source: Box::new(e) }
+}
+
+/// Simulation time in nanoseconds (MCAP log time).
+fn ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+fn stamp(t: f64) -> prost_types::Timestamp {
+    let n = ns(t);
+    prost_types::Timestamp { seconds: (n / 1_000_000_000) as i64, nanos: (n % 1_000_000_000) as i32 }
+}
+
+impl McapSink {
+    /// A sink writing `path`.
+    pub fn new(path: &Path) -> Self {
+        McapSink {
+            path: path.to_path_buf(),
+            writer: None,
+            ch: None,
+            dt: 0.0,
+            seq: 0,
+            counts: BTreeMap::new(),
+        }
+    }
+
+    fn write(
+        &mut self,
+        topic: &'static str,
+        channel: u16,
+        log_time: u64,
+        msg: &impl prost::Message,
+    ) -> Result<(), SinkError> {
+        let data = msg.encode_to_vec();
+        self.seq = self.seq.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time,
+            publish_time: log_time,
+        };
+        let w = self.writer.as_mut().expect("started");
+        if !w.push(header, data) {
+            // The thread stopped on a write error: report it (the file is incomplete).
+            self.counts.clear();
+            let t = self.writer.take().expect("checked");
+            return Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
+                sink: "mcap",
+                source: Box::<dyn std::error::Error + Send + Sync>::from(
+                    "the MCAP writer thread stopped early",
+                ),
+            }));
+        }
+        *self.counts.entry(topic).or_insert(0) += 1;
+        Ok(())
+    }
+
+    /// Schemas, channels and the run's metadata record.
+    fn register(w: &mut McapWriter, ctx: &RunContext) -> Result<Channels, SinkError> {
+        let project = proto::cablesim_schema();
+        let none = BTreeMap::new();
+        let mut channel = |schema: &str, data: &[u8], topic: &str| -> Result<u16, SinkError> {
+            let id = w.add_schema(schema, "protobuf", data).map_err(err)?;
+            w.add_channel(id, topic, "protobuf", &none).map_err(err)
+        };
+        let ch = Channels {
+            state: channel(schema::CABLE_STATE, &project, topics::STATE)?,
+            checkpoint: channel(schema::CABLE_STATE, &project, topics::CHECKPOINT)?,
+            scene: channel(schema::SCENE_UPDATE, &proto::scene_update_schema(), topics::SCENE)?,
+            diag: channel(schema::STEP_DIAGNOSTICS, &project, topics::DIAGNOSTICS)?,
+            residual: channel(schema::INNER_RESIDUAL, &project, topics::RESIDUAL)?,
+            loop_events: channel(schema::LOOP_EVENT, &project, topics::LOOP_EVENTS)?,
+            log: channel(schema::LOG, &proto::log_schema(), topics::EVENTS)?,
+        };
+        let mut md: BTreeMap<String, String> =
+            run_properties(ctx).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        md.insert(key::MCAP_CRATE.to_string(), MCAP_CRATE_VERSION.to_string());
+        md.insert(key::STEPS_PLANNED.to_string(), ctx.steps.to_string());
+        if let Some(r) = &ctx.reference {
+            md.insert(key::REFERENCE.to_string(), r.describe());
+        }
+        w.write_metadata(&mcap::records::Metadata { name: topics::RUN_METADATA.into(), metadata: md })
+            .map_err(err)?;
+        Ok(ch)
+    }
+
+    /// Archives the state on `/cable/state` (with the Foxglove scene), or, as a
+    /// `checkpoint`, with the three older levels on `/cable/checkpoint` (a restart point).
+    fn write_shape(&mut self, r: &StepRecord, checkpoint: bool) -> Result<(), SinkError> {
+        let ch = self.ch.expect("started");
+        let Some(sv) = r.state else { return Ok(()) };
+        let StateView { positions: p, velocities: v, stretch: lam, loop_ranges, history: older } = sv;
+        let t = r.time();
+        let mut history = Vec::new();
+        if let (true, Some(levels)) = (checkpoint, older) {
+            history.reserve(6 * p.len());
+            for level in levels {
+                for q in level {
+                    history.push(q.x);
+                    history.push(q.y);
+                }
+            }
+        }
+        let state = proto::CableState {
+            step: r.step(),
+            time: t,
+            x: p.iter().map(|q| q.x).collect(),
+            y: p.iter().map(|q| q.y).collect(),
+            vx: v.iter().map(|q| q.x).collect(),
+            vy: v.iter().map(|q| q.y).collect(),
+            stretch: lam.to_vec(),
+            history,
+            dt: self.dt,
+            loop_ranges: loop_ranges.to_vec(),
+            reference_l1: if checkpoint { 0.0 } else { r.reference_error.unwrap_or(0.0) },
+        };
+        if checkpoint {
+            return self.write(topics::CHECKPOINT, ch.checkpoint, ns(t), &state);
+        }
+        self.write(topics::STATE, ch.state, ns(t), &state)?;
+        // Foxglove line strip coloured per node by the stretch of the adjacent cells.
+        let n = lam.len();
+        let colors = (0..=n)
+            .map(|i| {
+                let l = if i == 0 {
+                    lam[0]
+                } else if i == n {
+                    lam[n - 1]
+                } else {
+                    0.5 * (lam[i - 1] + lam[i])
+                };
+                let [r, g, b] = stretch_color(l);
+                proto::Color { r, g, b, a: 1.0 }
+            })
+            .collect();
+        let scene = proto::SceneUpdate {
+            entities: vec![proto::SceneEntity {
+                timestamp: Some(stamp(t)),
+                frame_id: "cable".into(),
+                id: "cable".into(),
+                lifetime: None,
+                frame_locked: false,
+                lines: vec![proto::LinePrimitive {
+                    r#type: 0,
+                    thickness: 4.0,
+                    scale_invariant: true,
+                    points: p.iter().map(|q| proto::Point3 { x: q.x, y: q.y, z: 0.0 }).collect(),
+                    color: Some(proto::Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 }),
+                    colors,
+                }],
+            }],
+        };
+        self.write(topics::SCENE, ch.scene, ns(t), &scene)
+    }
+
+    fn write_loop_event(&mut self, e: &LoopEvent) -> Result<(), SinkError> {
+        let ch = self.ch.expect("started");
+        self.write(topics::LOOP_EVENTS, ch.loop_events, ns(e.time), &proto::LoopEvent::from(e))?;
+        let log = proto::Log {
+            timestamp: Some(stamp(e.time)),
+            level: 3,
+            message: loop_event_text(e),
+            name: topics::LOOPS_LOG_NAME.into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.write(topics::EVENTS, ch.log, ns(e.time), &log)
+    }
+}
+
+impl Sink for McapSink {
+    fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
+        let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .profile("cablesim")
+            .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
+            .create(BufWriter::new(file))
+            .map_err(err)?;
+        let registered = Self::register(&mut w, ctx);
+        let ch = match registered {
+            Ok(ch) => ch,
+            Err(e) => {
+                abandon(w);
+                return Err(e);
+            }
+        };
+        self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
+        self.ch = Some(ch);
+        self.dt = ctx.config.dt;
+        self.write_shape(initial, true)?;
+        self.write_shape(initial, false)
+    }
+
+    fn step(&mut self, r: &StepRecord) -> Result<(), SinkError> {
+        let ch = self.ch.expect("started");
+        let t = r.time();
+        let diag = proto::StepDiagnostics::from(&r.stats);
+        self.write(topics::DIAGNOSTICS, ch.diag, ns(t), &diag)?;
+        for (k, &res) in r.residuals.iter().enumerate() {
+            let m = proto::InnerResidual { step: r.step(), time: t, iteration: k as u32, residual: res };
+            self.write(topics::RESIDUAL, ch.residual, ns(t) + k as u64, &m)?;
+        }
+        for e in r.loop_events {
+            self.write_loop_event(e)?;
+        }
+        if r.log_shape {
+            self.write_shape(r, false)?;
+        }
+        if r.checkpoint {
+            self.write_shape(r, true)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, o: &Outcome, last: &StepRecord) -> Result<(), SinkError> {
+        if self.writer.is_none() {
+            return Ok(());
+        }
+        // The last state is archived (and is a checkpoint) whatever the decimation.
+        if last.log_shape {
+            self.write_shape(last, false)?;
+        }
+        if last.checkpoint {
+            self.write_shape(last, true)?;
+        }
+        let ch = self.ch.expect("started");
+        let (message, failed) = o.text();
+        let level = match o.status {
+            Status::Completed => 2,
+            Status::Interrupted => 3,
+            Status::Diverged | Status::OutputFailed => 4,
+        };
+        debug_assert_eq!(failed, level > 2);
+        let log = proto::Log {
+            timestamp: Some(stamp(o.time)),
+            level,
+            message,
+            name: topics::OUTCOME_LOG_NAME.into(),
+            file: String::new(),
+            line: 0,
+        };
+        self.write(topics::EVENTS, ch.log, ns(o.time) + 1_000_000, &log)?;
+        let done = self.writer.take().expect("checked").join();
+        if done.is_err() {
+            self.counts.clear();
+        }
+        done
+    }
+}

@@ -1,0 +1,17 @@
+//! The outputs (the I/O edge of the library): the run summary, the progress bar, the file
+//! writers (all implement [`crate::run::Sink`]), archive reading, and plots.
+
+pub mod archive;
+pub mod mcap_sink;
+pub mod plot;
+pub mod progress;
+pub mod proto;
+pub mod rerun_sink;
+pub mod style;
+pub mod summary;
+pub mod topics;
+
+pub use mcap_sink::McapSink;
+pub use progress::ProgressSink;
+pub use rerun_sink::{RerunSink, RerunTargets};
+pub use summary::{RunSummary, SummarySink};

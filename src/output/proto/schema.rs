@@ -1,0 +1,450 @@
+//! The self-describing schemas of the archive's messages (binary `FileDescriptorSet`s
+//! embedded in the file), written out by hand beside the structs of [`super`]; the tests
+//! below encode every struct and check its wire form against these descriptors.
+
+use prost::Message as _;
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{
+    DescriptorProto, EnumDescriptorProto, EnumValueDescriptorProto, FieldDescriptorProto,
+    FileDescriptorProto, FileDescriptorSet,
+};
+
+fn fld(name: &str, n: i32, t: Type, type_name: Option<&str>) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        name: Some(name.into()),
+        number: Some(n),
+        label: Some(Label::Optional as i32),
+        r#type: Some(t as i32),
+        type_name: type_name.map(Into::into),
+        ..Default::default()
+    }
+}
+
+fn rep(mut f: FieldDescriptorProto) -> FieldDescriptorProto {
+    f.label = Some(Label::Repeated as i32);
+    f
+}
+
+fn msg(name: &str, field: Vec<FieldDescriptorProto>) -> DescriptorProto {
+    DescriptorProto { name: Some(name.into()), field, ..Default::default() }
+}
+
+fn enm(name: &str, values: &[&str]) -> EnumDescriptorProto {
+    EnumDescriptorProto {
+        name: Some(name.into()),
+        value: values
+            .iter()
+            .enumerate()
+            .map(|(i, v)| EnumValueDescriptorProto {
+                name: Some((*v).into()),
+                number: Some(i as i32),
+                options: None,
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+fn file(name: &str, package: &str, deps: &[&str], message_type: Vec<DescriptorProto>) -> FileDescriptorProto {
+    FileDescriptorProto {
+        name: Some(name.into()),
+        package: Some(package.into()),
+        dependency: deps.iter().map(|d| (*d).into()).collect(),
+        message_type,
+        syntax: Some("proto3".into()),
+        ..Default::default()
+    }
+}
+
+fn timestamp_file() -> FileDescriptorProto {
+    file(
+        "google/protobuf/timestamp.proto",
+        "google.protobuf",
+        &[],
+        vec![msg(
+            "Timestamp",
+            vec![fld("seconds", 1, Type::Int64, None), fld("nanos", 2, Type::Int32, None)],
+        )],
+    )
+}
+
+/// Schema of `foxglove.SceneUpdate`.
+pub fn scene_update_schema() -> Vec<u8> {
+    use Type::*;
+    let xyz = |n: &str| {
+        msg(n, vec![fld("x", 1, Double, None), fld("y", 2, Double, None), fld("z", 3, Double, None)])
+    };
+    let mut line = msg(
+        "LinePrimitive",
+        vec![
+            fld("type", 1, Enum, Some(".foxglove.LinePrimitive.Type")),
+            fld("thickness", 3, Double, None),
+            fld("scale_invariant", 4, Bool, None),
+            rep(fld("points", 5, Message, Some(".foxglove.Point3"))),
+            fld("color", 6, Message, Some(".foxglove.Color")),
+            rep(fld("colors", 7, Message, Some(".foxglove.Color"))),
+        ],
+    );
+    line.enum_type = vec![enm("Type", &["LINE_STRIP", "LINE_LOOP", "LINE_LIST"])];
+    let rgba = msg(
+        "Color",
+        vec![
+            fld("r", 1, Double, None),
+            fld("g", 2, Double, None),
+            fld("b", 3, Double, None),
+            fld("a", 4, Double, None),
+        ],
+    );
+    FileDescriptorSet {
+        file: vec![
+            timestamp_file(),
+            file(
+                "google/protobuf/duration.proto",
+                "google.protobuf",
+                &[],
+                vec![msg("Duration", vec![fld("seconds", 1, Int64, None), fld("nanos", 2, Int32, None)])],
+            ),
+            file("foxglove/Point3.proto", "foxglove", &[], vec![xyz("Point3")]),
+            file("foxglove/Color.proto", "foxglove", &[], vec![rgba]),
+            file(
+                "foxglove/LinePrimitive.proto",
+                "foxglove",
+                &["foxglove/Color.proto", "foxglove/Point3.proto"],
+                vec![line],
+            ),
+            file(
+                "foxglove/SceneEntity.proto",
+                "foxglove",
+                &[
+                    "foxglove/LinePrimitive.proto",
+                    "google/protobuf/duration.proto",
+                    "google/protobuf/timestamp.proto",
+                ],
+                vec![msg(
+                    "SceneEntity",
+                    vec![
+                        fld("timestamp", 1, Message, Some(".google.protobuf.Timestamp")),
+                        fld("frame_id", 2, String, None),
+                        fld("id", 3, String, None),
+                        fld("lifetime", 4, Message, Some(".google.protobuf.Duration")),
+                        fld("frame_locked", 5, Bool, None),
+                        rep(fld("lines", 11, Message, Some(".foxglove.LinePrimitive"))),
+                    ],
+                )],
+            ),
+            file(
+                "foxglove/SceneUpdate.proto",
+                "foxglove",
+                &["foxglove/SceneEntity.proto"],
+                vec![msg(
+                    "SceneUpdate",
+                    vec![rep(fld("entities", 2, Message, Some(".foxglove.SceneEntity")))],
+                )],
+            ),
+        ],
+    }
+    .encode_to_vec()
+}
+
+/// Schema of `foxglove.Log`.
+pub fn log_schema() -> Vec<u8> {
+    use Type::*;
+    let mut log = msg(
+        "Log",
+        vec![
+            fld("timestamp", 1, Message, Some(".google.protobuf.Timestamp")),
+            fld("level", 2, Enum, Some(".foxglove.Log.Level")),
+            fld("message", 3, String, None),
+            fld("name", 4, String, None),
+            fld("file", 5, String, None),
+            fld("line", 6, Fixed32, None),
+        ],
+    );
+    log.enum_type = vec![enm("Level", &["UNKNOWN", "DEBUG", "INFO", "WARNING", "ERROR", "FATAL"])];
+    FileDescriptorSet {
+        file: vec![
+            timestamp_file(),
+            file("foxglove/Log.proto", "foxglove", &["google/protobuf/timestamp.proto"], vec![log]),
+        ],
+    }
+    .encode_to_vec()
+}
+
+/// Schema of the project's messages (one file declares them all; each message's schema
+/// record carries the same set).
+pub fn cablesim_schema() -> Vec<u8> {
+    use Type::*;
+    let d = |n: &str, k: i32| fld(n, k, Double, None);
+    let u32f = |n: &str, k: i32| fld(n, k, Uint32, None);
+    let step = || fld("step", 1, Uint64, None);
+    FileDescriptorSet {
+        file: vec![file(
+            "cablesim/messages.proto",
+            "cablesim",
+            &[],
+            vec![
+                msg(
+                    "CableState",
+                    vec![
+                        step(),
+                        d("time", 2),
+                        rep(d("x", 3)),
+                        rep(d("y", 4)),
+                        rep(d("vx", 5)),
+                        rep(d("vy", 6)),
+                        rep(d("stretch", 7)),
+                        rep(d("history", 8)),
+                        d("dt", 9),
+                        rep(u32f("loop_ranges", 10)),
+                        d("reference_l1", 11),
+                    ],
+                ),
+                msg(
+                    "StepDiagnostics",
+                    vec![
+                        step(),
+                        d("time", 2),
+                        d("lambda_min", 3),
+                        d("lambda_max", 4),
+                        u32f("lambda_min_cell", 5),
+                        d("kinetic", 6),
+                        d("elastic", 7),
+                        d("total_energy", 8),
+                        d("dissipated", 9),
+                        d("pressure_work", 10),
+                        d("boundary_work", 11),
+                        d("source_work", 12),
+                        d("budget_error", 13),
+                        u32f("inner_iterations", 14),
+                        u32f("residual_evals", 15),
+                        d("final_residual", 16),
+                        d("dt_star", 17),
+                        u32f("loops", 18),
+                    ],
+                ),
+                msg("InnerResidual", vec![step(), d("time", 2), u32f("iteration", 3), d("residual", 4)]),
+                msg(
+                    "LoopEvent",
+                    vec![
+                        step(),
+                        d("time", 2),
+                        u32f("kind", 3),
+                        u32f("id", 4),
+                        d("s_start", 5),
+                        d("s_end", 6),
+                        d("x", 7),
+                        d("y", 8),
+                        u32f("loops_now", 9),
+                    ],
+                ),
+            ],
+        )],
+    }
+    .encode_to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    //! Each message is declared twice, as a prost struct and as a descriptor: these tests
+    //! encode a sample of every struct with every field set and check its wire form against
+    //! the embedded descriptor, field by field (number and wire type, nested messages too).
+
+    use super::super::*;
+    use super::*;
+
+    /// (field number, wire type, payload of a length-delimited field).
+    fn walk(mut b: &[u8]) -> Vec<(u32, u8, Vec<u8>)> {
+        fn varint(b: &mut &[u8]) -> u64 {
+            let mut v = 0u64;
+            for shift in (0..64).step_by(7) {
+                let byte = b[0];
+                *b = &b[1..];
+                v |= u64::from(byte & 0x7f) << shift;
+                if byte & 0x80 == 0 {
+                    break;
+                }
+            }
+            v
+        }
+        let mut out = Vec::new();
+        while !b.is_empty() {
+            let tag = varint(&mut b);
+            let (num, wt) = ((tag >> 3) as u32, (tag & 7) as u8);
+            let payload = match wt {
+                0 => {
+                    varint(&mut b);
+                    Vec::new()
+                }
+                1 => {
+                    b = &b[8..];
+                    Vec::new()
+                }
+                5 => {
+                    b = &b[4..];
+                    Vec::new()
+                }
+                2 => {
+                    let n = varint(&mut b) as usize;
+                    let p = b[..n].to_vec();
+                    b = &b[n..];
+                    p
+                }
+                _ => panic!("unexpected wire type {wt}"),
+            };
+            out.push((num, wt, payload));
+        }
+        out
+    }
+
+    fn messages(set: &[u8]) -> Vec<(String, DescriptorProto)> {
+        let set = FileDescriptorSet::decode(set).unwrap();
+        let mut out = Vec::new();
+        for f in set.file {
+            let pkg = f.package.unwrap_or_default();
+            for m in f.message_type {
+                out.push((format!(".{pkg}.{}", m.name.clone().unwrap()), m));
+            }
+        }
+        out
+    }
+
+    /// Checks the wire form `bytes` against the descriptor `name` of `all`, recursively.
+    fn check(all: &[(String, DescriptorProto)], name: &str, bytes: &[u8]) {
+        let d = &all.iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("{name} not declared")).1;
+        let wire = walk(bytes);
+        for (num, wt, payload) in &wire {
+            let f = d
+                .field
+                .iter()
+                .find(|f| f.number == Some(*num as i32))
+                .unwrap_or_else(|| panic!("{name}: field {num} is encoded but not in the descriptor"));
+            let repeated = f.label == Some(Label::Repeated as i32);
+            let t = Type::try_from(f.r#type.unwrap()).unwrap();
+            let expected = match t {
+                Type::String | Type::Message | Type::Bytes => 2,
+                _ if repeated => 2, // packed
+                Type::Double | Type::Fixed64 | Type::Sfixed64 => 1,
+                Type::Float | Type::Fixed32 | Type::Sfixed32 => 5,
+                _ => 0,
+            };
+            assert_eq!(*wt, expected, "{name}.{}: wire type {wt}, descriptor says {t:?}", f.name());
+            if t == Type::Message {
+                check(all, f.type_name(), payload);
+            }
+        }
+        for f in &d.field {
+            assert!(
+                wire.iter().any(|(n, ..)| Some(*n as i32) == f.number),
+                "{name}.{} is declared but the struct does not encode it",
+                f.name()
+            );
+        }
+    }
+
+    fn all_of(sets: &[Vec<u8>]) -> Vec<(String, DescriptorProto)> {
+        sets.iter().flat_map(|s| messages(s)).collect()
+    }
+
+    #[test]
+    fn the_cablesim_messages_match_their_descriptor() {
+        let all = all_of(&[cablesim_schema()]);
+        let state = CableState {
+            step: 3,
+            time: 0.5,
+            x: vec![1.0, 2.0],
+            y: vec![1.0, 2.0],
+            vx: vec![1.0, 2.0],
+            vy: vec![1.0, 2.0],
+            stretch: vec![1.0],
+            history: vec![1.0, 2.0],
+            dt: 1e-3,
+            loop_ranges: vec![1, 2],
+            reference_l1: 1e-4,
+        };
+        check(&all, ".cablesim.CableState", &state.encode_to_vec());
+        let d = StepDiagnostics {
+            step: 1,
+            time: 1.0,
+            lambda_min: 1.0,
+            lambda_max: 1.0,
+            lambda_min_cell: 1,
+            kinetic: 1.0,
+            elastic: 1.0,
+            total_energy: 1.0,
+            dissipated: 1.0,
+            pressure_work: 1.0,
+            boundary_work: 1.0,
+            source_work: 1.0,
+            budget_error: 1.0,
+            inner_iterations: 1,
+            residual_evals: 1,
+            final_residual: 1.0,
+            dt_star: 1.0,
+            loops: 1,
+        };
+        check(&all, ".cablesim.StepDiagnostics", &d.encode_to_vec());
+        let r = InnerResidual { step: 1, time: 1.0, iteration: 1, residual: 1.0 };
+        check(&all, ".cablesim.InnerResidual", &r.encode_to_vec());
+        let e = LoopEvent {
+            step: 1,
+            time: 1.0,
+            kind: 1,
+            id: 1,
+            s_start: 1.0,
+            s_end: 1.0,
+            x: 1.0,
+            y: 1.0,
+            loops_now: 1,
+        };
+        check(&all, ".cablesim.LoopEvent", &e.encode_to_vec());
+        // The inverse conversion keeps every figure.
+        assert_eq!(StepDiagnostics::from(&d.to_stats()), d);
+    }
+
+    #[test]
+    fn the_foxglove_messages_match_their_descriptors() {
+        let all = all_of(&[scene_update_schema(), log_schema()]);
+        let c = Color { r: 1.0, g: 1.0, b: 1.0, a: 1.0 };
+        let ts = prost_types::Timestamp { seconds: 1, nanos: 1 };
+        let scene = SceneUpdate {
+            entities: vec![SceneEntity {
+                timestamp: Some(ts),
+                frame_id: "f".into(),
+                id: "i".into(),
+                lifetime: Some(prost_types::Duration { seconds: 1, nanos: 1 }),
+                frame_locked: true,
+                lines: vec![LinePrimitive {
+                    r#type: 1,
+                    thickness: 1.0,
+                    scale_invariant: true,
+                    points: vec![Point3 { x: 1.0, y: 1.0, z: 1.0 }],
+                    color: Some(c.clone()),
+                    colors: vec![c],
+                }],
+            }],
+        };
+        check(&all, ".foxglove.SceneUpdate", &scene.encode_to_vec());
+        let log = Log {
+            timestamp: Some(ts),
+            level: 2,
+            message: "m".into(),
+            name: "n".into(),
+            file: "f".into(),
+            line: 1,
+        };
+        check(&all, ".foxglove.Log", &log.encode_to_vec());
+    }
+
+    #[test]
+    fn the_checker_catches_a_field_the_descriptor_lacks() {
+        // A message with a field number the descriptor does not know must fail the check.
+        let all = all_of(&[cablesim_schema()]);
+        let right = InnerResidual { step: 1, time: 1.0, iteration: 1, residual: 1.0 }.encode_to_vec();
+        check(&all, ".cablesim.InnerResidual", &right);
+        // Field 10, varint: not an InnerResidual field.
+        let r = std::panic::catch_unwind(|| {
+            check(&all, ".cablesim.InnerResidual", &[right.clone(), vec![0x50, 1]].concat())
+        });
+        assert!(r.is_err());
+    }
+}

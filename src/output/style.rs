@@ -1,0 +1,44 @@
+//! What both file outputs show the same way: the stretch colour map, the text of a loop
+//! event, and the run properties.
+
+use crate::core::loops::{LoopEvent, LoopEventKind};
+use crate::output::topics::{key, RERUN_CRATE_VERSION, VERSION};
+use crate::run::RunContext;
+
+/// Colour of a cell by stretch: grey at lam = 1, blue in compression (deepest at 0), red in
+/// tension (saturating at lam = 3).  Shared by the Rerun and Foxglove views.
+pub fn stretch_color(lam: f64) -> [f64; 3] {
+    let grey = [0.62, 0.62, 0.62];
+    if lam < 1.0 {
+        let t = (1.0 - lam).clamp(0.0, 1.0);
+        [grey[0] * (1.0 - t) + 0.05 * t, grey[1] * (1.0 - t) + 0.25 * t, grey[2] * (1.0 - t) + 0.95 * t]
+    } else {
+        let t = (lam.ln() / 3f64.ln()).clamp(0.0, 1.0);
+        [grey[0] * (1.0 - t) + 0.9 * t, grey[1] * (1.0 - t) + 0.1 * t, grey[2] * (1.0 - t) + 0.1 * t]
+    }
+}
+
+/// The text of a loop event, as both viewers show it.
+pub fn loop_event_text(e: &LoopEvent) -> String {
+    let what = match e.kind {
+        LoopEventKind::Formed => "formed",
+        LoopEventKind::Closed => "closed",
+    };
+    format!(
+        "loop {} {what} at step {} (t = {:.4}): S in [{:.4}, {:.4}], crossing at ({:.4}, {:.4}); {} loop(s) now",
+        e.id, e.step, e.time, e.s_start, e.s_end, e.position[0], e.position[1], e.loops_now
+    )
+}
+
+/// Run properties (Rerun recording properties, MCAP run metadata): the full configuration
+/// and versions, in the order of [`key::COMMON`].
+pub fn run_properties(ctx: &RunContext) -> Vec<(&'static str, String)> {
+    vec![
+        (key::NAME, ctx.name.to_string()),
+        (key::CONFIG, serde_json::to_string(ctx.config).expect("serialisable")),
+        (key::VERSION, VERSION.to_string()),
+        (key::RERUN_CRATE, RERUN_CRATE_VERSION.into()),
+        (key::LOG_EVERY, ctx.log_every.to_string()),
+        (key::SCENE, ctx.config.scene.name().to_string()),
+    ]
+}

@@ -1,0 +1,73 @@
+//! Names shared by the writers and the readers, defined once: MCAP topics and schemas, the
+//! run metadata record and its keys (also the Rerun recording properties), versions.
+
+/// Full state of a logged step (`cablesim.CableState`).
+pub const STATE: &str = "/cable/state";
+/// Restart checkpoint: a state with its older levels (`cablesim.CableState`).
+pub const CHECKPOINT: &str = "/cable/checkpoint";
+/// Foxglove 3D scene of the cable (`foxglove.SceneUpdate`).
+pub const SCENE: &str = "/cable/scene";
+/// Every step's figures (`cablesim.StepDiagnostics`).
+pub const DIAGNOSTICS: &str = "/diagnostics";
+/// Every inner iteration's residual (`cablesim.InnerResidual`).
+pub const RESIDUAL: &str = "/solver/residual";
+/// Loop events (`cablesim.LoopEvent`).
+pub const LOOP_EVENTS: &str = "/loops/events";
+/// Text log: loop events and the run's outcome (`foxglove.Log`).
+pub const EVENTS: &str = "/events";
+
+/// Schema names.
+pub mod schema {
+    /// `cablesim.CableState`.
+    pub const CABLE_STATE: &str = "cablesim.CableState";
+    /// `cablesim.StepDiagnostics`.
+    pub const STEP_DIAGNOSTICS: &str = "cablesim.StepDiagnostics";
+    /// `cablesim.InnerResidual`.
+    pub const INNER_RESIDUAL: &str = "cablesim.InnerResidual";
+    /// `cablesim.LoopEvent`.
+    pub const LOOP_EVENT: &str = "cablesim.LoopEvent";
+    /// `foxglove.SceneUpdate`.
+    pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
+    /// `foxglove.Log`.
+    pub const LOG: &str = "foxglove.Log";
+}
+
+/// The run metadata record of the archive.
+pub const RUN_METADATA: &str = "cablesim.run";
+/// The `name` of the outcome entries on [`EVENTS`] (loop events use [`LOOPS_LOG_NAME`]).
+pub const OUTCOME_LOG_NAME: &str = "cablesim";
+/// The `name` of the loop-event entries on [`EVENTS`].
+pub const LOOPS_LOG_NAME: &str = "cablesim.loops";
+/// Rerun application id, and the recording-property archetype name.
+pub const APPLICATION_ID: &str = "cablesim";
+
+/// Keys of the run properties (Rerun recording properties and MCAP run metadata).
+pub mod key {
+    /// Run name.
+    pub const NAME: &str = "name";
+    /// The configuration as JSON.
+    pub const CONFIG: &str = "config";
+    /// cablesim version.
+    pub const VERSION: &str = "cablesim_version";
+    /// Version of the rerun crate.
+    pub const RERUN_CRATE: &str = "rerun_crate";
+    /// Shape decimation.
+    pub const LOG_EVERY: &str = "log_every";
+    /// Scene name.
+    pub const SCENE: &str = "scene";
+    /// MCAP only: the mcap crate's version.
+    pub const MCAP_CRATE: &str = "mcap_crate";
+    /// MCAP only: steps planned.
+    pub const STEPS_PLANNED: &str = "steps_planned";
+    /// MCAP only: the reference solution, where the scene has one.
+    pub const REFERENCE: &str = "reference";
+    /// The keys both files carry, in order.
+    pub const COMMON: [&str; 6] = [NAME, CONFIG, VERSION, RERUN_CRATE, LOG_EVERY, SCENE];
+}
+
+/// Version of the rerun crate the recordings are written with.
+pub const RERUN_CRATE_VERSION: &str = "0.36.3";
+/// Version of the mcap crate the archives are written with.
+pub const MCAP_CRATE_VERSION: &str = "0.25";
+/// cablesim's version.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,16 @@
+//! One run: the loop that drives a [`crate::core::stepper::Stepper`] ([`runner`]), the
+//! per-level record every sink receives ([`record`]), the [`Sink`] trait ([`sink`]), the
+//! watchdog ([`watchdog`]) and an in-memory recording sink for tests and studies
+//! ([`memory`]).
+
+pub mod memory;
+pub mod record;
+pub mod runner;
+pub mod sink;
+pub mod watchdog;
+
+pub use memory::Recorder;
+pub use record::{Outcome, RunContext, StateView, Status, StepRecord};
+pub use runner::{run, Finished, RunOptions, CHECKPOINT_EVERY, DEFAULT_LOG_EVERY};
+pub use sink::{Sink, SinkError};
+pub use watchdog::RunError;

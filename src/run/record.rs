@@ -1,0 +1,120 @@
+//! The record stream: what the runner hands every sink, at the start, after each accepted
+//! step and at the end.  A replay rebuilds the same records from an archive, so a direct
+//! run and its replay drive the outputs identically.
+
+use std::sync::Arc;
+
+use crate::core::energy::EnergySnapshot;
+use crate::core::loops::{LoopEvent, LoopRecord};
+use crate::core::model::V2;
+use crate::core::stepper::StepStats;
+use crate::scenes::config::RunConfig;
+use crate::scenes::reference::Reference;
+
+/// The state of one level.
+#[derive(Debug, Clone, Copy)]
+pub struct StateView<'a> {
+    /// Node positions (N+1).
+    pub positions: &'a [V2],
+    /// Node velocities (N+1).
+    pub velocities: &'a [V2],
+    /// Cell stretches (N).
+    pub stretch: &'a [f64],
+    /// Live loops as node ranges (first, last, first, last, ...); filled where the record
+    /// logs the shape or is a checkpoint.
+    pub loop_ranges: &'a [u32],
+    /// The three older levels the 5-level scheme restarts from; set on checkpoints.
+    pub history: Option<&'a [Vec<V2>]>,
+}
+
+/// One level's record, the same for every sink.
+#[derive(Debug, Clone, Copy)]
+pub struct StepRecord<'a> {
+    /// The step's figures (step 0: the initial level, no inner iterations).
+    pub stats: StepStats,
+    /// Position-equivalent residual after each inner iteration (index 0: the predictor).
+    pub residuals: &'a [f64],
+    /// Loop events the step detected.
+    pub loop_events: &'a [LoopEvent],
+    /// The level's state: always there in a run; in a replay, at the archived steps.
+    pub state: Option<StateView<'a>>,
+    /// The outputs log the shape of this level (the runner's decimation, `--log-every`;
+    /// always at the start, and at the end if the last step was not logged).
+    pub log_shape: bool,
+    /// This level is a restart checkpoint (its state carries the older levels).
+    pub checkpoint: bool,
+    /// L1 profile error against the scene's reference where it has one, on logged shapes.
+    pub reference_error: Option<f64>,
+}
+
+impl StepRecord<'_> {
+    /// Step number.
+    pub fn step(&self) -> u64 {
+        self.stats.step
+    }
+    /// Simulation time.
+    pub fn time(&self) -> f64 {
+        self.stats.time
+    }
+}
+
+/// What every sink is told at the start.
+pub struct RunContext<'a> {
+    /// The validated configuration.
+    pub config: &'a RunConfig,
+    /// Run name (file stem).
+    pub name: &'a str,
+    /// The scene's reference solution, if any.
+    pub reference: Option<Arc<dyn Reference>>,
+    /// Steps the run will take if nothing stops it.
+    pub steps: u64,
+    /// Shape decimation: the shape is logged every this many steps.
+    pub log_every: u64,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    /// All steps taken.
+    Completed,
+    /// A step failed or the watchdog stopped the run (see the error).
+    Diverged,
+    /// Stopped by Ctrl-C / SIGTERM.
+    Interrupted,
+    /// An output failed; the run stopped at the last step the outputs took.
+    OutputFailed,
+}
+
+/// The end of a run.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// How it ended.
+    pub status: Status,
+    /// Steps accepted.
+    pub steps: u64,
+    /// Simulation time of the last accepted level.
+    pub time: f64,
+    /// Wall time of the loop, seconds.
+    pub wall_seconds: f64,
+    /// The failure, unless completed or interrupted.
+    pub error: Option<crate::run::watchdog::RunError>,
+    /// Energies and budget of the last accepted level.
+    pub energy: EnergySnapshot,
+    /// Every loop that formed, with the steps it formed and closed.
+    pub loops: Vec<LoopRecord>,
+}
+
+impl Outcome {
+    /// The final line of a run as the outputs record it, and whether it is a failure.
+    pub fn text(&self) -> (String, bool) {
+        match self.status {
+            Status::Completed => (format!("run completed: {} steps", self.steps), false),
+            Status::Interrupted => (format!("run interrupted after {} steps", self.steps), true),
+            Status::Diverged | Status::OutputFailed => (
+                format!("run stopped: {}", self.error.as_ref().map(|e| e.to_string()).unwrap_or_default()),
+                true,
+            ),
+        }
+    }
+}

@@ -1,0 +1,61 @@
+//! The one trait every output implements, and what it may fail with.
+
+use crate::run::record::{Outcome, RunContext, StepRecord};
+
+/// What a sink may fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    /// An I/O error of a file-writing sink.
+    #[error("{sink}")]
+    Io {
+        /// Which sink.
+        sink: &'static str,
+        /// The error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A back end's own error.
+    #[error("{sink}")]
+    Backend {
+        /// Which sink.
+        sink: &'static str,
+        /// The error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+impl SinkError {
+    /// The error with its causes, `sink: cause: cause ...`.
+    pub fn chain(&self) -> String {
+        let mut s = self.to_string();
+        let mut e: Option<&dyn std::error::Error> = std::error::Error::source(self);
+        while let Some(c) = e {
+            s += ": ";
+            s += &c.to_string();
+            e = c.source();
+        }
+        s
+    }
+}
+
+/// Observer of a run.  Every method defaults to doing nothing; every sink receives the same
+/// records, so two sinks cannot disagree about what happened.
+pub trait Sink {
+    /// Before the first step, with the initial level's record.
+    fn start(&mut self, _ctx: &RunContext, _initial: &StepRecord) -> Result<(), SinkError> {
+        Ok(())
+    }
+    /// After each accepted step.
+    fn step(&mut self, _record: &StepRecord) -> Result<(), SinkError> {
+        Ok(())
+    }
+    /// Once at the end, whatever the outcome, with the last accepted level (its shape and
+    /// checkpoint flags set where the last step's record did not already log them).
+    fn finish(&mut self, _outcome: &Outcome, _last: &StepRecord) -> Result<(), SinkError> {
+        Ok(())
+    }
+}
+
+/// A sink that does nothing.
+impl Sink for () {}

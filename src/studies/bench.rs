@@ -1,0 +1,494 @@
+//! Benchmarks as commands (`cablesim bench ...`), never timed tests:
+//!
+//! * `work-precision`: error against wall time for each scheme x inner solver on the
+//!   transverse impact (exact solution) and the manufactured solution, sweeping cells and
+//!   Courant number; wall time is the median of repeated runs;
+//! * `throughput`: the paper's run (500 cells, 100,000 steps) per inner solver, logging off
+//!   and with the default logging;
+//! * `kernels`: micro-benchmarks of the hot kernels (residual, Jacobian + block solve, loop
+//!   search) on a state of the paper's run, median of timed batches;
+//! * `peer`: the Hooke transverse-impact rows the peer comparison script
+//!   (`bench/peers/compare.py`) sets beside MoorDyn and a scipy method of lines.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::core::inner::{InnerOptions, InnerSolver, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER};
+use crate::core::model::Law;
+use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
+use crate::core::stepper::Stepper;
+use crate::scenes::config::{RunConfig, SceneKind};
+use crate::scenes::reference::{l1_error, max_error, Reference};
+use crate::studies::RunFailure;
+
+/// One measured run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sample {
+    /// Case name.
+    pub case: String,
+    /// Method: scheme + inner solver (+ settings).
+    pub method: String,
+    /// Cells.
+    pub cells: usize,
+    /// Time step.
+    pub dt: f64,
+    /// Courant number dt/dS.
+    pub courant: f64,
+    /// Steps.
+    pub steps: u64,
+    /// Error (L1 profile error for the transverse impact, max-norm for the MMS).
+    pub error: f64,
+    /// Median wall time of the step loop, seconds.
+    pub wall_seconds: f64,
+    /// Every repeat's wall time, seconds (the peer script takes their minimum).
+    pub walls: Vec<f64>,
+    /// Residual evaluations.
+    pub residual_evals: u64,
+    /// Inner iterations.
+    pub inner_iterations: u64,
+    /// Wall time per node and step, nanoseconds.
+    pub ns_per_node_step: f64,
+    /// Set when the run failed.
+    pub failure: Option<RunFailure>,
+}
+
+/// A method of the study.
+#[derive(Debug, Clone, Copy)]
+pub struct Method {
+    /// Time scheme.
+    pub scheme: TimeScheme,
+    /// Inner solver.
+    pub inner: InnerSolver,
+}
+
+impl Method {
+    /// Label.
+    pub fn label(&self) -> String {
+        let s = match self.scheme {
+            TimeScheme::Paper => "paper".to_string(),
+            TimeScheme::GeneralizedAlpha { rho_inf } => format!("g-alpha {rho_inf}"),
+        };
+        format!("{s} + {}", self.inner.name())
+    }
+}
+
+/// The four methods: {paper, generalized-alpha 0.8} x {newton, rk4}.
+pub fn methods() -> Vec<Method> {
+    let mut v = Vec::new();
+    for scheme in [TimeScheme::Paper, TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF }] {
+        for inner in [InnerSolver::Newton, RunConfig::rk4_default()] {
+            v.push(Method { scheme, inner });
+        }
+    }
+    v
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The error of a final state against the scene's reference: the L1 profile error for the
+/// transverse impact, the max norm for the manufactured solution.
+fn error_against(cfg: &RunConfig, reference: &dyn Reference, s: &Stepper) -> f64 {
+    match cfg.scene {
+        SceneKind::Mms => max_error(reference, s.positions(), s.time()),
+        _ => l1_error(reference, s.positions(), s.time()),
+    }
+}
+
+/// Runs `cfg` `repeats` times; the error is that of the last state against the reference.
+fn measure(case: &str, method: String, cfg: &RunConfig, repeats: usize) -> Sample {
+    let mut walls = Vec::new();
+    let mut out = Sample {
+        case: case.to_string(),
+        method,
+        cells: cfg.cells,
+        dt: cfg.dt,
+        courant: cfg.dt * cfg.cells as f64,
+        steps: cfg.steps,
+        error: f64::NAN,
+        wall_seconds: f64::NAN,
+        walls: Vec::new(),
+        residual_evals: 0,
+        inner_iterations: 0,
+        ns_per_node_step: f64::NAN,
+        failure: None,
+    };
+    for _ in 0..repeats.max(1) {
+        let f = match crate::studies::run(cfg, &mut []) {
+            Ok(f) => f,
+            Err(e) => {
+                out.failure = Some(e.into());
+                return out;
+            }
+        };
+        if let Some(e) = crate::studies::failure(&f) {
+            out.failure = Some(e);
+            return out;
+        }
+        // The runner's own timer: the step loop alone (the scene's set-up excluded).
+        walls.push(f.outcome.wall_seconds);
+        let s = f.stepper;
+        out.error = f.reference.as_deref().map_or(f64::NAN, |r| error_against(cfg, r, &s));
+        out.residual_evals = s.total_residual_evals();
+        out.inner_iterations = s.total_inner_iterations();
+    }
+    out.walls = walls.clone();
+    out.wall_seconds = median(walls);
+    out.ns_per_node_step = out.wall_seconds * 1e9 / (cfg.cells as f64 * cfg.steps as f64);
+    out
+}
+
+/// The transverse-impact configuration of the study: viscosity 0 for generalized-alpha
+/// (the exact solution is inviscid); the paper's scheme needs mu > 0 and gets
+/// mu = 0.125/N (the paper's 2.5e-4 at 500 cells, scaled with dS as in `validate`).
+pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f64, m: Method) -> RunConfig {
+    let mut c = RunConfig::defaults(SceneKind::TransverseImpact);
+    c.law = law;
+    c.speed = speed;
+    c.cells = cells;
+    c.dt = courant / cells as f64;
+    c.steps = (t_end / c.dt).round() as u64;
+    c.scheme = m.scheme;
+    c.mu = match m.scheme {
+        TimeScheme::Paper => 0.125 / cells as f64,
+        TimeScheme::GeneralizedAlpha { .. } => 0.0,
+    };
+    c.inner = InnerOptions {
+        solver: m.inner,
+        tol: 1e-10,
+        max_iter: match m.inner {
+            InnerSolver::Rk4 { .. } => 2000,
+            InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
+        },
+    };
+    c.detect_loops = false;
+    c
+}
+
+/// Profiles of the work-precision study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Profile {
+    /// A few seconds: checks the command works (CI).
+    Short,
+    /// Minutes: the README's figures.
+    Full,
+}
+
+/// The work-precision study.
+pub fn work_precision(profile: Profile) -> Vec<Sample> {
+    let (cells, courants, repeats): (Vec<usize>, Vec<f64>, usize) = match profile {
+        Profile::Short => (vec![50, 100], vec![0.25, 1.0], 1),
+        Profile::Full => (vec![100, 200, 400, 800, 1600], vec![0.25, 0.5, 1.0], 3),
+    };
+    let mut out = Vec::new();
+    let law = Law::Hooke;
+    let (speed, t_end) = (0.5, 0.4);
+    for m in methods() {
+        for &cn in &courants {
+            for &n in &cells {
+                let cfg = impact_config(law, speed, n, cn, t_end, m);
+                let label = format!("{} Cn {cn}", m.label());
+                out.push(measure("transverse-impact hooke V=0.5 t=0.4", label, &cfg, repeats));
+            }
+        }
+    }
+    // Manufactured solution (all terms active), max-norm error at t = 0.5.
+    let mms_cells: Vec<usize> = match profile {
+        Profile::Short => vec![25, 50],
+        Profile::Full => vec![25, 50, 100, 200, 400],
+    };
+    for m in methods() {
+        for &cn in &courants {
+            for &n in &mms_cells {
+                let mut c = RunConfig::defaults(SceneKind::Mms);
+                c.cells = n;
+                c.dt = cn / n as f64;
+                c.steps = (0.5 / c.dt).round() as u64;
+                c.scheme = m.scheme;
+                c.inner = InnerOptions { solver: m.inner, tol: 1e-12, max_iter: 2000 };
+                let label = format!("{} Cn {cn}", m.label());
+                out.push(measure("mms t=0.5", label, &c, repeats));
+            }
+        }
+    }
+    out
+}
+
+/// Rows for the peer comparison: the Hooke transverse impact at the given cells.
+/// Rows of the peer comparison: generalized-alpha at Courant 0.25, 1 and 2 and the paper's
+/// scheme at 0.25, all with Newton at tolerance `tol`.
+pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize, tol: f64) -> Vec<Sample> {
+    let mut out = Vec::new();
+    let ga = Method {
+        scheme: TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF },
+        inner: InnerSolver::Newton,
+    };
+    let paper = Method { scheme: TimeScheme::Paper, inner: InnerSolver::Newton };
+    for (m, cn) in [(ga, 0.25), (ga, 1.0), (ga, 2.0), (paper, 0.25)] {
+        for &n in cells {
+            let mut cfg = impact_config(Law::Hooke, speed, n, cn, t_end, m);
+            // A solve tolerance matched to the accuracy sought (the L1 errors compared are
+            // 1e-5 .. 1e-3): at the default 1e-7 Newton mostly stops after one update.
+            cfg.inner.tol = tol;
+            let label = format!("cablesim {} Cn {cn}", m.label());
+            out.push(measure("peer hooke transverse impact", label, &cfg, repeats));
+        }
+    }
+    out
+}
+
+/// A text table of samples.
+pub fn table(samples: &[Sample]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<36} {:<26} {:>6} {:>9} {:>7} {:>11} {:>10} {:>9} {:>9} {:>10}",
+        "case", "method", "cells", "dt", "steps", "error", "wall s", "evals", "inner it", "ns/node-step"
+    );
+    for x in samples {
+        match &x.failure {
+            Some(f) => {
+                let _ =
+                    writeln!(s, "{:<36} {:<26} {:>6} {:>9.2e} FAILED: {f}", x.case, x.method, x.cells, x.dt);
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "{:<36} {:<26} {:>6} {:>9.2e} {:>7} {:>11.4e} {:>10.4} {:>9} {:>9} {:>10.1}",
+                    x.case,
+                    x.method,
+                    x.cells,
+                    x.dt,
+                    x.steps,
+                    x.error,
+                    x.wall_seconds,
+                    x.residual_evals,
+                    x.inner_iterations,
+                    x.ns_per_node_step
+                );
+            }
+        }
+    }
+    s
+}
+
+/// One PNG per case: error against wall time, one line per method.
+pub fn plots(
+    dir: &std::path::Path,
+    samples: &[Sample],
+) -> Result<Vec<std::path::PathBuf>, crate::output::plot::PlotError> {
+    let mut cases: Vec<&str> = samples.iter().map(|s| s.case.as_str()).collect();
+    cases.dedup();
+    let mut files = Vec::new();
+    for (k, case) in cases.iter().enumerate() {
+        let mut methods: Vec<&str> =
+            samples.iter().filter(|s| s.case == *case).map(|s| s.method.as_str()).collect();
+        methods.dedup();
+        let series: Vec<crate::output::plot::Series> = methods
+            .iter()
+            .map(|m| {
+                let mut line = crate::output::plot::marked(
+                    m.to_string(),
+                    samples
+                        .iter()
+                        .filter(|s| s.case == *case && s.method == *m && s.failure.is_none())
+                        .map(|s| (s.wall_seconds, s.error))
+                        .collect(),
+                );
+                // Pseudo-time RK dashed, Newton solid.
+                line.dashed = m.contains("rk4");
+                line
+            })
+            .collect();
+        let f = dir.join(format!("work_precision_{k}.png"));
+        crate::output::plot::draw(
+            &f,
+            &crate::output::plot::Chart::new(
+                format!("Work-precision: {case}"),
+                "wall time per run, s (median)",
+                "error",
+            )
+            .log_log(),
+            &series,
+            (1100, 700),
+        )?;
+        files.push(f);
+    }
+    Ok(files)
+}
+
+/// Median time of `f` over `batches` batches of `reps` calls, nanoseconds per call.
+pub fn time_kernel(batches: usize, reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut v = Vec::with_capacity(batches);
+    for _ in 0..batches {
+        let t0 = Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        v.push(t0.elapsed().as_nanos() as f64 / reps as f64);
+    }
+    median(v)
+}
+
+/// Kernel timings on a state of the paper's run (500 cells, after `steps_before` steps).
+#[derive(Debug, Clone, Serialize)]
+pub struct KernelTimes {
+    /// Cells.
+    pub cells: usize,
+    /// Residual evaluation, ns.
+    pub residual_ns: f64,
+    /// Assembly of the block-tridiagonal Newton matrix (cell stiffnesses included), ns.
+    pub jacobian_ns: f64,
+    /// Twisted block factorisation, ns.
+    pub factor_ns: f64,
+    /// Forward and back substitution with an existing factorisation, ns.
+    pub substitute_ns: f64,
+    /// Loop search (x-monotone chains), ns.
+    pub loop_search_ns: f64,
+    /// Loop search forced onto the uniform grid, ns.
+    pub loop_search_grid_ns: f64,
+    /// One whole Newton step (all of the above plus bookkeeping), ns.
+    pub step_ns: f64,
+}
+
+/// Times the kernels.
+pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
+    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    // At least the load's duration: the scene requires the patch to act within the run.
+    let cfg = RunConfig { steps: steps_before.max(cfg.pressure_steps).max(1), ..cfg };
+    let f = crate::studies::run(&cfg, &mut [])?;
+    if let Some(e) = crate::studies::failure(&f) {
+        return Err(e);
+    }
+    let mut s = f.stepper;
+    let (b, r) = (31, 200);
+    s.bench_prepare();
+    let residual_ns = time_kernel(b, r, || {
+        std::hint::black_box(s.bench_residual());
+    });
+    let jacobian_ns = time_kernel(b, r, || s.bench_assemble());
+    let factor_ns = time_kernel(b, r, || {
+        std::hint::black_box(s.bench_factor());
+    });
+    let substitute_ns = time_kernel(b, r, || {
+        std::hint::black_box(s.bench_substitute());
+    });
+    let pts = s.positions().to_vec();
+    let ds = s.ds();
+    let mut f = crate::core::loops::CrossingFinder::default();
+    let loop_search_ns = time_kernel(b, r, || {
+        std::hint::black_box(f.find_with(&pts, ds, crate::core::loops::Strategy::Auto).len());
+    });
+    let loop_search_grid_ns = time_kernel(b, r, || {
+        std::hint::black_box(f.find_with(&pts, ds, crate::core::loops::Strategy::Grid).len());
+    });
+    let clone = s.clone();
+    // A whole step from the same state each time (cloning it costs a few copies of 500
+    // nodes, subtracted).
+    let step_ns = time_kernel(b, 20, || {
+        let mut c = clone.clone();
+        std::hint::black_box(c.step().is_ok());
+    }) - time_kernel(b, 20, || {
+        std::hint::black_box(clone.clone());
+    });
+    Ok(KernelTimes {
+        cells: cfg.cells,
+        residual_ns,
+        jacobian_ns,
+        factor_ns,
+        substitute_ns,
+        loop_search_ns,
+        loop_search_grid_ns,
+        step_ns,
+    })
+}
+
+/// One throughput measurement of the paper's run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Throughput {
+    /// Inner solver.
+    pub inner: String,
+    /// "off", "rrd" or "mcap" alone, or "default" (both, `--log-every` 50).
+    pub logging: String,
+    /// Median wall time of the run, seconds.
+    pub wall_seconds: f64,
+    /// Steps per second.
+    pub steps_per_second: f64,
+    /// Wall time per node and step, ns.
+    pub ns_per_node_step: f64,
+    /// Mean inner iterations per step.
+    pub inner_iterations_per_step: f64,
+}
+
+/// The paper's run (500 cells, `steps` steps, loop detection on) per inner solver, logging
+/// off, each file alone, and the default (both files) into `dir`; wall time is the median of
+/// `repeats`.  The RK rows are measured off and default only.
+pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Throughput> {
+    use crate::output::{McapSink, RerunSink, RerunTargets};
+    use crate::run::{RunOptions, Sink};
+    let mut out = Vec::new();
+    for inner in [InnerSolver::Newton, RunConfig::rk4_default()] {
+        let variants: &[&str] = match inner {
+            InnerSolver::Newton => &["off", "rrd", "mcap", "default"],
+            InnerSolver::Rk4 { .. } => &["off", "default"],
+        };
+        for &logging in variants {
+            let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
+            cfg.steps = steps;
+            cfg.inner.solver = inner;
+            if let InnerSolver::Rk4 { .. } = inner {
+                cfg.inner.max_iter = RK4_DEFAULT_MAX_ITER;
+            }
+            let mut walls = Vec::new();
+            let mut iters = 0.0;
+            for _ in 0..repeats.max(1) {
+                let sc = crate::scenes::build(&cfg).expect("valid");
+                let mut rr =
+                    RerunSink::new(RerunTargets { file: Some(dir.join("bench.rrd")), ..Default::default() });
+                let mut mc = McapSink::new(&dir.join("bench.mcap"));
+                let mut sinks: Vec<&mut dyn Sink> = Vec::new();
+                if logging == "default" || logging == "rrd" {
+                    sinks.push(&mut rr);
+                }
+                if logging == "default" || logging == "mcap" {
+                    sinks.push(&mut mc);
+                }
+                let t0 = Instant::now();
+                let f = crate::run::run(
+                    &cfg,
+                    "bench",
+                    sc,
+                    &RunOptions::default(),
+                    &mut sinks,
+                    &std::sync::atomic::AtomicBool::new(false),
+                );
+                walls.push(t0.elapsed().as_secs_f64());
+                iters = f.stepper.total_inner_iterations() as f64 / f.outcome.steps.max(1) as f64;
+            }
+            let w = median(walls);
+            out.push(Throughput {
+                inner: inner.name().to_string(),
+                logging: logging.to_string(),
+                wall_seconds: w,
+                steps_per_second: steps as f64 / w,
+                ns_per_node_step: w * 1e9 / (steps as f64 * cfg.cells as f64),
+                inner_iterations_per_step: iters,
+            });
+        }
+    }
+    out
+}
+
+/// The rows of the peer comparison as `bench/peers/compare.py` reads them.
+pub fn peer_json(rows: &[Sample]) -> serde_json::Value {
+    rows.iter()
+        .map(|r| {
+            serde_json::json!({"method": r.method, "cells": r.cells, "dt": r.dt, "l1": r.error,
+                "wall_seconds": r.wall_seconds, "walls": r.walls, "steps": r.steps, "failure": r.failure})
+        })
+        .collect()
+}

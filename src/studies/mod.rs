@@ -1,0 +1,47 @@
+//! Many-run studies, each driving its runs through [`crate::run::runner`] (so the watchdog
+//! guards every run): validation against the exact solution, the looping sweep, the paper's
+//! figures, the benchmarks and the stability report.
+
+pub mod bench;
+pub mod figures;
+pub mod parallel;
+pub mod stability;
+pub mod sweep;
+pub mod validate;
+
+use std::sync::atomic::AtomicBool;
+
+use crate::run::{Finished, RunError, RunOptions, Sink, Status};
+use crate::scenes::config::{ConfigError, RunConfig};
+
+/// Why a study's run did not produce its figures.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunFailure {
+    /// The configuration was refused.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The run stopped early (a failed step, or the watchdog).
+    #[error(transparent)]
+    Run(#[from] RunError),
+}
+
+impl serde::Serialize for RunFailure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
+}
+
+/// Runs a configuration through the runner with these sinks (no files, no interruption).
+pub fn run(cfg: &RunConfig, sinks: &mut [&mut dyn Sink]) -> Result<Finished, ConfigError> {
+    let scenario = crate::scenes::build(cfg)?;
+    Ok(crate::run::run(cfg, "study", scenario, &RunOptions::default(), sinks, &AtomicBool::new(false)))
+}
+
+/// The failure of a finished run, if it did not complete.
+pub fn failure(f: &Finished) -> Option<RunFailure> {
+    match (f.outcome.status, &f.outcome.error) {
+        (Status::Completed, _) => None,
+        (_, Some(e)) => Some(RunFailure::Run(e.clone())),
+        (_, None) => Some(RunFailure::Run(RunError::Recorded(format!("run {:?}", f.outcome.status)))),
+    }
+}
