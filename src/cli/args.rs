@@ -5,8 +5,6 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use cablesim::core::scheme::DEFAULT_RHO_INF;
-use cablesim::run::DEFAULT_LOG_EVERY;
-use cablesim::scenes::CATALOGUE;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -21,8 +19,12 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// List the scenes with their parameters and defaults.
-    Scenes,
+    /// List the built-in scenes and their files (`--schema`: the scene-file reference).
+    Scenes {
+        /// Print the scene-file reference (every key, its unit and valid range).
+        #[arg(long)]
+        schema: bool,
+    },
     /// Run a scene.
     Run(Box<RunArgs>),
     /// Rebuild the Rerun recording of a run from its MCAP archive alone.
@@ -196,9 +198,16 @@ pub enum InnerArg {
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Scene to run (see `cablesim scenes`).
-    #[arg(value_parser = clap::builder::PossibleValuesParser::new(CATALOGUE.iter().map(|d| d.name)))]
+    /// A scene file (`.toml`, see `cablesim scenes --schema`) or a built-in scene's name
+    /// (see `cablesim scenes`).
     pub scene: String,
+    /// Override any key of the scene: `--set cable.mu=1e-3`, `--set loads.pressure.0.center=0.3`
+    /// (repeatable; applied before the shorthand flags below).
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    pub sets: Vec<String>,
+    /// Print the fully resolved scene as TOML (a scene file that reproduces the run) and exit.
+    #[arg(long)]
+    pub print_scene: bool,
     /// Number of cells N.
     #[arg(long)]
     pub cells: Option<usize>,
@@ -280,7 +289,8 @@ pub struct RunArgs {
     /// Also stream to a Rerun viewer at this URL (rerun+http://HOST:PORT/proxy).
     #[arg(long)]
     pub connect: Option<String>,
-    /// Log the cable shape every K steps (scalar series and events are never decimated).
-    #[arg(long, default_value_t = DEFAULT_LOG_EVERY)]
-    pub log_every: u64,
+    /// Log the cable shape every K steps (scalar series and events are never decimated;
+    /// default: the scene's `outputs.log_every`, 50 unless it says otherwise).
+    #[arg(long)]
+    pub log_every: Option<u64>,
 }

@@ -3,13 +3,15 @@
 
 use std::path::PathBuf;
 
-use cablesim::core::inner::{InnerSolver, PseudoStep, RK4_DEFAULT_MAX_ITER};
+use cablesim::core::inner::{InnerSolver, PseudoStep, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER};
 use cablesim::core::model::{Law, PAPER_MOONEY_RIVLIN_BETA};
 use cablesim::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
 use cablesim::output::RerunTargets;
-use cablesim::scenes::config::{bad, check_range, newton_default};
-use cablesim::scenes::transverse_impact::exact::TransverseImpact;
-use cablesim::scenes::{ConfigError, RunConfig, SceneKind};
+use cablesim::scenes::config::{bad, check_range};
+use cablesim::scenes::exact::TransverseImpact;
+use cablesim::scenes::load;
+use cablesim::scenes::spec::ProfileKind;
+use cablesim::scenes::{ConfigError, Scene, SceneError};
 use cablesim::studies::stability::StabilityConfig;
 use cablesim::studies::validate::{self, Ladder};
 
@@ -18,7 +20,7 @@ use super::args::{BenchCommand, InnerArg, LawArg, ReplayArgs, RunArgs, SchemeArg
 /// A run as the command line asks for it.
 pub struct RunRequest {
     /// The validated configuration.
-    pub cfg: RunConfig,
+    pub cfg: Scene,
     /// Run name (file stem).
     pub name: String,
     /// Output folder.
@@ -33,6 +35,8 @@ pub struct RunRequest {
     pub log_every: u64,
     /// No human summary, no progress bar.
     pub quiet: bool,
+    /// Print the resolved scene and exit.
+    pub print_scene: bool,
 }
 
 fn scheme(s: SchemeArg, rho_inf: f64) -> Result<TimeScheme, ConfigError> {
@@ -61,146 +65,249 @@ fn int_in(parameter: &'static str, v: u64, lo: u64, hi: u64) -> Result<u64, Conf
     }
 }
 
+/// The scene a `run` names: a built-in name or a file, with the `--set` overrides (not yet
+/// checked: the shorthand flags come next).
+fn scene_of(a: &RunArgs) -> Result<(Scene, Scene), SceneError> {
+    let path = std::path::Path::new(&a.scene);
+    let (text, origin, dir) = match cablesim::scenes::builtin(&a.scene) {
+        Some(b) if !path.exists() => (b.text.to_string(), b.path.to_string(), None),
+        _ => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|source| SceneError::Io { path: a.scene.clone(), source })?;
+            (text, a.scene.clone(), path.parent().map(|p| p.to_path_buf()))
+        }
+    };
+    let base = load::parse_unchecked(&text, &origin, dir.as_deref(), &[])?;
+    let scene = load::parse_unchecked(&text, &origin, dir.as_deref(), &a.sets)?;
+    Ok((base, scene))
+}
+
+/// Why a `run` was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum RunRefused {
+    /// The scene (file, override).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A flag.
+    #[error(transparent)]
+    Flag(#[from] ConfigError),
+}
+
+/// The file stem of a run: the scene's name plus what the shorthand flags and overrides
+/// changed (so runs that differ do not overwrite each other's files).
+fn default_name(base: &Scene, c: &Scene, sets: &[String]) -> String {
+    let mut s = c.name.clone();
+    if c.cable.cells != base.cable.cells {
+        s += &format!("_n{}", c.cable.cells);
+    }
+    if c.numerics.dt != base.numerics.dt {
+        s += &format!("_dt{:e}", c.numerics.dt);
+    }
+    if c.numerics.steps != base.numerics.steps {
+        s += &format!("_k{}", c.numerics.steps);
+    }
+    if c.cable.law != base.cable.law {
+        match c.cable.law {
+            Law::Hooke => s += "_hooke",
+            Law::MooneyRivlin { beta } => s += &format!("_mr{beta}"),
+        }
+    }
+    if c.cable.mu != base.cable.mu {
+        s += &format!("_mu{:e}", c.cable.mu);
+    }
+    if let (Some(v), Some(v0)) = (c.end_speed(), base.end_speed()) {
+        if v != v0 {
+            s += &format!("_v{v}");
+        }
+    }
+    let p = |x: &Scene| x.manufactured.map(|m| m.p0).or(x.loads.pressure.first().map(|p| p.magnitude));
+    if p(c) != p(base) {
+        s += &format!("_p{}", p(c).unwrap_or(0.0));
+    }
+    if c.numerics.inner.solver.name() != base.numerics.inner.solver.name() {
+        s += &format!("_{}", c.numerics.inner.solver.name());
+    }
+    if let TimeScheme::GeneralizedAlpha { rho_inf } = c.numerics.scheme {
+        s += &format!("_ga{rho_inf}");
+    }
+    if !sets.is_empty() {
+        // FNV-1a of the overrides: the same overrides give the same name.
+        let h = sets
+            .join("\n")
+            .bytes()
+            .fold(0xcbf29ce484222325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100000001b3));
+        s += &format!("_set{:08x}", h as u32);
+    }
+    s
+}
+
 /// `cablesim run`.
-pub fn run(a: &RunArgs) -> Result<RunRequest, ConfigError> {
-    let scene =
-        SceneKind::from_name(&a.scene).ok_or_else(|| bad("scene", &a.scene, "expected a catalogue name"))?;
-    let mut c = RunConfig::defaults(scene);
+pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
+    let (base, mut c) = scene_of(a)?;
     if let Some(v) = a.cells {
-        c.cells = v;
+        c.cable.cells = v;
     }
     if let Some(v) = a.dt {
-        c.dt = v;
+        c.numerics.dt = v;
     }
     if let Some(t) = a.t_end {
         finite_positive("t-end", t, "expected a finite duration > 0")?;
-        check_range("dt", c.dt, 0.0, 1.0, true)?;
-        let k = (t / c.dt).round();
+        check_range("dt", c.numerics.dt, 0.0, 1.0, true)?;
+        let k = (t / c.numerics.dt).round();
         if !(1.0..=1e9).contains(&k) {
-            return Err(bad("t-end", t, "expected t-end / dt in [1, 1e9] steps"));
+            return Err(bad("t-end", t, "expected t-end / dt in [1, 1e9] steps").into());
         }
-        c.steps = k as u64;
+        c.numerics.steps = k as u64;
     }
     if let Some(v) = a.steps {
-        c.steps = v;
+        c.numerics.steps = v;
     }
     if let Some(v) = a.mu {
-        c.mu = v;
+        c.cable.mu = v;
     }
     match a.law {
-        Some(LawArg::Hooke) => c.law = Law::Hooke,
-        Some(LawArg::MooneyRivlin) if !matches!(c.law, Law::MooneyRivlin { .. }) => {
-            c.law = Law::MooneyRivlin { beta: PAPER_MOONEY_RIVLIN_BETA };
+        Some(LawArg::Hooke) => c.cable.law = Law::Hooke,
+        Some(LawArg::MooneyRivlin) if !matches!(c.cable.law, Law::MooneyRivlin { .. }) => {
+            c.cable.law = Law::MooneyRivlin { beta: PAPER_MOONEY_RIVLIN_BETA };
         }
         _ => {}
     }
     if let Some(b) = a.beta {
-        match &mut c.law {
+        match &mut c.cable.law {
             Law::MooneyRivlin { beta } => *beta = b,
-            Law::Hooke => return Err(bad("beta", b, "beta applies only to --law mooney-rivlin")),
+            Law::Hooke => return Err(bad("beta", b, "beta applies only to --law mooney-rivlin").into()),
         }
     }
-    // The scene's own parameters: only where the catalogue says the scene has them.
-    let own = |flag: &'static str, given: Option<String>| match given {
-        Some(v) if !scene.has_param(flag) => {
-            let users: Vec<&str> = cablesim::scenes::CATALOGUE
-                .iter()
-                .filter(|d| d.params.contains(&flag))
-                .map(|d| d.name)
-                .collect();
-            Err(bad(
-                flag,
-                v,
-                format!(
-                    "the {} scene has no {flag}; it is a parameter of {}",
-                    scene.name(),
-                    users.join(", ")
-                ),
-            ))
-        }
-        _ => Ok(()),
-    };
-    own("speed", a.speed.map(|v| v.to_string()))?;
-    own("pressure", a.pressure.map(|v| v.to_string()))?;
-    own("pressure-half-width", a.pressure_half_width.map(|v| v.to_string()))?;
-    own("pressure-steps", a.pressure_steps.map(|v| v.to_string()))?;
     if let Some(v) = a.speed {
-        c.speed = v;
+        if !c.set_end_speed(v) {
+            return Err(bad("speed", v, format!("the {} scene has no end moving at [0, -V]", c.name)).into());
+        }
     }
     if let Some(v) = a.pressure {
-        c.pressure = v;
+        match (&mut c.manufactured, c.loads.pressure.as_mut_slice()) {
+            (Some(m), _) => m.p0 = v,
+            (None, [p]) => p.magnitude = v,
+            _ => {
+                return Err(
+                    bad("pressure", v, format!("the {} scene has no single pressure patch", c.name)).into()
+                )
+            }
+        }
     }
+    let patch = |c: &mut Scene, flag: &str, v: String| -> Result<usize, ConfigError> {
+        match c.loads.pressure.as_slice() {
+            [_] => Ok(0),
+            _ => Err(bad(
+                flag,
+                v,
+                format!("the {} scene has no single pressure patch (use --set loads.pressure.K...)", c.name),
+            )),
+        }
+    };
     if let Some(v) = a.pressure_half_width {
-        c.pressure_half_width = v;
+        let k = patch(&mut c, "pressure-half-width", v.to_string())?;
+        c.loads.pressure[k].half_width_cells = v;
     }
     if let Some(v) = a.pressure_steps {
-        c.pressure_steps = v;
+        let k = patch(&mut c, "pressure-steps", v.to_string())?;
+        let p = &mut c.loads.pressure[k];
+        if p.profile != ProfileKind::Steps {
+            return Err(bad("pressure-steps", v, "the patch's profile is not \"steps\"").into());
+        }
+        p.last_step = Some(v);
     }
     match a.inner {
-        Some(InnerArg::Newton) => c.inner.solver = InnerSolver::Newton,
-        Some(InnerArg::Rk4) => {
-            c.inner.solver = RunConfig::rk4_default();
+        Some(InnerArg::Newton) if !matches!(c.numerics.inner.solver, InnerSolver::Newton) => {
+            c.numerics.inner.solver = InnerSolver::Newton;
             if a.max_inner.is_none() {
-                c.inner.max_iter = RK4_DEFAULT_MAX_ITER;
+                c.numerics.inner.max_iter = NEWTON_DEFAULT_MAX_ITER;
+            }
+        }
+        Some(InnerArg::Newton) => {}
+        Some(InnerArg::Rk4) => {
+            c.numerics.inner.solver = Scene::rk4_default();
+            if a.max_inner.is_none() {
+                c.numerics.inner.max_iter = RK4_DEFAULT_MAX_ITER;
             }
         }
         None => {}
     }
     if let Some(v) = a.tol {
-        c.inner.tol = v;
+        c.numerics.inner.tol = v;
     }
     if let Some(v) = a.max_inner {
-        c.inner.max_iter = v;
+        c.numerics.inner.max_iter = v;
     }
     let rk_only = |flag: &'static str, v: String| bad(flag, v, "applies only to --inner rk4");
     if let Some(v) = a.dt_star {
-        match &mut c.inner.solver {
+        match &mut c.numerics.inner.solver {
             InnerSolver::Rk4 { dt_star, .. } => *dt_star = PseudoStep::Fixed(v),
-            InnerSolver::Newton => return Err(rk_only("dt-star", v.to_string())),
+            InnerSolver::Newton => return Err(rk_only("dt-star", v.to_string()).into()),
         }
     }
     if let Some(v) = &a.rk_alpha {
         let s = format!("{v:?}");
-        match &mut c.inner.solver {
+        match &mut c.numerics.inner.solver {
             InnerSolver::Rk4 { alpha, .. } => {
                 *alpha = v
                     .as_slice()
                     .try_into()
                     .map_err(|_| bad("rk-alpha", &s, "expected four comma-separated coefficients"))?;
             }
-            InnerSolver::Newton => return Err(rk_only("rk-alpha", s)),
+            InnerSolver::Newton => return Err(rk_only("rk-alpha", s).into()),
         }
     }
     match (a.scheme, a.rho_inf) {
         (Some(SchemeArg::GeneralizedAlpha), r) => {
-            c.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(DEFAULT_RHO_INF) }
+            c.numerics.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(DEFAULT_RHO_INF) }
         }
-        (_, Some(r)) => return Err(bad("rho-inf", r, "applies only to --scheme generalized-alpha")),
+        (Some(SchemeArg::Paper), None) => c.numerics.scheme = TimeScheme::Paper,
+        (None, Some(r)) if matches!(c.numerics.scheme, TimeScheme::GeneralizedAlpha { .. }) => {
+            c.numerics.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r }
+        }
+        (_, Some(r)) => return Err(bad("rho-inf", r, "applies only to --scheme generalized-alpha").into()),
         _ => {}
     }
     if a.no_loops {
-        c.detect_loops = false;
+        c.outputs.loops = false;
     }
-    let log_every = int_in("log-every", a.log_every, 1, 1_000_000_000)?;
-    c.validate()?;
-    let name = a.name.clone().unwrap_or_else(|| c.default_name());
+    if a.no_rrd {
+        c.outputs.rrd = false;
+    }
+    if a.no_mcap {
+        c.outputs.mcap = false;
+    }
+    if let Some(k) = a.log_every {
+        c.outputs.log_every = int_in("log-every", k, 1, 1_000_000_000)?;
+    }
+    let name = match &a.name {
+        Some(n) => n.clone(),
+        None => default_name(&base, &c, &a.sets),
+    };
     if name.is_empty() || name.contains(['/', '\\']) {
         return Err(bad(
             "name",
             format!("{name:?}"),
             "expected a non-empty file stem without path separators",
-        ));
+        )
+        .into());
     }
+    c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
     let rrd = a.out.join(format!("{name}.rrd"));
     Ok(RunRequest {
-        rerun: RerunTargets { file: (!a.no_rrd).then_some(rrd), spawn: a.spawn, connect: a.connect.clone() },
-        mcap: (!a.no_mcap).then(|| a.out.join(format!("{name}.mcap"))),
+        rerun: RerunTargets {
+            file: c.outputs.rrd.then_some(rrd),
+            spawn: a.spawn,
+            connect: a.connect.clone(),
+        },
+        mcap: c.outputs.mcap.then(|| a.out.join(format!("{name}.mcap"))),
+        log_every: c.outputs.log_every,
         cfg: c,
         name,
         out: a.out.clone(),
         summary: a.summary.clone(),
-        log_every,
         quiet: a.quiet,
+        print_scene: a.print_scene,
     })
 }
 
@@ -215,7 +322,11 @@ pub fn replay(a: &ReplayArgs) -> (PathBuf, RerunTargets) {
 
 /// `cablesim validate`: the ladders to run.
 pub fn validate(a: &ValidateArgs) -> Result<Vec<Ladder>, ConfigError> {
-    let newton = newton_default();
+    let newton = cablesim::core::inner::InnerOptions {
+        solver: InnerSolver::Newton,
+        tol: 1e-12,
+        max_iter: NEWTON_DEFAULT_MAX_ITER,
+    };
     let mut ladders = validate::default_ladders(newton);
     let mut cells = a.cells.clone();
     cells.sort_unstable();
@@ -264,8 +375,8 @@ pub fn sweep(mu: &[f64], steps: u64) -> Result<(), ConfigError> {
     }
     int_in("steps", steps, 1, 1_000_000_000)?;
     // The pressure impact's own checks (its load must fit in the run).
-    let mut c = RunConfig::defaults(SceneKind::PressureImpact);
-    c.steps = steps;
+    let mut c = Scene::paper("pressure-impact");
+    c.numerics.steps = steps;
     c.validate()
 }
 

@@ -26,11 +26,19 @@ fn refused(e: impl std::fmt::Display) -> ExitCode {
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Scenes => {
-            report::scenes();
+        Command::Scenes { schema } => {
+            if schema {
+                print!("{}", include_str!("../../docs/scenes.md"));
+            } else {
+                report::scenes();
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Run(a) => match convert::run(&a) {
+            Ok(req) if req.print_scene => {
+                print!("{}", cablesim::scenes::load::to_toml(&req.cfg));
+                Ok(ExitCode::SUCCESS)
+            }
             Ok(req) => run_scene(req),
             Err(e) => Ok(refused(e)),
         },

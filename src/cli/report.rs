@@ -10,16 +10,34 @@ use cablesim::studies::validate::Check;
 
 use super::convert::RunRequest;
 
-/// `cablesim scenes`.
+/// `cablesim scenes`: each built-in scene, its file and its main settings.
 pub fn scenes() {
-    for s in cablesim::scenes::catalogue() {
-        println!("{}\n  {}", s.kind.name(), s.summary);
-        for p in s.params {
-            println!("    {:<24} {:<14} {}", p.flag, p.default, p.help);
+    for b in cablesim::scenes::CATALOGUE {
+        match cablesim::scenes::Scene::builtin(b.name) {
+            Ok(s) => {
+                println!("{:<20} {}", s.name, s.description);
+                println!(
+                    "{:<20} file {}: {} cells, {:?}, mu {}, dt {}, {} steps (t = {}), {} inner, {} scheme",
+                    "",
+                    b.path,
+                    s.cable.cells,
+                    s.cable.law,
+                    s.cable.mu,
+                    s.numerics.dt,
+                    s.numerics.steps,
+                    s.t_end(),
+                    s.numerics.inner.solver.name(),
+                    s.numerics.scheme.name()
+                );
+            }
+            Err(e) => println!("{:<20} (does not load: {e})", b.name),
         }
-        println!();
     }
-    println!("Rk4 coefficients default to Jameson's {JAMESON_RK4:?}.");
+    println!(
+        "\nRun one with `cablesim run NAME` or any scene file with `cablesim run FILE.toml`; \
+         `cablesim run NAME --print-scene` prints its resolved file, `cablesim scenes --schema` every key.\n\
+         Rk4 coefficients default to Jameson's {JAMESON_RK4:?}."
+    );
 }
 
 /// The human summary of a run.
@@ -54,7 +72,7 @@ pub fn run(req: &RunRequest, summary: &RunSummary, json: &Path) {
     );
     println!(
         "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
-        req.cfg.inner.solver.name(),
+        req.cfg.numerics.inner.solver.name(),
         summary.inner_iterations_mean,
         summary.inner_iterations_max,
         summary.final_residual_max

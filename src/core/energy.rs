@@ -9,7 +9,7 @@
 //! P_D = sum_cells mu |v_{j+1} - v_j|^2 / dS         (Voigt dissipation, >= 0)
 //! P_p = sum_interior dS p_i (-y_S, x_S)_i . v_i      (follower pressure)
 //! P_b = F_{N-1} . v_N - F_0 . v_0                   (work of the prescribed ends)
-//! P_s = sum_interior dS s_i . v_i                    (body force, manufactured solutions)
+//! P_s = sum_interior dS s_i . v_i                    (body forces: gravity, manufactured source)
 //! ```
 //!
 //! so `E_T + D - W_p - W_b - W_s` stays at `E_T(0)` up to the time discretisation error.
@@ -167,6 +167,11 @@ pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Power
             source += body[i].dot(&vel[i]);
         }
         source *= d.ds;
+    }
+    if let Some(g) = loads.gravity {
+        // The work rate of a uniform body force: g . (sum of the interior velocities) dS.
+        let total: V2 = vel[1..n].iter().sum();
+        source += g.dot(&total) * d.ds;
     }
     let flux = &sys.eval.flux;
     let boundary = flux[n - 1].dot(&vel[n]) - flux[0].dot(&vel[0]);

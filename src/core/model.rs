@@ -149,30 +149,98 @@ impl EndMotion {
     }
 }
 
-/// The follower pressure "top hat" of paper Eq. 29: magnitude `magnitude` on the nodes within
-/// `half_width_cells` cells of the middle of the cable, for the first `duration_steps` steps.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+/// When a load acts: the factor of its magnitude at level `level` (time `t`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum LoadProfile {
+    /// On the levels `first ..= last` (paper Eq. 29: "applied for 10 time steps before it is
+    /// instantaneously removed" is `first = 1, last = 10`).
+    Steps {
+        /// First loaded level.
+        first: u64,
+        /// Last loaded level.
+        last: u64,
+    },
+    /// While `start <= t <= end`.
+    Times {
+        /// Start time.
+        start: f64,
+        /// End time.
+        end: f64,
+    },
+    /// From 0 at `start` linearly to 1 at `end`, then 1.
+    Ramp {
+        /// Start time.
+        start: f64,
+        /// End time.
+        end: f64,
+    },
+    /// Piecewise-linear in t between the rows (t increasing), 0 outside them.
+    Table(Vec<(f64, f64)>),
+    /// At every level.
+    Always,
+}
+
+impl LoadProfile {
+    /// The factor at level `level`, time `t`.
+    pub fn factor(&self, level: u64, t: f64) -> f64 {
+        match self {
+            LoadProfile::Steps { first, last } => f64::from(u8::from((*first..=*last).contains(&level))),
+            LoadProfile::Times { start, end } => f64::from(u8::from(t >= *start && t <= *end)),
+            LoadProfile::Ramp { start, end } => {
+                if t <= *start {
+                    0.0
+                } else if t >= *end {
+                    1.0
+                } else {
+                    (t - start) / (end - start)
+                }
+            }
+            LoadProfile::Table(rows) => match rows.iter().position(|r| r.0 > t) {
+                None => {
+                    if rows.last().is_some_and(|r| r.0 == t) {
+                        rows[rows.len() - 1].1
+                    } else {
+                        0.0
+                    }
+                }
+                Some(0) => 0.0,
+                Some(k) => {
+                    let (a, b) = (rows[k - 1], rows[k]);
+                    a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
+                }
+            },
+            LoadProfile::Always => 1.0,
+        }
+    }
+}
+
+/// A follower-pressure patch: magnitude `magnitude` on the nodes within `half_width_cells`
+/// cells of `center` (in S), scaled by its profile (paper Eq. 29 is the patch at the middle
+/// acting on the first 10 steps).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PressurePatch {
     /// Nondimensional pressure `|p|` (positive pushes along `(-y_S, x_S)`, i.e. +y for a cable
     /// lying along +x).
     pub magnitude: f64,
-    /// Half-width `k` in cells: nodes `i` with `|i - N/2| <= k` are loaded (`2k+1` nodes for even N).
+    /// Centre in S.
+    pub center: f64,
+    /// Half-width `k` in cells: nodes `i` with `|i - center N| <= k` are loaded.
     pub half_width_cells: usize,
-    /// Number of steps `n` during which the load acts: levels `t_1 .. t_n` carry it, level
-    /// `t_{n+1}` and later do not ("applied for 10 time steps before it is instantaneously
-    /// removed").
-    pub duration_steps: u64,
+    /// When it acts.
+    pub profile: LoadProfile,
 }
 
 impl PressurePatch {
-    /// Loaded node range `[first, last]` on a grid of `cells` cells.
-    pub fn node_range(&self, cells: usize) -> (usize, usize) {
-        // |2i - N| <= 2k, written in integers so that odd N (middle between two nodes) works.
-        let n = cells as i64;
-        let k2 = 2 * self.half_width_cells as i64;
-        let first = ((n - k2) as f64 / 2.0).ceil().max(1.0) as usize;
-        let last = (((n + k2) as f64 / 2.0).floor() as i64).min(n - 1) as usize;
-        (first, last)
+    /// Loaded node range `[first, last]` on a grid of `cells` cells (interior nodes only;
+    /// `None` if no interior node is within reach).
+    pub fn node_range(&self, cells: usize) -> Option<(usize, usize)> {
+        // |i - c N| <= k in floating point: exact for the paper's c = 1/2 (c N and k are
+        // integers or halves), so odd N (middle between two nodes) works too.
+        let c = self.center * cells as f64;
+        let k = self.half_width_cells as f64;
+        let first = (c - k).ceil().max(1.0);
+        let last = (c + k).floor().min(cells as f64 - 1.0);
+        (first <= last).then_some((first as usize, last as usize))
     }
 }
 
@@ -192,8 +260,10 @@ pub struct CableModel {
     pub law: Law,
     /// Voigt loss coefficient `mu` (0 disables the viscous term and its cost).
     pub mu: f64,
-    /// Optional follower pressure patch (paper Eq. 29).
-    pub pressure: Option<PressurePatch>,
+    /// Follower pressure patches (paper Eq. 29 is one).
+    pub pressure: Vec<PressurePatch>,
+    /// A uniform body force per unit unstretched length (gravity), if any.
+    pub gravity: Option<V2>,
     /// Optional smooth forcing (manufactured solutions).
     pub forcing: Option<Arc<dyn Forcing>>,
     /// Motion of the end at S = 0.
@@ -208,6 +278,7 @@ impl std::fmt::Debug for CableModel {
             .field("law", &self.law)
             .field("mu", &self.mu)
             .field("pressure", &self.pressure)
+            .field("gravity", &self.gravity)
             .field("forcing", &self.forcing.as_ref().map(|_| "<fn>"))
             .field("left", &self.left)
             .field("right", &self.right)
@@ -264,10 +335,32 @@ mod tests {
 
     #[test]
     fn pressure_patch_loads_nine_nodes_centred_on_the_middle() {
-        let p = PressurePatch { magnitude: 3000.0, half_width_cells: 4, duration_steps: 10 };
-        assert_eq!(p.node_range(500), (246, 254));
+        let p = PressurePatch {
+            magnitude: 3000.0,
+            center: 0.5,
+            half_width_cells: 4,
+            profile: LoadProfile::Steps { first: 1, last: 10 },
+        };
+        assert_eq!(p.node_range(500), Some((246, 254)));
         // Odd N: the middle S = 0.5 lies between nodes 2 and 3 of 5 cells; k = 1 takes 2..3.
-        let p1 = PressurePatch { half_width_cells: 1, ..p };
-        assert_eq!(p1.node_range(5), (2, 3));
+        let p1 = PressurePatch { half_width_cells: 1, ..p.clone() };
+        assert_eq!(p1.node_range(5), Some((2, 3)));
+        // Off centre, clipped to the interior nodes.
+        let p2 = PressurePatch { center: 0.0, half_width_cells: 2, ..p.clone() };
+        assert_eq!(p2.node_range(100), Some((1, 2)));
+        assert_eq!(p.profile.factor(10, 0.0), 1.0);
+        assert_eq!(p.profile.factor(11, 0.0), 0.0);
+        assert_eq!(p.profile.factor(0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn load_profiles_give_their_factors() {
+        let ramp = LoadProfile::Ramp { start: 1.0, end: 3.0 };
+        assert_eq!((ramp.factor(0, 0.5), ramp.factor(0, 2.0), ramp.factor(0, 9.0)), (0.0, 0.5, 1.0));
+        let table = LoadProfile::Table(vec![(0.0, 0.0), (1.0, 2.0), (2.0, 0.0)]);
+        assert_eq!((table.factor(0, -1.0), table.factor(0, 0.5), table.factor(0, 2.0)), (0.0, 1.0, 0.0));
+        assert_eq!(table.factor(0, 2.5), 0.0);
+        let times = LoadProfile::Times { start: 0.1, end: 0.2 };
+        assert_eq!((times.factor(0, 0.05), times.factor(0, 0.15)), (0.0, 1.0));
     }
 }

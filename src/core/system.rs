@@ -31,6 +31,8 @@ pub(crate) struct Loads {
     pub(crate) p: Vec<f64>,
     /// Body force per node (manufactured solutions only).
     pub(crate) body: Option<Vec<V2>>,
+    /// Uniform body force (gravity).
+    pub(crate) gravity: Option<V2>,
 }
 
 /// The residual kernel's constants.
@@ -177,7 +179,7 @@ fn evaluate_law(
         nan |= r.x.is_nan() | r.y.is_nan();
         worst = worst.max(r.x.abs().max(r.y.abs()));
     };
-    let loaded = loads.pressure.is_some() || loads.body.is_some();
+    let loaded = loads.pressure.is_some() || loads.body.is_some() || loads.gravity.is_some();
     // Flux of each cell and, in the same pass, the residual of the node it closes.
     let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
     let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
@@ -219,6 +221,11 @@ fn evaluate_law(
         if let Some(body) = &loads.body {
             for i in 1..n {
                 res[i] -= body[i];
+            }
+        }
+        if let Some(g) = loads.gravity {
+            for r in &mut res[1..n] {
+                *r -= g;
             }
         }
         for r in &res[1..n] {
@@ -324,7 +331,12 @@ impl ImplicitSystem {
             disc,
             cin: z.clone(),
             vh: z.clone(),
-            loads: Loads { pressure: None, p: vec![0.0; n + 1], body: body_force.then(|| z.clone()) },
+            loads: Loads {
+                pressure: None,
+                p: vec![0.0; n + 1],
+                body: body_force.then(|| z.clone()),
+                gravity: None,
+            },
             eval: Eval {
                 res: z,
                 flux: vec![V2::zeros(); n],
@@ -366,11 +378,26 @@ impl ImplicitSystem {
     pub(crate) fn set_loads(&mut self, model: &CableModel, level: u64, t: f64) {
         let n = self.disc.n;
         self.loads.pressure = None;
-        if let Some(p) = &model.pressure {
-            if level >= 1 && level <= p.duration_steps && p.magnitude != 0.0 {
-                let (a, b) = p.node_range(n);
-                for i in a..=b {
-                    self.loads.p[i] = p.magnitude;
+        self.loads.gravity = model.gravity;
+        if !model.pressure.is_empty() {
+            // The union of the acting patches' ranges, cleared, then each patch added (for one
+            // patch at full load p = 0 + magnitude, exactly the magnitude).
+            let acting = |p: &crate::core::model::PressurePatch| {
+                let f = p.profile.factor(level, t);
+                (f != 0.0 && p.magnitude != 0.0)
+                    .then(|| p.node_range(n).map(|r| (r, p.magnitude * f)))
+                    .flatten()
+            };
+            let mut union: Option<(usize, usize)> = None;
+            for (r, _) in model.pressure.iter().filter_map(acting) {
+                union = Some(union.map_or(r, |u| (u.0.min(r.0), u.1.max(r.1))));
+            }
+            if let Some((a, b)) = union {
+                self.loads.p[a..=b].fill(0.0);
+                for ((lo, hi), v) in model.pressure.iter().filter_map(acting) {
+                    for p in &mut self.loads.p[lo..=hi] {
+                        *p += v;
+                    }
                 }
                 self.loads.pressure = Some((a, b));
             }

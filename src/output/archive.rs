@@ -15,7 +15,7 @@ use crate::output::proto;
 use crate::output::rerun_sink::{RerunSink, RerunTargets};
 use crate::output::topics::{self, key};
 use crate::run::{Outcome, RunContext, RunError, Sink, StateView, Status, StepRecord};
-use crate::scenes::config::RunConfig;
+use crate::scenes::Scene;
 
 /// What reading an archive may fail with.
 #[derive(Debug, thiserror::Error)]
@@ -242,7 +242,7 @@ fn initial_stats(s: &proto::CableState) -> StepStats {
 pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, ArchiveError> {
     let md = run_metadata(path)?;
     let get = |k: &str| md.get(k).cloned().unwrap_or_default();
-    let cfg: RunConfig =
+    let cfg: Scene =
         serde_json::from_str(&get(key::CONFIG)).map_err(|e| ArchiveError::Config(e.to_string()))?;
     let scenario = crate::scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
     let log_every: u64 = get(key::LOG_EVERY).parse().map_err(|_| {

@@ -214,6 +214,15 @@ impl McapSink {
         }
         w.write_metadata(&mcap::records::Metadata { name: topics::RUN_METADATA.into(), metadata: md })
             .map_err(err)?;
+        // The resolved scene as a file of its own: the archive alone says what was run.
+        w.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: format!("{}.scene.toml", ctx.name),
+            media_type: "application/toml".into(),
+            data: std::borrow::Cow::Owned(crate::scenes::load::to_toml(ctx.config).into_bytes()),
+        })
+        .map_err(err)?;
         Ok(ch)
     }
 
@@ -321,7 +330,7 @@ impl Sink for McapSink {
         };
         self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
         self.ch = Some(ch);
-        self.dt = ctx.config.dt;
+        self.dt = ctx.config.numerics.dt;
         self.write_shape(initial, true)?;
         self.write_shape(initial, false)
     }

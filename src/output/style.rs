@@ -31,7 +31,8 @@ pub fn loop_event_text(e: &LoopEvent) -> String {
 }
 
 /// Run properties (Rerun recording properties, MCAP run metadata): the full configuration
-/// and versions, in the order of [`key::COMMON`].
+/// (as JSON, and as the scene file that reproduces the run) and versions, in the order of
+/// [`key::COMMON`].
 pub fn run_properties(ctx: &RunContext) -> Vec<(&'static str, String)> {
     vec![
         (key::NAME, ctx.name.to_string()),
@@ -39,6 +40,7 @@ pub fn run_properties(ctx: &RunContext) -> Vec<(&'static str, String)> {
         (key::VERSION, VERSION.to_string()),
         (key::RERUN_CRATE, RERUN_CRATE_VERSION.into()),
         (key::LOG_EVERY, ctx.log_every.to_string()),
-        (key::SCENE, ctx.config.scene.name().to_string()),
+        (key::SCENE, ctx.config.name.clone()),
+        (key::SCENE_TOML, crate::scenes::load::to_toml(ctx.config)),
     ]
 }

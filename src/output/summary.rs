@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::core::loops::LoopRecord;
 use crate::run::{Outcome, RunContext, Sink, SinkError, Status, StepRecord};
-use crate::scenes::config::RunConfig;
+use crate::scenes::Scene;
 
 /// Everything `--summary` writes.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -14,7 +14,7 @@ pub struct RunSummary {
     /// cablesim version.
     pub version: String,
     /// Full configuration.
-    pub config: RunConfig,
+    pub config: Scene,
     /// How the run ended.
     pub status: Status,
     /// Failure message, when diverged.
@@ -76,7 +76,7 @@ pub struct RunSummary {
 #[derive(Debug, Default)]
 pub struct SummarySink {
     name: String,
-    config: Option<RunConfig>,
+    config: Option<Scene>,
     lmin: (f64, u64),
     lmax: (f64, u64),
     iters: u64,

@@ -55,6 +55,8 @@ pub mod key {
     pub const LOG_EVERY: &str = "log_every";
     /// Scene name.
     pub const SCENE: &str = "scene";
+    /// The resolved scene as a TOML scene file (it reproduces the run).
+    pub const SCENE_TOML: &str = "scene_toml";
     /// MCAP only: the mcap crate's version.
     pub const MCAP_CRATE: &str = "mcap_crate";
     /// MCAP only: steps planned.
@@ -62,7 +64,7 @@ pub mod key {
     /// MCAP only: the reference solution, where the scene has one.
     pub const REFERENCE: &str = "reference";
     /// The keys both files carry, in order.
-    pub const COMMON: [&str; 6] = [NAME, CONFIG, VERSION, RERUN_CRATE, LOG_EVERY, SCENE];
+    pub const COMMON: [&str; 7] = [NAME, CONFIG, VERSION, RERUN_CRATE, LOG_EVERY, SCENE, SCENE_TOML];
 }
 
 /// Version of the rerun crate the recordings are written with.

@@ -8,8 +8,8 @@ use crate::core::energy::EnergySnapshot;
 use crate::core::loops::{LoopEvent, LoopRecord};
 use crate::core::model::V2;
 use crate::core::stepper::StepStats;
-use crate::scenes::config::RunConfig;
 use crate::scenes::reference::Reference;
+use crate::scenes::Scene;
 
 /// The state of one level.
 #[derive(Debug, Clone, Copy)]
@@ -61,7 +61,7 @@ impl StepRecord<'_> {
 /// What every sink is told at the start.
 pub struct RunContext<'a> {
     /// The validated configuration.
-    pub config: &'a RunConfig,
+    pub config: &'a Scene,
     /// Run name (file stem).
     pub name: &'a str,
     /// The scene's reference solution, if any.

@@ -10,12 +10,10 @@ use crate::core::stepper::{StepStats, Stepper};
 use crate::run::record::{Outcome, RunContext, StateView, Status, StepRecord};
 use crate::run::sink::{Sink, SinkError};
 use crate::run::watchdog::{watchdog, RunError};
-use crate::scenes::config::RunConfig;
 use crate::scenes::reference::{l1_error, Reference, Scenario};
+use crate::scenes::Scene;
 
-/// Default shape decimation of the outputs (`--log-every`), chosen from the logging-cost
-/// measurements in the README.
-pub const DEFAULT_LOG_EVERY: u64 = 50;
+pub use crate::scenes::DEFAULT_LOG_EVERY;
 
 /// Steps between restart checkpoints (states that carry the older levels as well); the
 /// initial and the final state are always checkpoints.
@@ -90,12 +88,14 @@ fn level_stats(s: &Stepper) -> StepStats {
 }
 
 /// Builds the record of the stepper's current level.
+#[allow(clippy::too_many_arguments)]
 fn record<'a>(
     s: &'a Stepper,
     stats: StepStats,
     fresh: bool,
     log_shape: bool,
     checkpoint: bool,
+    residuals: bool,
     ranges: &'a mut Vec<u32>,
     reference: Option<&dyn Reference>,
 ) -> StepRecord<'a> {
@@ -110,7 +110,7 @@ fn record<'a>(
     };
     StepRecord {
         stats,
-        residuals: if fresh { s.residual_history() } else { &[] },
+        residuals: if fresh && residuals { s.residual_history() } else { &[] },
         loop_events: if fresh { s.loop_events() } else { &[] },
         state: Some(StateView {
             positions: s.positions(),
@@ -127,7 +127,7 @@ fn record<'a>(
 
 /// Runs a scenario to the end (or to a failure, a failing output or an interruption).
 pub fn run(
-    cfg: &RunConfig,
+    cfg: &Scene,
     name: &str,
     scenario: Scenario,
     opts: &RunOptions,
@@ -136,7 +136,7 @@ pub fn run(
 ) -> Finished {
     let log_every = opts.log_every.max(1);
     let checkpoint_every = opts.checkpoint_every.max(1);
-    let mut stepper = Stepper::new(scenario.problem, cfg.inner, cfg.detect_loops);
+    let mut stepper = Stepper::new(scenario.problem, cfg.numerics.inner, cfg.outputs.loops);
     let ctx = RunContext {
         config: cfg,
         name,
@@ -150,7 +150,7 @@ pub fn run(
     let mut ranges = Vec::new();
     let mut first_err: Option<SinkError> = None;
     {
-        let rec = record(&stepper, level_stats(&stepper), false, true, true, &mut ranges, reference);
+        let rec = record(&stepper, level_stats(&stepper), false, true, true, false, &mut ranges, reference);
         for s in sinks.iter_mut() {
             if let Err(e) = s.start(&ctx, &rec) {
                 first_err.get_or_insert(e);
@@ -174,6 +174,7 @@ pub fn run(
                         true,
                         k.is_multiple_of(log_every),
                         k.is_multiple_of(checkpoint_every),
+                        cfg.outputs.residuals,
                         &mut ranges,
                         reference,
                     );
@@ -219,6 +220,7 @@ pub fn run(
             false,
             !k.is_multiple_of(log_every),
             !k.is_multiple_of(checkpoint_every),
+            false,
             &mut ranges,
             reference,
         );

@@ -2,7 +2,7 @@
 //! the energy grew by no more than the work done explains; and the error a run stops with.
 
 use crate::core::stepper::{StepError, StepStats};
-use crate::scenes::config::RunConfig;
+use crate::scenes::Scene;
 
 /// Why a run stopped early: a failed step, or a breakdown the runner's watchdog saw.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -72,18 +72,18 @@ pub const ENERGY_GROWTH_LIMIT: f64 = 0.5;
 /// Steps before the energy check starts.
 pub const WATCHDOG_WARMUP_STEPS: u64 = 50;
 
-fn likely_cause(cfg: &RunConfig) -> String {
+fn likely_cause(cfg: &Scene) -> String {
     use crate::core::scheme::TimeScheme;
-    match cfg.scheme {
-        TimeScheme::Paper if cfg.mu == 0.0 => "inviscid run with the 5-level scheme: undamped modes grow \
+    match cfg.numerics.scheme {
+        TimeScheme::Paper if cfg.cable.mu == 0.0 => "inviscid run with the 5-level scheme: undamped modes grow \
             (amplification about 1 + (5/12)(w dt)^4 per step for w dt < 1.29); use mu > 0 or --scheme \
             generalized-alpha"
             .to_string(),
         TimeScheme::Paper => format!(
             "the viscosity mu = {} does not damp the 5-level scheme's growing modes on this grid (damping per \
              step of the shortest wave 4 mu dt / dS^2 = {:.3}); raise mu or use --scheme generalized-alpha",
-            cfg.mu,
-            4.0 * cfg.mu * cfg.dt * (cfg.cells * cfg.cells) as f64
+            cfg.cable.mu,
+            4.0 * cfg.cable.mu * cfg.numerics.dt * (cfg.cable.cells * cfg.cable.cells) as f64
         ),
         TimeScheme::GeneralizedAlpha { .. } => {
             "the step is too large for the stiffness of this state (compression?); reduce --dt".to_string()
@@ -92,7 +92,7 @@ fn likely_cause(cfg: &RunConfig) -> String {
 }
 
 /// The runner's checks after each accepted step.
-pub fn watchdog(cfg: &RunConfig, e0: f64, st: &StepStats) -> Result<(), RunError> {
+pub fn watchdog(cfg: &Scene, e0: f64, st: &StepStats) -> Result<(), RunError> {
     let e = st.energy;
     if !(st.lambda_min.is_finite() && st.lambda_max.is_finite() && e.total.is_finite()) {
         return Err(RunError::NonFinite {

@@ -15,53 +15,10 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use crate::core::inner::InnerOptions;
-
 use crate::core::model::{CableModel, EndMotion, Forcing, Law, V2};
 use crate::core::scheme::TimeScheme;
 use crate::core::stepper::{InitialHistory, Problem};
-use crate::scenes::config::{
-    check_range, newton_default, param, ConfigError, ParamInfo, RunConfig, SceneDef, SceneKind,
-};
 use crate::scenes::reference::{Reference, Scenario};
-
-/// The catalogue entry.
-pub const SCENE: SceneDef = SceneDef {
-    kind: SceneKind::Mms,
-    name: "mms",
-    summary: "manufactured smooth solution with its source term (all terms active): observed orders 3 in time, 2 in space",
-    params: &["pressure"],
-    defaults,
-    check,
-    help,
-    build,
-};
-
-fn defaults() -> RunConfig {
-    RunConfig {
-        scene: SceneKind::Mms,
-        cells: 200,
-        dt: 2e-3,
-        steps: 250,
-        law: Law::Hooke,
-        mu: 1e-2,
-        speed: 0.0,
-        pressure: 0.5,
-        pressure_half_width: 0,
-        pressure_steps: 0,
-        inner: InnerOptions { tol: 1e-13, ..newton_default() },
-        scheme: TimeScheme::Paper,
-        detect_loops: false,
-    }
-}
-
-fn check(cfg: &RunConfig) -> Result<(), ConfigError> {
-    check_range("pressure", cfg.pressure, -100.0, 100.0, false)
-}
-
-fn help(d: &RunConfig) -> Vec<ParamInfo> {
-    vec![param("--pressure", d.pressure, "amplitude of the smooth pressure, -100..=100")]
-}
 
 /// Parameters of the manufactured solution.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -157,7 +114,8 @@ pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme:
     let model = CableModel {
         law: m.law,
         mu: m.mu,
-        pressure: None,
+        pressure: Vec::new(),
+        gravity: None,
         forcing: Some(Arc::clone(&m) as Arc<dyn Forcing>),
         left: EndMotion::Path(Arc::new(move |t| left.position(0.0, t))),
         right: EndMotion::Fixed(V2::new(1.0 + m.eps, 0.0)),
@@ -167,11 +125,6 @@ pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme:
         steps,
         reference: Some(m),
     }
-}
-
-/// Builds the scene from a configuration.
-fn build(cfg: &RunConfig) -> Scenario {
-    scenario_with(Manufactured::new(cfg.law, cfg.mu, cfg.pressure), cfg.cells, cfg.dt, cfg.steps, cfg.scheme)
 }
 
 #[cfg(test)]

@@ -1,142 +1,119 @@
-//! The scene catalogue: the one place that knows each scene's name, parameters, defaults,
-//! checks, help text and reference solution.  Each scene is one module exporting its
-//! [`SceneDef`]; [`CATALOGUE`] lists them, and everything else asks the catalogue.
+//! Scenes: a run described as a TOML file ([`spec::Scene`], `docs/scenes.md`), read with
+//! overrides ([`load`]), checked in one place ([`check`]) and built into the core's problem
+//! with its reference solution ([`build`]).  The built-in scenes are the files in
+//! `examples/scenes/`, embedded: [`CATALOGUE`] is the one list of them.
 
+pub mod build;
+pub mod catenary;
+pub mod check;
 pub mod config;
+pub mod exact;
+pub mod load;
 pub mod mms;
-pub mod pressure_impact;
 pub mod reference;
-pub mod transverse_impact;
+pub mod spec;
 
-use crate::core::model::Law;
-use crate::core::scheme::TimeScheme;
-pub use config::{ConfigError, ParamInfo, RunConfig, SceneDef, SceneKind};
+pub use config::ConfigError;
+pub use load::SceneError;
 pub use reference::{Reference, Scenario};
+pub use spec::{Scene, DEFAULT_LOG_EVERY};
 
-use config::param;
-
-/// Every scene, in the order `cablesim scenes` lists them.
-pub const CATALOGUE: [SceneDef; 3] = [pressure_impact::SCENE, transverse_impact::SCENE, mms::SCENE];
-
-/// The catalogue entry of a scene.
-pub fn def(kind: SceneKind) -> &'static SceneDef {
-    CATALOGUE.iter().find(|d| d.kind == kind).expect("every scene kind is in the catalogue")
+/// A built-in scene: its file, embedded.
+#[derive(Debug, Clone, Copy)]
+pub struct Builtin {
+    /// Name (`cablesim run NAME`).
+    pub name: &'static str,
+    /// Its file in the repository.
+    pub path: &'static str,
+    /// The file's text.
+    pub text: &'static str,
 }
 
-impl SceneKind {
-    /// CLI name.
-    pub fn name(&self) -> &'static str {
-        def(*self).name
+macro_rules! builtin {
+    ($name:literal) => {
+        Builtin {
+            name: $name,
+            path: concat!("examples/scenes/", $name, ".toml"),
+            text: include_str!(concat!("../../examples/scenes/", $name, ".toml")),
+        }
+    };
+}
+
+/// The built-in scenes, in the order `cablesim scenes` lists them.
+pub const CATALOGUE: [Builtin; 6] = [
+    builtin!("pressure-impact"),
+    builtin!("transverse-impact"),
+    builtin!("mms"),
+    builtin!("hanging-cable"),
+    builtin!("off-centre-impact"),
+    builtin!("whip"),
+];
+
+/// A built-in scene's file.
+pub fn builtin(name: &str) -> Option<&'static Builtin> {
+    CATALOGUE.iter().find(|b| b.name == name)
+}
+
+impl Scene {
+    /// A built-in scene, resolved (`name` must be in the catalogue; the catalogue's files are
+    /// checked by the tests, so this only fails on a name that is not there).
+    pub fn builtin(name: &str) -> Result<Scene, SceneError> {
+        let b = builtin(name).ok_or_else(|| SceneError::Key {
+            origin: "the catalogue".into(),
+            path: name.to_string(),
+            message: format!(
+                "no built-in scene of this name (built-in: {})",
+                CATALOGUE.iter().map(|b| b.name).collect::<Vec<_>>().join(", ")
+            ),
+            suggestion: None,
+        })?;
+        load::parse(b.text, b.path, None, &[])
     }
 
-    /// Parses a CLI name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        CATALOGUE.iter().find(|d| d.name == s).map(|d| d.kind)
+    /// The built-in scene of this name, for code that names a catalogue entry.
+    ///
+    /// # Panics
+    /// If `name` is not in the catalogue (a programming error; the catalogue test parses
+    /// every entry).
+    pub fn paper(name: &str) -> Scene {
+        Scene::builtin(name).unwrap_or_else(|e| panic!("built-in scene {name}: {e}"))
     }
 
-    /// Whether the scene has its own parameter `flag` (name without dashes).
-    pub fn has_param(&self, flag: &str) -> bool {
-        def(*self).params.contains(&flag)
+    /// The default Runge–Kutta inner solver (Jameson's coefficients, automatic dt*).
+    pub fn rk4_default() -> crate::core::inner::InnerSolver {
+        crate::core::inner::InnerSolver::Rk4 {
+            alpha: crate::core::inner::rk::JAMESON_RK4,
+            dt_star: crate::core::inner::PseudoStep::Auto,
+        }
+    }
+
+    /// Simulated duration.
+    pub fn t_end(&self) -> f64 {
+        self.numerics.steps as f64 * self.numerics.dt
+    }
+
+    /// The speed of the left end when it moves at `[0, -V]` (the transverse impact's V).
+    pub fn end_speed(&self) -> Option<f64> {
+        match (self.ends.left.kind, self.ends.left.velocity) {
+            (spec::EndKind::Velocity, Some(v)) if v[0] == 0.0 => Some(-v[1]),
+            _ => None,
+        }
+    }
+
+    /// Sets the left end's velocity to `[0, -V]` (a scene whose left end moves).
+    pub fn set_end_speed(&mut self, v: f64) -> bool {
+        if self.end_speed().is_none() {
+            return false;
+        }
+        self.ends.left.velocity = Some([0.0, -v]);
+        true
     }
 }
 
-impl RunConfig {
-    /// The scene's defaults (the paper's values where the paper gives them).
-    pub fn defaults(scene: SceneKind) -> Self {
-        (def(scene).defaults)()
-    }
-
-    /// Checks every field against its range and the fields against each other.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        self.check_common()?;
-        (def(self.scene).check)(self)?;
-        self.check_numerics()
-    }
-
-    /// A file-name stem that identifies the run: scene plus the overrides that differ from
-    /// the scene's defaults.
-    pub fn default_name(&self) -> String {
-        let d = RunConfig::defaults(self.scene);
-        let mut s = self.scene.name().to_string();
-        if self.cells != d.cells {
-            s += &format!("_n{}", self.cells);
-        }
-        if self.dt != d.dt {
-            s += &format!("_dt{:e}", self.dt);
-        }
-        if self.steps != d.steps {
-            s += &format!("_k{}", self.steps);
-        }
-        if self.law != d.law {
-            match self.law {
-                Law::Hooke => s += "_hooke",
-                Law::MooneyRivlin { beta } => s += &format!("_mr{beta}"),
-            }
-        }
-        if self.mu != d.mu {
-            s += &format!("_mu{:e}", self.mu);
-        }
-        if self.speed != d.speed {
-            s += &format!("_v{}", self.speed);
-        }
-        if self.pressure != d.pressure {
-            s += &format!("_p{}", self.pressure);
-        }
-        if self.inner.solver.name() != d.inner.solver.name() {
-            s += &format!("_{}", self.inner.solver.name());
-        }
-        if let TimeScheme::GeneralizedAlpha { rho_inf } = self.scheme {
-            s += &format!("_ga{rho_inf}");
-        }
-        s
-    }
-}
-
-/// A catalogue entry as `cablesim scenes` prints it.
-#[derive(Debug, Clone)]
-pub struct SceneInfo {
-    /// The scene.
-    pub kind: SceneKind,
-    /// One-line summary.
-    pub summary: &'static str,
-    /// Parameters the scene uses, with defaults.
-    pub params: Vec<ParamInfo>,
-}
-
-/// The catalogue with the parameters and defaults of each scene, for `cablesim scenes`.
-pub fn catalogue() -> Vec<SceneInfo> {
-    CATALOGUE
-        .iter()
-        .map(|s| {
-            let d = (s.defaults)();
-            let mut params = vec![
-                param("--cells", d.cells, "cells N, 4..=1000000"),
-                param("--dt", d.dt, "time step, 0 < dt <= 1"),
-                param("--steps", d.steps, "steps, 1..=1e9 (or --t-end T)"),
-                param("--law", d.law.name(), "hooke | mooney-rivlin"),
-            ];
-            if let Law::MooneyRivlin { beta } = d.law {
-                params.push(param("--beta", beta, "Mooney-Rivlin beta = C1/(C1+C2), 0..=1"));
-            }
-            params.push(param("--mu", d.mu, "Voigt loss coefficient, 0..=10"));
-            params.extend((s.help)(&d));
-            params.push(param("--inner", d.inner.solver.name(), "newton | rk4"));
-            params.push(param(
-                "--tol",
-                d.inner.tol,
-                "inner tolerance on the position-equivalent residual, 1e-15..=1e-3",
-            ));
-            params.push(param("--max-inner", d.inner.max_iter, "inner iteration cap, 1..=100000"));
-            params.push(param("--dt-star", "auto", "pin the RK pseudo-time step (paper: 1.25e-7)"));
-            SceneInfo { kind: s.kind, summary: s.summary, params }
-        })
-        .collect()
-}
-
-/// Builds the scene of a configuration (validated here first).
-pub fn build(cfg: &RunConfig) -> Result<Scenario, ConfigError> {
-    cfg.validate()?;
-    Ok((def(cfg.scene).build)(cfg))
+/// Builds the scenario of a scene (validated here first).
+pub fn build(scene: &Scene) -> Result<Scenario, ConfigError> {
+    scene.validate()?;
+    Ok(scene.scenario())
 }
 
 #[cfg(test)]
@@ -144,13 +121,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_catalogue_lists_every_scene_kind_once_with_valid_defaults() {
-        for k in SceneKind::ALL {
-            assert_eq!(CATALOGUE.iter().filter(|d| d.kind == k).count(), 1, "{k:?}");
-            let d = RunConfig::defaults(k);
-            assert_eq!(d.scene, k);
-            d.validate().unwrap();
-            assert_eq!(SceneKind::from_name(k.name()), Some(k));
+    fn every_built_in_scene_parses_validates_and_round_trips_through_its_printed_form() {
+        for b in CATALOGUE {
+            let s = Scene::builtin(b.name).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.name, b.name);
+            let printed = load::to_toml(&s);
+            let again =
+                load::parse(&printed, "printed", None, &[]).unwrap_or_else(|e| panic!("{e}\n{printed}"));
+            assert_eq!(again, s, "{printed}");
+            build(&s).unwrap();
         }
     }
 }

@@ -18,8 +18,8 @@ use crate::core::inner::{InnerOptions, InnerSolver, NEWTON_DEFAULT_MAX_ITER, RK4
 use crate::core::model::Law;
 use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
 use crate::core::stepper::Stepper;
-use crate::scenes::config::{RunConfig, SceneKind};
 use crate::scenes::reference::{l1_error, max_error, Reference};
+use crate::scenes::Scene;
 use crate::studies::RunFailure;
 
 /// One measured run.
@@ -77,7 +77,7 @@ impl Method {
 pub fn methods() -> Vec<Method> {
     let mut v = Vec::new();
     for scheme in [TimeScheme::Paper, TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF }] {
-        for inner in [InnerSolver::Newton, RunConfig::rk4_default()] {
+        for inner in [InnerSolver::Newton, Scene::rk4_default()] {
             v.push(Method { scheme, inner });
         }
     }
@@ -91,23 +91,24 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// The error of a final state against the scene's reference: the L1 profile error for the
 /// transverse impact, the max norm for the manufactured solution.
-fn error_against(cfg: &RunConfig, reference: &dyn Reference, s: &Stepper) -> f64 {
-    match cfg.scene {
-        SceneKind::Mms => max_error(reference, s.positions(), s.time()),
-        _ => l1_error(reference, s.positions(), s.time()),
+fn error_against(cfg: &Scene, reference: &dyn Reference, s: &Stepper) -> f64 {
+    if cfg.manufactured.is_some() {
+        max_error(reference, s.positions(), s.time())
+    } else {
+        l1_error(reference, s.positions(), s.time())
     }
 }
 
 /// Runs `cfg` `repeats` times; the error is that of the last state against the reference.
-fn measure(case: &str, method: String, cfg: &RunConfig, repeats: usize) -> Sample {
+fn measure(case: &str, method: String, cfg: &Scene, repeats: usize) -> Sample {
     let mut walls = Vec::new();
     let mut out = Sample {
         case: case.to_string(),
         method,
-        cells: cfg.cells,
-        dt: cfg.dt,
-        courant: cfg.dt * cfg.cells as f64,
-        steps: cfg.steps,
+        cells: cfg.cable.cells,
+        dt: cfg.numerics.dt,
+        courant: cfg.numerics.dt * cfg.cable.cells as f64,
+        steps: cfg.numerics.steps,
         error: f64::NAN,
         wall_seconds: f64::NAN,
         walls: Vec::new(),
@@ -137,26 +138,26 @@ fn measure(case: &str, method: String, cfg: &RunConfig, repeats: usize) -> Sampl
     }
     out.walls = walls.clone();
     out.wall_seconds = median(walls);
-    out.ns_per_node_step = out.wall_seconds * 1e9 / (cfg.cells as f64 * cfg.steps as f64);
+    out.ns_per_node_step = out.wall_seconds * 1e9 / (cfg.cable.cells as f64 * cfg.numerics.steps as f64);
     out
 }
 
 /// The transverse-impact configuration of the study: viscosity 0 for generalized-alpha
 /// (the exact solution is inviscid); the paper's scheme needs mu > 0 and gets
 /// mu = 0.125/N (the paper's 2.5e-4 at 500 cells, scaled with dS as in `validate`).
-pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f64, m: Method) -> RunConfig {
-    let mut c = RunConfig::defaults(SceneKind::TransverseImpact);
-    c.law = law;
-    c.speed = speed;
-    c.cells = cells;
-    c.dt = courant / cells as f64;
-    c.steps = (t_end / c.dt).round() as u64;
-    c.scheme = m.scheme;
-    c.mu = match m.scheme {
+pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f64, m: Method) -> Scene {
+    let mut c = Scene::paper("transverse-impact");
+    c.cable.law = law;
+    c.set_end_speed(speed);
+    c.cable.cells = cells;
+    c.numerics.dt = courant / cells as f64;
+    c.numerics.steps = (t_end / c.numerics.dt).round() as u64;
+    c.numerics.scheme = m.scheme;
+    c.cable.mu = match m.scheme {
         TimeScheme::Paper => 0.125 / cells as f64,
         TimeScheme::GeneralizedAlpha { .. } => 0.0,
     };
-    c.inner = InnerOptions {
+    c.numerics.inner = InnerOptions {
         solver: m.inner,
         tol: 1e-10,
         max_iter: match m.inner {
@@ -164,7 +165,7 @@ pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f6
             InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
         },
     };
-    c.detect_loops = false;
+    c.outputs.loops = false;
     c
 }
 
@@ -203,12 +204,12 @@ pub fn work_precision(profile: Profile) -> Vec<Sample> {
     for m in methods() {
         for &cn in &courants {
             for &n in &mms_cells {
-                let mut c = RunConfig::defaults(SceneKind::Mms);
-                c.cells = n;
-                c.dt = cn / n as f64;
-                c.steps = (0.5 / c.dt).round() as u64;
-                c.scheme = m.scheme;
-                c.inner = InnerOptions { solver: m.inner, tol: 1e-12, max_iter: 2000 };
+                let mut c = Scene::paper("mms");
+                c.cable.cells = n;
+                c.numerics.dt = cn / n as f64;
+                c.numerics.steps = (0.5 / c.numerics.dt).round() as u64;
+                c.numerics.scheme = m.scheme;
+                c.numerics.inner = InnerOptions { solver: m.inner, tol: 1e-12, max_iter: 2000 };
                 let label = format!("{} Cn {cn}", m.label());
                 out.push(measure("mms t=0.5", label, &c, repeats));
             }
@@ -232,7 +233,7 @@ pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize, tol: f64) -
             let mut cfg = impact_config(Law::Hooke, speed, n, cn, t_end, m);
             // A solve tolerance matched to the accuracy sought (the L1 errors compared are
             // 1e-5 .. 1e-3): at the default 1e-7 Newton mostly stops after one update.
-            cfg.inner.tol = tol;
+            cfg.numerics.inner.tol = tol;
             let label = format!("cablesim {} Cn {cn}", m.label());
             out.push(measure("peer hooke transverse impact", label, &cfg, repeats));
         }
@@ -357,9 +358,11 @@ pub struct KernelTimes {
 
 /// Times the kernels.
 pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
-    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    let cfg = Scene::paper("pressure-impact");
     // At least the load's duration: the scene requires the patch to act within the run.
-    let cfg = RunConfig { steps: steps_before.max(cfg.pressure_steps).max(1), ..cfg };
+    let mut cfg = cfg;
+    let load_steps = cfg.loads.pressure.iter().filter_map(|p| p.last_step).max().unwrap_or(1);
+    cfg.numerics.steps = steps_before.max(load_steps).max(1);
     let f = crate::studies::run(&cfg, &mut [])?;
     if let Some(e) = crate::studies::failure(&f) {
         return Err(e);
@@ -396,7 +399,7 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
         std::hint::black_box(clone.clone());
     });
     Ok(KernelTimes {
-        cells: cfg.cells,
+        cells: cfg.cable.cells,
         residual_ns,
         jacobian_ns,
         factor_ns,
@@ -431,17 +434,17 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
     use crate::output::{McapSink, RerunSink, RerunTargets};
     use crate::run::{RunOptions, Sink};
     let mut out = Vec::new();
-    for inner in [InnerSolver::Newton, RunConfig::rk4_default()] {
+    for inner in [InnerSolver::Newton, Scene::rk4_default()] {
         let variants: &[&str] = match inner {
             InnerSolver::Newton => &["off", "rrd", "mcap", "default"],
             InnerSolver::Rk4 { .. } => &["off", "default"],
         };
         for &logging in variants {
-            let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-            cfg.steps = steps;
-            cfg.inner.solver = inner;
+            let mut cfg = Scene::paper("pressure-impact");
+            cfg.numerics.steps = steps;
+            cfg.numerics.inner.solver = inner;
             if let InnerSolver::Rk4 { .. } = inner {
-                cfg.inner.max_iter = RK4_DEFAULT_MAX_ITER;
+                cfg.numerics.inner.max_iter = RK4_DEFAULT_MAX_ITER;
             }
             let mut walls = Vec::new();
             let mut iters = 0.0;
@@ -475,7 +478,7 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
                 logging: logging.to_string(),
                 wall_seconds: w,
                 steps_per_second: steps as f64 / w,
-                ns_per_node_step: w * 1e9 / (steps as f64 * cfg.cells as f64),
+                ns_per_node_step: w * 1e9 / (steps as f64 * cfg.cable.cells as f64),
                 inner_iterations_per_step: iters,
             });
         }

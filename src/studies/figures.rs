@@ -17,8 +17,8 @@ use std::path::{Path, PathBuf};
 
 use crate::output::plot::{self, Chart, Scale, Series};
 use crate::run::{Recorder, Sink};
-use crate::scenes::config::{RunConfig, SceneKind};
-use crate::scenes::transverse_impact::exact_of;
+use crate::scenes::exact::TransverseImpact;
+use crate::scenes::Scene;
 use crate::studies::RunFailure;
 
 /// What `figures` may fail with.
@@ -71,19 +71,20 @@ pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
         .map_err(|e| plot::PlotError { path: dir.display().to_string(), message: e.to_string() })?;
 
     // Fig. 1: transverse impact.
-    let mut cfg = RunConfig::defaults(SceneKind::TransverseImpact);
-    cfg.detect_loops = false;
+    let mut cfg = Scene::paper("transverse-impact");
+    cfg.outputs.loops = false;
     let times = [0.2, 0.4, 0.6, 0.8];
-    let marks = times.map(|t: f64| (t / cfg.dt).round() as u64);
-    cfg.steps = marks[3];
-    let exact = *exact_of(&crate::scenes::build(&cfg).map_err(RunFailure::from)?).expect("exact reference");
+    let marks = times.map(|t: f64| (t / cfg.numerics.dt).round() as u64);
+    cfg.numerics.steps = marks[3];
+    let exact = *TransverseImpact::of(&crate::scenes::build(&cfg).map_err(RunFailure::from)?)
+        .expect("exact reference");
     let mut rec = Recorder::new().states_at(marks);
     finished(crate::studies::run(&cfg, &mut [&mut rec as &mut dyn Sink]))?;
     let mut series = Vec::new();
     for (&t, &k) in times.iter().zip(&marks) {
         let s = rec.state(k).expect("the run reached every mark");
         series.push(plot::line(format!("t = {t}"), s.positions.iter().map(|p| (p.x, p.y)).collect()));
-        let n = cfg.cells;
+        let n = cfg.cable.cells;
         series.push(plot::dashed(
             format!("exact t = {t}"),
             (0..=n)
@@ -109,21 +110,22 @@ pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
     files.push(f);
 
     // Figs. 2-12: one pressure-impact run to just past the 50th interaction.
-    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    let cfg = Scene::paper("pressure-impact");
     let events = pressure_events();
     let last = events.iter().map(|e| e.2).fold(0.0, f64::max) + OFFSETS[3];
-    let steps = (last / cfg.dt).round() as u64;
-    let mut cfg = RunConfig { steps, ..cfg };
-    cfg.detect_loops = false;
+    let steps = (last / cfg.numerics.dt).round() as u64;
+    let mut cfg = cfg;
+    cfg.numerics.steps = steps;
+    cfg.outputs.loops = false;
     let mut wanted: Vec<(usize, usize, u64)> = Vec::new();
     for (e, ev) in events.iter().enumerate() {
         for (o, off) in OFFSETS.iter().enumerate() {
-            wanted.push((e, o, ((ev.2 + off) / cfg.dt).round() as u64));
+            wanted.push((e, o, ((ev.2 + off) / cfg.numerics.dt).round() as u64));
         }
     }
     let mut shapes: Vec<Vec<Option<Snapshot>>> = vec![vec![None; 4]; events.len()];
     let mut energy: [Vec<(f64, f64)>; 3] = Default::default();
-    let n = cfg.cells;
+    let n = cfg.cable.cells;
     let mut rec = Recorder::new().step_stats().states_at(wanted.iter().map(|w| w.2));
     finished(crate::studies::run(&cfg, &mut [&mut rec as &mut dyn Sink]))?;
     for st in rec.stats.iter().filter(|st| st.step > 0 && st.step % 20 == 0) {

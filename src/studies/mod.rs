@@ -12,7 +12,7 @@ pub mod validate;
 use std::sync::atomic::AtomicBool;
 
 use crate::run::{Finished, RunError, RunOptions, Sink, Status};
-use crate::scenes::config::{ConfigError, RunConfig};
+use crate::scenes::{ConfigError, Scene};
 
 /// Why a study's run did not produce its figures.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -32,7 +32,7 @@ impl serde::Serialize for RunFailure {
 }
 
 /// Runs a configuration through the runner with these sinks (no files, no interruption).
-pub fn run(cfg: &RunConfig, sinks: &mut [&mut dyn Sink]) -> Result<Finished, ConfigError> {
+pub fn run(cfg: &Scene, sinks: &mut [&mut dyn Sink]) -> Result<Finished, ConfigError> {
     let scenario = crate::scenes::build(cfg)?;
     Ok(crate::run::run(cfg, "study", scenario, &RunOptions::default(), sinks, &AtomicBool::new(false)))
 }

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::core::loops::LoopRecord;
 use crate::run::{Recorder, Sink};
-use crate::scenes::config::{RunConfig, SceneKind};
+use crate::scenes::Scene;
 use crate::studies::RunFailure;
 
 /// Loops of one time window.
@@ -94,9 +94,9 @@ pub fn windows(loops: &[LoopRecord], t_end: f64) -> Vec<Window> {
 
 /// Runs the pressure impact with viscosity `mu` for `steps` steps and studies its loops.
 pub fn study(mu: f64, steps: u64) -> LoopStudy {
-    let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-    cfg.mu = mu;
-    cfg.steps = steps;
+    let mut cfg = Scene::paper("pressure-impact");
+    cfg.cable.mu = mu;
+    cfg.numerics.steps = steps;
     let t0 = std::time::Instant::now();
     let mut out = LoopStudy {
         mu,

@@ -10,9 +10,8 @@ use serde::Serialize;
 use crate::core::inner::InnerOptions;
 use crate::core::model::{Law, PAPER_MOONEY_RIVLIN_BETA};
 use crate::run::{Recorder, Sink};
-use crate::scenes::config::{RunConfig, SceneKind};
-use crate::scenes::transverse_impact::exact::{ImpactErrors, TransverseImpact};
-use crate::scenes::transverse_impact::exact_of;
+use crate::scenes::exact::{ImpactErrors, TransverseImpact};
+use crate::scenes::Scene;
 use crate::studies::RunFailure;
 
 /// One rung of a ladder.
@@ -66,17 +65,17 @@ pub struct Ladder {
 pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
     let dt = l.courant / cells as f64;
     let mu = if l.scale_mu_with_grid { l.mu * l.cells[0] as f64 / cells as f64 } else { l.mu };
-    let mut cfg = RunConfig::defaults(SceneKind::TransverseImpact);
-    cfg.law = l.law;
-    cfg.speed = l.speed;
-    cfg.mu = mu;
-    cfg.cells = cells;
-    cfg.dt = dt;
-    cfg.inner = l.inner;
-    cfg.scheme = l.scheme;
-    cfg.detect_loops = false;
+    let mut cfg = Scene::paper("transverse-impact");
+    cfg.cable.law = l.law;
+    cfg.set_end_speed(l.speed);
+    cfg.cable.mu = mu;
+    cfg.cable.cells = cells;
+    cfg.numerics.dt = dt;
+    cfg.numerics.inner = l.inner;
+    cfg.numerics.scheme = l.scheme;
+    cfg.outputs.loops = false;
     let last = *l.times.last().expect("times");
-    cfg.steps = (last / dt).round() as u64;
+    cfg.numerics.steps = (last / dt).round() as u64;
     let mut rung = Rung {
         law: l.law,
         speed: l.speed,
@@ -88,7 +87,9 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
         failure: None,
     };
     let exact = match crate::scenes::build(&cfg) {
-        Ok(sc) => exact_of(&sc).copied().expect("the transverse impact's reference is its exact solution"),
+        Ok(sc) => TransverseImpact::of(&sc)
+            .copied()
+            .expect("the transverse impact's reference is its exact solution"),
         Err(e) => {
             rung.failure = Some(e.into());
             return rung;

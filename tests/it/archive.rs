@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 
 use cablesim::output::{McapSink, RerunSink, RerunTargets};
 use cablesim::run::{self as runner, RunOptions, Sink, Status};
-use cablesim::scenes::config::{RunConfig, SceneKind};
+use cablesim::scenes::Scene;
 
 use crate::cli::tempdir;
 
@@ -66,7 +66,7 @@ fn external_readers_accept_the_rrd_and_mcap_of_a_real_run() {
 #[test]
 fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
     let dir = tempdir("replay");
-    let cfg = RunConfig { steps: 1500, ..RunConfig::defaults(SceneKind::PressureImpact) };
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 1500);
     let scenario = cablesim::scenes::build(&cfg).unwrap();
     let direct = dir.join("run.rrd");
     let mcap = dir.join("run.mcap");
@@ -206,7 +206,7 @@ impl Sink for FailAt {
 #[test]
 fn a_sink_failing_mid_run_stops_it_as_output_failed_in_the_summary_and_the_archive() {
     let dir = tempdir("sink-fails");
-    let cfg = RunConfig { steps: 300, ..RunConfig::defaults(SceneKind::PressureImpact) };
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 300);
     let scenario = cablesim::scenes::build(&cfg).unwrap();
     let mcap = dir.join("fail.mcap");
     let mut summary = cablesim::output::SummarySink::default();

@@ -11,29 +11,31 @@ fn cablesim() -> Command {
 fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
     let out_dir = tempdir("bad-input");
     let cases: &[(&[&str], &str)] = &[
-        (&["--dt", "0"], "dt"),
-        (&["--dt=-1"], "dt"),
-        (&["--dt", "nan"], "dt"),
-        (&["--cells", "1"], "cells"),
-        (&["--mu=-0.1"], "mu"),
+        // A shorthand flag's value is checked where it lands in the scene: the error names
+        // the scene key (a flag the scene has no place for names the flag).
+        (&["--dt", "0"], "numerics.dt"),
+        (&["--dt=-1"], "numerics.dt"),
+        (&["--dt", "nan"], "numerics.dt"),
+        (&["--cells", "1"], "cable.cells"),
+        (&["--mu=-0.1"], "cable.mu"),
         (&["--law", "hooke", "--beta", "0.5"], "beta"),
-        (&["--law", "mooney-rivlin", "--beta", "2"], "beta"),
-        (&["--pressure", "inf"], "pressure"),
-        (&["--pressure-half-width", "400"], "pressure-half-width"),
-        (&["--tol", "0"], "tol"),
-        (&["--max-inner", "0"], "max-inner"),
+        (&["--law", "mooney-rivlin", "--beta", "2"], "cable.beta"),
+        (&["--pressure", "inf"], "loads.pressure[0].magnitude"),
+        (&["--pressure-half-width", "400"], "loads.pressure[0].half_width_cells"),
+        (&["--pressure-half-width", "9223372036854775808"], "loads.pressure[0].half_width_cells"),
+        (&["--tol", "0"], "numerics.tol"),
+        (&["--max-inner", "0"], "numerics.max_iter"),
         (&["--dt-star", "1e-7"], "dt-star"),
-        (&["--inner", "rk4", "--dt-star=-3"], "dt-star"),
+        (&["--inner", "rk4", "--dt-star=-3"], "numerics.dt_star"),
         (&["--t-end=-1"], "t-end"),
         (&["--speed", "1"], "speed"),
-        (&["--scheme", "generalized-alpha", "--rho-inf", "2"], "rho-inf"),
+        (&["--scheme", "generalized-alpha", "--rho-inf", "2"], "numerics.rho_inf"),
         (&["--rho-inf", "0.5"], "rho-inf"),
         (&["--log-every", "0"], "log-every"),
-        (&["--pressure-steps", "200000"], "pressure-steps"),
-        (&["--cells", "3"], "cells"),
-        (&["--steps", "0"], "steps"),
-        (&["--max-inner", "0"], "max-inner"),
-        (&["--inner", "rk4", "--rk-alpha", "0.25,0.5,2,1"], "rk-alpha"),
+        (&["--pressure-steps", "200000"], "loads.pressure[0].last_step"),
+        (&["--cells", "3"], "cable.cells"),
+        (&["--steps", "0"], "numerics.steps"),
+        (&["--inner", "rk4", "--rk-alpha", "0.25,0.5,2,1"], "numerics.rk_alpha"),
     ];
     for (args, name) in cases {
         let out =
@@ -98,7 +100,16 @@ fn a_short_run_writes_a_summary_with_the_run_figures() {
 fn scenes_lists_every_scene_with_its_defaults() {
     let out = cablesim().arg("scenes").output().unwrap();
     let s = String::from_utf8_lossy(&out.stdout);
-    for name in ["pressure-impact", "transverse-impact", "mms", "--cells", "3000", "0.00025"] {
+    for name in [
+        "pressure-impact",
+        "transverse-impact",
+        "mms",
+        "hanging-cable",
+        "whip",
+        "examples/scenes/pressure-impact.toml",
+        "500 cells",
+        "mu 0.00025",
+    ] {
         assert!(s.contains(name), "{name} missing:\n{s}");
     }
 }
@@ -145,9 +156,10 @@ fn every_subcommand_names_the_parameter_and_its_range_for_a_bad_flag() {
     let out_dir = tempdir("bad-flags-all");
     let o = out_dir.to_str().unwrap();
     let cases: &[(&[&str], &str, &str)] = &[
-        (&["run", "transverse-impact", "--speed", "9"], "speed", "expected 0 < speed <"),
-        (&["run", "mms", "--pressure", "1e3"], "pressure", "[-100, 100]"),
-        (&["run", "mms", "--speed", "0.5"], "speed", "parameter of transverse-impact"),
+        (&["run", "transverse-impact", "--speed", "9"], "ends.left.velocity", "expected 0 < speed <"),
+        (&["run", "mms", "--pressure", "1e3"], "manufactured.p0", "[-100, 100]"),
+        (&["run", "mms", "--speed", "0.5"], "speed", "no end moving at [0, -V]"),
+        (&["run", "pressure-impact", "--set", "cable.mu=-1"], "cable.mu", "[0, 10]"),
         (&["run", "pressure-impact", "--name", "a/b"], "name", "without path separators"),
         (&["validate", "--cells", "4"], "cells", "[8, 1000000]"),
         (&["validate", "--courant", "0"], "courant", "0 < courant <= 16"),
@@ -156,7 +168,7 @@ fn every_subcommand_names_the_parameter_and_its_range_for_a_bad_flag() {
         (&["validate", "--speeds", "3"], "speeds", "admissib"),
         (&["sweep", "--mu", "0.1,nan"], "mu", "[0, 10]"),
         (&["sweep", "--steps", "0"], "steps", "[1, 1000000000]"),
-        (&["sweep", "--steps", "5"], "pressure-steps", "at most the run's 5 steps"),
+        (&["sweep", "--steps", "5"], "loads.pressure[0].last_step", "the run's 5 steps"),
         (&["stability", "--dt", "2"], "dt", "0 < dt <= 1"),
         (&["stability", "--cells", "2"], "cells", "4..=1000000"),
         (&["stability", "--mu", "11"], "mu", "0 <= mu <= 10"),

@@ -3,20 +3,26 @@
 use cablesim::core::inner::{InnerOptions, InnerSolver};
 use cablesim::core::model::{Law, V2};
 use cablesim::core::stepper::Stepper;
-use cablesim::scenes::config::RunConfig;
 use cablesim::scenes::mms::{self, Manufactured};
 use cablesim::scenes::Reference;
+use cablesim::scenes::Scene;
 
 /// Newton to near machine precision: inner errors stay far below discretisation errors.
 pub fn newton(tol: f64) -> InnerOptions {
     InnerOptions { solver: InnerSolver::Newton, tol, max_iter: 50 }
 }
 
+/// The scene with another number of steps.
+pub fn with_steps(mut s: Scene, steps: u64) -> Scene {
+    s.numerics.steps = steps;
+    s
+}
+
 /// Runs a scenario to its end and returns the stepper.
-pub fn run_to_end(cfg: &RunConfig) -> Stepper {
+pub fn run_to_end(cfg: &Scene) -> Stepper {
     let sc = cablesim::scenes::build(cfg).expect("valid config");
     let steps = sc.steps;
-    let mut s = Stepper::new(sc.problem, cfg.inner, cfg.detect_loops);
+    let mut s = Stepper::new(sc.problem, cfg.numerics.inner, cfg.outputs.loops);
     for _ in 0..steps {
         s.step().unwrap_or_else(|e| panic!("{e}"));
     }

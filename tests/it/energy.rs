@@ -1,8 +1,8 @@
 //! The energy budget E_T + D - W_p - W_b - W_s = E_T(0) closes, to a tolerance that shrinks
 //! with dt.
 
-use cablesim::scenes::config::{RunConfig, SceneKind};
 use cablesim::scenes::mms::Manufactured;
+use cablesim::scenes::Scene;
 
 use crate::common::{mms_error, newton, orders, run_to_end, table};
 
@@ -33,15 +33,15 @@ fn energy_budget_error_shrinks_with_dt_on_a_smooth_solution() {
 fn pressure_impact_budget_closes_and_improves_with_dt() {
     let mut rel = Vec::new();
     for k in [1u64, 2] {
-        let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-        cfg.cells = 200;
-        cfg.dt = 1.25e-3 / k as f64; // Courant 0.25 on 200 cells, then 0.125
-        cfg.pressure_half_width = 2;
-        cfg.pressure_steps = 10 * k; // same duration 0.0125
-        cfg.pressure = 1000.0;
-        cfg.steps = 400 * k; // t = 0.5: first reflections included
-        cfg.inner = newton(1e-12);
-        cfg.detect_loops = false;
+        let mut cfg = Scene::paper("pressure-impact");
+        cfg.cable.cells = 200;
+        cfg.numerics.dt = 1.25e-3 / k as f64; // Courant 0.25 on 200 cells, then 0.125
+        cfg.loads.pressure[0].half_width_cells = 2;
+        cfg.loads.pressure[0].last_step = Some(10 * k); // same duration 0.0125
+        cfg.loads.pressure[0].magnitude = 1000.0;
+        cfg.numerics.steps = 400 * k; // t = 0.5: first reflections included
+        cfg.numerics.inner = newton(1e-12);
+        cfg.outputs.loops = false;
         let s = run_to_end(&cfg);
         let e = s.energy();
         assert!(e.pressure_work > 0.0 && e.dissipated > 0.0);
@@ -65,10 +65,10 @@ fn pressure_impact_budget_closes_and_improves_with_dt() {
 /// acceleration of ~3e4 that the load imposed.)
 #[test]
 fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_full_horizon() {
-    let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-    cfg.detect_loops = false;
+    let mut cfg = Scene::paper("pressure-impact");
+    cfg.outputs.loops = false;
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.numerics.inner, false);
     let marks = [2_000u64, 4_000, 10_000, 20_000, 40_000, 100_000];
     let mut at_marks = Vec::new();
     let mut err_at_1 = 0.0;
@@ -76,7 +76,7 @@ fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_fu
     let mut worst = 0.0f64;
     let mut rises = 0u64;
     let mut prev = f64::INFINITY;
-    for _ in 0..cfg.steps {
+    for _ in 0..cfg.numerics.steps {
         let st = s.step().unwrap_or_else(|e| panic!("{e}"));
         let e = st.energy;
         worst = worst.max(e.budget_error.abs());
@@ -86,7 +86,7 @@ fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_fu
         if st.step > 2_000 {
             drift = drift.max((e.budget_error - err_at_1).abs());
         }
-        if st.step > cfg.pressure_steps + 1 && e.total > prev {
+        if st.step > cfg.loads.pressure[0].last_step.unwrap() + 1 && e.total > prev {
             rises += 1;
         }
         prev = e.total;

@@ -8,10 +8,10 @@ use cablesim::core::inner::{InnerOptions, InnerSolver};
 use cablesim::core::model::Law;
 use cablesim::core::scheme::TimeScheme;
 use cablesim::run::{self as runner, Finished, RunError, RunOptions, Status};
-use cablesim::scenes::config::{RunConfig, SceneKind};
-use cablesim::scenes::transverse_impact::exact::TransverseImpact;
+use cablesim::scenes::exact::TransverseImpact;
+use cablesim::scenes::Scene;
 
-fn run(cfg: &RunConfig) -> Finished {
+fn run(cfg: &Scene) -> Finished {
     let sc = cablesim::scenes::build(cfg).expect("valid config");
     runner::run(cfg, "hard-case", sc, &RunOptions::default(), &mut [], &AtomicBool::new(false))
 }
@@ -21,21 +21,21 @@ fn ga(rho_inf: f64) -> TimeScheme {
 }
 
 fn rk4(max_iter: u32) -> InnerOptions {
-    InnerOptions { solver: RunConfig::rk4_default(), tol: 1e-12, max_iter }
+    InnerOptions { solver: Scene::rk4_default(), tol: 1e-12, max_iter }
 }
 
-fn pressure(cn: f64, steps: u64) -> RunConfig {
-    let mut c = RunConfig::defaults(SceneKind::PressureImpact);
-    c.dt = cn / c.cells as f64;
-    c.steps = steps;
-    c.detect_loops = false;
+fn pressure(cn: f64, steps: u64) -> Scene {
+    let mut c = Scene::paper("pressure-impact");
+    c.numerics.dt = cn / c.cable.cells as f64;
+    c.numerics.steps = steps;
+    c.outputs.loops = false;
     c
 }
 
 #[test]
 fn inviscid_pressure_impact_with_the_papers_scheme_stops_with_a_diagnosis() {
     let mut c = pressure(0.25, 10_000);
-    c.mu = 0.0;
+    c.cable.mu = 0.0;
     let f = run(&c);
     assert_eq!(f.outcome.status, Status::Diverged);
     let e = f.outcome.error.expect("an error");
@@ -57,12 +57,12 @@ fn inviscid_pressure_impact_with_the_papers_scheme_stops_with_a_diagnosis() {
 #[test]
 fn inviscid_pressure_impact_with_generalized_alpha_stays_bounded_through_near_collapse() {
     let mut c = pressure(0.25, 10_000);
-    c.mu = 0.0;
-    c.scheme = ga(0.8);
+    c.cable.mu = 0.0;
+    c.numerics.scheme = ga(0.8);
     let sc = cablesim::scenes::build(&c).unwrap();
-    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, c.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, c.numerics.inner, false);
     let (mut lmin, mut lmax, mut emax) = (f64::INFINITY, 0.0f64, 0.0f64);
-    for _ in 0..c.steps {
+    for _ in 0..c.numerics.steps {
         let st = s.step().unwrap_or_else(|e| panic!("{e}"));
         lmin = lmin.min(st.lambda_min);
         lmax = lmax.max(st.lambda_max);
@@ -90,16 +90,16 @@ fn inviscid_pressure_impact_with_generalized_alpha_stays_bounded_through_near_co
 #[test]
 fn inviscid_transverse_impact_with_generalized_alpha_conserves_energy_over_10000_steps() {
     for rho in [1.0, 0.8] {
-        let mut c = RunConfig::defaults(SceneKind::TransverseImpact);
-        c.mu = 0.0;
-        c.dt = 1e-4;
-        c.steps = 10_000;
-        c.scheme = ga(rho);
-        c.detect_loops = false;
+        let mut c = Scene::paper("transverse-impact");
+        c.cable.mu = 0.0;
+        c.numerics.dt = 1e-4;
+        c.numerics.steps = 10_000;
+        c.numerics.scheme = ga(rho);
+        c.outputs.loops = false;
         let f = run(&c);
         assert_eq!(f.outcome.status, Status::Completed, "{:?}", f.outcome.error);
         let e = f.stepper.energy();
-        let exact = TransverseImpact::new(c.law, c.speed, 1.0).unwrap();
+        let exact = TransverseImpact::new(c.cable.law, c.end_speed().unwrap(), 1.0).unwrap();
         assert!((e.boundary_work / exact.energy_input(1.0) - 1.0).abs() < 1e-2, "{e:?}");
         assert!(e.budget_error.abs() < 1e-4 * e.boundary_work, "rho_inf {rho}: {e:?}");
         let err = exact.errors(f.stepper.positions(), f.stepper.stretch(), 1.0);
@@ -115,17 +115,17 @@ fn inviscid_transverse_impact_with_generalized_alpha_conserves_energy_over_10000
 fn courant_ladder_on_the_transverse_impact_for_both_inner_solvers() {
     let mut rk_iters = Vec::new();
     for cn in [0.5, 1.0, 2.0, 4.0] {
-        let mut c = RunConfig::defaults(SceneKind::TransverseImpact);
-        c.dt = cn / c.cells as f64;
-        c.steps = (0.8 / c.dt).round() as u64;
-        c.detect_loops = false;
+        let mut c = Scene::paper("transverse-impact");
+        c.numerics.dt = cn / c.cable.cells as f64;
+        c.numerics.steps = (0.8 / c.numerics.dt).round() as u64;
+        c.outputs.loops = false;
         let f = run(&c);
         assert_eq!(f.outcome.status, Status::Completed, "newton at Cn {cn}: {:?}", f.outcome.error);
-        let newton_iters = f.stepper.total_inner_iterations() as f64 / c.steps as f64;
-        c.inner = rk4(2000);
+        let newton_iters = f.stepper.total_inner_iterations() as f64 / c.numerics.steps as f64;
+        c.numerics.inner = rk4(2000);
         let f = run(&c);
         assert_eq!(f.outcome.status, Status::Completed, "rk4 at Cn {cn}: {:?}", f.outcome.error);
-        let it = f.stepper.total_inner_iterations() as f64 / c.steps as f64;
+        let it = f.stepper.total_inner_iterations() as f64 / c.numerics.steps as f64;
         assert!(newton_iters < 4.0 && it > 2.0 * newton_iters, "Cn {cn}: newton {newton_iters}, rk4 {it}");
         rk_iters.push(it);
     }
@@ -146,7 +146,7 @@ fn courant_ladder_on_the_pressure_impact_for_both_inner_solvers() {
         [(0.5, true, true), (1.0, true, false), (2.0, true, false), (4.0, false, false)]
     {
         let mut c = pressure(cn, (1.0 / (cn / 500.0)) as u64);
-        c.pressure_steps = 1;
+        c.loads.pressure[0].last_step = Some(1);
         let f = run(&c);
         assert_eq!(
             f.outcome.status == Status::Completed,
@@ -154,7 +154,7 @@ fn courant_ladder_on_the_pressure_impact_for_both_inner_solvers() {
             "newton at Cn {cn}: {:?}",
             f.outcome.error
         );
-        c.inner = rk4(2000);
+        c.numerics.inner = rk4(2000);
         let f = run(&c);
         assert_eq!(f.outcome.status == Status::Completed, rk_ok, "rk4 at Cn {cn}: {:?}", f.outcome.error);
         if !rk_ok {
@@ -169,7 +169,7 @@ fn courant_ladder_on_the_pressure_impact_for_both_inner_solvers() {
 #[test]
 fn ten_times_the_papers_pressure_stops_with_a_diagnosis() {
     let mut c = pressure(0.25, 4000);
-    c.pressure = 30_000.0;
+    c.loads.pressure[0].magnitude = 30_000.0;
     let f = run(&c);
     assert_eq!(f.outcome.status, Status::Diverged);
     let msg = f.outcome.error.unwrap().to_string();
@@ -182,10 +182,10 @@ fn ten_times_the_papers_pressure_stops_with_a_diagnosis() {
 #[test]
 fn a_4000_cell_grid_runs_through_the_first_interaction() {
     let mut c = pressure(0.25, 16_000);
-    c.cells = 4000;
-    c.dt = 6.25e-5;
-    c.pressure_half_width = 32;
-    c.pressure_steps = 80;
+    c.cable.cells = 4000;
+    c.numerics.dt = 6.25e-5;
+    c.loads.pressure[0].half_width_cells = 32;
+    c.loads.pressure[0].last_step = Some(80);
     let f = run(&c);
     assert_eq!(f.outcome.status, Status::Completed, "{:?}", f.outcome.error);
     let lmin = f.stepper.stretch().iter().copied().fold(f64::INFINITY, f64::min);
@@ -220,10 +220,10 @@ fn mooney_rivlin_extremes_and_near_limit_speed() {
         );
         assert!(e.theta_rel.abs() < 5e-3, "beta {beta}: {e:?}");
     }
-    let mut c = RunConfig::defaults(SceneKind::TransverseImpact);
-    c.law = Law::MooneyRivlin { beta: 0.0 };
+    let mut c = Scene::paper("transverse-impact");
+    c.cable.law = Law::MooneyRivlin { beta: 0.0 };
     let e = c.validate().unwrap_err();
-    assert_eq!(e.parameter, "speed");
+    assert_eq!(e.parameter, "ends.left.velocity");
     assert!(e.expected.contains("0.573"), "{e}");
 }
 
@@ -232,12 +232,12 @@ fn mooney_rivlin_extremes_and_near_limit_speed() {
 /// stretch 0, instead of producing NaNs silently.
 #[test]
 fn a_collapsed_segment_stops_the_first_step_with_a_diagnosis() {
-    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    let cfg = Scene::paper("pressure-impact");
     let mut sc = cablesim::scenes::build(&cfg).unwrap();
     if let cablesim::core::stepper::InitialHistory::Rest(p) = &mut sc.problem.initial {
         p[101] = p[100]; // cell 100 has zero length
     }
-    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.numerics.inner, false);
     let e = s.step().unwrap_err();
     let msg = e.to_string();
     eprintln!("{msg}");

@@ -8,6 +8,7 @@ mod energy;
 mod hard_cases;
 mod layers;
 mod orders;
+mod scene_files;
 mod solvers;
 mod symmetry;
 mod validation;

@@ -4,7 +4,7 @@ use cablesim::core::inner::rk::JAMESON_RK4;
 use cablesim::core::inner::{InnerOptions, PseudoStep};
 use cablesim::core::model::{Law, V2};
 use cablesim::core::stepper::Stepper;
-use cablesim::scenes::config::{RunConfig, SceneKind};
+use cablesim::scenes::Scene;
 
 use crate::common::newton;
 
@@ -29,7 +29,7 @@ fn max_diff(a: &[V2], b: &[V2]) -> f64 {
 #[test]
 fn rk_and_newton_agree_to_the_solve_tolerance_step_by_step() {
     let tol = 1e-12;
-    let cfg = RunConfig::defaults(SceneKind::PressureImpact);
+    let cfg = Scene::paper("pressure-impact");
     let sc = cablesim::scenes::build(&cfg).unwrap();
     let mut s = Stepper::new(sc.problem, newton(tol), false);
     let mut worst = 0.0f64;
@@ -50,11 +50,11 @@ fn rk_and_newton_agree_to_the_solve_tolerance_step_by_step() {
 /// by at least 20.
 #[test]
 fn rk_and_newton_runs_converge_to_each_other_as_the_tolerance_shrinks() {
-    let cfg = RunConfig { steps: 400, ..RunConfig::defaults(SceneKind::PressureImpact) };
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 400);
     let run = |inner: InnerOptions| {
         let sc = cablesim::scenes::build(&cfg).unwrap();
         let mut s = Stepper::new(sc.problem, inner, false);
-        for _ in 0..cfg.steps {
+        for _ in 0..cfg.numerics.steps {
             s.step().unwrap_or_else(|e| panic!("{e}"));
         }
         s.positions().to_vec()
@@ -73,18 +73,18 @@ fn rk_and_newton_runs_converge_to_each_other_as_the_tolerance_shrinks() {
 #[test]
 fn newton_jacobian_matches_finite_differences() {
     for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
-        let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-        cfg.cells = 12;
-        cfg.pressure_half_width = 2;
-        cfg.law = law;
-        cfg.mu = 1e-2;
-        cfg.dt = 1e-2;
+        let mut cfg = Scene::paper("pressure-impact");
+        cfg.cable.cells = 12;
+        cfg.loads.pressure[0].half_width_cells = 2;
+        cfg.cable.law = law;
+        cfg.cable.mu = 1e-2;
+        cfg.numerics.dt = 1e-2;
         let sc = cablesim::scenes::build(&cfg).unwrap();
         let mut s = Stepper::new(sc.problem, newton(1e-12), false);
         // Take two steps so the history is not constant, then probe at a perturbed state.
         s.step().unwrap();
         s.step().unwrap();
-        let n = cfg.cells;
+        let n = cfg.cable.cells;
         let mut w: Vec<V2> = s.positions().to_vec();
         for (i, p) in w.iter_mut().enumerate().take(n).skip(1) {
             let f = i as f64;
@@ -121,8 +121,8 @@ fn newton_jacobian_matches_finite_differences() {
 /// every third step.
 #[test]
 fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
-    let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-    cfg.scheme = cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
+    let mut cfg = Scene::paper("pressure-impact");
+    cfg.numerics.scheme = cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
     let sc = cablesim::scenes::build(&cfg).unwrap();
     let mut fused = Stepper::new(sc.problem, newton(1e-12), false);
     let mut probed = fused.clone();
@@ -148,10 +148,10 @@ fn the_stretch_reported_is_that_of_the_accepted_level_even_after_a_failed_step()
         cablesim::core::scheme::TimeScheme::Paper,
         cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 },
     ] {
-        let mut cfg = RunConfig::defaults(SceneKind::PressureImpact);
-        cfg.scheme = scheme;
+        let mut cfg = Scene::paper("pressure-impact");
+        cfg.numerics.scheme = scheme;
         let sc = cablesim::scenes::build(&cfg).unwrap();
-        let n = cfg.cells;
+        let n = cfg.cable.cells;
         let mut s = Stepper::new(sc.problem, newton(1e-12), false);
         let of_positions = |s: &Stepper| -> Vec<f64> {
             let p = s.positions();

@@ -252,6 +252,13 @@ impl TransverseImpact {
     }
 }
 
+impl TransverseImpact {
+    /// The exact solution of a scenario whose reference it is.
+    pub fn of(sc: &crate::scenes::reference::Scenario) -> Option<&TransverseImpact> {
+        sc.reference.as_deref().and_then(|r| r.as_any().downcast_ref::<TransverseImpact>())
+    }
+}
+
 impl Reference for TransverseImpact {
     fn position(&self, s: f64, t: f64) -> V2 {
         self.position_at(s, t)

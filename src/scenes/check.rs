@@ -1,0 +1,419 @@
+//! The one validation of a scene: every value against its range, the keys each kind needs
+//! or forbids, and the contradictions between tables.  Errors name the full key path.
+
+use crate::core::inner::{InnerSolver, PseudoStep};
+use crate::core::model::Law;
+use crate::core::scheme::TimeScheme;
+use crate::scenes::config::{bad, check_range, ConfigError};
+use crate::scenes::exact::TransverseImpact;
+use crate::scenes::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
+
+fn finite2(key: &str, v: [f64; 2]) -> Result<(), ConfigError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(bad(key, format!("{v:?}"), "expected finite numbers"))
+    }
+}
+
+fn need<T: Copy>(key: &str, v: Option<T>, what: &str) -> Result<T, ConfigError> {
+    v.ok_or_else(|| bad(key, "missing", format!("{what} needs {key}")))
+}
+
+fn forbid<T>(key: &str, v: &Option<T>, what: &str) -> Result<(), ConfigError> {
+    match v {
+        Some(_) => Err(bad(key, "given", format!("{key} does not apply to {what}"))),
+        None => Ok(()),
+    }
+}
+
+fn increasing(key: &str, times: impl Iterator<Item = f64>) -> Result<usize, ConfigError> {
+    let mut n = 0;
+    let mut last = f64::NEG_INFINITY;
+    for t in times {
+        if !(t.is_finite() && t > last) {
+            return Err(bad(key, t, "expected finite times, strictly increasing"));
+        }
+        last = t;
+        n += 1;
+    }
+    Ok(n)
+}
+
+impl Scene {
+    /// Checks every field against its range and the tables against each other.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.name.is_empty() || self.name.contains(['/', '\\']) {
+            return Err(bad(
+                "name",
+                format!("{:?}", self.name),
+                "expected a non-empty file stem without path separators",
+            ));
+        }
+        let n = self.cable.cells;
+        if !(4..=1_000_000).contains(&n) {
+            return Err(bad("cable.cells", n, "expected an integer in [4, 1000000]"));
+        }
+        if let Law::MooneyRivlin { beta } = self.cable.law {
+            check_range("cable.beta", beta, 0.0, 1.0, false)?;
+        }
+        check_range("cable.mu", self.cable.mu, 0.0, 10.0, false)?;
+        self.check_numerics()?;
+        if !(1..=1_000_000_000).contains(&self.outputs.log_every) {
+            return Err(bad(
+                "outputs.log_every",
+                self.outputs.log_every,
+                "expected an integer in [1, 1000000000]",
+            ));
+        }
+        if let Some(m) = &self.manufactured {
+            if !self.loads.is_empty() {
+                return Err(bad("loads", "given", "a manufactured scene sets its own loads: remove [loads]"));
+            }
+            for (k, v) in [("a", m.a), ("b", m.b), ("c", m.c), ("eps", m.eps), ("omega", m.omega)] {
+                check_range_open(&format!("manufactured.{k}"), v)?;
+            }
+            check_range("manufactured.p0", m.p0, -100.0, 100.0, false)?;
+            return Ok(());
+        }
+        self.check_initial()?;
+        self.check_end("ends.left", &self.ends.left)?;
+        self.check_end("ends.right", &self.ends.right)?;
+        self.check_loads()?;
+        self.check_reference()
+    }
+
+    fn check_numerics(&self) -> Result<(), ConfigError> {
+        let nu = &self.numerics;
+        check_range("numerics.dt", nu.dt, 0.0, 1.0, true)?;
+        if !(1..=1_000_000_000).contains(&nu.steps) {
+            return Err(bad(
+                "numerics.steps",
+                nu.steps,
+                "expected an integer in [1, 1000000000] (t_end / dt)",
+            ));
+        }
+        if let TimeScheme::GeneralizedAlpha { rho_inf } = nu.scheme {
+            check_range("numerics.rho_inf", rho_inf, 0.0, 1.0, false)?;
+        }
+        check_range("numerics.tol", nu.inner.tol, 1e-15, 1e-3, false)?;
+        if !(1..=100_000).contains(&nu.inner.max_iter) {
+            return Err(bad("numerics.max_iter", nu.inner.max_iter, "expected an integer in [1, 100000]"));
+        }
+        if let InnerSolver::Rk4 { alpha, dt_star } = nu.inner.solver {
+            for a in alpha {
+                check_range("numerics.rk_alpha", a, 0.0, 1.0, true)?;
+            }
+            if let PseudoStep::Fixed(v) = dt_star {
+                check_range("numerics.dt_star", v, 0.0, 1.0, true)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn check_initial(&self) -> Result<(), ConfigError> {
+        let i = &self.initial;
+        let what = |s: ShapeKind| format!("initial.shape = {s:?}").to_lowercase();
+        match i.shape {
+            ShapeKind::Straight | ShapeKind::Arc => {
+                let from = need("initial.from", i.from, &what(i.shape))?;
+                let to = need("initial.to", i.to, &what(i.shape))?;
+                finite2("initial.from", from)?;
+                finite2("initial.to", to)?;
+                forbid("initial.points", &i.points, &what(i.shape))?;
+                if from == to {
+                    return Err(bad(
+                        "initial.to",
+                        format!("{to:?}"),
+                        "expected an end apart from initial.from",
+                    ));
+                }
+                match i.shape {
+                    ShapeKind::Arc => {
+                        let b = need("initial.bulge", i.bulge, "initial.shape = arc")?;
+                        if !(b.is_finite() && b != 0.0) {
+                            return Err(bad(
+                                "initial.bulge",
+                                b,
+                                "expected a finite, non-zero height (0 is shape = straight)",
+                            ));
+                        }
+                    }
+                    _ => forbid("initial.bulge", &i.bulge, "initial.shape = straight")?,
+                }
+            }
+            ShapeKind::Polyline => {
+                forbid("initial.from", &i.from, "initial.shape = polyline")?;
+                forbid("initial.to", &i.to, "initial.shape = polyline")?;
+                forbid("initial.bulge", &i.bulge, "initial.shape = polyline")?;
+                let pts = i.points.as_ref().ok_or_else(|| {
+                    bad(
+                        "initial.points",
+                        "missing",
+                        "initial.shape = polyline needs initial.points or initial.csv",
+                    )
+                })?;
+                if pts.len() < 2 {
+                    return Err(bad("initial.points", pts.len(), "expected at least 2 points"));
+                }
+                for p in pts {
+                    finite2("initial.points", *p)?;
+                }
+                let length: f64 = pts
+                    .windows(2)
+                    .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
+                    .sum();
+                if length.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                    return Err(bad("initial.points", length, "expected a polyline of positive length"));
+                }
+            }
+        }
+        let given = [i.velocity.is_some(), i.velocities.is_some()].iter().filter(|b| **b).count();
+        if given > 1 {
+            return Err(bad(
+                "initial.velocities",
+                "given",
+                "give initial.velocity or initial.velocities, not both",
+            ));
+        }
+        if let Some(v) = i.velocity {
+            finite2("initial.velocity", v)?;
+        }
+        if let Some(v) = &i.velocities {
+            if v.len() != self.cable.cells + 1 {
+                return Err(bad(
+                    "initial.velocities",
+                    format!("{} rows", v.len()),
+                    format!("expected one per node: cable.cells + 1 = {}", self.cable.cells + 1),
+                ));
+            }
+            for x in v {
+                finite2("initial.velocities", *x)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn check_end(&self, key: &str, e: &End) -> Result<(), ConfigError> {
+        let k = |f: &str| format!("{key}.{f}");
+        let what = format!("{key}.kind = {:?}", e.kind).to_lowercase();
+        let only = |f: &str, v: bool| {
+            if v {
+                Err(bad(k(f), "given", format!("{} does not apply to {what}", k(f))))
+            } else {
+                Ok(())
+            }
+        };
+        only("velocity", e.velocity.is_some() && e.kind != EndKind::Velocity)?;
+        only("table", e.table.is_some() && e.kind != EndKind::Path)?;
+        for (f, v) in [("amplitude", e.amplitude), ("frequency", e.frequency), ("phase", e.phase)] {
+            only(f, v.is_some() && e.kind != EndKind::Sinusoid)?;
+        }
+        only("direction", e.direction.is_some() && e.kind != EndKind::Sinusoid)?;
+        match e.kind {
+            EndKind::Fixed => {}
+            EndKind::Velocity => finite2(&k("velocity"), need(&k("velocity"), e.velocity, &what)?)?,
+            EndKind::Path => {
+                let rows = e
+                    .table
+                    .as_ref()
+                    .ok_or_else(|| bad(k("table"), "missing", format!("{what} needs {}", k("table"))))?;
+                if increasing(&k("table"), rows.iter().map(|r| r[0]))? < 2 {
+                    return Err(bad(k("table"), rows.len(), "expected at least 2 rows [t, x, y]"));
+                }
+                for r in rows {
+                    if !(r[1].is_finite() && r[2].is_finite()) {
+                        return Err(bad(k("table"), format!("{r:?}"), "expected finite positions"));
+                    }
+                }
+            }
+            EndKind::Sinusoid => {
+                let a = need(&k("amplitude"), e.amplitude, &what)?;
+                let f = need(&k("frequency"), e.frequency, &what)?;
+                check_range_open(&k("amplitude"), a)?;
+                check_range(&k("frequency"), f, 0.0, 1e6, true)?;
+                check_range_open(&k("phase"), e.phase.unwrap_or(0.0))?;
+                let d = need(&k("direction"), e.direction, &what)?;
+                finite2(&k("direction"), d)?;
+                if d == [0.0, 0.0] {
+                    return Err(bad(k("direction"), "[0, 0]", "expected a non-zero direction"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_loads(&self) -> Result<(), ConfigError> {
+        let n = self.cable.cells;
+        for (j, p) in self.loads.pressure.iter().enumerate() {
+            let k = |f: &str| format!("loads.pressure[{j}].{f}");
+            check_range(&k("magnitude"), p.magnitude, -1e6, 1e6, false)?;
+            check_range(&k("center"), p.center, 0.0, 1.0, false)?;
+            let loaded = p.half_width_cells.checked_mul(2).and_then(|x| x.checked_add(1));
+            if loaded.is_none_or(|l| l > n - 1) {
+                return Err(bad(
+                    k("half_width_cells"),
+                    p.half_width_cells,
+                    format!(
+                        "expected 2k+1 loaded nodes to fit in the {} interior nodes (k <= {})",
+                        n - 1,
+                        (n - 2) / 2
+                    ),
+                ));
+            }
+            let what = format!("{} = {:?}", k("profile"), p.profile).to_lowercase();
+            let only = |f: &str, v: bool, kinds: &[ProfileKind]| {
+                if v && !kinds.contains(&p.profile) {
+                    Err(bad(k(f), "given", format!("{} does not apply to {what}", k(f))))
+                } else {
+                    Ok(())
+                }
+            };
+            only("first_step", p.first_step.is_some(), &[ProfileKind::Steps])?;
+            only("last_step", p.last_step.is_some(), &[ProfileKind::Steps])?;
+            only("start", p.start.is_some(), &[ProfileKind::Times, ProfileKind::Ramp])?;
+            only("end", p.end.is_some(), &[ProfileKind::Times, ProfileKind::Ramp])?;
+            only("table", p.table.is_some(), &[ProfileKind::Table])?;
+            match p.profile {
+                ProfileKind::Steps => {
+                    let first = need(&k("first_step"), p.first_step, &what)?;
+                    let last = need(&k("last_step"), p.last_step, &what)?;
+                    if first < 1 {
+                        return Err(bad(
+                            k("first_step"),
+                            first,
+                            "expected a step >= 1 (level 0 is the initial state)",
+                        ));
+                    }
+                    if last < first || last > self.numerics.steps {
+                        return Err(bad(
+                            k("last_step"),
+                            last,
+                            format!(
+                                "expected first_step ({first}) <= last_step <= the run's {} steps",
+                                self.numerics.steps
+                            ),
+                        ));
+                    }
+                }
+                ProfileKind::Times | ProfileKind::Ramp => {
+                    let s = need(&k("start"), p.start, &what)?;
+                    let e = need(&k("end"), p.end, &what)?;
+                    check_range_open(&k("start"), s)?;
+                    if !(e.is_finite() && (e > s || (e == s && p.profile == ProfileKind::Times))) {
+                        return Err(bad(k("end"), e, format!("expected a finite end after start = {s}")));
+                    }
+                }
+                ProfileKind::Table => {
+                    let rows = p
+                        .table
+                        .as_ref()
+                        .ok_or_else(|| bad(k("table"), "missing", format!("{what} needs {}", k("table"))))?;
+                    if increasing(&k("table"), rows.iter().map(|r| r[0]))? < 2 {
+                        return Err(bad(k("table"), rows.len(), "expected at least 2 rows [t, factor]"));
+                    }
+                    for r in rows {
+                        check_range_open(&k("table"), r[1])?;
+                    }
+                }
+                ProfileKind::Always => {}
+            }
+        }
+        if let Some(g) = self.loads.gravity {
+            finite2("loads.gravity", g)?;
+        }
+        Ok(())
+    }
+
+    fn check_reference(&self) -> Result<(), ConfigError> {
+        match self.reference {
+            None => Ok(()),
+            Some(ReferenceKind::TransverseImpact) => {
+                let ok_shape = self.initial.shape == ShapeKind::Straight
+                    && self.initial.from == Some([0.0, 0.0])
+                    && self.initial.to == Some([1.0, 0.0]);
+                if !ok_shape {
+                    return Err(bad(
+                        "reference",
+                        "\"transverse-impact\"",
+                        "the exact solution needs initial.shape = straight from [0, 0] to [1, 0]",
+                    ));
+                }
+                if !self.loads.is_empty()
+                    || self.initial.velocity.is_some()
+                    || self.initial.velocities.is_some()
+                {
+                    return Err(bad(
+                        "reference",
+                        "\"transverse-impact\"",
+                        "the exact solution needs no loads and a cable at rest",
+                    ));
+                }
+                if self.ends.right.kind != EndKind::Fixed {
+                    return Err(bad(
+                        "ends.right.kind",
+                        format!("{:?}", self.ends.right.kind),
+                        "the exact transverse impact has the right end fixed",
+                    ));
+                }
+                let v = match (self.ends.left.kind, self.ends.left.velocity) {
+                    (EndKind::Velocity, Some(v)) if v[0] == 0.0 => -v[1],
+                    _ => {
+                        return Err(bad(
+                            "ends.left",
+                            format!("{:?}", self.ends.left.kind),
+                            "the exact transverse impact pulls the left end at velocity [0, -V]",
+                        ))
+                    }
+                };
+                // Below the admissibility limit c_T(lam1) <= c_L(lam1) (beyond it the solution
+                // has a shock this scheme does not capture); Hooke has none, so cap at 5.
+                let limit = TransverseImpact::speed_limit(self.cable.law, 1.0).min(5.0);
+                if !(v.is_finite() && v > 0.0 && v < limit) {
+                    return Err(bad(
+                        "ends.left.velocity",
+                        format!("[0, {}]", -v),
+                        format!(
+                            "expected 0 < speed < {limit:.6} (admissibility limit for {:?})",
+                            self.cable.law
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+            Some(ReferenceKind::Catenary) => {
+                if self.cable.law != Law::Hooke {
+                    return Err(bad(
+                        "reference",
+                        "\"catenary\"",
+                        "the elastic catenary here is Hooke's: set cable.law = \"hooke\"",
+                    ));
+                }
+                if self.ends.left.kind != EndKind::Fixed || self.ends.right.kind != EndKind::Fixed {
+                    return Err(bad(
+                        "reference",
+                        "\"catenary\"",
+                        "the catenary hangs between two fixed ends",
+                    ));
+                }
+                let g = self.loads.gravity.unwrap_or([0.0, 0.0]);
+                if g == [0.0, 0.0] || !self.loads.pressure.is_empty() {
+                    return Err(bad(
+                        "loads.gravity",
+                        format!("{g:?}"),
+                        "the catenary needs gravity and no pressure",
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+fn check_range_open(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(bad(key, v, "expected a finite number"))
+    }
+}

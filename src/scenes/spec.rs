@@ -1,0 +1,491 @@
+//! The scene: everything one run needs, as a TOML file describes it (`docs/scenes.md`).
+//! The types here are the file's tables; [`Scene`] is also the validated run configuration
+//! (checked by [`Scene::validate`], every error naming the key path, the value and the
+//! valid range).  Units: the nondimensional ones of [`crate::core::model`] (length: the
+//! cable's unstretched length; force: EA; time: L sqrt(rho/E); the small-strain wave speed 1).
+
+use serde::{Deserialize, Serialize};
+
+use crate::core::inner::{
+    rk::JAMESON_RK4, InnerOptions, InnerSolver, PseudoStep, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER,
+};
+use crate::core::model::Law;
+use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
+
+/// A scene file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Name: the default file stem of the outputs.
+    pub name: String,
+    /// One line saying what the scene shows.
+    #[serde(default)]
+    pub description: String,
+    /// The cable.
+    pub cable: Cable,
+    /// The initial state.
+    pub initial: Initial,
+    /// Both ends.
+    pub ends: Ends,
+    /// Loads (none by default).
+    #[serde(default, skip_serializing_if = "Loads::is_empty")]
+    pub loads: Loads,
+    /// Time stepping and the inner solver.
+    pub numerics: Numerics,
+    /// What the run writes.
+    #[serde(default)]
+    pub outputs: Outputs,
+    /// A reference solution for the error series.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceKind>,
+    /// A manufactured solution: it then sets the initial levels, the left end's path and a
+    /// source term (the `initial` and `ends` tables are ignored, `loads` must be empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub manufactured: Option<ManufacturedSpec>,
+}
+
+/// The constitutive law's name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LawName {
+    /// `T = lam - 1`, compression allowed.
+    Hooke,
+    /// Mooney–Rivlin with `beta`.
+    MooneyRivlin,
+}
+
+/// `[cable]` as written in a file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CableFile {
+    cells: usize,
+    law: LawName,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    beta: Option<f64>,
+    #[serde(default)]
+    mu: f64,
+}
+
+/// The cable: grid, law, viscosity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "CableFile", into = "CableFile")]
+pub struct Cable {
+    /// Number of cells N: 4 ..= 1,000,000.
+    pub cells: usize,
+    /// Constitutive law (Mooney–Rivlin beta in [0, 1]).
+    pub law: Law,
+    /// Voigt loss coefficient: 0 ..= 10.
+    pub mu: f64,
+}
+
+impl TryFrom<CableFile> for Cable {
+    type Error = String;
+    fn try_from(f: CableFile) -> Result<Self, String> {
+        let law = match (f.law, f.beta) {
+            (LawName::Hooke, None) => Law::Hooke,
+            (LawName::Hooke, Some(b)) => {
+                return Err(format!("beta = {b} applies only to law = \"mooney-rivlin\""))
+            }
+            (LawName::MooneyRivlin, Some(beta)) => Law::MooneyRivlin { beta },
+            (LawName::MooneyRivlin, None) => return Err("law = \"mooney-rivlin\" needs beta (0..=1)".into()),
+        };
+        Ok(Cable { cells: f.cells, law, mu: f.mu })
+    }
+}
+
+impl From<Cable> for CableFile {
+    fn from(c: Cable) -> Self {
+        let (law, beta) = match c.law {
+            Law::Hooke => (LawName::Hooke, None),
+            Law::MooneyRivlin { beta } => (LawName::MooneyRivlin, Some(beta)),
+        };
+        CableFile { cells: c.cells, law, beta, mu: c.mu }
+    }
+}
+
+/// The initial shape's kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShapeKind {
+    /// Straight from `from` to `to` (stretch |to - from|).
+    Straight,
+    /// A circular arc from `from` to `to` whose middle lies `bulge` left of the chord.
+    Arc,
+    /// Through `points` (or the points of `csv`), resampled by arc length onto the nodes.
+    Polyline,
+}
+
+/// `[initial]`: the shape at t = 0 and the velocity (at rest by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// straight | arc | polyline.
+    pub shape: ShapeKind,
+    /// First end (straight, arc).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<[f64; 2]>,
+    /// Second end (straight, arc).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to: Option<[f64; 2]>,
+    /// Arc: signed height of the arc's middle over the chord (left of from -> to positive).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulge: Option<f64>,
+    /// Polyline: the points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f64; 2]>>,
+    /// Polyline: a CSV file of x,y rows next to the scene file (read into `points` when the
+    /// scene is resolved).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub csv: Option<String>,
+    /// Uniform initial velocity (the history is that uniform motion).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// Per-node initial velocity: `N+1` rows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocities: Option<Vec<[f64; 2]>>,
+    /// A CSV file of vx,vy rows (`N+1`), read into `velocities` when resolved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_csv: Option<String>,
+}
+
+/// What an end does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndKind {
+    /// Fixed at its initial position.
+    Fixed,
+    /// Moving at constant `velocity` from t = 0.
+    Velocity,
+    /// Along a piecewise-linear `table` of [t, x, y] rows.
+    Path,
+    /// Shaken: `r0 + amplitude (sin(2 pi frequency t + phase) - sin(phase)) direction`.
+    Sinusoid,
+}
+
+/// `[ends.left]` / `[ends.right]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct End {
+    /// fixed | velocity | path | sinusoid.
+    pub kind: EndKind,
+    /// velocity: the end's velocity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// path: rows [t, x, y], times increasing; held at the first row before it and at the
+    /// last after it; the first row must be the end's initial position.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<Vec<[f64; 3]>>,
+    /// sinusoid: amplitude (length).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    /// sinusoid: frequency (cycles per time unit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency: Option<f64>,
+    /// sinusoid: phase (radians).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<f64>,
+    /// sinusoid: direction of the motion (normalised).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<[f64; 2]>,
+}
+
+impl End {
+    /// A fixed end.
+    pub fn fixed() -> Self {
+        End {
+            kind: EndKind::Fixed,
+            velocity: None,
+            table: None,
+            amplitude: None,
+            frequency: None,
+            phase: None,
+            direction: None,
+        }
+    }
+}
+
+/// `[ends]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ends {
+    /// The end at S = 0.
+    pub left: End,
+    /// The end at S = 1.
+    pub right: End,
+}
+
+/// When a pressure patch acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ProfileKind {
+    /// From step `first_step` to `last_step` (levels t_first .. t_last carry the load).
+    Steps,
+    /// While `start <= t <= end`.
+    Times,
+    /// Rising linearly from 0 at `start` to full at `end`, then held.
+    Ramp,
+    /// The factor of a piecewise-linear `table` of [t, factor] rows (0 outside).
+    Table,
+    /// At every level from t = 0.
+    Always,
+}
+
+/// `[[loads.pressure]]`: a follower-pressure patch (positive pushes along `(-y_S, x_S)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PressureSpec {
+    /// |p| at full load (force per unit length).
+    pub magnitude: f64,
+    /// Centre of the patch in S (0..1).
+    pub center: f64,
+    /// Half-width k in cells: the nodes within k cells of the centre are loaded.
+    pub half_width_cells: usize,
+    /// When it acts.
+    pub profile: ProfileKind,
+    /// steps: first loaded step (>= 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_step: Option<u64>,
+    /// steps: last loaded step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_step: Option<u64>,
+    /// times / ramp: start time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<f64>,
+    /// times / ramp: end time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<f64>,
+    /// table: rows [t, factor].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<Vec<[f64; 2]>>,
+}
+
+/// `[loads]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Loads {
+    /// Pressure patches, any number.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pressure: Vec<PressureSpec>,
+    /// A uniform body force per unit unstretched length (gravity: `[0, -g]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<[f64; 2]>,
+}
+
+impl Loads {
+    /// No load at all.
+    pub fn is_empty(&self) -> bool {
+        self.pressure.is_empty() && self.gravity.is_none()
+    }
+}
+
+/// The scheme's name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchemeName {
+    /// The paper's 5-level formula.
+    Paper,
+    /// Generalized-alpha.
+    GeneralizedAlpha,
+}
+
+/// The inner solver's name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InnerName {
+    /// Newton on the exact Jacobian.
+    Newton,
+    /// The paper's pseudo-time Runge–Kutta.
+    Rk4,
+}
+
+/// `[numerics]` as written in a file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsFile {
+    dt: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    steps: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    t_end: Option<f64>,
+    #[serde(default = "paper")]
+    scheme: SchemeName,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rho_inf: Option<f64>,
+    #[serde(default = "newton")]
+    inner: InnerName,
+    #[serde(default = "default_tol")]
+    tol: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    max_iter: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    dt_star: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rk_alpha: Option<[f64; 4]>,
+}
+
+fn paper() -> SchemeName {
+    SchemeName::Paper
+}
+fn newton() -> InnerName {
+    InnerName::Newton
+}
+fn default_tol() -> f64 {
+    1e-12
+}
+
+/// Time stepping: step, horizon, scheme and inner solver.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "NumericsFile", into = "NumericsFile")]
+pub struct Numerics {
+    /// Time step: finite, 0 < dt <= 1.
+    pub dt: f64,
+    /// Number of steps: 1 ..= 1e9 (a file may give `t_end` instead).
+    pub steps: u64,
+    /// Time integrator (generalized-alpha rho_inf in [0, 1]).
+    pub scheme: TimeScheme,
+    /// Inner solver and stopping rule.
+    pub inner: InnerOptions,
+}
+
+impl TryFrom<NumericsFile> for Numerics {
+    type Error = String;
+    fn try_from(f: NumericsFile) -> Result<Self, String> {
+        let steps = match (f.steps, f.t_end) {
+            (Some(_), Some(_)) => return Err("give steps or t_end, not both".into()),
+            (None, None) => return Err("missing steps (or t_end)".into()),
+            (Some(k), None) => k,
+            (None, Some(t)) => {
+                let k = (t / f.dt).round();
+                if !(t.is_finite() && t > 0.0 && f.dt.is_finite() && f.dt > 0.0 && (1.0..=1e9).contains(&k)) {
+                    return Err(format!("t_end = {t}: expected t_end / dt in [1, 1e9] steps with dt > 0"));
+                }
+                k as u64
+            }
+        };
+        let scheme = match (f.scheme, f.rho_inf) {
+            (SchemeName::Paper, None) => TimeScheme::Paper,
+            (SchemeName::Paper, Some(r)) => {
+                return Err(format!("rho_inf = {r} applies only to scheme = \"generalized-alpha\""))
+            }
+            (SchemeName::GeneralizedAlpha, r) => {
+                TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(DEFAULT_RHO_INF) }
+            }
+        };
+        let solver = match (f.inner, f.dt_star, f.rk_alpha) {
+            (InnerName::Newton, None, None) => InnerSolver::Newton,
+            (InnerName::Newton, _, _) => {
+                return Err("dt_star and rk_alpha apply only to inner = \"rk4\"".into())
+            }
+            (InnerName::Rk4, d, a) => InnerSolver::Rk4 {
+                alpha: a.unwrap_or(JAMESON_RK4),
+                dt_star: d.map_or(PseudoStep::Auto, PseudoStep::Fixed),
+            },
+        };
+        let max_iter = f.max_iter.unwrap_or(match solver {
+            InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
+            InnerSolver::Rk4 { .. } => RK4_DEFAULT_MAX_ITER,
+        });
+        Ok(Numerics { dt: f.dt, steps, scheme, inner: InnerOptions { solver, tol: f.tol, max_iter } })
+    }
+}
+
+impl From<Numerics> for NumericsFile {
+    fn from(n: Numerics) -> Self {
+        let (scheme, rho_inf) = match n.scheme {
+            TimeScheme::Paper => (SchemeName::Paper, None),
+            TimeScheme::GeneralizedAlpha { rho_inf } => (SchemeName::GeneralizedAlpha, Some(rho_inf)),
+        };
+        let (inner, dt_star, rk_alpha) = match n.inner.solver {
+            InnerSolver::Newton => (InnerName::Newton, None, None),
+            InnerSolver::Rk4 { alpha, dt_star } => (
+                InnerName::Rk4,
+                match dt_star {
+                    PseudoStep::Fixed(v) => Some(v),
+                    PseudoStep::Auto => None,
+                },
+                Some(alpha),
+            ),
+        };
+        NumericsFile {
+            dt: n.dt,
+            steps: Some(n.steps),
+            t_end: None,
+            scheme,
+            rho_inf,
+            inner,
+            tol: n.inner.tol,
+            max_iter: Some(n.inner.max_iter),
+            dt_star,
+            rk_alpha,
+        }
+    }
+}
+
+/// `[outputs]`: what the run writes and computes for its outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Outputs {
+    /// Write the Rerun recording.
+    #[serde(default = "yes")]
+    pub rrd: bool,
+    /// Write the MCAP archive.
+    #[serde(default = "yes")]
+    pub mcap: bool,
+    /// The cable shape every this many steps (scalar series are never decimated).
+    #[serde(default = "default_log_every")]
+    pub log_every: u64,
+    /// Log the residual of every inner iteration (per step figures are always logged).
+    #[serde(default = "yes")]
+    pub residuals: bool,
+    /// Detect and track loops (self-intersections) every step.
+    #[serde(default = "yes")]
+    pub loops: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+/// Default shape decimation of the outputs (`outputs.log_every`, `--log-every`), chosen from
+/// the logging-cost measurements in the README.
+pub const DEFAULT_LOG_EVERY: u64 = 50;
+
+fn default_log_every() -> u64 {
+    DEFAULT_LOG_EVERY
+}
+
+impl Default for Outputs {
+    fn default() -> Self {
+        Outputs { rrd: true, mcap: true, log_every: default_log_every(), residuals: true, loops: true }
+    }
+}
+
+/// A reference solution for the error series.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReferenceKind {
+    /// The exact self-similar solution of the transverse impact (paper Sec. IV): needs a
+    /// straight cable from (0, 0) to (1, 0) at rest, the left end moving at (0, -V), the
+    /// right end fixed, no loads.
+    TransverseImpact,
+    /// The static elastic catenary (Hooke's law) between the two fixed ends under the
+    /// scene's gravity: what a damped hanging cable settles to.
+    Catenary,
+}
+
+/// `[manufactured]`: the manufactured smooth solution of [`crate::scenes::mms`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManufacturedSpec {
+    /// Prestretch eps.
+    pub eps: f64,
+    /// Longitudinal amplitude A.
+    pub a: f64,
+    /// Transverse amplitude B.
+    pub b: f64,
+    /// End motion amplitude C.
+    pub c: f64,
+    /// Angular frequency w.
+    pub omega: f64,
+    /// Pressure amplitude P0.
+    pub p0: f64,
+}

@@ -1,0 +1,303 @@
+//! Scenes as files: the built-in scenes are files that reproduce the compiled-in runs, a
+//! printed scene reproduces its run, malformed files are refused with the key path, and the
+//! new scenes written only as files show what they are for.
+
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+
+use cablesim::run::{self as runner, Recorder, RunOptions, Sink};
+use cablesim::scenes::{load, reference::max_error, Scene};
+
+use crate::cli::tempdir;
+
+fn cablesim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cablesim"))
+}
+
+fn summary(dir: &std::path::Path, name: &str) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.summary.json"))).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("wall_seconds");
+    v
+}
+
+#[test]
+fn a_built_in_name_and_its_file_run_the_same_and_a_printed_scene_reproduces_its_run() {
+    let dir = tempdir("scene-files");
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/scenes/pressure-impact.toml");
+    for (scene, name) in [("pressure-impact", "by-name"), (file, "by-file")] {
+        let out = cablesim()
+            .args([
+                "run",
+                scene,
+                "--steps",
+                "400",
+                "--set",
+                "cable.mu=5e-4",
+                "--quiet",
+                "--no-rrd",
+                "--name",
+                name,
+                "--out",
+            ])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let (a, b) = (summary(&dir, "by-name"), summary(&dir, "by-file"));
+    let strip = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("name");
+        v
+    };
+    assert_eq!(strip(a.clone()), strip(b), "the built-in name and its file differ");
+    assert_eq!(a["config"]["cable"]["mu"], 5e-4);
+    assert_eq!(a["steps"], 400);
+    // --print-scene: the resolved scene, itself a scene file that reproduces the run.
+    let printed = cablesim()
+        .args(["run", "pressure-impact", "--steps", "400", "--set", "cable.mu=5e-4", "--print-scene"])
+        .output()
+        .unwrap();
+    assert!(printed.status.success());
+    let path = dir.join("printed.toml");
+    std::fs::write(&path, &printed.stdout).unwrap();
+    let out = cablesim()
+        .args(["run"])
+        .arg(&path)
+        .args(["--quiet", "--no-rrd", "--name", "printed", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(strip(summary(&dir, "printed")), strip(a), "the printed scene does not reproduce the run");
+}
+
+/// Malformed scene files: each refused with exit 2, a message naming the key path (line and
+/// column for a syntax error), nothing written, no panic.
+#[test]
+fn malformed_scene_files_are_refused_with_the_key_path() {
+    let dir = tempdir("bad-scenes");
+    let good = include_str!("../../examples/scenes/pressure-impact.toml");
+    let with = |from: &str, to: &str| {
+        assert!(good.contains(from), "{from}");
+        good.replacen(from, to, 1)
+    };
+    let cases: Vec<(&str, String, &[&str])> = vec![
+        ("syntax", with("cells = 500", "cells = = 500"), &["TOML syntax error at line 12, column 9"]),
+        ("unclosed", with("to = [0.5, 0.0]", "to = [0.5, 0.0"), &["TOML syntax error at line"]),
+        (
+            "unknown key",
+            with("cells = 500", "cels = 500"),
+            &["cable", "unknown field `cels`", "did you mean `cells`"],
+        ),
+        ("unknown table", good.to_string() + "\n[solver]\ntol = 1\n", &["unknown field `solver`"]),
+        ("missing key", with("cells = 500\n", ""), &["cable", "missing field `cells`"]),
+        ("wrong type", with("cells = 500", "cells = \"many\""), &["cable.cells", "invalid type"]),
+        (
+            "cells out of range",
+            with("cells = 500", "cells = 2"),
+            &["invalid cable.cells = 2", "[4, 1000000]"],
+        ),
+        ("negative mu", with("mu = 2.5e-4", "mu = -1.0"), &["invalid cable.mu = -1", "[0, 10]"]),
+        (
+            "beta with hooke",
+            with("mu = 2.5e-4", "mu = 2.5e-4\nbeta = 0.5"),
+            &["cable", "beta = 0.5 applies only to law"],
+        ),
+        (
+            "unknown law",
+            with("law = \"hooke\"", "law = \"rubber\""),
+            &["cable.law", "unknown variant `rubber`"],
+        ),
+        (
+            "dt zero",
+            with("[numerics]\ndt = 5e-4", "[numerics]\ndt = 0.0"),
+            &["invalid numerics.dt = 0", "(0, 1]"],
+        ),
+        (
+            "steps and t_end",
+            with("steps = 100000", "steps = 100000\nt_end = 1.0"),
+            &["numerics", "steps or t_end, not both"],
+        ),
+        (
+            "rho_inf with paper",
+            with("scheme = \"paper\"", "scheme = \"paper\"\nrho_inf = 0.5"),
+            &["numerics", "rho_inf = 0.5 applies only"],
+        ),
+        (
+            "patch outside",
+            with("center = 0.5", "center = 1.5"),
+            &["invalid loads.pressure[0].center = 1.5", "[0, 1]"],
+        ),
+        (
+            "patch too wide",
+            with("half_width_cells = 4", "half_width_cells = 300"),
+            &["loads.pressure[0].half_width_cells = 300"],
+        ),
+        (
+            "load past the run",
+            with("last_step = 10", "last_step = 200000"),
+            &["loads.pressure[0].last_step = 200000"],
+        ),
+        (
+            "profile key mismatch",
+            with("first_step = 1", "first_step = 1\nstart = 0.0"),
+            &["loads.pressure[0].start", "does not apply"],
+        ),
+        (
+            "velocity on a fixed end",
+            with("[ends.left]\nkind = \"fixed\"", "[ends.left]\nkind = \"fixed\"\nvelocity = [0.0, 1.0]"),
+            &["ends.left.velocity", "does not apply"],
+        ),
+        (
+            "velocity end without velocity",
+            with("[ends.left]\nkind = \"fixed\"", "[ends.left]\nkind = \"velocity\""),
+            &["ends.left.velocity", "needs"],
+        ),
+        (
+            "path end with one row",
+            with("[ends.left]\nkind = \"fixed\"", "[ends.left]\nkind = \"path\"\ntable = [[0.0, -0.5, 0.0]]"),
+            &["ends.left.table", "at least 2 rows"],
+        ),
+        ("arc without bulge", with("shape = \"straight\"", "shape = \"arc\""), &["initial.bulge", "needs"]),
+        (
+            "polyline csv missing",
+            with(
+                "shape = \"straight\"\nfrom = [-0.5, 0.0]\nto = [0.5, 0.0]",
+                "shape = \"polyline\"\ncsv = \"nowhere.csv\"",
+            ),
+            &["nowhere.csv"],
+        ),
+        (
+            "polyline csv too short",
+            with(
+                "shape = \"straight\"\nfrom = [-0.5, 0.0]\nto = [0.5, 0.0]",
+                "shape = \"polyline\"\ncsv = \"one.csv\"",
+            ),
+            &["invalid initial.points = 1", "at least 2 points"],
+        ),
+        (
+            "polyline csv non-finite",
+            with(
+                "shape = \"straight\"\nfrom = [-0.5, 0.0]\nto = [0.5, 0.0]",
+                "shape = \"polyline\"\ncsv = \"nan.csv\"",
+            ),
+            &["nan.csv, line 2", "non-finite"],
+        ),
+        (
+            "reference contradicts",
+            with(
+                "name = \"pressure-impact\"",
+                "name = \"pressure-impact\"\nreference = \"transverse-impact\"",
+            ),
+            &["reference", "straight from [0, 0] to [1, 0]"],
+        ),
+        (
+            "gravity not finite",
+            good.replace("[[loads.pressure]]", "[loads]\ngravity = [0.0, nan]\n\n[[loads.pressure]]"),
+            &["loads.gravity", "finite"],
+        ),
+    ];
+    std::fs::write(dir.join("one.csv"), "x,y\n0.0,0.0\n").unwrap();
+    std::fs::write(dir.join("nan.csv"), "x,y\n0.0,nan\n1.0,0.0\n").unwrap();
+    assert!(cases.len() >= 15);
+    let out_dir = dir.join("out");
+    for (what, text, needles) in &cases {
+        let path = dir.join(format!("{}.toml", what.replace(' ', "-")));
+        std::fs::write(&path, text).unwrap();
+        let out = cablesim().arg("run").arg(&path).arg("--out").arg(&out_dir).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{what}: {err}");
+        for n in *needles {
+            assert!(err.contains(n), "{what}: {n:?} missing from: {err}");
+        }
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+    assert!(!out_dir.exists(), "a refused scene wrote files");
+    // A bad override and an unknown built-in name.
+    for (args, needle) in [
+        (&["run", "pressure-impact", "--set", "cable"][..], "expected key.path=value"),
+        (&["run", "pressure-impact", "--set", "cable.cels=3"], "did you mean `cells`"),
+        (&["run", "pressure-impact", "--set", "loads.pressure.4.center=0.3"], "past the array"),
+        (&["run", "no-such-scene"], "no-such-scene"),
+    ] {
+        let out = cablesim().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {needle:?} missing from: {err}");
+    }
+}
+
+/// Runs a scene through the runner, keeping the final state.
+fn final_state(scene: &Scene) -> (Vec<cablesim::core::model::V2>, cablesim::run::Finished) {
+    let mut rec = Recorder::new().states_at([scene.numerics.steps]);
+    let sc = cablesim::scenes::build(scene).unwrap();
+    let f = runner::run(
+        scene,
+        "t",
+        sc,
+        &RunOptions::default(),
+        &mut [&mut rec as &mut dyn Sink],
+        &AtomicBool::new(false),
+    );
+    assert_eq!(f.outcome.status, runner::Status::Completed, "{:?}", f.outcome.error);
+    (rec.states.pop().unwrap().positions, f)
+}
+
+/// The hanging cable (released from an arc under gravity, damped) settles to the exact
+/// elastic catenary, and the settled shape converges to it at the grid's second order.
+/// Measured (t = 200): max-norm errors 2.34e-4, 5.87e-5, 1.47e-5 at 25, 50, 100 cells,
+/// orders 1.99, 2.00; kinetic energy at the end below 1e-12 (settled).
+#[test]
+fn the_hanging_cable_settles_to_the_exact_catenary_at_second_order() {
+    let mut errs = Vec::new();
+    for n in [25, 50, 100] {
+        let mut s = Scene::paper("hanging-cable");
+        s.cable.cells = n;
+        let (p, f) = final_state(&s);
+        let r = f.reference.clone().expect("the catenary is the scene's reference");
+        errs.push(max_error(r.as_ref(), &p, 0.0));
+        assert!(f.outcome.energy.kinetic < 1e-12, "not settled: kinetic {}", f.outcome.energy.kinetic);
+    }
+    let orders = crate::common::orders(&errs);
+    let table = crate::common::table("cells", &[25.0, 50.0, 100.0], &errs);
+    // Second order: the central differences of the static equilibrium; +-0.15 covers the
+    // measured 2.00 with room for the remaining transient.
+    for o in &orders {
+        assert!((o - 2.0).abs() < 0.15, "{table}");
+    }
+    // The error itself: 1.47e-5 measured at 100 cells (a 30 % margin).
+    assert!(errs[2] < 2e-5, "{table}");
+}
+
+/// The whip: the shaken end puts work in, and the budget E_T + D - W_b - E_T(0) closes to
+/// the time discretisation (measured: 4e-4 of the work done); off centre, the pressure
+/// impact loses its mirror symmetry and its loops are still tracked.
+#[test]
+fn the_whip_balances_the_end_work_and_the_off_centre_impact_is_asymmetric() {
+    let mut w = Scene::paper("whip");
+    w.numerics.steps = 3000;
+    let (_, f) = final_state(&w);
+    let e = f.outcome.energy;
+    assert!(e.boundary_work > 1e-3, "the end did no work: {e:?}");
+    assert!(e.budget_error.abs() < 1e-2 * e.boundary_work, "{e:?}");
+    let mut o = Scene::paper("off-centre-impact");
+    o.numerics.steps = 3000;
+    let (p, f) = final_state(&o);
+    assert!(crate::common::mirror_error(&p) > 1e-3, "still symmetric");
+    assert!(!f.outcome.loops.is_empty(), "no loop tracked");
+}
+
+#[test]
+fn the_schema_page_names_every_key_of_the_scene_types() {
+    let out = cablesim().args(["scenes", "--schema"]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    // Every key of the fully printed built-in scenes appears in the reference page.
+    for b in cablesim::scenes::CATALOGUE {
+        let printed = load::to_toml(&Scene::paper(b.name));
+        for line in printed.lines().filter(|l| l.contains(" = ")) {
+            let key = line.split(" = ").next().unwrap().trim();
+            assert!(text.contains(&format!("`{key}`")), "{key} (from {}) is not documented", b.name);
+        }
+    }
+}
