@@ -145,6 +145,14 @@ pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Power
     }
     elastic *= d.ds;
     kinetic *= 0.5 * d.ds;
+    if d.lo == 0 || d.hi == n {
+        // A free end node carries half a cell's mass: (dS/2) |v|^2 / 2.
+        for (i, free) in [(0, d.lo == 0), (n, d.hi == n)] {
+            if free {
+                kinetic += 0.25 * d.ds * vel[i].norm_squared();
+            }
+        }
+    }
     let mut dissipation = 0.0;
     if d.mu != 0.0 {
         for j in 0..n {
@@ -169,11 +177,20 @@ pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Power
         source *= d.ds;
     }
     if let Some(g) = loads.gravity {
-        // The work rate of a uniform body force: g . (sum of the interior velocities) dS.
-        let total: V2 = vel[1..n].iter().sum();
+        // The work rate of a uniform body force: g . (sum of the velocities of the unknown
+        // nodes, a free end's with half weight) dS.
+        let mut total: V2 = vel[1..n].iter().sum();
+        for i in [0, n] {
+            if (i == 0 && d.lo == 0) || (i == n && d.hi == n) {
+                total += vel[i] * 0.5;
+            }
+        }
         source += g.dot(&total) * d.ds;
     }
+    // The ends' power; a free end takes none (its flux acts on its own half cell).
     let flux = &sys.eval.flux;
-    let boundary = flux[n - 1].dot(&vel[n]) - flux[0].dot(&vel[0]);
+    let right = if d.hi == n { 0.0 } else { flux[n - 1].dot(&vel[n]) };
+    let left = if d.lo == 0 { 0.0 } else { flux[0].dot(&vel[0]) };
+    let boundary = right - left;
     (Powers { kinetic, elastic, dissipation, pressure, boundary, source }, (lmin, at, lmax))
 }

@@ -110,6 +110,9 @@ pub enum EndMotion {
     ConstantVelocity { start: V2, velocity: V2 },
     /// Any smooth prescribed path `t -> r(t)` (used by the manufactured solution).
     Path(Arc<dyn Fn(f64) -> V2 + Send + Sync>),
+    /// Free: the end node is an unknown with half a cell's mass and no tension from outside
+    /// (the natural boundary condition `T = 0` of the discretisation).
+    Free,
 }
 
 impl std::fmt::Debug for EndMotion {
@@ -122,12 +125,14 @@ impl std::fmt::Debug for EndMotion {
                 start.x, start.y, velocity.x, velocity.y
             ),
             EndMotion::Path(_) => write!(f, "Path(<fn>)"),
+            EndMotion::Free => write!(f, "Free"),
         }
     }
 }
 
 impl EndMotion {
-    /// Position of the end at time `t`.
+    /// Position of the end at time `t` (NaN for a free end, whose position is an unknown:
+    /// the stepper never asks for it).
     #[inline]
     pub fn position(&self, t: f64) -> V2 {
         match self {
@@ -140,7 +145,13 @@ impl EndMotion {
                 }
             }
             EndMotion::Path(f) => f(t),
+            EndMotion::Free => V2::new(f64::NAN, f64::NAN),
         }
+    }
+
+    /// Whether the end is free.
+    pub fn is_free(&self) -> bool {
+        matches!(self, EndMotion::Free)
     }
 
     /// Whether the end ever moves (a fixed end does no work).

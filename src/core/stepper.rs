@@ -176,6 +176,8 @@ impl Stepper {
             rho_scale: 1.0 / mass,
             mu: problem.model.mu,
             law: problem.model.law,
+            lo: if problem.model.left.is_free() { 0 } else { 1 },
+            hi: if problem.model.right.is_free() { n } else { n - 1 },
         };
         let hist = match problem.initial {
             InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
@@ -192,7 +194,7 @@ impl Stepper {
             w: hist[0].clone(),
             hist,
             vel: vec![V2::zeros(); n + 1],
-            work: Workspace::new(n),
+            work: Workspace::new(n, disc.unknowns()),
             residuals: Vec::with_capacity(64),
             budget: EnergyBudget::default(),
             scheme: SchemeState::Paper,
@@ -281,8 +283,13 @@ impl Stepper {
         match &mut self.scheme {
             SchemeState::Paper => {
                 paper::prepare(&mut self.sys, &self.hist, &mut self.w, dt);
-                self.w[0] = self.model.left.position(t1);
-                self.w[n] = self.model.right.position(t1);
+                // Prescribed ends; a free end keeps its predictor.
+                if !self.model.left.is_free() {
+                    self.w[0] = self.model.left.position(t1);
+                }
+                if !self.model.right.is_free() {
+                    self.w[n] = self.model.right.position(t1);
+                }
                 self.sys.set_loads(&self.model, level, t1);
             }
             SchemeState::Alpha(st) => {
@@ -460,8 +467,9 @@ impl Stepper {
     /// Micro-benchmark hook: the forward and back substitutions with the last factorisation,
     /// on the last residual.
     pub fn bench_substitute(&mut self) -> f64 {
-        for i in 1..self.sys.disc.n {
-            self.work.newton.delta[i - 1] = self.sys.eval.res[i];
+        let (lo, hi) = (self.sys.disc.lo, self.sys.disc.hi);
+        for i in lo..hi + 1 {
+            self.work.newton.delta[i - lo] = self.sys.eval.res[i];
         }
         self.work.newton.bt.solve(&self.sys.jac.lower, &self.sys.jac.upper, &mut self.work.newton.delta);
         self.work.newton.delta[0].x
@@ -475,16 +483,17 @@ impl Stepper {
         }
     }
 
-    /// Residual of the next step's implicit system at an arbitrary iterate `w` (N+1 nodes), with
+    /// Residual of the next step's implicit system at an arbitrary iterate `w` (N+1 nodes; the
+    /// rows of the unknown nodes: interior, and free ends), with
     /// the exact block-tridiagonal Jacobian as dense rows: for tests (Jacobian against
     /// finite differences) and tools.  Does not advance the state.
     pub fn probe_next_residual(&mut self, w: &[V2]) -> (Vec<V2>, nalgebra::DMatrix<f64>) {
-        let n = self.sys.disc.n;
+        let (lo, hi) = (self.sys.disc.lo, self.sys.disc.hi);
         let level = self.step + 1;
         self.prepare_step(level);
         self.sys.residual(w, Want::Residual);
         self.sys.assemble(w);
-        let m = n - 1;
+        let m = self.sys.disc.unknowns();
         let mut jac = nalgebra::DMatrix::<f64>::zeros(2 * m, 2 * m);
         for u in 0..m {
             jac.view_mut((2 * u, 2 * u), (2, 2)).copy_from(&self.sys.jac.diag[u]);
@@ -495,7 +504,7 @@ impl Stepper {
                 jac.view_mut((2 * u, 2 * u + 2), (2, 2)).copy_from(&self.sys.jac.upper[u]);
             }
         }
-        (self.sys.eval.res[1..n].to_vec(), jac)
+        (self.sys.eval.res[lo..=hi].to_vec(), jac)
     }
 }
 

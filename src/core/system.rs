@@ -49,6 +49,17 @@ pub(crate) struct Disc {
     pub(crate) rho_scale: f64,
     pub(crate) mu: f64,
     pub(crate) law: Law,
+    /// First unknown node: 1, or 0 when the end at S = 0 is free.
+    pub(crate) lo: usize,
+    /// Last unknown node: N - 1, or N when the end at S = 1 is free.
+    pub(crate) hi: usize,
+}
+
+impl Disc {
+    /// Number of unknown nodes (rows of the Newton matrix).
+    pub(crate) fn unknowns(&self) -> usize {
+        (self.hi + 1).saturating_sub(self.lo)
+    }
 }
 
 /// Arrays written by a residual evaluation.
@@ -67,11 +78,10 @@ pub(crate) struct Eval {
 impl Eval {
     /// Interior node with the largest residual component (the first non-finite one if any):
     /// only failure reports need it, so it is found on demand.
-    pub(crate) fn worst_node(&self) -> usize {
-        let n = self.lam.len();
+    pub(crate) fn worst_node(&self, lo: usize, hi: usize) -> usize {
         let mut worst = -1.0f64;
-        let mut at = 1;
-        for i in 1..n {
+        let mut at = lo;
+        for i in lo..=hi {
             let r = self.res[i];
             if !(r.x.is_finite() && r.y.is_finite()) {
                 return i;
@@ -232,6 +242,24 @@ fn evaluate_law(
             fold(r);
         }
     }
+    // A free end carries half a cell's mass and no tension from outside (the natural
+    // boundary condition): (dS/2) r_tt = +-F_end (+ the body force), i.e.
+    // R = mass w + cin -+ 2 F / dS - g.
+    if d.lo == 0 || d.hi == n {
+        for (i, f) in [(0, flux[0] * (2.0 * d.inv_ds)), (n, -flux[n - 1] * (2.0 * d.inv_ds))] {
+            if (i == 0 && d.lo == 0) || (i == n && d.hi == n) {
+                let mut r = w[i] * d.mass + cin[i] - f;
+                if let Some(g) = loads.gravity {
+                    r -= g;
+                }
+                res[i] = r;
+                // Folded by hand: the closure above stays the interior loops' alone (its
+                // use here would cost the hot loops their register allocation).
+                nan |= r.x.is_nan() | r.y.is_nan();
+                worst = worst.max(r.x.abs().max(r.y.abs()));
+            }
+        }
+    }
     if nan {
         return f64::NAN;
     }
@@ -274,9 +302,15 @@ fn assemble_law(
         let gx = g * t.x;
         Matrix2::new(diag + gx * t.x, gx * t.y, gx * t.y, diag + g * t.y * t.y)
     };
+    let off = d.lo;
     let mut kl = cell(0);
+    if d.lo == 0 {
+        // The free end's row: d/dw of mass w + cin - 2 F_0 / dS.
+        m.diag[0] = Matrix2::identity() * d.mass + kl * 2.0;
+        m.upper[0] = -kl * 2.0;
+    }
     for i in 1..n {
-        let u = i - 1;
+        let u = i - off;
         let kr = cell(i);
         // Parenthesised so that a node and its mirror image add in the same order.
         m.diag[u] = Matrix2::identity() * d.mass + (kl + kr);
@@ -284,12 +318,17 @@ fn assemble_law(
         m.upper[u] = -kr;
         kl = kr;
     }
+    if d.hi == n {
+        // The free end's row: d/dw of mass w + cin + 2 F_{N-1} / dS.
+        m.diag[n - off] = Matrix2::identity() * d.mass + kl * 2.0;
+        m.lower[n - off] = -kl * 2.0;
+    }
     if let Some((p0, p1)) = loads.pressure {
         for i in p0..=p1 {
             let c = loads.p[i] * 0.5 * d.inv_ds;
             let rot = Matrix2::new(0.0, -c, c, 0.0);
-            m.upper[i - 1] -= rot;
-            m.lower[i - 1] += rot;
+            m.upper[i - off] -= rot;
+            m.lower[i - off] += rot;
         }
     }
 }
@@ -326,7 +365,7 @@ impl ImplicitSystem {
     pub(crate) fn new(disc: Disc, body_force: bool) -> Self {
         let n = disc.n;
         let z = vec![V2::zeros(); n + 1];
-        let m = n.saturating_sub(1);
+        let m = disc.unknowns();
         ImplicitSystem {
             disc,
             cin: z.clone(),

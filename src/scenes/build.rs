@@ -76,6 +76,7 @@ fn resample(points: &[[f64; 2]], n: usize) -> Vec<V2> {
 fn end_motion(e: &End, start: V2) -> EndMotion {
     match e.kind {
         EndKind::Fixed => EndMotion::Fixed(start),
+        EndKind::Free => EndMotion::Free,
         EndKind::Velocity => {
             EndMotion::ConstantVelocity { start, velocity: v2(e.velocity.expect("validated")) }
         }

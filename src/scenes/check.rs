@@ -80,6 +80,23 @@ impl Scene {
         self.check_end("ends.left", &self.ends.left)?;
         self.check_end("ends.right", &self.ends.right)?;
         self.check_loads()?;
+        let free = [&self.ends.left, &self.ends.right].iter().filter(|e| e.kind == EndKind::Free).count();
+        let driven = self.loads.gravity.is_some_and(|g| g != [0.0, 0.0])
+            || !self.loads.pressure.is_empty()
+            || self.initial.velocity.is_some()
+            || self.initial.velocities.is_some()
+            || [&self.ends.left, &self.ends.right]
+                .iter()
+                .any(|e| !matches!(e.kind, EndKind::Fixed | EndKind::Free));
+        if free > 0 && !driven {
+            let key = if self.ends.left.kind == EndKind::Free { "ends.left.kind" } else { "ends.right.kind" };
+            return Err(bad(
+                key,
+                "\"free\"",
+                "a free end with no load, no initial velocity and no moving end: the cable would stay at rest \
+                 (add loads.gravity, a pressure patch, an initial velocity or a moving end)",
+            ));
+        }
         self.check_reference()
     }
 
@@ -211,7 +228,7 @@ impl Scene {
         }
         only("direction", e.direction.is_some() && e.kind != EndKind::Sinusoid)?;
         match e.kind {
-            EndKind::Fixed => {}
+            EndKind::Fixed | EndKind::Free => {}
             EndKind::Velocity => finite2(&k("velocity"), need(&k("velocity"), e.velocity, &what)?)?,
             EndKind::Path => {
                 let rows = e

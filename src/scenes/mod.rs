@@ -40,13 +40,14 @@ macro_rules! builtin {
 }
 
 /// The built-in scenes, in the order `cablesim scenes` lists them.
-pub const CATALOGUE: [Builtin; 6] = [
+pub const CATALOGUE: [Builtin; 7] = [
     builtin!("pressure-impact"),
     builtin!("transverse-impact"),
     builtin!("mms"),
     builtin!("hanging-cable"),
     builtin!("off-centre-impact"),
     builtin!("whip"),
+    builtin!("free-end"),
 ];
 
 /// A built-in scene's file.

@@ -160,6 +160,9 @@ pub enum EndKind {
     Path,
     /// Shaken: `r0 + amplitude (sin(2 pi frequency t + phase) - sin(phase)) direction`.
     Sinusoid,
+    /// Free: no tension at the end (the natural boundary condition); the end node moves
+    /// with half a cell's mass.
+    Free,
 }
 
 /// `[ends.left]` / `[ends.right]`.

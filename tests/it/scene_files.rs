@@ -301,3 +301,53 @@ fn the_schema_page_names_every_key_of_the_scene_types() {
         }
     }
 }
+
+/// A free end carries no tension: the natural boundary condition of the discretisation
+/// leaves the end cell's tension at O(dS) (half a cell's inertia and weight), so its ratio
+/// to the largest tension halves with each refinement; and the energy budget, with the free
+/// end doing no work, closes (E_T + D - W_s - E_T(0) against the work of gravity).
+/// Measured at t = 2 for 50, 100, 200 cells: ratios 1.04e-2, 5.23e-3, 2.61e-3 (orders 0.995,
+/// 1.002); budget error -1.6e-8 of the work of gravity (4.5e-3) on every grid.
+#[test]
+fn a_free_end_carries_no_tension_and_the_budget_closes() {
+    let mut ratios = Vec::new();
+    for n in [50, 100, 200] {
+        let mut s = Scene::paper("free-end");
+        s.cable.cells = n;
+        s.numerics.steps = 1000;
+        let mut rec = Recorder::new().states_at([1000]);
+        let sc = cablesim::scenes::build(&s).unwrap();
+        let f = runner::run(
+            &s,
+            "t",
+            sc,
+            &RunOptions::default(),
+            &mut [&mut rec as &mut dyn Sink],
+            &AtomicBool::new(false),
+        );
+        assert_eq!(f.outcome.status, runner::Status::Completed, "{:?}", f.outcome.error);
+        let lam = &rec.states[0].stretch;
+        let t_end = lam[n - 1] - 1.0;
+        let t_max = lam.iter().fold(0.0f64, |m, l| m.max(l - 1.0));
+        ratios.push(t_end.abs() / t_max);
+        let e = f.outcome.energy;
+        assert!(e.source_work > 1e-3, "gravity did no work: {e:?}");
+        // -1.6e-8 of the work measured: the time discretisation's, far below 1e-6.
+        assert!(e.budget_error.abs() < 1e-6 * e.source_work, "{e:?}");
+        assert_eq!(e.boundary_work, 0.0, "the fixed end and the free end do no work");
+        eprintln!(
+            "{n} cells: budget error {:.3e} of W_s = {:.4e}",
+            e.budget_error / e.source_work,
+            e.source_work
+        );
+    }
+    let orders = crate::common::orders(&ratios);
+    let table = crate::common::table("cells", &[50.0, 100.0, 200.0], &ratios);
+    eprintln!("free-end tension ratio:{table}");
+    // First order: the end cell's tension is the half cell's inertia, O(dS).
+    for o in &orders {
+        assert!((o - 1.0).abs() < 0.2, "{table}");
+    }
+    // 2.61e-3 measured at 200 cells.
+    assert!(ratios[2] < 3.5e-3, "{table}");
+}

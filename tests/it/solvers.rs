@@ -172,3 +172,49 @@ fn the_stretch_reported_is_that_of_the_accepted_level_even_after_a_failed_step()
         }
     }
 }
+
+/// The same with a free end (its row: half a cell's mass, the end cell's flux doubled) and
+/// gravity, for both schemes: the Jacobian of the unknown nodes, free end included, against
+/// central differences (h = 1e-7; the same 1e-6 relative bound as above).
+#[test]
+fn newton_jacobian_with_a_free_end_matches_finite_differences() {
+    for scheme in ["paper", "generalized-alpha"] {
+        let mut cfg = Scene::paper("free-end");
+        cfg.cable.cells = 10;
+        cfg.numerics.dt = 1e-2;
+        cfg.cable.mu = 1e-2;
+        if scheme != "paper" {
+            cfg.numerics.scheme = cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
+        }
+        let sc = cablesim::scenes::build(&cfg).unwrap();
+        let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+        s.step().unwrap();
+        s.step().unwrap();
+        let n = cfg.cable.cells;
+        let mut w: Vec<V2> = s.positions().to_vec();
+        for (i, p) in w.iter_mut().enumerate().skip(1) {
+            let f = i as f64;
+            *p += V2::new(0.03 * (1.3 * f).sin(), 0.04 * (0.7 * f).cos());
+        }
+        let (res, jac) = s.probe_next_residual(&w);
+        // Unknown nodes 1..=N: the free end at S = 1 is one of them.
+        assert_eq!(res.len(), n);
+        let h = 1e-7;
+        let scale = jac.amax();
+        let mut worst = 0.0f64;
+        for col in 0..2 * n {
+            let node = col / 2 + 1;
+            let mut wp = w.clone();
+            let mut wm = w.clone();
+            wp[node][col % 2] += h;
+            wm[node][col % 2] -= h;
+            let (rp, _) = s.probe_next_residual(&wp);
+            let (rm, _) = s.probe_next_residual(&wm);
+            for row in 0..2 * n {
+                let fd = (rp[row / 2][row % 2] - rm[row / 2][row % 2]) / (2.0 * h);
+                worst = worst.max((fd - jac[(row, col)]).abs());
+            }
+        }
+        assert!(worst <= 1e-6 * scale, "{scheme}: worst |J - FD| = {worst:e} vs scale {scale:e}");
+    }
+}

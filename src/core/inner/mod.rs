@@ -23,14 +23,11 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    /// Arrays for `cells` cells.
-    pub(crate) fn new(cells: usize) -> Self {
+    /// Arrays for `cells` cells of which `unknowns` nodes are unknown.
+    pub(crate) fn new(cells: usize, unknowns: usize) -> Self {
         Workspace {
             rk_base: vec![V2::zeros(); cells + 1],
-            newton: newton::NewtonWork {
-                delta: vec![V2::zeros(); cells.saturating_sub(1)],
-                bt: Default::default(),
-            },
+            newton: newton::NewtonWork { delta: vec![V2::zeros(); unknowns], bt: Default::default() },
         }
     }
 }

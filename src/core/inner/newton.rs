@@ -27,25 +27,26 @@ pub(crate) fn solve(
     ws: &mut NewtonWork,
     residuals: &mut Vec<f64>,
 ) -> Result<InnerStats, InnerFailure> {
-    let n = sys.disc.n;
+    // Exclusive ranges: an inclusive one costs the loops their vectorisation.
+    let (lo, hi) = (sys.disc.lo, sys.disc.hi);
     let mut rho = sys.residual(w, Want::Residual);
     let mut evals = 1u32;
     residuals.push(rho);
     let rule = StopRule::new(opts, rho);
     let mut it = 0u32;
     loop {
-        if let Some(end) = rule.end(rho, it, evals, None, &sys.eval, || None) {
+        if let Some(end) = rule.end(rho, it, evals, None, sys, || None) {
             return end;
         }
         sys.assemble(w);
-        for i in 1..n {
-            ws.delta[i - 1] = sys.eval.res[i];
+        for i in lo..hi + 1 {
+            ws.delta[i - lo] = sys.eval.res[i];
         }
         if let Err(e) = ws.bt.factor_solve(&sys.jac.diag, &sys.jac.lower, &sys.jac.upper, &mut ws.delta) {
-            return Err(InnerFailure::Singular { node: e.row + 1 });
+            return Err(InnerFailure::Singular { node: e.row + lo });
         }
-        for i in 1..n {
-            w[i] -= ws.delta[i - 1];
+        for i in lo..hi + 1 {
+            w[i] -= ws.delta[i - lo];
         }
         it += 1;
         let rho_old = rho;
@@ -57,8 +58,8 @@ pub(crate) fn solve(
         let mut frac = 1.0;
         while rho.partial_cmp(&rho_old) != Some(std::cmp::Ordering::Less) && frac > 1.0 / 64.0 {
             frac *= 0.5;
-            for i in 1..n {
-                w[i] += ws.delta[i - 1] * frac;
+            for i in lo..hi + 1 {
+                w[i] += ws.delta[i - lo] * frac;
             }
             rho = sys.residual(w, Want::Residual);
             evals += 1;

@@ -125,7 +125,6 @@ pub(crate) fn solve(
     residuals: &mut Vec<f64>,
 ) -> Result<InnerStats, InnerFailure> {
     let d = sys.disc;
-    let n = d.n;
     // The wave-speed range of the predictor gives the spectral bounds: the automatic dt*
     // needs them, and a divergence message quotes them.
     let mut rho = sys.residual(w, Want::WaveSpeeds);
@@ -155,7 +154,7 @@ pub(crate) fn solve(
             };
             Some(RkSpectrum { lo, hi, im, c2_min: sys.eval.c2_min, auto_dt_star: auto(), pinned })
         };
-        if let Some(end) = rule.end(rho, it, evals, Some(dts), &sys.eval, spectrum) {
+        if let Some(end) = rule.end(rho, it, evals, Some(dts), sys, spectrum) {
             return end;
         }
         // One multistage cycle: W_k = W_0 - alpha_k dt* R(W_{k-1}).
@@ -166,7 +165,7 @@ pub(crate) fn solve(
                 evals += 1;
             }
             let c = a * dts;
-            for i in 1..n {
+            for i in d.lo..d.hi + 1 {
                 w[i] = base[i] - sys.eval.res[i] * c;
             }
         }

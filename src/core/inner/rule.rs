@@ -2,7 +2,7 @@
 //! success, its failure otherwise.
 
 use crate::core::inner::options::InnerOptions;
-use crate::core::system::Eval;
+use crate::core::system::ImplicitSystem;
 
 /// What the stop rule says of an iterate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,7 +117,7 @@ impl StopRule {
         iterations: u32,
         residual_evals: u32,
         dt_star: Option<f64>,
-        eval: &Eval,
+        sys: &ImplicitSystem,
         rk: impl FnOnce() -> Option<RkSpectrum>,
     ) -> Option<Result<InnerStats, InnerFailure>> {
         match self.check(rho, iterations) {
@@ -126,12 +126,14 @@ impl StopRule {
             Verdict::Diverged => Some(Err(InnerFailure::Diverged {
                 iteration: iterations,
                 residual: rho,
-                node: eval.worst_node(),
+                node: sys.eval.worst_node(sys.disc.lo, sys.disc.hi),
                 rk: rk(),
             })),
-            Verdict::Exhausted => {
-                Some(Err(InnerFailure::NotConverged { iterations, residual: rho, node: eval.worst_node() }))
-            }
+            Verdict::Exhausted => Some(Err(InnerFailure::NotConverged {
+                iterations,
+                residual: rho,
+                node: sys.eval.worst_node(sys.disc.lo, sys.disc.hi),
+            })),
         }
     }
 }

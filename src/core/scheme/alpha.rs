@@ -102,7 +102,9 @@ impl AlphaState {
     pub(crate) fn start(rho_inf: f64, forces_res: &[V2], model: &CableModel) -> Self {
         let n = forces_res.len() - 1;
         let mut a = vec![V2::zeros(); n + 1];
-        for i in 1..n {
+        let lo = usize::from(!model.left.is_free());
+        let hi = if model.right.is_free() { n } else { n - 1 };
+        for i in lo..=hi {
             a[i] = -forces_res[i];
         }
         for (i, end) in [(0, &model.left), (n, &model.right)] {
@@ -146,8 +148,12 @@ impl AlphaState {
             }
         }
         let t0 = t1 - dt;
-        w[0] = model.left.position(t1) * af1 + model.left.position(t0) * c.alpha_f;
-        w[n] = model.right.position(t1) * af1 + model.right.position(t0) * c.alpha_f;
+        if !model.left.is_free() {
+            w[0] = model.left.position(t1) * af1 + model.left.position(t0) * c.alpha_f;
+        }
+        if !model.right.is_free() {
+            w[n] = model.right.position(t1) * af1 + model.right.position(t0) * c.alpha_f;
+        }
         t0 + af1 * dt
     }
 
@@ -171,12 +177,13 @@ impl AlphaState {
         let t1 = level as f64 * dt;
         let k = AlphaStep::new(self.c, dt);
         let (left, right) = (model.left.position(t1), model.right.position(t1));
+        let (free_left, free_right) = (model.left.is_free(), model.right.is_free());
         // a_n becomes the level before: swap the buffers rather than copy.
         std::mem::swap(&mut self.a, &mut self.a_prev);
         for i in 0..=n {
-            let xn1 = if i == 0 {
+            let xn1 = if i == 0 && !free_left {
                 left
-            } else if i == n {
+            } else if i == n && !free_right {
                 right
             } else {
                 (w[i] - x[i] * k.c.alpha_f) * k.inv_af1
