@@ -193,6 +193,23 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
             &["reference", "straight from [0, 0] to [1, 0]"],
         ),
         (
+            "free end with nothing to move it",
+            good.replace(
+                "[[loads.pressure]]\nmagnitude = 3000.0\ncenter = 0.5\nhalf_width_cells = 4\nprofile = \"steps\"\nfirst_step = 1\nlast_step = 10\n",
+                "",
+            )
+            .replace("[ends.right]\nkind = \"fixed\"", "[ends.right]\nkind = \"free\""),
+            &["ends.right.kind", "would stay at rest"],
+        ),
+        (
+            "two motions on one end",
+            with(
+                "[ends.left]\nkind = \"fixed\"",
+                "[ends.left]\nkind = \"velocity\"\nvelocity = [0.0, 1.0]\ntable = [[0.0, -0.5, 0.0], [1.0, -0.5, 1.0]]",
+            ),
+            &["ends.left.table", "does not apply"],
+        ),
+        (
             "gravity not finite",
             good.replace("[[loads.pressure]]", "[loads]\ngravity = [0.0, nan]\n\n[[loads.pressure]]"),
             &["loads.gravity", "finite"],
@@ -350,4 +367,41 @@ fn a_free_end_carries_no_tension_and_the_budget_closes() {
     }
     // 2.61e-3 measured at 200 cells.
     assert!(ratios[2] < 3.5e-3, "{table}");
+}
+
+/// The archive alone says what was run: the resolved scene is attached to it as a file and
+/// parses back to the scene of the run.
+#[test]
+fn the_archive_carries_the_resolved_scene_as_an_attachment() {
+    let dir = tempdir("scene-attachment");
+    let out = cablesim()
+        .args([
+            "run",
+            "whip",
+            "--steps",
+            "50",
+            "--set",
+            "cable.mu=1e-3",
+            "--quiet",
+            "--no-rrd",
+            "--name",
+            "w",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let buf = std::fs::read(dir.join("w.mcap")).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("a summary");
+    let index =
+        summary.attachment_indexes.iter().find(|a| a.name == "w.scene.toml").expect("the scene attachment");
+    let att = mcap::read::attachment(&buf, index).unwrap();
+    let text = std::str::from_utf8(&att.data).unwrap();
+    let scene = load::parse(text, "attachment", None, &[]).unwrap();
+    let mut expected = Scene::paper("whip");
+    expected.cable.mu = 1e-3;
+    expected.numerics.steps = 50;
+    expected.outputs.rrd = false; // --no-rrd is part of the resolved scene
+    assert_eq!(scene, expected);
 }
