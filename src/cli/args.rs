@@ -75,6 +75,19 @@ pub enum Command {
         /// The archive.
         file: PathBuf,
     },
+    /// Finish an unfinished or damaged MCAP archive: read it up to its last complete record
+    /// or chunk and write a finished, indexed copy with an outcome entry saying where and why
+    /// it was cut.
+    Recover(RecoverArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RecoverArgs {
+    /// The archive (e.g. of a killed run).
+    pub file: PathBuf,
+    /// The finished archive to write (default: FILE's stem with `.recovered.mcap`).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -283,4 +296,8 @@ pub struct RunArgs {
     /// Log the cable shape every K steps (scalar series and events are never decimated).
     #[arg(long, default_value_t = DEFAULT_LOG_EVERY)]
     pub log_every: u64,
+    /// Close an MCAP chunk and flush the recording at least every SECONDS of wall time
+    /// (0.01 ..= 3600): what a killed run loses at most, about.
+    #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
+    pub flush_every: f64,
 }

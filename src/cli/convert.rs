@@ -13,7 +13,9 @@ use cablesim::scenes::{ConfigError, RunConfig, SceneKind};
 use cablesim::studies::stability::StabilityConfig;
 use cablesim::studies::validate::{self, Ladder};
 
-use super::args::{BenchCommand, InnerArg, LawArg, ReplayArgs, RunArgs, SchemeArg, ValidateArgs};
+use super::args::{
+    BenchCommand, InnerArg, LawArg, RecoverArgs, ReplayArgs, RunArgs, SchemeArg, ValidateArgs,
+};
 
 /// A run as the command line asks for it.
 pub struct RunRequest {
@@ -309,4 +311,38 @@ pub fn bench(what: &BenchCommand) -> Result<(), ConfigError> {
             check_range("tol", *tol, 1e-15, 1e-3, false)
         }
     }
+}
+
+/// `cablesim run --flush-every`: the bound on the wall time between chunk closes.
+pub fn flush_every(a: &RunArgs) -> Result<std::time::Duration, ConfigError> {
+    // Below 10 ms the chunks (and their zstd frames) get too small to compress; above an
+    // hour the bound means nothing.
+    check_range("flush-every", a.flush_every, 0.01, 3600.0, false)?;
+    Ok(std::time::Duration::from_secs_f64(a.flush_every))
+}
+
+/// An archive to read: an existing regular file (a missing file or a directory is a bad
+/// argument, exit 2; what the file holds is checked by the reader, exit 1).
+pub fn archive_file(path: &std::path::Path) -> Result<(), ConfigError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(_) => {
+            Err(bad("FILE", path.display(), "expected an MCAP file, found a directory or other non-file"))
+        }
+        Err(e) => Err(bad("FILE", path.display(), format!("expected a readable MCAP file ({e})"))),
+    }
+}
+
+/// `cablesim recover`: the input and the output (another path).
+pub fn recover(a: &RecoverArgs) -> Result<(PathBuf, PathBuf), ConfigError> {
+    archive_file(&a.file)?;
+    let out = a.output.clone().unwrap_or_else(|| cablesim::output::recover::default_output(&a.file));
+    let same = match (std::fs::canonicalize(&a.file), std::fs::canonicalize(&out)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => out == a.file,
+    };
+    if same || out.is_dir() {
+        return Err(bad("output", out.display(), "expected a file path other than the input"));
+    }
+    Ok((a.file.clone(), out))
 }

@@ -30,14 +30,20 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             report::scenes();
             Ok(ExitCode::SUCCESS)
         }
-        Command::Run(a) => match convert::run(&a) {
-            Ok(req) => run_scene(req),
+        Command::Run(a) => match convert::run(&a).and_then(|r| Ok((r, convert::flush_every(&a)?))) {
+            Ok((req, every)) => run_scene(req, every),
             Err(e) => Ok(refused(e)),
         },
         Command::Replay(a) => {
+            if let Err(e) = convert::archive_file(&a.file) {
+                return Ok(refused(e));
+            }
             let (rrd, targets) = convert::replay(&a);
             let r = cablesim::output::archive::replay(&a.file, &targets)
                 .with_context(|| format!("replaying {}", a.file.display()))?;
+            if let Some(w) = &r.recovery {
+                eprintln!("warning: {}: {w}", a.file.display());
+            }
             let into = if a.no_rrd { String::new() } else { format!(" into {}", rrd.display()) };
             println!("replayed {} steps, {} shapes, {} loop events{into}", r.steps, r.shapes, r.loop_events);
             Ok(ExitCode::SUCCESS)
@@ -91,16 +97,42 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Err(e) => Ok(refused(e)),
         },
         Command::Inspect { file } => {
-            let report = cablesim::output::archive::inspect(&file)
+            if let Err(e) = convert::archive_file(&file) {
+                return Ok(refused(e));
+            }
+            let report = cablesim::output::archive::inspect_archive(&file)
                 .with_context(|| format!("inspecting {}", file.display()))?;
-            print!("{report}");
+            print!("{}", report.text);
+            if let Some(w) = &report.recovery {
+                eprintln!("warning: {}: {w}", file.display());
+            }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Recover(a) => recover(&a),
     }
 }
 
+/// `cablesim recover`.
+fn recover(a: &args::RecoverArgs) -> anyhow::Result<ExitCode> {
+    let (input, output) = match convert::recover(a) {
+        Ok(x) => x,
+        Err(e) => return Ok(refused(e)),
+    };
+    let r = cablesim::output::recover::recover(&input, &output)
+        .with_context(|| format!("recovering {}", input.display()))?;
+    match (&r.out, &r.statement) {
+        (Some(out), Some(s)) => {
+            eprintln!("warning: {}: {s}", input.display());
+            let last = r.last.map(|(s, t)| format!(", last step {s} at t = {t:.6} s")).unwrap_or_default();
+            println!("recovered {} messages, {} steps{last} into {}", r.messages, r.steps, out.display());
+        }
+        _ => println!("{} is complete (footer read): nothing to recover, nothing written", input.display()),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `cablesim run`: the scene with its outputs.
-fn run_scene(req: convert::RunRequest) -> anyhow::Result<ExitCode> {
+fn run_scene(req: convert::RunRequest, flush_every: std::time::Duration) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&req.out)
         .with_context(|| format!("creating output folder {}", req.out.display()))?;
     let scenario = cablesim::scenes::build(&req.cfg)?;
@@ -113,8 +145,8 @@ fn run_scene(req: convert::RunRequest) -> anyhow::Result<ExitCode> {
     let mut summary = SummarySink::default();
     let mut progress = ProgressSink::default();
     let want_rerun = req.rerun.file.is_some() || req.rerun.spawn || req.rerun.connect.is_some();
-    let mut rerun_sink = RerunSink::new(req.rerun.clone());
-    let mut mcap_sink = req.mcap.as_deref().map(McapSink::new);
+    let mut rerun_sink = RerunSink::new(req.rerun.clone()).with_flush_every(Some(flush_every));
+    let mut mcap_sink = req.mcap.as_deref().map(|p| McapSink::new(p).with_flush_every(flush_every));
     let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary];
     if want_rerun {
         sinks.push(&mut rerun_sink);

@@ -1,8 +1,11 @@
 //! Reading the MCAP archive back: replay into a Rerun recording, and the `inspect` report
 //! (what the archive holds, and how the inner solver converged).
 //!
-//! Both stream the file's records in order (a linear read, so an archive whose summary was
-//! lost can still be read up to its last complete chunk).
+//! Both stream the file's records in order through the bounded reader of
+//! [`crate::output::mcap_read`] (a linear read: an archive whose summary was lost, or that was
+//! cut anywhere, is read up to its last complete record or chunk, and [`Streamed`] says where
+//! and why it stops).  Every state is checked against the archive's own configuration (node
+//! count, loop ranges, older levels) before it is used.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -11,9 +14,10 @@ use prost::Message as _;
 
 use crate::core::model::V2;
 use crate::core::stepper::StepStats;
+use crate::output::mcap_read::{self, Ending, ScanError, LIMITS};
 use crate::output::proto;
 use crate::output::rerun_sink::{RerunSink, RerunTargets};
-use crate::output::topics::{self, key};
+use crate::output::topics::{self, key, schema};
 use crate::run::{Outcome, RunContext, RunError, Sink, StateView, Status, StepRecord};
 use crate::scenes::config::RunConfig;
 
@@ -29,9 +33,12 @@ pub enum ArchiveError {
         #[source]
         source: std::io::Error,
     },
-    /// The MCAP structure is invalid.
-    #[error("invalid MCAP")]
+    /// Writing an MCAP file failed.
+    #[error("writing MCAP")]
     Mcap(#[from] mcap::McapError),
+    /// The file is not an MCAP archive at all.
+    #[error(transparent)]
+    NotMcap(#[from] ScanError),
     /// A message did not decode with its schema.
     #[error("message on {topic} at log time {log_time} ns does not decode")]
     Decode {
@@ -43,12 +50,25 @@ pub enum ArchiveError {
         #[source]
         source: prost::DecodeError,
     },
+    /// A cablesim topic carries another schema.
+    #[error("channel {topic} has schema {schema:?}, expected {expected} (not a cablesim archive?)")]
+    Schema {
+        /// Channel topic.
+        topic: String,
+        /// Its schema.
+        schema: String,
+        /// The schema cablesim writes there.
+        expected: &'static str,
+    },
     /// The archive lacks the run metadata record.
     #[error("the archive has no cablesim.run metadata record (not written by cablesim?)")]
     NoRunMetadata,
     /// The run configuration in the archive does not parse.
     #[error("the run configuration in the archive is invalid: {0}")]
     Config(String),
+    /// A message contradicts the archive's own configuration or itself.
+    #[error("inconsistent archive: {0}")]
+    Inconsistent(String),
     /// Writing the recording failed.
     #[error("writing the recording")]
     Sink(#[from] crate::run::SinkError),
@@ -90,32 +110,147 @@ pub struct ChannelInfo {
     pub monotonic: bool,
 }
 
+/// What a read of an archive found, besides what the callbacks took.
+#[derive(Debug, Clone)]
+pub struct Streamed {
+    /// Per-channel figures.
+    pub channels: BTreeMap<String, ChannelInfo>,
+    /// How the read ended.
+    pub ending: Ending,
+    /// File size, bytes.
+    pub size: u64,
+    /// Steps with diagnostics read.
+    pub steps: u64,
+    /// The last of them: step and simulation time.
+    pub last: Option<(u64, f64)>,
+    /// Steps the run planned (from its metadata).
+    pub planned: Option<u64>,
+}
+
+impl Streamed {
+    /// What was recovered from an unfinished archive (`None` when it is complete).
+    pub fn recovery(&self) -> Option<String> {
+        let why = self.ending.describe(self.size)?;
+        let last = match self.last {
+            Some((s, t)) => format!("up to step {s} (t = {t:.6} s)"),
+            None => "no step".into(),
+        };
+        let planned = self.planned.map(|p| format!(" of {p} planned")).unwrap_or_default();
+        Some(format!("the archive is unfinished: {why}; read {} steps{planned}, {last}", self.steps))
+    }
+}
+
+/// The schema cablesim writes on a topic, `None` for a topic it does not write.
+fn expected_schema(topic: &str) -> Option<&'static str> {
+    Some(match topic {
+        topics::STATE | topics::CHECKPOINT => schema::CABLE_STATE,
+        topics::SCENE => schema::SCENE_UPDATE,
+        topics::DIAGNOSTICS => schema::STEP_DIAGNOSTICS,
+        topics::RESIDUAL => schema::INNER_RESIDUAL,
+        topics::LOOP_EVENTS => schema::LOOP_EVENT,
+        topics::EVENTS => schema::LOG,
+        _ => return None,
+    })
+}
+
+/// The run configuration of a metadata record, validated.
+pub fn config_of(md: &BTreeMap<String, String>) -> Result<RunConfig, ArchiveError> {
+    let text = md.get(key::CONFIG).ok_or_else(|| ArchiveError::Config("no config key".into()))?;
+    let cfg: RunConfig = serde_json::from_str(text).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    cfg.validate().map_err(|e| ArchiveError::Config(e.to_string()))?;
+    Ok(cfg)
+}
+
+/// Checks an archived state against the configuration's node count and against itself:
+/// five arrays of one length per node (stretch one per cell), loop ranges as ordered pairs
+/// of node indices, and no older levels or all three of them (a checkpoint).
+pub fn check_state(s: &proto::CableState, cfg: &RunConfig, checkpoint: bool) -> Result<(), ArchiveError> {
+    let nodes = cfg.cells + 1;
+    let n = s.x.len();
+    let bad = |what: String| {
+        Err(ArchiveError::Inconsistent(format!(
+            "the {} of step {} {what}",
+            if checkpoint { "checkpoint" } else { "state" },
+            s.step
+        )))
+    };
+    if n != nodes || s.y.len() != n || s.vx.len() != n || s.vy.len() != n || s.stretch.len() + 1 != n {
+        return bad(format!(
+            "has arrays x {n}, y {}, vx {}, vy {}, stretch {}; the archive's configuration has {} cells \
+             ({nodes} nodes, {} stretches)",
+            s.y.len(),
+            s.vx.len(),
+            s.vy.len(),
+            s.stretch.len(),
+            cfg.cells,
+            cfg.cells
+        ));
+    }
+    let levels = if checkpoint { [0, 6 * n] } else { [0, 0] };
+    if !levels.contains(&s.history.len()) {
+        return bad(format!("has {} older-level values, expected 0 or {}", s.history.len(), 6 * n));
+    }
+    if !s.loop_ranges.len().is_multiple_of(2)
+        || s.loop_ranges.chunks_exact(2).any(|r| r[0] > r[1] || r[1] as usize >= n)
+    {
+        return bad(format!("has loop ranges {:?} that are not ordered node pairs below {n}", s.loop_ranges));
+    }
+    if !s.time.is_finite() || s.step > cfg.steps {
+        return bad(format!("has time {} / step beyond the run's {} steps", s.time, cfg.steps));
+    }
+    Ok(())
+}
+
+/// Reads a whole file, naming it on failure.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, ArchiveError> {
+    std::fs::read(path).map_err(|source| ArchiveError::Io { path: path.display().to_string(), source })
+}
+
 /// Streams an archive: calls `on_meta` for each metadata record and `on_record` for each
-/// message, in file order; returns the per-channel figures.
+/// message, in file order; returns the per-channel figures and how the read ended.  The
+/// archive must be cablesim's (its run metadata before its first message, the schemas it
+/// writes on its topics); each state is checked with [`check_state`] before `on_record`
+/// sees it.
 pub fn stream(
     path: &Path,
     mut on_meta: impl FnMut(&str, &BTreeMap<String, String>),
     mut on_record: impl FnMut(&str, u64, Record) -> Result<(), ArchiveError>,
-) -> Result<BTreeMap<String, ChannelInfo>, ArchiveError> {
-    let buf = std::fs::read(path)
-        .map_err(|source| ArchiveError::Io { path: path.display().to_string(), source })?;
+) -> Result<Streamed, ArchiveError> {
+    let buf = read_file(path)?;
     let mut channels: BTreeMap<u16, (String, String, String)> = BTreeMap::new();
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut info: BTreeMap<String, ChannelInfo> = BTreeMap::new();
-    // Tolerate a missing end magic: an archive cut short still reads up to its last chunk.
-    for rec in mcap::read::ChunkFlattener::new_with_options(&buf, mcap::read::Options::IgnoreEndMagic.into())?
-    {
-        match rec? {
+    let mut cfg: Option<RunConfig> = None;
+    let mut planned = None;
+    let mut steps = 0u64;
+    let mut last = None;
+    let ending = mcap_read::scan(&buf, &LIMITS, |rec| {
+        match rec {
             mcap::records::Record::Schema { header, .. } => {
                 schemas.insert(header.id, header.name.clone());
             }
             mcap::records::Record::Channel(c) => {
                 let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                if let Some(expected) = expected_schema(&c.topic) {
+                    if schema != expected {
+                        return Err(ArchiveError::Schema { topic: c.topic.clone(), schema, expected });
+                    }
+                }
                 channels.insert(c.id, (c.topic.clone(), schema, c.message_encoding.clone()));
             }
-            mcap::records::Record::Metadata(m) => on_meta(&m.name, &m.metadata),
+            mcap::records::Record::Metadata(m) => {
+                if m.name == topics::RUN_METADATA && cfg.is_none() {
+                    cfg = Some(config_of(&m.metadata)?);
+                    planned = m.metadata.get(key::STEPS_PLANNED).and_then(|v| v.parse().ok());
+                }
+                on_meta(&m.name, &m.metadata);
+            }
             mcap::records::Record::Message { header, data } => {
-                let Some((topic, schema, encoding)) = channels.get(&header.channel_id) else { continue };
+                let Some((topic, schema, encoding)) = channels.get(&header.channel_id) else { return Ok(()) };
+                if expected_schema(topic).is_none() {
+                    return Ok(());
+                }
+                let Some(cfg) = &cfg else { return Err(ArchiveError::NoRunMetadata) };
                 let e = info.entry(topic.clone()).or_insert_with(|| ChannelInfo {
                     schema: schema.clone(),
                     encoding: encoding.clone(),
@@ -143,34 +278,46 @@ pub fn stream(
                     topics::DIAGNOSTICS => dec(proto::StepDiagnostics::decode(d).map(Record::Diagnostics))?,
                     topics::RESIDUAL => dec(proto::InnerResidual::decode(d).map(Record::Residual))?,
                     topics::LOOP_EVENTS => dec(proto::LoopEvent::decode(d).map(Record::LoopEvent))?,
-                    topics::EVENTS => dec(proto::Log::decode(d).map(Record::Log))?,
-                    _ => continue,
+                    _ => dec(proto::Log::decode(d).map(Record::Log))?,
                 };
+                match &record {
+                    Record::State(s) => check_state(s, cfg, false)?,
+                    Record::Checkpoint(s) => check_state(s, cfg, true)?,
+                    Record::Diagnostics(d) => {
+                        steps += 1;
+                        last = Some((d.step, d.time));
+                    }
+                    _ => {}
+                }
                 on_record(topic, header.log_time, record)?;
             }
             _ => {}
         }
+        Ok(())
+    })??;
+    if cfg.is_none() {
+        return Err(ArchiveError::NoRunMetadata);
     }
-    Ok(info)
+    Ok(Streamed { channels: info, ending, size: buf.len() as u64, steps, last, planned })
 }
 
-/// The run metadata record of an archive.
+/// The run metadata record of an archive (read up to the first message).
 pub fn run_metadata(path: &Path) -> Result<BTreeMap<String, String>, ArchiveError> {
     let mut md = None;
     // Metadata precedes the messages; stop decoding at the first message.
     let r = stream(
         path,
         |name, m| {
-            if name == topics::RUN_METADATA {
+            if name == topics::RUN_METADATA && md.is_none() {
                 md = Some(m.clone());
             }
         },
         |_, _, _| Err(ArchiveError::NoRunMetadata),
     );
     match (md, r) {
-        (Some(m), _) => Ok(m),
-        (None, Err(e)) if !matches!(e, ArchiveError::NoRunMetadata) => Err(e),
-        (None, _) => Err(ArchiveError::NoRunMetadata),
+        (Some(m), Ok(_) | Err(ArchiveError::NoRunMetadata)) => Ok(m),
+        (_, Err(e)) => Err(e),
+        (None, Ok(_)) => Err(ArchiveError::NoRunMetadata),
     }
 }
 
@@ -187,6 +334,9 @@ pub struct ReplayReport {
     pub final_state: Option<proto::CableState>,
     /// The last checkpoint (the final state with its older levels: a restart point).
     pub final_checkpoint: Option<proto::CableState>,
+    /// For an unfinished archive: where it was cut and what was read (see
+    /// [`Streamed::recovery`]).
+    pub recovery: Option<String>,
 }
 
 /// One archived step, gathered from its messages.
@@ -202,7 +352,7 @@ struct Gathered {
 fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), ArchiveError> {
     let n = s.x.len();
     if n < 2 || s.y.len() != n || s.vx.len() != n || s.vy.len() != n || s.stretch.len() + 1 != n {
-        return Err(ArchiveError::Config(format!(
+        return Err(ArchiveError::Inconsistent(format!(
             "the state of step {} has inconsistent arrays (x {}, y {}, vx {}, vy {}, stretch {})",
             s.step,
             n,
@@ -242,8 +392,7 @@ fn initial_stats(s: &proto::CableState) -> StepStats {
 pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, ArchiveError> {
     let md = run_metadata(path)?;
     let get = |k: &str| md.get(k).cloned().unwrap_or_default();
-    let cfg: RunConfig =
-        serde_json::from_str(&get(key::CONFIG)).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    let cfg: RunConfig = config_of(&md)?;
     let scenario = crate::scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
     let log_every: u64 = get(key::LOG_EVERY).parse().map_err(|_| {
         ArchiveError::Config(format!("log_every = {:?} is not an integer", get(key::LOG_EVERY)))
@@ -295,7 +444,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             sink.step(&rec)?;
             Ok(())
         };
-    stream(
+    let read = stream(
         path,
         |_, _| {},
         |_, _, rec| {
@@ -344,10 +493,14 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     )?;
     emit(&mut sink, &mut pending, &mut report)?;
     if !started {
-        return Err(ArchiveError::Config("the archive holds no initial state".into()));
+        return Err(ArchiveError::Inconsistent("the archive holds no initial state".into()));
     }
+    report.recovery = read.recovery();
     // The outcome as the run recorded it; an archive cut short has none.
-    let (message, level) = outcome.unwrap_or_else(|| ("run interrupted (the archive ends early)".into(), 3));
+    let (message, level) = outcome.unwrap_or_else(|| {
+        let why = report.recovery.clone().unwrap_or_else(|| "the archive has no outcome entry".into());
+        (format!("run interrupted ({why})"), 3)
+    });
     let last = report.final_state.as_ref().map_or((0, 0.0), |s| (s.step, s.time));
     let status = match level {
         0..=2 => Status::Completed,
@@ -378,8 +531,23 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     Ok(report)
 }
 
-/// The `inspect` report of an archive, as text.
+/// The `inspect` report of an archive, as text (an unfinished archive's report says what was
+/// recovered; see [`inspect_archive`] for that statement on its own).
 pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
+    Ok(inspect_archive(path)?.text)
+}
+
+/// The `inspect` report, and for an unfinished archive what was recovered.
+#[derive(Debug, Clone)]
+pub struct Inspection {
+    /// The report.
+    pub text: String,
+    /// Where the archive was cut and what was read, `None` when it is complete.
+    pub recovery: Option<String>,
+}
+
+/// The `inspect` report of an archive.
+pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     use std::fmt::Write as _;
     let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
     let mut iters: Vec<(u64, f64, u32, f64)> = Vec::new(); // step, time, iterations, final residual
@@ -390,7 +558,7 @@ pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
     let mut prev_res: Option<(u64, f64)> = None;
     let mut events: Vec<proto::LoopEvent> = Vec::new();
     let mut logs: Vec<String> = Vec::new();
-    let channels = stream(
+    let read = stream(
         path,
         |name, m| meta.push((name.to_string(), m.clone())),
         |_, _, rec| {
@@ -419,8 +587,13 @@ pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
             Ok(())
         },
     )?;
+    let channels = &read.channels;
+    let recovery = read.recovery();
     let mut out = String::new();
     let _ = writeln!(out, "archive {}", path.display());
+    if let Some(r) = &recovery {
+        let _ = writeln!(out, "recovered: {r}");
+    }
     for (name, m) in &meta {
         let _ = writeln!(out, "metadata {name}:");
         for (k, v) in m {
@@ -433,7 +606,7 @@ pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
         "  {:<18} {:<26} {:>9} {:>12} {:>12}  increasing",
         "topic", "schema", "messages", "first t", "last t"
     );
-    for (topic, c) in &channels {
+    for (topic, c) in channels {
         let _ = writeln!(
             out,
             "  {topic:<18} {:<26} {:>9} {:>12.6} {:>12.6}  {}",
@@ -491,5 +664,5 @@ pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
         let rate = step_rates.get(step).map(|(s, n)| (s / *n as f64).exp()).unwrap_or(f64::NAN);
         let _ = writeln!(out, "  {step:>8} {time:>12.6} {it:>10} {res:>14.3e} {rate:>14.3e}");
     }
-    Ok(out)
+    Ok(Inspection { text: out, recovery })
 }

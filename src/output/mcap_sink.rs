@@ -12,13 +12,20 @@
 //! | `/events` | `foxglove.Log` | each loop event (WARN), and the run's end |
 //!
 //! A metadata record `cablesim.run` holds the full configuration (JSON) and versions.
+//!
+//! Bounded loss: chunks are closed by size (the mcap crate's default) and at least every
+//! `flush_every` of wall time ([`DEFAULT_FLUSH_EVERY`], `cablesim run --flush-every`), and
+//! the closed chunk is written through to the file, so a process killed at any moment leaves
+//! an archive whose complete chunks hold everything archived up to about that long before
+//! the kill (`cablesim recover` finishes it).
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, SyncSender};
+use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use crate::core::loops::LoopEvent;
 use crate::output::style::{loop_event_text, run_properties, stretch_color};
@@ -45,6 +52,12 @@ const BATCH: usize = 512;
 /// Batches queued for the writer thread before the solver waits.
 const QUEUE: usize = 16;
 
+/// Default bound on the wall time between two chunk closes (and Rerun flushes): what a
+/// SIGKILL may lose at most, about.  One second costs nothing measurable: the pressure-impact
+/// run closes a chunk by size every ~0.1 s anyway; a slow run (fine grid, Newton) otherwise
+/// keeps a chunk open for minutes.
+pub const DEFAULT_FLUSH_EVERY: Duration = Duration::from_secs(1);
+
 type Batch = Vec<(mcap::records::MessageHeader, Vec<u8>)>;
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
@@ -57,14 +70,41 @@ struct WriterThread {
     tx: SyncSender<Batch>,
     handle: JoinHandle<Result<(), mcap::McapError>>,
     pending: Batch,
+    /// When the last batch was handed over, and the bound on a batch's age.
+    sent: Instant,
+    every: Duration,
+}
+
+/// The writer thread's loop: writes batches as they come, and closes the open chunk (and
+/// flushes the file) once `every` has passed since the last close, also while idle.
+fn write_loop(
+    w: &mut McapWriter,
+    rx: &std::sync::mpsc::Receiver<Batch>,
+    every: Duration,
+) -> Result<(), mcap::McapError> {
+    let mut closed = Instant::now();
+    loop {
+        match rx.recv_timeout(every.saturating_sub(closed.elapsed())) {
+            Ok(batch) => {
+                for (h, data) in batch {
+                    w.write_to_known_channel(&h, &data)?;
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+        }
+        if closed.elapsed() >= every {
+            w.flush()?;
+            closed = Instant::now();
+        }
+    }
 }
 
 impl WriterThread {
-    fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
+    fn spawn(mut w: McapWriter, every: Duration) -> std::io::Result<Self> {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written =
-                rx.into_iter().flatten().try_for_each(|(h, data)| w.write_to_known_channel(&h, &data));
+            let written = write_loop(&mut w, &rx, every);
             // The sender is gone: the run has ended; close the file (summary, index, footer).
             match written.and_then(|()| w.finish()) {
                 Ok(_) => Ok(()),
@@ -74,17 +114,26 @@ impl WriterThread {
                 }
             }
         })?;
-        Ok(WriterThread { tx, handle, pending: Vec::with_capacity(BATCH) })
+        Ok(WriterThread {
+            tx,
+            handle,
+            pending: Vec::with_capacity(BATCH),
+            sent: Instant::now(),
+            every: every / 2,
+        })
     }
 
-    /// Queues one message; hands the batch over when full.  `false` when the thread has
-    /// stopped (on a write error).
+    /// Queues one message; hands the batch over when full, or when the last hand-over is
+    /// half the flush interval old (so a message waits at most that long here, and at most
+    /// the interval in the thread's open chunk).  `false` when the thread has stopped (on a
+    /// write error).
     fn push(&mut self, header: mcap::records::MessageHeader, data: Vec<u8>) -> bool {
         self.pending.push((header, data));
-        self.pending.len() < BATCH || self.flush()
+        (self.pending.len() < BATCH && self.sent.elapsed() < self.every) || self.flush()
     }
 
     fn flush(&mut self) -> bool {
+        self.sent = Instant::now();
         let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
         batch.is_empty() || self.tx.send(batch).is_ok()
     }
@@ -110,6 +159,15 @@ fn abandon(w: McapWriter) {
     std::mem::forget(w);
 }
 
+/// How cablesim writes archives (the run's sink, and `recover`): chunked, zstd, indexed.
+pub(crate) fn write_options() -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .profile("cablesim")
+        .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
+}
+
 /// Writes `<name>.mcap`.
 pub struct McapSink {
     path: PathBuf,
@@ -118,6 +176,8 @@ pub struct McapSink {
     /// Time step of the run (archived with every state).
     dt: f64,
     seq: u32,
+    /// Bound on the wall time between chunk closes.
+    flush_every: Duration,
     /// Messages archived per topic (for summaries and tests).  Counted as they are handed
     /// to the writer thread; emptied when the archive could not be completed, since an
     /// unfinished file has no summary to check them against.
@@ -153,8 +213,15 @@ impl McapSink {
             ch: None,
             dt: 0.0,
             seq: 0,
+            flush_every: DEFAULT_FLUSH_EVERY,
             counts: BTreeMap::new(),
         }
+    }
+
+    /// Closes chunks at least every `every` of wall time (besides by size).
+    pub fn with_flush_every(mut self, every: Duration) -> Self {
+        self.flush_every = every;
+        self
     }
 
     fn write(
@@ -304,13 +371,7 @@ impl McapSink {
 impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
-        let mut w = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0)
-            .profile("cablesim")
-            .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
-            .create(BufWriter::new(file))
-            .map_err(err)?;
+        let mut w = write_options().create(BufWriter::new(file)).map_err(err)?;
         let registered = Self::register(&mut w, ctx);
         let ch = match registered {
             Ok(ch) => ch,
@@ -319,7 +380,10 @@ impl Sink for McapSink {
                 return Err(e);
             }
         };
-        self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
+        self.writer = Some(
+            WriterThread::spawn(w, self.flush_every)
+                .map_err(|source| SinkError::Io { sink: "mcap", source })?,
+        );
         self.ch = Some(ch);
         self.dt = ctx.config.dt;
         self.write_shape(initial, true)?;

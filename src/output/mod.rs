@@ -2,10 +2,12 @@
 //! writers (all implement [`crate::run::Sink`]), archive reading, and plots.
 
 pub mod archive;
+pub mod mcap_read;
 pub mod mcap_sink;
 pub mod plot;
 pub mod progress;
 pub mod proto;
+pub mod recover;
 pub mod rerun_sink;
 pub mod style;
 pub mod summary;

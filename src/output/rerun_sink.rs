@@ -19,6 +19,7 @@ use rerun::blueprint::{
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use crate::core::loops::LoopEvent;
 use crate::core::model::V2;
@@ -93,6 +94,9 @@ struct RerunLogger {
     res_values: Vec<f64>,
     inner_counter: i64,
     looping: Option<bool>,
+    /// Bound on the wall time between flushes to the targets, and the last flush.
+    flush_every: Option<Duration>,
+    flushed: Instant,
 }
 
 /// Default layout: cable and stretch views on the left, energy, residual and loop lanes on
@@ -131,6 +135,7 @@ impl RerunLogger {
         name: &str,
         targets: &RerunTargets,
         properties: &[(&'static str, String)],
+        flush_every: Option<Duration>,
     ) -> Result<Self, SinkError> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         // A file-only recording is chunked by row count alone (no time-based flush), so the
@@ -215,6 +220,8 @@ impl RerunLogger {
             res_values: Vec::new(),
             inner_counter: 0,
             looping: None,
+            flush_every,
+            flushed: Instant::now(),
         })
     }
 
@@ -237,6 +244,14 @@ impl RerunLogger {
         }
         if self.steps.len() >= 1000 {
             self.flush_series()?;
+        }
+        // Bounded loss: what was logged reaches the file at least this often, whatever the
+        // batcher's row count (a kill then loses at most about that much).  The flush only
+        // cuts chunks earlier: the recording's rows are the same (`rrd compare --unordered`).
+        if self.flush_every.is_some_and(|d| self.flushed.elapsed() >= d) {
+            self.flush_series()?;
+            self.rec.flush_async().map_err(err)?;
+            self.flushed = Instant::now();
         }
         Ok(())
     }
@@ -398,12 +413,21 @@ pub struct RerunSink {
     targets: RerunTargets,
     logger: Option<RerunLogger>,
     reference: Option<Arc<dyn Reference>>,
+    flush_every: Option<Duration>,
 }
 
 impl RerunSink {
-    /// A sink with these targets.
+    /// A sink with these targets, flushed to them at least every
+    /// [`crate::output::mcap_sink::DEFAULT_FLUSH_EVERY`] of wall time.
     pub fn new(targets: RerunTargets) -> Self {
-        RerunSink { targets, logger: None, reference: None }
+        let flush_every = Some(crate::output::mcap_sink::DEFAULT_FLUSH_EVERY);
+        RerunSink { targets, logger: None, reference: None, flush_every }
+    }
+
+    /// Flushes at least every `every` of wall time (`None`: by row count only).
+    pub fn with_flush_every(mut self, every: Option<Duration>) -> Self {
+        self.flush_every = every;
+        self
     }
 
     fn shape(&mut self, r: &StepRecord) -> Result<(), SinkError> {
@@ -419,7 +443,8 @@ impl RerunSink {
 
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
-        self.logger = Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx))?);
+        self.logger =
+            Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx), self.flush_every)?);
         self.reference = ctx.reference.clone();
         self.shape(initial)?;
         let looping = initial.state.is_some_and(|s| !s.loop_ranges.is_empty());

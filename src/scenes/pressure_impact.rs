@@ -51,12 +51,26 @@ fn defaults() -> RunConfig {
 
 fn check(cfg: &RunConfig) -> Result<(), ConfigError> {
     check_range("pressure", cfg.pressure, -1e6, 1e6, false)?;
-    let loaded = 2 * cfg.pressure_half_width + 1;
-    if loaded > cfg.cells - 1 {
+    // Checked: a half-width near usize::MAX would wrap 2k+1 to a small patch.
+    let interior = cfg.cells.saturating_sub(1);
+    let Some(loaded) = cfg.pressure_half_width.checked_mul(2).and_then(|w| w.checked_add(1)) else {
         return Err(bad(
             "pressure-half-width",
             cfg.pressure_half_width,
-            format!("expected 2k+1 = {loaded} loaded nodes to fit in the {} interior nodes", cfg.cells - 1),
+            format!(
+                "expected k in [0, {}] (2k+1 loaded nodes in the {interior} interior nodes)",
+                interior.saturating_sub(1) / 2
+            ),
+        ));
+    };
+    if loaded > interior {
+        return Err(bad(
+            "pressure-half-width",
+            cfg.pressure_half_width,
+            format!(
+                "expected 2k+1 = {loaded} loaded nodes to fit in the {interior} interior nodes (k in [0, {}])",
+                interior.saturating_sub(1) / 2
+            ),
         ));
     }
     if cfg.pressure_steps > cfg.steps {

@@ -94,9 +94,15 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
             return rung;
         }
     };
-    let marks: Vec<u64> = l.times.iter().map(|t| (t / dt).round() as u64).filter(|&k| k >= 1).collect();
+    // The step of each comparison time (at least step 1); on a coarse grid two times can
+    // round to one step, so the recorder gets each step once and the errors are indexed by
+    // time (one per entry of `l.times`, the same state for times sharing a step).
+    let marks: Vec<u64> = l.times.iter().map(|t| ((t / dt).round() as u64).max(1)).collect();
+    let mut steps = marks.clone();
+    steps.sort_unstable();
+    steps.dedup();
     let t0 = Instant::now();
-    let mut rec = Recorder::new().states_at(marks);
+    let mut rec = Recorder::new().states_at(steps);
     let finished = match crate::studies::run(&cfg, &mut [&mut rec as &mut dyn Sink]) {
         Ok(f) => f,
         Err(e) => {
@@ -105,8 +111,12 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
         }
     };
     rung.failure = crate::studies::failure(&finished);
-    for s in &rec.states {
-        rung.errors.push(exact.errors(&s.positions, &s.stretch, s.time));
+    for m in &marks {
+        match rec.states.iter().find(|s| s.step == *m) {
+            Some(s) => rung.errors.push(exact.errors(&s.positions, &s.stretch, s.time)),
+            // The run stopped before this time (its failure says why).
+            None => break,
+        }
     }
     rung.wall_seconds = t0.elapsed().as_secs_f64();
     rung
@@ -164,7 +174,10 @@ pub fn table(l: &Ladder, rungs: &[Rung]) -> String {
             let _ = writeln!(s, "{:>6} failed: {f}", r.cells);
             continue;
         }
-        let e = r.errors.last().expect("errors at the last time");
+        let Some(e) = r.errors.last() else {
+            let _ = writeln!(s, "{:>6} no state at the comparison times", r.cells);
+            continue;
+        };
         let mut line = format!(
             "{:>6} {:>9.3} {:>+9.3}% {:>+9.3}% {:>+9.3}%",
             r.cells,
@@ -239,7 +252,7 @@ pub fn checks(ladders: &[Ladder], results: &[Vec<Rung>]) -> Vec<Check> {
         let mut worst = String::new();
         let mut ok = true;
         for k in 0..l.times.len() {
-            let e: Vec<f64> = rungs.iter().map(|r| r.errors[k].l1).collect();
+            let e: Vec<f64> = rungs.iter().map(|r| r.errors.get(k).map_or(f64::NAN, |e| e.l1)).collect();
             if !e.windows(2).all(|w| w[1] < w[0]) {
                 ok = false;
                 worst += &format!("L1@{}: {e:?} ", l.times[k]);
@@ -250,7 +263,8 @@ pub fn checks(ladders: &[Ladder], results: &[Vec<Rung>]) -> Vec<Check> {
             ("theta", |e: &ImpactErrors| e.theta_rel),
             ("kink", |e: &ImpactErrors| e.kink_rel),
         ] {
-            let e: Vec<f64> = rungs.iter().map(|r| f(r.errors.last().expect("errors")).abs()).collect();
+            let e: Vec<f64> =
+                rungs.iter().map(|r| r.errors.last().map_or(f64::NAN, |e| f(e).abs())).collect();
             // Errors below 1e-5 relative are at the resolution of the measurement (the
             // median/fit over cells), so a non-decrease there is not a failure.
             if !e.windows(2).all(|w| w[1] < w[0] || w[1] < 1e-5) {
@@ -263,8 +277,7 @@ pub fn checks(ladders: &[Ladder], results: &[Vec<Rung>]) -> Vec<Check> {
             passed: ok,
             detail: worst,
         });
-        if let Some(r) = rungs.iter().find(|r| r.cells == 500) {
-            let e = r.errors.last().expect("errors");
+        if let Some(e) = rungs.iter().find(|r| r.cells == 500).and_then(|r| r.errors.last()) {
             let th = 100.0 * e.theta_rel.abs();
             out.push(Check {
                 name: format!("{tag}: angle error at 500 cells < 2 % (the paper's)"),

@@ -14,7 +14,7 @@ use crate::cli::tempdir;
 
 /// The bin folder of the Python environment with the external readers (created once by
 /// `tests/external/ensure_venv.sh`; `.ci/run` creates it before the tests).
-fn venv_bin() -> &'static Path {
+pub fn venv_bin() -> &'static Path {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/ensure_venv.sh");

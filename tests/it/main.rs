@@ -6,6 +6,7 @@ mod archive;
 mod cli;
 mod energy;
 mod hard_cases;
+mod hostile;
 mod layers;
 mod orders;
 mod solvers;
