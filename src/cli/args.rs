@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use cablesim::core::scheme::DEFAULT_RHO_INF;
-use cablesim::run::DEFAULT_LOG_EVERY;
+use cablesim::run::{DEFAULT_FLUSH_EVERY, DEFAULT_LOG_EVERY};
 use cablesim::scenes::CATALOGUE;
 
 #[derive(Parser, Debug)]
@@ -298,6 +298,6 @@ pub struct RunArgs {
     pub log_every: u64,
     /// Close an MCAP chunk and flush the recording at least every SECONDS of wall time
     /// (0.01 ..= 3600): what a killed run loses at most, about.
-    #[arg(long, default_value_t = 1.0, value_name = "SECONDS")]
+    #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
     pub flush_every: f64,
 }

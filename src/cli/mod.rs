@@ -145,8 +145,8 @@ fn run_scene(req: convert::RunRequest, flush_every: std::time::Duration) -> anyh
     let mut summary = SummarySink::default();
     let mut progress = ProgressSink::default();
     let want_rerun = req.rerun.file.is_some() || req.rerun.spawn || req.rerun.connect.is_some();
-    let mut rerun_sink = RerunSink::new(req.rerun.clone()).with_flush_every(Some(flush_every));
-    let mut mcap_sink = req.mcap.as_deref().map(|p| McapSink::new(p).with_flush_every(flush_every));
+    let mut rerun_sink = RerunSink::new(req.rerun.clone());
+    let mut mcap_sink = req.mcap.as_deref().map(McapSink::new);
     let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary];
     if want_rerun {
         sinks.push(&mut rerun_sink);
@@ -157,7 +157,11 @@ fn run_scene(req: convert::RunRequest, flush_every: std::time::Duration) -> anyh
     if !req.quiet {
         sinks.push(&mut progress);
     }
-    let opts = RunOptions { log_every: req.log_every, checkpoint_every: CHECKPOINT_EVERY };
+    let opts = RunOptions {
+        log_every: req.log_every,
+        checkpoint_every: CHECKPOINT_EVERY,
+        flush_every: Some(flush_every),
+    };
     let finished = run::run(&req.cfg, &req.name, scenario, &opts, &mut sinks, &stop);
     drop(sinks);
     let outcome = finished.outcome;

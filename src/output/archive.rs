@@ -433,6 +433,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                 state,
                 log_shape: state.is_some(),
                 checkpoint: false,
+                flush: d.flushed,
                 reference_error: match (&g.state, has_reference) {
                     (Some(s), true) => Some(s.reference_l1),
                     _ => None,
@@ -470,6 +471,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                         }),
                         log_shape: true,
                         checkpoint: false,
+                        flush: false,
                         reference_error: has_reference.then_some(s.reference_l1),
                     };
                     sink.start(&ctx, &initial)?;
@@ -525,6 +527,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         state: None,
         log_shape: false,
         checkpoint: false,
+        flush: false,
         reference_error: None,
     };
     sink.finish(&o, &idle)?;

@@ -13,19 +13,19 @@
 //!
 //! A metadata record `cablesim.run` holds the full configuration (JSON) and versions.
 //!
-//! Bounded loss: chunks are closed by size (the mcap crate's default) and at least every
-//! `flush_every` of wall time ([`DEFAULT_FLUSH_EVERY`], `cablesim run --flush-every`), and
-//! the closed chunk is written through to the file, so a process killed at any moment leaves
-//! an archive whose complete chunks hold everything archived up to about that long before
-//! the kill (`cablesim recover` finishes it).
+//! Bounded loss: chunks are closed by size (the mcap crate's default) and after every step
+//! the runner flags for flushing ([`StepRecord::flush`], at least every `--flush-every` of
+//! wall time), and the closed chunk is written through to the file; so a process killed at
+//! any moment leaves an archive whose complete chunks hold everything up to about that long
+//! before the kill (`cablesim recover` finishes it).  The flag is archived
+//! (`StepDiagnostics.flushed`) so a replay flushes its recording at the same steps.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, RecvTimeoutError, SyncSender};
+use std::sync::mpsc::{sync_channel, SyncSender};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
 
 use crate::core::loops::LoopEvent;
 use crate::output::style::{loop_event_text, run_properties, stretch_color};
@@ -52,13 +52,8 @@ const BATCH: usize = 512;
 /// Batches queued for the writer thread before the solver waits.
 const QUEUE: usize = 16;
 
-/// Default bound on the wall time between two chunk closes (and Rerun flushes): what a
-/// SIGKILL may lose at most, about.  One second costs nothing measurable: the pressure-impact
-/// run closes a chunk by size every ~0.1 s anyway; a slow run (fine grid, Newton) otherwise
-/// keeps a chunk open for minutes.
-pub const DEFAULT_FLUSH_EVERY: Duration = Duration::from_secs(1);
-
-type Batch = Vec<(mcap::records::MessageHeader, Vec<u8>)>;
+/// Messages, and whether to close the chunk and flush the file after them.
+type Batch = (Vec<(mcap::records::MessageHeader, Vec<u8>)>, bool);
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
@@ -69,42 +64,23 @@ type McapWriter = mcap::Writer<BufWriter<File>>;
 struct WriterThread {
     tx: SyncSender<Batch>,
     handle: JoinHandle<Result<(), mcap::McapError>>,
-    pending: Batch,
-    /// When the last batch was handed over, and the bound on a batch's age.
-    sent: Instant,
-    every: Duration,
-}
-
-/// The writer thread's loop: writes batches as they come, and closes the open chunk (and
-/// flushes the file) once `every` has passed since the last close, also while idle.
-fn write_loop(
-    w: &mut McapWriter,
-    rx: &std::sync::mpsc::Receiver<Batch>,
-    every: Duration,
-) -> Result<(), mcap::McapError> {
-    let mut closed = Instant::now();
-    loop {
-        match rx.recv_timeout(every.saturating_sub(closed.elapsed())) {
-            Ok(batch) => {
-                for (h, data) in batch {
-                    w.write_to_known_channel(&h, &data)?;
-                }
-            }
-            Err(RecvTimeoutError::Timeout) => {}
-            Err(RecvTimeoutError::Disconnected) => return Ok(()),
-        }
-        if closed.elapsed() >= every {
-            w.flush()?;
-            closed = Instant::now();
-        }
-    }
+    pending: Vec<(mcap::records::MessageHeader, Vec<u8>)>,
 }
 
 impl WriterThread {
-    fn spawn(mut w: McapWriter, every: Duration) -> std::io::Result<Self> {
+    fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written = write_loop(&mut w, &rx, every);
+            let written = rx.into_iter().try_for_each(|(batch, flush)| {
+                for (h, data) in batch {
+                    w.write_to_known_channel(&h, &data)?;
+                }
+                // Close the chunk and write it (and the buffered file) through.
+                if flush {
+                    w.flush()?;
+                }
+                Ok(())
+            });
             // The sender is gone: the run has ended; close the file (summary, index, footer).
             match written.and_then(|()| w.finish()) {
                 Ok(_) => Ok(()),
@@ -114,33 +90,25 @@ impl WriterThread {
                 }
             }
         })?;
-        Ok(WriterThread {
-            tx,
-            handle,
-            pending: Vec::with_capacity(BATCH),
-            sent: Instant::now(),
-            every: every / 2,
-        })
+        Ok(WriterThread { tx, handle, pending: Vec::with_capacity(BATCH) })
     }
 
-    /// Queues one message; hands the batch over when full, or when the last hand-over is
-    /// half the flush interval old (so a message waits at most that long here, and at most
-    /// the interval in the thread's open chunk).  `false` when the thread has stopped (on a
-    /// write error).
+    /// Queues one message; hands the batch over when full.  `false` when the thread has
+    /// stopped (on a write error).
     fn push(&mut self, header: mcap::records::MessageHeader, data: Vec<u8>) -> bool {
         self.pending.push((header, data));
-        (self.pending.len() < BATCH && self.sent.elapsed() < self.every) || self.flush()
+        self.pending.len() < BATCH || self.send(false)
     }
 
-    fn flush(&mut self) -> bool {
-        self.sent = Instant::now();
+    /// Hands the batch over, with the order to close the chunk and flush after it.
+    fn send(&mut self, flush: bool) -> bool {
         let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
-        batch.is_empty() || self.tx.send(batch).is_ok()
+        (batch.is_empty() && !flush) || self.tx.send((batch, flush)).is_ok()
     }
 
     /// Waits for the thread: `Ok` once the file is complete, or the write error it hit.
     fn join(mut self) -> Result<(), SinkError> {
-        self.flush();
+        self.send(false);
         drop(self.tx);
         match self.handle.join() {
             Ok(r) => r.map_err(err),
@@ -176,8 +144,6 @@ pub struct McapSink {
     /// Time step of the run (archived with every state).
     dt: f64,
     seq: u32,
-    /// Bound on the wall time between chunk closes.
-    flush_every: Duration,
     /// Messages archived per topic (for summaries and tests).  Counted as they are handed
     /// to the writer thread; emptied when the archive could not be completed, since an
     /// unfinished file has no summary to check them against.
@@ -213,15 +179,8 @@ impl McapSink {
             ch: None,
             dt: 0.0,
             seq: 0,
-            flush_every: DEFAULT_FLUSH_EVERY,
             counts: BTreeMap::new(),
         }
-    }
-
-    /// Closes chunks at least every `every` of wall time (besides by size).
-    pub fn with_flush_every(mut self, every: Duration) -> Self {
-        self.flush_every = every;
-        self
     }
 
     fn write(
@@ -253,6 +212,21 @@ impl McapSink {
         }
         *self.counts.entry(topic).or_insert(0) += 1;
         Ok(())
+    }
+
+    /// Hands what is queued to the writer thread with the order to close the chunk and
+    /// write it through.
+    fn flush(&mut self) -> Result<(), SinkError> {
+        let w = self.writer.as_mut().expect("started");
+        if w.send(true) {
+            return Ok(());
+        }
+        self.counts.clear();
+        let t = self.writer.take().expect("checked");
+        Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
+            sink: "mcap",
+            source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread stopped early"),
+        }))
     }
 
     /// Schemas, channels and the run's metadata record.
@@ -380,10 +354,7 @@ impl Sink for McapSink {
                 return Err(e);
             }
         };
-        self.writer = Some(
-            WriterThread::spawn(w, self.flush_every)
-                .map_err(|source| SinkError::Io { sink: "mcap", source })?,
-        );
+        self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
         self.ch = Some(ch);
         self.dt = ctx.config.dt;
         self.write_shape(initial, true)?;
@@ -393,7 +364,7 @@ impl Sink for McapSink {
     fn step(&mut self, r: &StepRecord) -> Result<(), SinkError> {
         let ch = self.ch.expect("started");
         let t = r.time();
-        let diag = proto::StepDiagnostics::from(&r.stats);
+        let diag = proto::StepDiagnostics { flushed: r.flush, ..proto::StepDiagnostics::from(&r.stats) };
         self.write(topics::DIAGNOSTICS, ch.diag, ns(t), &diag)?;
         for (k, &res) in r.residuals.iter().enumerate() {
             let m = proto::InnerResidual { step: r.step(), time: t, iteration: k as u32, residual: res };
@@ -407,6 +378,9 @@ impl Sink for McapSink {
         }
         if r.checkpoint {
             self.write_shape(r, true)?;
+        }
+        if r.flush {
+            self.flush()?;
         }
         Ok(())
     }

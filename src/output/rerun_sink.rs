@@ -19,7 +19,6 @@ use rerun::blueprint::{
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
 use crate::core::loops::LoopEvent;
 use crate::core::model::V2;
@@ -94,9 +93,6 @@ struct RerunLogger {
     res_values: Vec<f64>,
     inner_counter: i64,
     looping: Option<bool>,
-    /// Bound on the wall time between flushes to the targets, and the last flush.
-    flush_every: Option<Duration>,
-    flushed: Instant,
 }
 
 /// Default layout: cable and stretch views on the left, energy, residual and loop lanes on
@@ -135,7 +131,6 @@ impl RerunLogger {
         name: &str,
         targets: &RerunTargets,
         properties: &[(&'static str, String)],
-        flush_every: Option<Duration>,
     ) -> Result<Self, SinkError> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         // A file-only recording is chunked by row count alone (no time-based flush), so the
@@ -220,8 +215,6 @@ impl RerunLogger {
             res_values: Vec::new(),
             inner_counter: 0,
             looping: None,
-            flush_every,
-            flushed: Instant::now(),
         })
     }
 
@@ -245,15 +238,16 @@ impl RerunLogger {
         if self.steps.len() >= 1000 {
             self.flush_series()?;
         }
-        // Bounded loss: what was logged reaches the file at least this often, whatever the
-        // batcher's row count (a kill then loses at most about that much).  The flush only
-        // cuts chunks earlier: the recording's rows are the same (`rrd compare --unordered`).
-        if self.flush_every.is_some_and(|d| self.flushed.elapsed() >= d) {
-            self.flush_series()?;
-            self.rec.flush_async().map_err(err)?;
-            self.flushed = Instant::now();
-        }
         Ok(())
+    }
+
+    /// Sends what is buffered and has the recording written through to its targets, without
+    /// waiting (bounded loss: the runner flags a step for this at least every
+    /// `--flush-every`).  The chunks are cut here; the flag is archived, so a replay cuts
+    /// them at the same steps and rebuilds the same chunks.
+    fn flush(&mut self) -> Result<(), SinkError> {
+        self.flush_series()?;
+        self.rec.flush_async().map_err(err)
     }
 
     fn flush_series(&mut self) -> Result<(), SinkError> {
@@ -413,21 +407,12 @@ pub struct RerunSink {
     targets: RerunTargets,
     logger: Option<RerunLogger>,
     reference: Option<Arc<dyn Reference>>,
-    flush_every: Option<Duration>,
 }
 
 impl RerunSink {
-    /// A sink with these targets, flushed to them at least every
-    /// [`crate::output::mcap_sink::DEFAULT_FLUSH_EVERY`] of wall time.
+    /// A sink with these targets.
     pub fn new(targets: RerunTargets) -> Self {
-        let flush_every = Some(crate::output::mcap_sink::DEFAULT_FLUSH_EVERY);
-        RerunSink { targets, logger: None, reference: None, flush_every }
-    }
-
-    /// Flushes at least every `every` of wall time (`None`: by row count only).
-    pub fn with_flush_every(mut self, every: Option<Duration>) -> Self {
-        self.flush_every = every;
-        self
+        RerunSink { targets, logger: None, reference: None }
     }
 
     fn shape(&mut self, r: &StepRecord) -> Result<(), SinkError> {
@@ -443,8 +428,7 @@ impl RerunSink {
 
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
-        self.logger =
-            Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx), self.flush_every)?);
+        self.logger = Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx))?);
         self.reference = ctx.reference.clone();
         self.shape(initial)?;
         let looping = initial.state.is_some_and(|s| !s.loop_ranges.is_empty());
@@ -459,6 +443,9 @@ impl Sink for RerunSink {
         }
         if r.log_shape {
             self.shape(r)?;
+        }
+        if r.flush {
+            self.logger.as_mut().expect("started").flush()?;
         }
         Ok(())
     }

@@ -43,6 +43,10 @@ pub struct StepRecord<'a> {
     pub log_shape: bool,
     /// This level is a restart checkpoint (its state carries the older levels).
     pub checkpoint: bool,
+    /// The outputs write what they buffer through to their files after this level (the
+    /// runner's wall-time cadence, [`crate::run::RunOptions::flush_every`]: what a killed
+    /// run can lose).  Archived, so a replay flushes at the same steps.
+    pub flush: bool,
     /// L1 profile error against the scene's reference where it has one, on logged shapes.
     pub reference_error: Option<f64>,
 }

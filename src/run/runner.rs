@@ -3,7 +3,7 @@
 //! interruption, and always finishes the sinks.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::core::loops::LoopTracker;
 use crate::core::stepper::{StepStats, Stepper};
@@ -21,6 +21,12 @@ pub const DEFAULT_LOG_EVERY: u64 = 50;
 /// initial and the final state are always checkpoints.
 pub const CHECKPOINT_EVERY: u64 = 10_000;
 
+/// Default bound on the wall time between two flushes of the outputs (`--flush-every`):
+/// about what a SIGKILL loses at most.  One second costs nothing measurable: the paper's run
+/// closes an archive chunk by size every ~0.1 s anyway, and a slow run (fine grid, Newton)
+/// would otherwise keep a chunk open for minutes.
+pub const DEFAULT_FLUSH_EVERY: Duration = Duration::from_secs(1);
+
 /// How the runner feeds the outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RunOptions {
@@ -28,11 +34,18 @@ pub struct RunOptions {
     pub log_every: u64,
     /// A restart checkpoint every this many steps (and at the start and the end).
     pub checkpoint_every: u64,
+    /// Flag a step for flushing ([`StepRecord::flush`]) once this much wall time has passed
+    /// since the last flagged one; `None`: never (the outputs flush by size only).
+    pub flush_every: Option<Duration>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { log_every: DEFAULT_LOG_EVERY, checkpoint_every: CHECKPOINT_EVERY }
+        RunOptions {
+            log_every: DEFAULT_LOG_EVERY,
+            checkpoint_every: CHECKPOINT_EVERY,
+            flush_every: Some(DEFAULT_FLUSH_EVERY),
+        }
     }
 }
 
@@ -90,12 +103,14 @@ fn level_stats(s: &Stepper) -> StepStats {
 }
 
 /// Builds the record of the stepper's current level.
+#[allow(clippy::too_many_arguments)]
 fn record<'a>(
     s: &'a Stepper,
     stats: StepStats,
     fresh: bool,
     log_shape: bool,
     checkpoint: bool,
+    flush: bool,
     ranges: &'a mut Vec<u32>,
     reference: Option<&dyn Reference>,
 ) -> StepRecord<'a> {
@@ -121,6 +136,7 @@ fn record<'a>(
         }),
         log_shape,
         checkpoint,
+        flush,
         reference_error,
     }
 }
@@ -150,7 +166,7 @@ pub fn run(
     let mut ranges = Vec::new();
     let mut first_err: Option<SinkError> = None;
     {
-        let rec = record(&stepper, level_stats(&stepper), false, true, true, &mut ranges, reference);
+        let rec = record(&stepper, level_stats(&stepper), false, true, true, false, &mut ranges, reference);
         for s in sinks.iter_mut() {
             if let Err(e) = s.start(&ctx, &rec) {
                 first_err.get_or_insert(e);
@@ -159,6 +175,7 @@ pub fn run(
     }
     let mut status = Status::Completed;
     let mut error = None;
+    let mut flushed = Instant::now();
     if first_err.is_none() {
         'steps: for _ in 0..scenario.steps {
             if stop.load(Ordering::Relaxed) {
@@ -168,12 +185,18 @@ pub fn run(
             match stepper.step() {
                 Ok(stats) => {
                     let k = stats.step;
+                    // One clock read per step (tens of ns against a step's tens of us).
+                    let flush = opts.flush_every.is_some_and(|d| flushed.elapsed() >= d);
+                    if flush {
+                        flushed = Instant::now();
+                    }
                     let rec = record(
                         &stepper,
                         stats,
                         true,
                         k.is_multiple_of(log_every),
                         k.is_multiple_of(checkpoint_every),
+                        flush,
                         &mut ranges,
                         reference,
                     );
@@ -219,6 +242,7 @@ pub fn run(
             false,
             !k.is_multiple_of(log_every),
             !k.is_multiple_of(checkpoint_every),
+            false,
             &mut ranges,
             reference,
         );

@@ -72,7 +72,13 @@ fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
     let mcap = dir.join("run.mcap");
     let mut rr = RerunSink::new(RerunTargets { file: Some(direct.clone()), ..Default::default() });
     let mut mc = McapSink::new(&mcap);
-    let opts = RunOptions { log_every: 7, ..Default::default() };
+    // Flushes every 10 ms of wall time: the recording's chunks are cut at those steps, the
+    // archive records them, and the replay must cut its chunks at the same steps.
+    let opts = RunOptions {
+        log_every: 7,
+        flush_every: Some(std::time::Duration::from_millis(10)),
+        ..Default::default()
+    };
     let finished = {
         let mut sinks: Vec<&mut dyn Sink> = vec![&mut rr, &mut mc];
         runner::run(&cfg, "run", scenario, &opts, &mut sinks, &AtomicBool::new(false))

@@ -395,3 +395,39 @@ fn a_pressure_half_width_that_would_overflow_is_refused_with_its_range() {
         );
     }
 }
+
+#[test]
+fn a_slow_run_killed_with_sigkill_keeps_what_it_flushed_on_the_wall_time_cadence() {
+    // 8000 cells, shapes only at the ends: ~300 steps/s and ~80 kB/s of archive, so a chunk
+    // would fill (768 KiB) only after ~9 s; the 0.25 s flush cadence closes chunks anyway.
+    let dir = tempdir("hostile-kill");
+    let mut child = cablesim()
+        .args([
+            "run",
+            "pressure-impact",
+            "--cells",
+            "8000",
+            "--log-every",
+            "1000000",
+            "--flush-every",
+            "0.25",
+        ])
+        .args(["--quiet", "--no-rrd", "--name", "slow", "--out"])
+        .arg(&dir)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), None, "killed by the signal, not finished");
+    let (code, out, err) = cli(&["recover"], &dir.join("slow.mcap"));
+    assert_eq!(code, Some(0), "{err}");
+    let steps: u64 = out
+        .split_once(" messages, ")
+        .and_then(|(_, r)| r.split_once(" steps"))
+        .and_then(|(n, _)| n.parse().ok())
+        .unwrap_or_else(|| panic!("{out}"));
+    // Without the cadence no chunk of steps would be complete yet (0 steps recovered).
+    assert!(steps >= 100, "{steps} steps recovered: {out}");
+    eprintln!("killed after 2.5 s: {out}");
+}

@@ -164,6 +164,10 @@ pub struct StepDiagnostics {
     pub dt_star: f64,
     #[prost(uint32, tag = "18")]
     pub loops: u32,
+    /// The outputs were flushed after this step (the run's wall-time cadence): a replay
+    /// flushes its recording at the same steps, so it has the same chunks.
+    #[prost(bool, tag = "19")]
+    pub flushed: bool,
 }
 
 /// `cablesim.InnerResidual`: one inner iteration (iteration 0 is the predictor).
@@ -224,6 +228,8 @@ impl From<&crate::core::stepper::StepStats> for StepDiagnostics {
             final_residual: st.final_residual,
             dt_star: st.dt_star.unwrap_or(0.0),
             loops: st.loops as u32,
+            // A record's flag, not a figure of the step: set by the MCAP sink.
+            flushed: false,
         }
     }
 }

@@ -220,6 +220,7 @@ pub fn cablesim_schema() -> Vec<u8> {
                         d("final_residual", 16),
                         d("dt_star", 17),
                         u32f("loops", 18),
+                        fld("flushed", 19, Bool, None),
                     ],
                 ),
                 msg("InnerResidual", vec![step(), d("time", 2), u32f("iteration", 3), d("residual", 4)]),
@@ -381,6 +382,7 @@ mod tests {
             final_residual: 1.0,
             dt_star: 1.0,
             loops: 1,
+            flushed: true,
         };
         check(&all, ".cablesim.StepDiagnostics", &d.encode_to_vec());
         let r = InnerResidual { step: 1, time: 1.0, iteration: 1, residual: 1.0 };
@@ -398,7 +400,7 @@ mod tests {
         };
         check(&all, ".cablesim.LoopEvent", &e.encode_to_vec());
         // The inverse conversion keeps every figure.
-        assert_eq!(StepDiagnostics::from(&d.to_stats()), d);
+        assert_eq!(StepDiagnostics::from(&d.to_stats()), StepDiagnostics { flushed: false, ..d });
     }
 
     #[test]
