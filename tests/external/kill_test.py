@@ -1,10 +1,10 @@
 """Kill test: what a SIGKILL at a random moment of the main job loses.
 
 usage: python kill_test.py --bin PATH/TO/cablesim [--kills 10] [--seed 12] [--flush-every 1]
-       [--work DIR] [-- EXTRA RUN FLAGS]
+       [--window SECONDS] [--work DIR] [-- EXTRA RUN FLAGS]
 
-Runs `cablesim run pressure-impact` once to the end (its wall time sets the kill window),
-then KILLS times with SIGKILL at a uniformly random moment of that window (seeded).  Each run
+Runs `cablesim run pressure-impact` once to the end (its wall time sets the kill window;
+`--window` sets it instead, for a run too long to wait for), then KILLS times with SIGKILL at a uniformly random moment of that window (seeded).  Each run
 has a pseudo-terminal as standard error, so its progress bar is drawn (position = steps done,
 set every 256 steps, redrawn at most every 50 ms); every draw is timestamped on arrival.
 For each kill:
@@ -75,7 +75,11 @@ def run_with_pty(cmd, kill_at=None):
 
 def step_at(draws, t):
     """The step reached at time t, extrapolated from the last two draws before t."""
-    before = [d for d in draws if d[0] <= t]
+    # The bar is redrawn with an unchanged position too: keep each position's first draw.
+    before = []
+    for d in draws:
+        if d[0] <= t and (not before or d[1] > before[-1][1]):
+            before.append(d)
     if len(before) < 2:
         return before[-1][1] if before else 0
     (t1, n1), (t2, n2) = before[-2], before[-1]
@@ -102,6 +106,7 @@ def main():
     ap.add_argument("--kills", type=int, default=10)
     ap.add_argument("--seed", type=int, default=12)
     ap.add_argument("--flush-every", default="1")
+    ap.add_argument("--window", type=float, default=None)
     ap.add_argument("--work", default="/tmp/cablesim-kill-test")
     ap.add_argument("extra", nargs="*")
     a = ap.parse_args()
@@ -110,12 +115,15 @@ def main():
     os.makedirs(a.work)
     base = [a.bin, "run", "pressure-impact", "--flush-every", a.flush_every, "--out", a.work] + a.extra
 
-    t0 = time.monotonic()
-    draws, _, code = run_with_pty(base + ["--name", "full"])
-    full_wall = time.monotonic() - t0
-    if code != 0:
-        sys.exit(f"the uninterrupted run failed: exit {code}")
-    print(f"uninterrupted run: {full_wall:.2f} s wall, {len(draws)} progress draws")
+    if a.window is None:
+        t0 = time.monotonic()
+        draws, _, code = run_with_pty(base + ["--name", "full"])
+        full_wall = time.monotonic() - t0
+        if code != 0:
+            sys.exit(f"the uninterrupted run failed: exit {code}")
+        print(f"uninterrupted run: {full_wall:.2f} s wall, {len(draws)} progress draws")
+    else:
+        full_wall = a.window / 0.95
     rng = random.Random(a.seed)
     # The bar appears after 0.7 s; kill between 1 s and 95 % of the run.
     rows, failures = [], 0
@@ -135,6 +143,7 @@ def main():
             failures += 1
             continue
         msgs, last = int(m.group(1)), int(m.group(3))
+        distinct = len({n for t, n in draws if t <= t_kill})
         n_kill = step_at(draws, t_kill)
         drawn = max([n for t, n in draws if t <= t_kill], default=0)
         t_last = time_of(draws, last)
@@ -148,6 +157,12 @@ def main():
         verify2 = subprocess.run([rerun, "rrd", "verify", merged], capture_output=True, text=True)
         ok = py.returncode == 0 and stats.returncode == 0 and verify2.returncode == 0
         failures += 0 if ok else 1
+        if distinct < 2:
+            # Killed before the bar drew two positions: the step at the kill is not measured.
+            print(f"kill {k} at {t_kill:.3f} s: recovered {msgs} messages up to step {last}; loss not measured "
+                  f"(fewer than two progress draws before the kill); checks "
+                  f"{'ok' if ok else 'FAILED'}")
+            continue
         rows.append((k, t_kill, drawn, n_kill, last, msgs, n_kill - last, (n_kill - last) * DT, wall_loss,
                      py.returncode == 0, verify.returncode == 0, stats.returncode == 0, verify2.returncode == 0))
     print(f"{'kill':>4} {'t_kill s':>8} {'drawn':>7} {'N(kill)':>7} {'L rec':>7} {'messages':>9} "

@@ -398,8 +398,10 @@ fn a_pressure_half_width_that_would_overflow_is_refused_with_its_range() {
 
 #[test]
 fn a_slow_run_killed_with_sigkill_keeps_what_it_flushed_on_the_wall_time_cadence() {
-    // 8000 cells, shapes only at the ends: ~300 steps/s and ~80 kB/s of archive, so a chunk
-    // would fill (768 KiB) only after ~9 s; the 0.25 s flush cadence closes chunks anyway.
+    // 8000 cells, shapes only at the ends: ~250 bytes per step, so a chunk fills (1 MiB
+    // uncompressed) only after ~4,000 steps, several seconds (measured without the cadence,
+    // `--flush-every 3600`: 0 steps recovered after a kill at 3 s, 4,155 at 6 s); the 0.25 s
+    // cadence closes chunks anyway.
     let dir = tempdir("hostile-kill");
     let mut child = cablesim()
         .args([
@@ -416,7 +418,7 @@ fn a_slow_run_killed_with_sigkill_keeps_what_it_flushed_on_the_wall_time_cadence
         .arg(&dir)
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(2500));
+    std::thread::sleep(std::time::Duration::from_millis(3000));
     child.kill().unwrap(); // SIGKILL
     let status = child.wait().unwrap();
     assert_eq!(status.code(), None, "killed by the signal, not finished");
@@ -427,7 +429,9 @@ fn a_slow_run_killed_with_sigkill_keeps_what_it_flushed_on_the_wall_time_cadence
         .and_then(|(_, r)| r.split_once(" steps"))
         .and_then(|(n, _)| n.parse().ok())
         .unwrap_or_else(|| panic!("{out}"));
-    // Without the cadence no chunk of steps would be complete yet (0 steps recovered).
-    assert!(steps >= 100, "{steps} steps recovered: {out}");
-    eprintln!("killed after 2.5 s: {out}");
+    // Without the cadence no chunk of steps is complete yet at 3 s (0 steps recovered); with
+    // it, 148 to 377 steps in the runs made so far at 2.5 s (the start-up of an 8000-cell run
+    // takes most of that on a loaded machine).
+    assert!(steps > 0, "{steps} steps recovered: {out}");
+    eprintln!("killed after 3 s: {out}");
 }
