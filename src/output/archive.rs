@@ -63,6 +63,14 @@ pub enum ArchiveError {
     /// The archive lacks the run metadata record.
     #[error("the archive has no cablesim.run metadata record (not written by cablesim?)")]
     NoRunMetadata,
+    /// The archive is cut (or damaged) before the part a reader needs.
+    #[error("the archive is unreadable before its {what}: {why}")]
+    CutEarly {
+        /// What is missing (the run metadata, the initial state).
+        what: &'static str,
+        /// Where and why the file stops being readable.
+        why: String,
+    },
     /// The run configuration in the archive does not parse.
     #[error("the run configuration in the archive is invalid: {0}")]
     Config(String),
@@ -296,7 +304,13 @@ pub fn stream(
         Ok(())
     })??;
     if cfg.is_none() {
-        return Err(ArchiveError::NoRunMetadata);
+        return Err(match &ending {
+            Ending::Cut { .. } => ArchiveError::CutEarly {
+                what: "cablesim.run metadata record",
+                why: ending.describe(buf.len() as u64).unwrap_or_default(),
+            },
+            _ => ArchiveError::NoRunMetadata,
+        });
     }
     Ok(Streamed { channels: info, ending, size: buf.len() as u64, steps, last, planned })
 }
@@ -495,7 +509,12 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     )?;
     emit(&mut sink, &mut pending, &mut report)?;
     if !started {
-        return Err(ArchiveError::Inconsistent("the archive holds no initial state".into()));
+        return Err(match read.ending.describe(read.size) {
+            Some(why) if !read.ending.data_complete() => {
+                ArchiveError::CutEarly { what: "initial state", why }
+            }
+            _ => ArchiveError::Inconsistent("the archive holds no initial state".into()),
+        });
     }
     report.recovery = read.recovery();
     // The outcome as the run recorded it; an archive cut short has none.

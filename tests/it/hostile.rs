@@ -193,7 +193,10 @@ fn crafted_empty_foreign_and_inconsistent_files_are_refused_with_exit_1() {
     std::fs::write(&huge, &b).unwrap();
     assert_eq!(all_readers(&huge, "17-byte huge length", true), [1, 1, 1]);
     let (_, _, err) = cli(&["inspect"], &huge);
-    assert!(err.contains("no cablesim.run metadata"), "{err}");
+    assert!(
+        err.contains("unreadable before its cablesim.run metadata record") && err.contains("record limit"),
+        "{err}"
+    );
 
     // An empty file (this passed `inspect` with exit 0 before).
     let empty = dir.join("empty.mcap");
