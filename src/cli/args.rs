@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use cablesim::core::scheme::DEFAULT_RHO_INF;
+use cablesim::run::DEFAULT_FLUSH_EVERY;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -77,6 +78,19 @@ pub enum Command {
         /// The archive.
         file: PathBuf,
     },
+    /// Finish an unfinished or damaged MCAP archive: read it up to its last complete record
+    /// or chunk and write a finished, indexed copy with an outcome entry saying where and why
+    /// it was cut.
+    Recover(RecoverArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RecoverArgs {
+    /// The archive (e.g. of a killed run).
+    pub file: PathBuf,
+    /// The finished archive to write (default: FILE's stem with `.recovered.mcap`).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -293,4 +307,8 @@ pub struct RunArgs {
     /// default: the scene's `outputs.log_every`, 50 unless it says otherwise).
     #[arg(long)]
     pub log_every: Option<u64>,
+    /// Close an MCAP chunk and flush the recording at least every SECONDS of wall time
+    /// (0.01 ..= 3600): what a killed run loses at most, about.
+    #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
+    pub flush_every: f64,
 }

@@ -39,13 +39,22 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 print!("{}", cablesim::scenes::load::to_toml(&req.cfg));
                 Ok(ExitCode::SUCCESS)
             }
-            Ok(req) => run_scene(req),
+            Ok(req) => match convert::flush_every(&a) {
+                Ok(every) => run_scene(req, every),
+                Err(e) => Ok(refused(e)),
+            },
             Err(e) => Ok(refused(e)),
         },
         Command::Replay(a) => {
+            if let Err(e) = convert::archive_file(&a.file) {
+                return Ok(refused(e));
+            }
             let (rrd, targets) = convert::replay(&a);
             let r = cablesim::output::archive::replay(&a.file, &targets)
                 .with_context(|| format!("replaying {}", a.file.display()))?;
+            if let Some(w) = &r.recovery {
+                eprintln!("warning: {}: {w}", a.file.display());
+            }
             let into = if a.no_rrd { String::new() } else { format!(" into {}", rrd.display()) };
             println!("replayed {} steps, {} shapes, {} loop events{into}", r.steps, r.shapes, r.loop_events);
             Ok(ExitCode::SUCCESS)
@@ -99,16 +108,42 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Err(e) => Ok(refused(e)),
         },
         Command::Inspect { file } => {
-            let report = cablesim::output::archive::inspect(&file)
+            if let Err(e) = convert::archive_file(&file) {
+                return Ok(refused(e));
+            }
+            let report = cablesim::output::archive::inspect_archive(&file)
                 .with_context(|| format!("inspecting {}", file.display()))?;
-            print!("{report}");
+            print!("{}", report.text);
+            if let Some(w) = &report.recovery {
+                eprintln!("warning: {}: {w}", file.display());
+            }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Recover(a) => recover(&a),
     }
 }
 
+/// `cablesim recover`.
+fn recover(a: &args::RecoverArgs) -> anyhow::Result<ExitCode> {
+    let (input, output) = match convert::recover(a) {
+        Ok(x) => x,
+        Err(e) => return Ok(refused(e)),
+    };
+    let r = cablesim::output::recover::recover(&input, &output)
+        .with_context(|| format!("recovering {}", input.display()))?;
+    match (&r.out, &r.statement) {
+        (Some(out), Some(s)) => {
+            eprintln!("warning: {}: {s}", input.display());
+            let last = r.last.map(|(s, t)| format!(", last step {s} at t = {t:.6} s")).unwrap_or_default();
+            println!("recovered {} messages, {} steps{last} into {}", r.messages, r.steps, out.display());
+        }
+        _ => println!("{} is complete (footer read): nothing to recover, nothing written", input.display()),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `cablesim run`: the scene with its outputs.
-fn run_scene(req: convert::RunRequest) -> anyhow::Result<ExitCode> {
+fn run_scene(req: convert::RunRequest, flush_every: std::time::Duration) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&req.out)
         .with_context(|| format!("creating output folder {}", req.out.display()))?;
     let scenario = cablesim::scenes::build(&req.cfg)?;
@@ -133,7 +168,11 @@ fn run_scene(req: convert::RunRequest) -> anyhow::Result<ExitCode> {
     if !req.quiet {
         sinks.push(&mut progress);
     }
-    let opts = RunOptions { log_every: req.log_every, checkpoint_every: CHECKPOINT_EVERY };
+    let opts = RunOptions {
+        log_every: req.log_every,
+        checkpoint_every: CHECKPOINT_EVERY,
+        flush_every: Some(flush_every),
+    };
     let finished = run::run(&req.cfg, &req.name, scenario, &opts, &mut sinks, &stop);
     drop(sinks);
     let outcome = finished.outcome;

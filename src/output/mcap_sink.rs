@@ -12,6 +12,13 @@
 //! | `/events` | `foxglove.Log` | each loop event (WARN), and the run's end |
 //!
 //! A metadata record `cablesim.run` holds the full configuration (JSON) and versions.
+//!
+//! Bounded loss: chunks are closed by size (the mcap crate's default) and after every step
+//! the runner flags for flushing ([`StepRecord::flush`], at least every `--flush-every` of
+//! wall time), and the closed chunk is written through to the file; so a process killed at
+//! any moment leaves an archive whose complete chunks hold everything up to about that long
+//! before the kill (`cablesim recover` finishes it).  The flag is archived
+//! (`StepDiagnostics.flushed`) so a replay flushes its recording at the same steps.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -45,7 +52,8 @@ const BATCH: usize = 512;
 /// Batches queued for the writer thread before the solver waits.
 const QUEUE: usize = 16;
 
-type Batch = Vec<(mcap::records::MessageHeader, Vec<u8>)>;
+/// Messages, and whether to close the chunk and flush the file after them.
+type Batch = (Vec<(mcap::records::MessageHeader, Vec<u8>)>, bool);
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
@@ -56,15 +64,23 @@ type McapWriter = mcap::Writer<BufWriter<File>>;
 struct WriterThread {
     tx: SyncSender<Batch>,
     handle: JoinHandle<Result<(), mcap::McapError>>,
-    pending: Batch,
+    pending: Vec<(mcap::records::MessageHeader, Vec<u8>)>,
 }
 
 impl WriterThread {
     fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written =
-                rx.into_iter().flatten().try_for_each(|(h, data)| w.write_to_known_channel(&h, &data));
+            let written = rx.into_iter().try_for_each(|(batch, flush)| {
+                for (h, data) in batch {
+                    w.write_to_known_channel(&h, &data)?;
+                }
+                // Close the chunk and write it (and the buffered file) through.
+                if flush {
+                    w.flush()?;
+                }
+                Ok(())
+            });
             // The sender is gone: the run has ended; close the file (summary, index, footer).
             match written.and_then(|()| w.finish()) {
                 Ok(_) => Ok(()),
@@ -81,17 +97,18 @@ impl WriterThread {
     /// stopped (on a write error).
     fn push(&mut self, header: mcap::records::MessageHeader, data: Vec<u8>) -> bool {
         self.pending.push((header, data));
-        self.pending.len() < BATCH || self.flush()
+        self.pending.len() < BATCH || self.send(false)
     }
 
-    fn flush(&mut self) -> bool {
+    /// Hands the batch over, with the order to close the chunk and flush after it.
+    fn send(&mut self, flush: bool) -> bool {
         let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
-        batch.is_empty() || self.tx.send(batch).is_ok()
+        (batch.is_empty() && !flush) || self.tx.send((batch, flush)).is_ok()
     }
 
     /// Waits for the thread: `Ok` once the file is complete, or the write error it hit.
     fn join(mut self) -> Result<(), SinkError> {
-        self.flush();
+        self.send(false);
         drop(self.tx);
         match self.handle.join() {
             Ok(r) => r.map_err(err),
@@ -108,6 +125,15 @@ impl WriterThread {
 /// failed.  The file is incomplete anyway; its handle closes when the process exits.
 fn abandon(w: McapWriter) {
     std::mem::forget(w);
+}
+
+/// How cablesim writes archives (the run's sink, and `recover`): chunked, zstd, indexed.
+pub(crate) fn write_options() -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .profile("cablesim")
+        .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
 }
 
 /// Writes `<name>.mcap`.
@@ -186,6 +212,21 @@ impl McapSink {
         }
         *self.counts.entry(topic).or_insert(0) += 1;
         Ok(())
+    }
+
+    /// Hands what is queued to the writer thread with the order to close the chunk and
+    /// write it through.
+    fn flush(&mut self) -> Result<(), SinkError> {
+        let w = self.writer.as_mut().expect("started");
+        if w.send(true) {
+            return Ok(());
+        }
+        self.counts.clear();
+        let t = self.writer.take().expect("checked");
+        Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
+            sink: "mcap",
+            source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread stopped early"),
+        }))
     }
 
     /// Schemas, channels and the run's metadata record.
@@ -313,13 +354,7 @@ impl McapSink {
 impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
-        let mut w = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0)
-            .profile("cablesim")
-            .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
-            .create(BufWriter::new(file))
-            .map_err(err)?;
+        let mut w = write_options().create(BufWriter::new(file)).map_err(err)?;
         let registered = Self::register(&mut w, ctx);
         let ch = match registered {
             Ok(ch) => ch,
@@ -338,7 +373,7 @@ impl Sink for McapSink {
     fn step(&mut self, r: &StepRecord) -> Result<(), SinkError> {
         let ch = self.ch.expect("started");
         let t = r.time();
-        let diag = proto::StepDiagnostics::from(&r.stats);
+        let diag = proto::StepDiagnostics { flushed: r.flush, ..proto::StepDiagnostics::from(&r.stats) };
         self.write(topics::DIAGNOSTICS, ch.diag, ns(t), &diag)?;
         for (k, &res) in r.residuals.iter().enumerate() {
             let m = proto::InnerResidual { step: r.step(), time: t, iteration: k as u32, residual: res };
@@ -352,6 +387,9 @@ impl Sink for McapSink {
         }
         if r.checkpoint {
             self.write_shape(r, true)?;
+        }
+        if r.flush {
+            self.flush()?;
         }
         Ok(())
     }

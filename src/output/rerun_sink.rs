@@ -241,6 +241,15 @@ impl RerunLogger {
         Ok(())
     }
 
+    /// Sends what is buffered and has the recording written through to its targets, without
+    /// waiting (bounded loss: the runner flags a step for this at least every
+    /// `--flush-every`).  The chunks are cut here; the flag is archived, so a replay cuts
+    /// them at the same steps and rebuilds the same chunks.
+    fn flush(&mut self) -> Result<(), SinkError> {
+        self.flush_series()?;
+        self.rec.flush_async().map_err(err)
+    }
+
     fn flush_series(&mut self) -> Result<(), SinkError> {
         if !self.steps.is_empty() {
             for (k, path) in SERIES.iter().enumerate() {
@@ -434,6 +443,9 @@ impl Sink for RerunSink {
         }
         if r.log_shape {
             self.shape(r)?;
+        }
+        if r.flush {
+            self.logger.as_mut().expect("started").flush()?;
         }
         Ok(())
     }

@@ -14,7 +14,7 @@ use crate::cli::tempdir;
 
 /// The bin folder of the Python environment with the external readers (created once by
 /// `tests/external/ensure_venv.sh`; `.ci/run` creates it before the tests).
-fn venv_bin() -> &'static Path {
+pub fn venv_bin() -> &'static Path {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/ensure_venv.sh");
@@ -72,7 +72,13 @@ fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
     let mcap = dir.join("run.mcap");
     let mut rr = RerunSink::new(RerunTargets { file: Some(direct.clone()), ..Default::default() });
     let mut mc = McapSink::new(&mcap);
-    let opts = RunOptions { log_every: 7, ..Default::default() };
+    // Flushes every 10 ms of wall time: the recording's chunks are cut at those steps, the
+    // archive records them, and the replay must cut its chunks at the same steps.
+    let opts = RunOptions {
+        log_every: 7,
+        flush_every: Some(std::time::Duration::from_millis(10)),
+        ..Default::default()
+    };
     let finished = {
         let mut sinks: Vec<&mut dyn Sink> = vec![&mut rr, &mut mc];
         runner::run(&cfg, "run", scenario, &opts, &mut sinks, &AtomicBool::new(false))
