@@ -10,6 +10,13 @@ use clap::Parser;
 mod cli;
 
 fn main() -> ExitCode {
+    // A closed pipe (`cablesim scenes --schema | head`) ends the process quietly, as it does
+    // any Unix filter, instead of a panic in `println!` (Rust ignores SIGPIPE by default).
+    // SAFETY: restoring the default disposition of one signal before any thread starts.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args = cli::args::Cli::parse();
     match cli::run(args) {
         Ok(code) => code,

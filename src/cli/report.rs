@@ -16,12 +16,15 @@ pub fn scenes() {
         match cablesim::scenes::Scene::builtin(b.name) {
             Ok(s) => {
                 println!("{:<20} {}", s.name, s.description);
+                let law = match s.cable.law {
+                    cablesim::core::model::Law::Hooke => "hooke".to_string(),
+                    cablesim::core::model::Law::MooneyRivlin { beta } => format!("mooney-rivlin beta {beta}"),
+                };
                 println!(
-                    "{:<20} file {}: {} cells, {:?}, mu {}, dt {}, {} steps (t = {}), {} inner, {} scheme",
+                    "{:<20} file {}: {} cells, {law}, mu {}, dt {}, {} steps (t = {}), {} inner, {} scheme",
                     "",
                     b.path,
                     s.cable.cells,
-                    s.cable.law,
                     s.cable.mu,
                     s.numerics.dt,
                     s.numerics.steps,

@@ -198,3 +198,23 @@ fn every_subcommand_names_the_parameter_and_its_range_for_a_bad_flag() {
     let left: Vec<_> = std::fs::read_dir(&out_dir).unwrap().collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+/// A reader that stops early (`cablesim scenes --schema | head -1`) ends the process like any
+/// Unix filter's, without a panic message.
+#[cfg(unix)]
+#[test]
+fn a_closed_output_pipe_ends_the_process_without_a_panic() {
+    use std::process::Stdio;
+    let mut child = cablesim()
+        .args(["scenes", "--schema"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed before the process (2 ms to start) writes its first line: the write fails with
+    // EPIPE, which used to panic in println!.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
