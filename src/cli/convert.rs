@@ -151,6 +151,13 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
     }
     if let Some(v) = a.dt {
         c.numerics.dt = v;
+        // A horizon given as t_end stays that horizon.
+        if let Some(t) = c.numerics.t_end {
+            let k = (t / v).round();
+            if v.is_finite() && v > 0.0 && (1.0..=1e9).contains(&k) {
+                c.numerics.steps = k as u64;
+            }
+        }
     }
     if let Some(t) = a.t_end {
         finite_positive("t-end", t, "expected a finite duration > 0")?;
@@ -160,9 +167,11 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
             return Err(bad("t-end", t, "expected t-end / dt in [1, 1e9] steps").into());
         }
         c.numerics.steps = k as u64;
+        c.numerics.t_end = Some(t);
     }
     if let Some(v) = a.steps {
         c.numerics.steps = v;
+        c.numerics.t_end = None;
     }
     if let Some(v) = a.mu {
         c.cable.mu = v;
@@ -225,13 +234,13 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
                 c.numerics.inner.max_iter = NEWTON_DEFAULT_MAX_ITER;
             }
         }
-        Some(InnerArg::Newton) => {}
-        Some(InnerArg::Rk4) => {
+        Some(InnerArg::Rk4) if !matches!(c.numerics.inner.solver, InnerSolver::Rk4 { .. }) => {
             c.numerics.inner.solver = Scene::rk4_default();
             if a.max_inner.is_none() {
                 c.numerics.inner.max_iter = RK4_DEFAULT_MAX_ITER;
             }
         }
+        Some(InnerArg::Newton | InnerArg::Rk4) => {}
         None => {}
     }
     if let Some(v) = a.tol {
@@ -261,7 +270,12 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
     }
     match (a.scheme, a.rho_inf) {
         (Some(SchemeArg::GeneralizedAlpha), r) => {
-            c.numerics.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(DEFAULT_RHO_INF) }
+            // A scene already on generalized-alpha keeps its rho_inf unless --rho-inf says.
+            let keep = match c.numerics.scheme {
+                TimeScheme::GeneralizedAlpha { rho_inf } => rho_inf,
+                TimeScheme::Paper => DEFAULT_RHO_INF,
+            };
+            c.numerics.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(keep) }
         }
         (Some(SchemeArg::Paper), None) => c.numerics.scheme = TimeScheme::Paper,
         (None, Some(r)) if matches!(c.numerics.scheme, TimeScheme::GeneralizedAlpha { .. }) => {

@@ -69,6 +69,11 @@ pub enum RunError {
 /// dozen steps of taking off exponentially.
 pub const ENERGY_GROWTH_LIMIT: f64 = 0.5;
 
+/// The smallest energy scale of the check: the strain energy of a uniform stretch of
+/// 4.5e-5 over the whole cable (`(4.5e-5)^2 / 2`), far above the round-off of a budget
+/// (~1e-21) and far below any instability's growth (it passes 1 within dozens of steps).
+pub const ENERGY_SCALE_FLOOR: f64 = 1e-9;
+
 /// Steps before the energy check starts.
 pub const WATCHDOG_WARMUP_STEPS: u64 = 50;
 
@@ -104,7 +109,13 @@ pub fn watchdog(cfg: &Scene, e0: f64, st: &StepStats) -> Result<(), RunError> {
             hint: likely_cause(cfg),
         });
     }
-    let scale = e0.abs().max(e.pressure_work.abs() + e.boundary_work.abs() + e.source_work.abs());
+    // An absolute floor: a cable at rest has E_T(0) ~ 1e-28 and does no work until its load
+    // starts, and round-off alone moves the budget by ~1e-21; without the floor that would
+    // read as unexplained growth.
+    let scale = e0
+        .abs()
+        .max(e.pressure_work.abs() + e.boundary_work.abs() + e.source_work.abs())
+        .max(ENERGY_SCALE_FLOOR);
     // After a warm-up: on the first steps of an impulsive start the work done is tiny and its
     // quadrature crude, so the ratio means nothing yet.
     if st.step > WATCHDOG_WARMUP_STEPS && scale > 0.0 && e.budget_error > ENERGY_GROWTH_LIMIT * scale {

@@ -8,11 +8,13 @@ use crate::scenes::config::{bad, check_range, ConfigError};
 use crate::scenes::exact::TransverseImpact;
 use crate::scenes::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
 
+/// Positions and velocities: finite, and within 1e6 (cable lengths, or lengths per time
+/// unit), so that differences and norms cannot overflow.
 fn finite2(key: &str, v: [f64; 2]) -> Result<(), ConfigError> {
-    if v.iter().all(|x| x.is_finite()) {
+    if v.iter().all(|x| x.is_finite() && x.abs() <= 1e6) {
         Ok(())
     } else {
-        Err(bad(key, format!("{v:?}"), "expected finite numbers"))
+        Err(bad(key, format!("{v:?}"), "expected finite numbers of magnitude at most 1e6"))
     }
 }
 
@@ -148,11 +150,16 @@ impl Scene {
                 match i.shape {
                     ShapeKind::Arc => {
                         let b = need("initial.bulge", i.bulge, "initial.shape = arc")?;
-                        if !(b.is_finite() && b != 0.0) {
+                        let chord = (to[0] - from[0]).hypot(to[1] - from[1]);
+                        // Between 1e-6 and 1e6 chords: a flatter arc is a straight line, a
+                        // more closed one loses its ends to cancellation (phi -> pi).
+                        if !(b.is_finite() && b.abs() >= 1e-6 * chord && b.abs() <= 1e6 * chord) {
                             return Err(bad(
                                 "initial.bulge",
                                 b,
-                                "expected a finite, non-zero height (0 is shape = straight)",
+                                format!(
+                                    "expected 1e-6 <= |bulge| / chord <= 1e6 (chord {chord:.6e}; 0 is shape = straight)"
+                                ),
                             ));
                         }
                     }
@@ -239,9 +246,22 @@ impl Scene {
                     return Err(bad(k("table"), rows.len(), "expected at least 2 rows [t, x, y]"));
                 }
                 for r in rows {
-                    if !(r[1].is_finite() && r[2].is_finite()) {
-                        return Err(bad(k("table"), format!("{r:?}"), "expected finite positions"));
-                    }
+                    finite2(&k("table"), [r[1], r[2]])?;
+                }
+                // The path starts where the cable's end is (the table is absolute).
+                let pos = crate::scenes::build::initial_positions(self);
+                let start = if key.ends_with("left") { pos[0] } else { pos[pos.len() - 1] };
+                let first = rows[0];
+                let gap = (first[1] - start.x).hypot(first[2] - start.y);
+                if gap > 1e-9 * (1.0 + start.norm()) {
+                    return Err(bad(
+                        k("table"),
+                        format!("[{}, {}, {}]", first[0], first[1], first[2]),
+                        format!(
+                            "expected the first row at the end's initial position ({}, {})",
+                            start.x, start.y
+                        ),
+                    ));
                 }
             }
             EndKind::Sinusoid => {
@@ -252,7 +272,7 @@ impl Scene {
                 check_range_open(&k("phase"), e.phase.unwrap_or(0.0))?;
                 let d = need(&k("direction"), e.direction, &what)?;
                 finite2(&k("direction"), d)?;
-                if d == [0.0, 0.0] {
+                if d == [0.0, 0.0] || !d[0].hypot(d[1]).is_normal() {
                     return Err(bad(k("direction"), "[0, 0]", "expected a non-zero direction"));
                 }
             }
@@ -275,6 +295,22 @@ impl Scene {
                         "expected 2k+1 loaded nodes to fit in the {} interior nodes (k <= {})",
                         n - 1,
                         (n - 2) / 2
+                    ),
+                ));
+            }
+            let patch = crate::core::model::PressurePatch {
+                magnitude: p.magnitude,
+                center: p.center,
+                half_width_cells: p.half_width_cells,
+                profile: crate::core::model::LoadProfile::Always,
+            };
+            if patch.node_range(n).is_none() {
+                return Err(bad(
+                    k("half_width_cells"),
+                    p.half_width_cells,
+                    format!(
+                        "the patch at S = {} loads no interior node: widen it or move its centre",
+                        p.center
                     ),
                 ));
             }
@@ -420,6 +456,11 @@ impl Scene {
                         format!("{g:?}"),
                         "the catenary needs gravity and no pressure",
                     ));
+                }
+                let pos = crate::scenes::build::initial_positions(self);
+                let g = crate::core::model::V2::new(g[0], g[1]);
+                if let Err(e) = crate::scenes::catenary::ElasticCatenary::new(pos[0], pos[pos.len() - 1], g) {
+                    return Err(bad("reference", "\"catenary\"", e));
                 }
                 Ok(())
             }

@@ -210,8 +210,9 @@ fn read_pairs(path: &Path) -> Result<Vec<[f64; 2]>, SceneError> {
     let text =
         std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: shown.clone(), source })?;
     let mut rows = Vec::new();
+    let mut header_seen = false;
     for (k, line) in text.lines().enumerate() {
-        let line = line.trim();
+        let line = line.trim_start_matches('\u{feff}').trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
@@ -235,7 +236,14 @@ fn read_pairs(path: &Path) -> Result<Vec<[f64; 2]>, SceneError> {
                     message: format!("expected 2 columns, found {}", v.len()),
                 })
             }
-            Err(_) if rows.is_empty() && k == 0 => {} // header
+            // A header: the first non-comment line, if it holds words (not a mistyped number).
+            Err(_)
+                if rows.is_empty()
+                    && !header_seen
+                    && fields.iter().all(|f| f.chars().any(char::is_alphabetic)) =>
+            {
+                header_seen = true;
+            }
             Err(_) => {
                 return Err(SceneError::Csv {
                     path: shown,

@@ -337,13 +337,16 @@ fn default_tol() -> f64 {
 }
 
 /// Time stepping: step, horizon, scheme and inner solver.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(try_from = "NumericsFile", into = "NumericsFile")]
 pub struct Numerics {
     /// Time step: finite, 0 < dt <= 1.
     pub dt: f64,
     /// Number of steps: 1 ..= 1e9 (a file may give `t_end` instead).
     pub steps: u64,
+    /// The horizon the file gave as `t_end`, if it did (a later change of `dt` keeps the
+    /// horizon, not the step count); the resolved scene gives `steps`.
+    pub t_end: Option<f64>,
     /// Time integrator (generalized-alpha rho_inf in [0, 1]).
     pub scheme: TimeScheme,
     /// Inner solver and stopping rule.
@@ -388,7 +391,21 @@ impl TryFrom<NumericsFile> for Numerics {
             InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
             InnerSolver::Rk4 { .. } => RK4_DEFAULT_MAX_ITER,
         });
-        Ok(Numerics { dt: f.dt, steps, scheme, inner: InnerOptions { solver, tol: f.tol, max_iter } })
+        Ok(Numerics {
+            dt: f.dt,
+            steps,
+            t_end: f.t_end,
+            scheme,
+            inner: InnerOptions { solver, tol: f.tol, max_iter },
+        })
+    }
+}
+
+impl PartialEq for Numerics {
+    /// The run's numerics: the horizon's origin (`t_end` or `steps` in the file) is not part
+    /// of them.
+    fn eq(&self, o: &Self) -> bool {
+        self.dt == o.dt && self.steps == o.steps && self.scheme == o.scheme && self.inner == o.inner
     }
 }
 

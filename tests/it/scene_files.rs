@@ -210,6 +210,35 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
             &["ends.left.table", "does not apply"],
         ),
         (
+            "path off the end",
+            with(
+                "[ends.left]\nkind = \"fixed\"",
+                "[ends.left]\nkind = \"path\"\ntable = [[0.0, 0.3, 0.3], [1.0, 0.3, 0.3]]",
+            ),
+            &["ends.left.table", "the end's initial position (-0.5, 0)"],
+        ),
+        (
+            "patch loading nothing",
+            with("center = 0.5\nhalf_width_cells = 4", "center = 0.0\nhalf_width_cells = 0"),
+            &["loads.pressure[0].half_width_cells", "loads no interior node"],
+        ),
+        (
+            "arc too flat",
+            with("shape = \"straight\"", "shape = \"arc\"\nbulge = 1e-310"),
+            &["initial.bulge", "1e-6 <= |bulge| / chord <= 1e6"],
+        ),
+        (
+            "huge coordinates",
+            with("from = [-0.5, 0.0]\nto = [0.5, 0.0]", "from = [-1e308, 0.0]\nto = [1e308, 0.0]"),
+            &["initial.from", "magnitude at most 1e6"],
+        ),
+        (
+            "catenary without a span",
+            good.replace("[[loads.pressure]]\nmagnitude = 3000.0\ncenter = 0.5\nhalf_width_cells = 4\nprofile = \"steps\"\nfirst_step = 1\nlast_step = 10\n", "[loads]\ngravity = [-0.05, 0.0]\n")
+                .replace("name = \"pressure-impact\"", "name = \"pressure-impact\"\nreference = \"catenary\""),
+            &["reference", "the supports must be apart across gravity"],
+        ),
+        (
             "gravity not finite",
             good.replace("[[loads.pressure]]", "[loads]\ngravity = [0.0, nan]\n\n[[loads.pressure]]"),
             &["loads.gravity", "finite"],
@@ -404,4 +433,90 @@ fn the_archive_carries_the_resolved_scene_as_an_attachment() {
     expected.numerics.steps = 50;
     expected.outputs.rrd = false; // --no-rrd is part of the resolved scene
     assert_eq!(scene, expected);
+}
+
+/// A cable at rest whose load starts late (a ramp from t = 1): the watchdog's energy scale
+/// has an absolute floor, so the round-off of a budget at rest (E_T(0) ~ 1e-28) is not taken
+/// for unexplained growth.  Before the floor this run stopped at step 51 ("E_T + D - W -
+/// E_T(0) = 8.6e-22 against a scale of 8.7e-30", blaming the viscosity).
+#[test]
+fn a_load_that_starts_late_is_not_taken_for_an_instability() {
+    let dir = tempdir("late-load");
+    let file = dir.join("late.toml");
+    let text = include_str!("../../examples/scenes/pressure-impact.toml").replace(
+        "profile = \"steps\"\nfirst_step = 1\nlast_step = 10",
+        "profile = \"ramp\"\nstart = 1.0\nend = 2.0",
+    );
+    std::fs::write(&file, text).unwrap();
+    let out = cablesim()
+        .arg("run")
+        .arg(&file)
+        .args(["--cells", "100", "--dt", "0.01", "--steps", "300", "--mu", "0.01", "--pressure", "0.1"])
+        .args(["--pressure-half-width", "1", "--quiet", "--no-rrd", "--no-mcap", "--name", "late", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = summary(&dir, "late");
+    assert_eq!(v["status"], "completed");
+    assert!(v["pressure_work"].as_f64().unwrap() > 0.0, "the load acted: {v}");
+}
+
+/// Shorthand flags keep what the scene says where they do not change it: `--dt` keeps a
+/// horizon given as t_end, `--inner rk4` keeps an rk4 scene's settings, `--scheme
+/// generalized-alpha` keeps its rho_inf.
+#[test]
+fn shorthand_flags_keep_the_scene_s_own_settings() {
+    let dir = tempdir("shorthands");
+    let print = |args: &[&str]| -> Scene {
+        let out = cablesim().args(args).arg("--print-scene").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        load::parse(&String::from_utf8_lossy(&out.stdout), "printed", None, &[]).unwrap()
+    };
+    // free-end: t_end = 8 at dt 2e-3.
+    let s = print(&["run", "free-end", "--dt", "1e-3"]);
+    assert_eq!((s.numerics.steps, s.numerics.dt), (8000, 1e-3));
+    let text = include_str!("../../examples/scenes/free-end.toml").replace(
+        "t_end = 8.0",
+        "t_end = 8.0\nscheme = \"generalized-alpha\"\nrho_inf = 0.5\ninner = \"rk4\"\ndt_star = 1e-6\nmax_iter = 5000",
+    );
+    let file = dir.join("rk.toml");
+    std::fs::write(&file, text).unwrap();
+    let f = file.to_str().unwrap();
+    let s = print(&["run", f, "--inner", "rk4", "--scheme", "generalized-alpha"]);
+    assert_eq!(s.numerics.scheme, cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.5 });
+    assert_eq!(s.numerics.inner.max_iter, 5000);
+    assert!(matches!(
+        s.numerics.inner.solver,
+        cablesim::core::inner::InnerSolver::Rk4 { dt_star: cablesim::core::inner::PseudoStep::Fixed(d), .. } if d == 1e-6
+    ));
+}
+
+/// A CSV header is a line of words; a mistyped first data row is an error, not a header,
+/// and a byte-order mark or comments before the header are fine.
+#[test]
+fn a_csv_header_is_words_and_a_bad_first_row_is_an_error() {
+    let dir = tempdir("csv-header");
+    let good = include_str!("../../examples/scenes/pressure-impact.toml").replace(
+        "shape = \"straight\"\nfrom = [-0.5, 0.0]\nto = [0.5, 0.0]",
+        "shape = \"polyline\"\ncsv = \"shape.csv\"",
+    );
+    let file = dir.join("poly.toml");
+    std::fs::write(&file, &good).unwrap();
+    for (csv, ok) in [
+        ("\u{feff}# a comment\nx,y\n-0.5,0\n0,0.1\n0.5,0\n", true),
+        ("-0.5,0\n0,0.1\n0.5,0\n", true),
+        ("-0.5,0;\n0,0.1\n0.5,0\n", false),
+    ] {
+        std::fs::write(dir.join("shape.csv"), csv).unwrap();
+        let out = cablesim().arg("run").arg(&file).args(["--steps", "20", "--print-scene"]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.success(), ok, "{csv:?}: {err}");
+        if ok {
+            let s = load::parse(&String::from_utf8_lossy(&out.stdout), "p", None, &[]).unwrap();
+            assert_eq!(s.initial.points.as_ref().unwrap().len(), 3, "{csv:?}");
+        } else {
+            assert!(err.contains("shape.csv, line 1"), "{err}");
+        }
+    }
 }
