@@ -108,16 +108,7 @@ impl Scene {
     pub fn scenario(&self) -> Scenario {
         let (n, dt, steps) = (self.cable.cells, self.numerics.dt, self.numerics.steps);
         if let Some(m) = &self.manufactured {
-            let sol = Manufactured {
-                eps: m.eps,
-                a: m.a,
-                b: m.b,
-                c: m.c,
-                omega: m.omega,
-                p0: m.p0,
-                law: self.cable.law,
-                mu: self.cable.mu,
-            };
+            let sol = Manufactured { spec: *m, law: self.cable.law, mu: self.cable.mu };
             return scenario_with(sol, n, dt, steps, self.numerics.scheme);
         }
         let pos = initial_positions(self);

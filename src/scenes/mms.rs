@@ -19,22 +19,14 @@ use crate::core::model::{CableModel, EndMotion, Forcing, Law, V2};
 use crate::core::scheme::TimeScheme;
 use crate::core::stepper::{InitialHistory, Problem};
 use crate::scenes::reference::{Reference, Scenario};
+use crate::scenes::spec::ManufacturedSpec;
 
-/// Parameters of the manufactured solution.
+/// The manufactured solution: its amplitudes (the scene file's `[manufactured]` table) and
+/// the law and viscosity its source term is built for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Manufactured {
-    /// Prestretch eps.
-    pub eps: f64,
-    /// Longitudinal amplitude A.
-    pub a: f64,
-    /// Transverse amplitude B.
-    pub b: f64,
-    /// End motion amplitude C.
-    pub c: f64,
-    /// Angular frequency w.
-    pub omega: f64,
-    /// Pressure amplitude P0.
-    pub p0: f64,
+    /// Amplitudes, frequency and prestretch.
+    pub spec: ManufacturedSpec,
     /// Law used to build the source term.
     pub law: Law,
     /// Viscosity used to build the source term.
@@ -44,11 +36,12 @@ pub struct Manufactured {
 impl Manufactured {
     /// The scene's default solution for a law, viscosity and pressure amplitude.
     pub fn new(law: Law, mu: f64, p0: f64) -> Self {
-        Manufactured { eps: 0.1, a: 0.01, b: 0.1, c: 0.05, omega: 4.0 * PI, p0, law, mu }
+        let spec = ManufacturedSpec { eps: 0.1, a: 0.01, b: 0.1, c: 0.05, omega: 4.0 * PI, p0 };
+        Manufactured { spec, law, mu }
     }
 
     fn trig(&self, s: f64, t: f64) -> [f64; 6] {
-        let (sw, cw) = (self.omega * t).sin_cos();
+        let (sw, cw) = (self.spec.omega * t).sin_cos();
         let (s1, c1) = (PI * s).sin_cos();
         let (s2, c2) = (2.0 * PI * s).sin_cos();
         [sw, cw, s1, c1, s2, c2]
@@ -57,14 +50,20 @@ impl Manufactured {
     /// `r_S` at (s, t).
     pub fn r_s(&self, s: f64, t: f64) -> V2 {
         let [sw, cw, _s1, c1, _s2, c2] = self.trig(s, t);
-        V2::new(1.0 + self.eps + 2.0 * PI * self.a * c2 * sw, PI * self.b * c1 * cw - self.c * sw)
+        V2::new(
+            1.0 + self.spec.eps + 2.0 * PI * self.spec.a * c2 * sw,
+            PI * self.spec.b * c1 * cw - self.spec.c * sw,
+        )
     }
 }
 
 impl Reference for Manufactured {
     fn position(&self, s: f64, t: f64) -> V2 {
         let [sw, cw, s1, _c1, s2, _c2] = self.trig(s, t);
-        V2::new((1.0 + self.eps) * s + self.a * s2 * sw, self.b * s1 * cw + self.c * (1.0 - s) * sw)
+        V2::new(
+            (1.0 + self.spec.eps) * s + self.spec.a * s2 * sw,
+            self.spec.b * s1 * cw + self.spec.c * (1.0 - s) * sw,
+        )
     }
 
     fn describe(&self) -> String {
@@ -79,14 +78,14 @@ impl Reference for Manufactured {
 impl Forcing for Manufactured {
     fn pressure(&self, s: f64, t: f64) -> f64 {
         let [_sw, cw, s1, ..] = self.trig(s, t);
-        self.p0 * s1 * cw
+        self.spec.p0 * s1 * cw
     }
 
     fn body_force(&self, s: f64, t: f64) -> V2 {
         let [sw, cw, s1, c1, s2, c2] = self.trig(s, t);
-        let (a, b, c, w) = (self.a, self.b, self.c, self.omega);
+        let (a, b, c, w) = (self.spec.a, self.spec.b, self.spec.c, self.spec.omega);
         let pi2 = PI * PI;
-        let rs = V2::new(1.0 + self.eps + 2.0 * PI * a * c2 * sw, PI * b * c1 * cw - c * sw);
+        let rs = V2::new(1.0 + self.spec.eps + 2.0 * PI * a * c2 * sw, PI * b * c1 * cw - c * sw);
         let rss = V2::new(-4.0 * pi2 * a * s2 * sw, -pi2 * b * s1 * cw);
         let rsst = V2::new(-4.0 * pi2 * a * w * s2 * cw, pi2 * b * w * s1 * sw);
         let rtt = V2::new(-w * w * a * s2 * sw, -w * w * b * s1 * cw - w * w * c * (1.0 - s) * sw);
@@ -95,7 +94,7 @@ impl Forcing for Manufactured {
         let lam_s = rs.dot(&rss) / lam;
         // d/dS [(T/lam) r_S] = (T/lam) r_SS + d(T/lam)/dlam * lam_S * r_S
         let df = rss * to + rs * ((sl - to) / lam * lam_s) + rsst * self.mu;
-        let p = self.p0 * s1 * cw;
+        let p = self.spec.p0 * s1 * cw;
         rtt - df - V2::new(-rs.y, rs.x) * p
     }
 }
@@ -118,7 +117,7 @@ pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme:
         gravity: None,
         forcing: Some(Arc::clone(&m) as Arc<dyn Forcing>),
         left: EndMotion::Path(Arc::new(move |t| left.position(0.0, t))),
-        right: EndMotion::Fixed(V2::new(1.0 + m.eps, 0.0)),
+        right: EndMotion::Fixed(V2::new(1.0 + m.spec.eps, 0.0)),
     };
     Scenario {
         problem: Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme },

@@ -34,7 +34,9 @@ impl serde::Serialize for RunFailure {
 /// Runs a configuration through the runner with these sinks (no files, no interruption).
 pub fn run(cfg: &Scene, sinks: &mut [&mut dyn Sink]) -> Result<Finished, ConfigError> {
     let scenario = crate::scenes::build(cfg)?;
-    Ok(crate::run::run(cfg, "study", scenario, &RunOptions::default(), sinks, &AtomicBool::new(false)))
+    // No files here: no flush cadence (and no clock read per step in the benchmarks' short runs).
+    let opts = RunOptions { flush_every: None, ..RunOptions::default() };
+    Ok(crate::run::run(cfg, "study", scenario, &opts, sinks, &AtomicBool::new(false)))
 }
 
 /// The failure of a finished run, if it did not complete.
