@@ -317,7 +317,7 @@ fn the_hanging_cable_settles_to_the_exact_catenary_at_second_order() {
 }
 
 /// The whip: the shaken end puts work in, and the budget E_T + D - W_b - E_T(0) closes to
-/// the time discretisation (measured: 4e-4 of the work done); off centre, the pressure
+/// the time discretisation (measured: 0.49 % of the work done, 2.27); off centre, the pressure
 /// impact loses its mirror symmetry and its loops are still tracked.
 #[test]
 fn the_whip_balances_the_end_work_and_the_off_centre_impact_is_asymmetric() {
