@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use cablesim::core::scheme::DEFAULT_RHO_INF;
-use cablesim::run::DEFAULT_FLUSH_EVERY;
+use cablesim::run::{CHECKPOINT_EVERY, DEFAULT_FLUSH_EVERY};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -78,10 +78,34 @@ pub enum Command {
         /// The archive.
         file: PathBuf,
     },
+    /// Continue a run from its MCAP archive (e.g. of a killed run): from the archive's last
+    /// checkpoint, with the scene stored in it, bit for bit what the run would have computed;
+    /// the run's archive, recording and summary are rewritten whole.
+    Resume(ResumeArgs),
     /// Finish an unfinished or damaged MCAP archive: read it up to its last complete record
     /// or chunk and write a finished, indexed copy with an outcome entry saying where and why
     /// it was cut.
     Recover(RecoverArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ResumeArgs {
+    /// The run's archive (`OUT/NAME.mcap`); the recording and the summary are written beside
+    /// it (`NAME.rrd`, `NAME.summary.json`).
+    pub file: PathBuf,
+    /// No human summary on standard output, no progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Do not write the recording (`NAME.rrd`).
+    #[arg(long)]
+    pub no_rrd: bool,
+    /// Close an MCAP chunk, flush the recording and write a checkpoint at least every
+    /// SECONDS of wall time (0.01 ..= 3600).
+    #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
+    pub flush_every: f64,
+    /// A restart checkpoint every STEPS steps as well (default: the run's own cadence).
+    #[arg(long, value_name = "STEPS")]
+    pub checkpoint_every: Option<u64>,
 }
 
 #[derive(Args, Debug)]
@@ -311,4 +335,8 @@ pub struct RunArgs {
     /// (0.01 ..= 3600): what a killed run loses at most, about.
     #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
     pub flush_every: f64,
+    /// A restart checkpoint (`cablesim resume` continues from the last one) every STEPS steps,
+    /// besides the start, the end and every flushed step (1 ..= 10^12).
+    #[arg(long, default_value_t = CHECKPOINT_EVERY, value_name = "STEPS")]
+    pub checkpoint_every: u64,
 }

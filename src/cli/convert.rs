@@ -16,7 +16,7 @@ use cablesim::studies::stability::StabilityConfig;
 use cablesim::studies::validate::{self, Ladder};
 
 use super::args::{
-    BenchCommand, InnerArg, LawArg, RecoverArgs, ReplayArgs, RunArgs, SchemeArg, ValidateArgs,
+    BenchCommand, InnerArg, LawArg, RecoverArgs, ReplayArgs, ResumeArgs, RunArgs, SchemeArg, ValidateArgs,
 };
 
 /// A run as the command line asks for it.
@@ -438,12 +438,24 @@ pub fn bench(what: &BenchCommand) -> Result<(), ConfigError> {
     }
 }
 
-/// `cablesim run --flush-every`: the bound on the wall time between chunk closes.
-pub fn flush_every(a: &RunArgs) -> Result<std::time::Duration, ConfigError> {
+/// `--flush-every` (the bound on the wall time between chunk closes, flushes and
+/// checkpoints) and `--checkpoint-every` (steps between checkpoints) of `run` and `resume`.
+pub fn cadence(flush_every: f64, checkpoint_every: u64) -> Result<(std::time::Duration, u64), ConfigError> {
     // Below 10 ms the chunks (and their zstd frames) get too small to compress; above an
     // hour the bound means nothing.
-    check_range("flush-every", a.flush_every, 0.01, 3600.0, false)?;
-    Ok(std::time::Duration::from_secs_f64(a.flush_every))
+    check_range("flush-every", flush_every, 0.01, 3600.0, false)?;
+    int_in("checkpoint-every", checkpoint_every, 1, 1_000_000_000_000)?;
+    Ok((std::time::Duration::from_secs_f64(flush_every), checkpoint_every))
+}
+
+/// `cablesim resume`: the archive (an existing file), and the cadences.
+pub fn resume(a: &ResumeArgs) -> Result<(std::time::Duration, Option<u64>), ConfigError> {
+    archive_file(&a.file)?;
+    if a.file.extension().is_none_or(|e| e != "mcap") {
+        return Err(bad("FILE", a.file.display(), "expected a run's archive, NAME.mcap"));
+    }
+    let (flush, _) = cadence(a.flush_every, a.checkpoint_every.unwrap_or(1))?;
+    Ok((flush, a.checkpoint_every))
 }
 
 /// An archive to read: an existing regular file (a missing file or a directory is a bad

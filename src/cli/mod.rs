@@ -12,7 +12,7 @@ use std::sync::Arc;
 use anyhow::Context;
 
 use cablesim::output::{McapSink, ProgressSink, RerunSink, SummarySink};
-use cablesim::run::{self, RunOptions, Sink, Status, CHECKPOINT_EVERY};
+use cablesim::run::{self, RunOptions, Sink, Status};
 use cablesim::studies::{bench, stability, sweep, validate};
 
 use args::{BenchCommand, Cli, Command};
@@ -39,8 +39,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 print!("{}", cablesim::scenes::load::to_toml(&req.cfg));
                 Ok(ExitCode::SUCCESS)
             }
-            Ok(req) => match convert::flush_every(&a) {
-                Ok(every) => run_scene(req, every),
+            Ok(req) => match convert::cadence(a.flush_every, a.checkpoint_every) {
+                Ok((flush, checkpoint)) => run_scene(req, flush, checkpoint),
                 Err(e) => Ok(refused(e)),
             },
             Err(e) => Ok(refused(e)),
@@ -120,6 +120,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Recover(a) => recover(&a),
+        Command::Resume(a) => match convert::resume(&a) {
+            Ok((flush, checkpoint)) => resume(&a, flush, checkpoint),
+            Err(e) => Ok(refused(e)),
+        },
     }
 }
 
@@ -142,54 +146,74 @@ fn recover(a: &args::RecoverArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `cablesim run`: the scene with its outputs.
-fn run_scene(req: convert::RunRequest, flush_every: std::time::Duration) -> anyhow::Result<ExitCode> {
-    std::fs::create_dir_all(&req.out)
-        .with_context(|| format!("creating output folder {}", req.out.display()))?;
-    let scenario = cablesim::scenes::build(&req.cfg)?;
+/// The Ctrl-C / SIGTERM flag of a run.
+fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
+    let s = Arc::clone(&stop);
+    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
+/// The outputs of a run.
+struct Outputs {
+    summary: SummarySink,
+    progress: ProgressSink,
+    rerun: Option<RerunSink>,
+    mcap: Option<McapSink>,
+}
+
+impl Outputs {
+    fn new(rerun: &cablesim::output::RerunTargets, mcap: Option<McapSink>) -> Self {
+        let want_rerun = rerun.file.is_some() || rerun.spawn || rerun.connect.is_some();
+        Outputs {
+            summary: SummarySink::default(),
+            progress: ProgressSink::default(),
+            rerun: want_rerun.then(|| RerunSink::new(rerun.clone())),
+            mcap,
+        }
     }
-    let mut summary = SummarySink::default();
-    let mut progress = ProgressSink::default();
-    let want_rerun = req.rerun.file.is_some() || req.rerun.spawn || req.rerun.connect.is_some();
-    let mut rerun_sink = RerunSink::new(req.rerun.clone());
-    let mut mcap_sink = req.mcap.as_deref().map(McapSink::new);
-    let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary];
-    if want_rerun {
-        sinks.push(&mut rerun_sink);
+
+    fn sinks(&mut self, quiet: bool) -> Vec<&mut dyn Sink> {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut self.summary];
+        if let Some(r) = &mut self.rerun {
+            sinks.push(r);
+        }
+        if let Some(m) = &mut self.mcap {
+            sinks.push(m);
+        }
+        if !quiet {
+            sinks.push(&mut self.progress);
+        }
+        sinks
     }
-    if let Some(m) = &mut mcap_sink {
-        sinks.push(m);
-    }
-    if !req.quiet {
-        sinks.push(&mut progress);
-    }
-    let opts = RunOptions {
-        log_every: req.log_every,
-        checkpoint_every: CHECKPOINT_EVERY,
-        flush_every: Some(flush_every),
-    };
-    let finished = run::run(&req.cfg, &req.name, scenario, &opts, &mut sinks, &stop);
-    drop(sinks);
+}
+
+/// The end of `run` and `resume`: the summary (with `extra`'s changes) to
+/// `OUT/NAME.summary.json` (and `also`), the report, the exit code.
+fn conclude(
+    finished: run::Finished,
+    outputs: Outputs,
+    json: &std::path::Path,
+    also: Option<&std::path::Path>,
+    quiet: bool,
+    extra: impl FnOnce(&mut cablesim::output::RunSummary),
+    report: impl FnOnce(&cablesim::output::RunSummary),
+) -> anyhow::Result<ExitCode> {
     let outcome = finished.outcome;
-    let mut summary = summary.summary.context("summary was not produced")?;
+    let mut summary = outputs.summary.summary.context("summary was not produced")?;
     // A sink that failed while finishing changed the outcome after the summary took it.
     summary.status = outcome.status;
     summary.error = outcome.error.as_ref().map(|e| e.to_string());
-    if let Some(m) = &mcap_sink {
+    if let Some(m) = &outputs.mcap {
         summary.archive_messages = m.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect();
     }
-    let json = req.out.join(format!("{}.summary.json", req.name));
-    summary.write_json(&json)?;
-    if let Some(p) = &req.summary {
+    extra(&mut summary);
+    summary.write_json(json)?;
+    if let Some(p) = also {
         summary.write_json(p)?;
     }
-    if !req.quiet {
-        report::run(&req, &summary, &json);
+    if !quiet {
+        report(&summary);
     }
     if let Some(e) = finished.sink_error {
         eprintln!("error: output failed: {:#}", anyhow::Error::from(e));
@@ -208,6 +232,133 @@ fn run_scene(req: convert::RunRequest, flush_every: std::time::Duration) -> anyh
             ExitCode::from(130)
         }
     })
+}
+
+/// `cablesim run`: the scene with its outputs.
+fn run_scene(
+    req: convert::RunRequest,
+    flush_every: std::time::Duration,
+    checkpoint_every: u64,
+) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(&req.out)
+        .with_context(|| format!("creating output folder {}", req.out.display()))?;
+    let scenario = cablesim::scenes::build(&req.cfg)?;
+    let stop = stop_flag()?;
+    let mut outputs = Outputs::new(&req.rerun, req.mcap.as_deref().map(McapSink::new));
+    let opts = RunOptions { log_every: req.log_every, checkpoint_every, flush_every: Some(flush_every) };
+    let finished = run::run(&req.cfg, &req.name, scenario, &opts, &mut outputs.sinks(req.quiet), &stop);
+    let json = req.out.join(format!("{}.summary.json", req.name));
+    conclude(
+        finished,
+        outputs,
+        &json,
+        req.summary.as_deref(),
+        req.quiet,
+        |_| {},
+        |s| report::run(&req, s, &json),
+    )
+}
+
+/// `cablesim resume`: the run of an archive, continued from its last checkpoint.  The
+/// run's files are rewritten whole: the records up to the checkpoint are re-emitted from
+/// the archive into new files (written under temporary names, synced, then renamed over the
+/// old ones, so a kill at any moment leaves a resumable archive), then the run goes on.
+fn resume(
+    a: &args::ResumeArgs,
+    flush_every: std::time::Duration,
+    checkpoint_every: Option<u64>,
+) -> anyhow::Result<ExitCode> {
+    use cablesim::output::resume::{resume_point, Ended};
+    let point = resume_point(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
+    if let Some(w) = &point.recovery {
+        eprintln!("warning: {}: {w}", a.file.display());
+    }
+    match &point.ended {
+        Ended::Completed(m) => {
+            println!("{}: nothing to resume ({m}); nothing written", a.file.display());
+            return Ok(ExitCode::SUCCESS);
+        }
+        Ended::Diverged(m) => {
+            return Ok(refused(format!(
+                "{}: the run stopped on its own ({m}); a resume would take the same steps and stop the same \
+                 way (change the scene and run it again); nothing written",
+                a.file.display()
+            )))
+        }
+        Ended::Cut | Ended::Stopped(_) => {}
+    }
+    let cfg = point.config.clone();
+    let scenario = cablesim::scenes::build(&cfg)?;
+    let stepper = point.stepper(&scenario).with_context(|| format!("restoring {}", a.file.display()))?;
+    let k = point.step();
+    let dir = a.file.parent().map(std::path::Path::to_path_buf).unwrap_or_default();
+    let stem = a.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let rrd = dir.join(format!("{stem}.rrd"));
+    let tmp = |p: &std::path::Path| {
+        let mut s = p.as_os_str().to_owned();
+        s.push(".resuming");
+        std::path::PathBuf::from(s)
+    };
+    let (mcap_tmp, rrd_tmp) = (tmp(&a.file), tmp(&rrd));
+    let targets = cablesim::output::RerunTargets {
+        file: (!a.no_rrd).then(|| rrd_tmp.clone()),
+        spawn: false,
+        connect: None,
+    };
+    let mcap = McapSink::new(&mcap_tmp)
+        .with_metadata(cablesim::output::topics::key::RESUMED_FROM, format!("{k} ({})", a.file.display()));
+    let mut outputs = Outputs::new(&targets, Some(mcap));
+    let opts = RunOptions {
+        log_every: point.log_every,
+        checkpoint_every: checkpoint_every.unwrap_or(point.checkpoint_every),
+        flush_every: Some(flush_every),
+    };
+    let stop = stop_flag()?;
+    if !a.quiet {
+        eprintln!(
+            "resuming {} at step {k} of {} (t = {:.6} s; the archive holds {} steps)",
+            point.name,
+            scenario.steps,
+            point.time(),
+            point.last_step
+        );
+    }
+    {
+        let ctx = run::context(
+            &cfg,
+            &point.name,
+            &scenario,
+            &RunOptions { checkpoint_every: point.checkpoint_every, ..opts },
+        );
+        let mut sinks = outputs.sinks(true);
+        point
+            .reemit(&a.file, &ctx, &stepper, &mut sinks)
+            .with_context(|| format!("re-emitting {}", a.file.display()))?;
+    }
+    // The new archive holds everything up to the checkpoint: make it durable, then put the
+    // new files in place of the old ones (a kill before this point leaves the old files as
+    // they were; a kill after it, a new archive to resume from).  The recording needs no
+    // sync: a later resume rewrites it whole from the archive (and a sync would cut its
+    // chunks where the uninterrupted run's are not cut).
+    if let Some(m) = &mut outputs.mcap {
+        m.sync().context("writing the archive")?;
+    }
+    std::fs::rename(&mcap_tmp, &a.file).with_context(|| format!("replacing {}", a.file.display()))?;
+    if !a.no_rrd {
+        std::fs::rename(&rrd_tmp, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
+    }
+    let finished = run::resume(&cfg, stepper, scenario, &opts, &mut outputs.sinks(a.quiet), &stop);
+    let json = dir.join(format!("{stem}.summary.json"));
+    let file = a.file.clone();
+    conclude(
+        finished,
+        outputs,
+        &json,
+        None,
+        a.quiet,
+        |s| s.resumed_from_step = Some(k),
+        |s| report::resumed(&file, k, s, &json),
+    )
 }
 
 /// `cablesim bench ...` (flags already checked).

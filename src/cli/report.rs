@@ -45,9 +45,32 @@ pub fn scenes() {
 
 /// The human summary of a run.
 pub fn run(req: &RunRequest, summary: &RunSummary, json: &Path) {
+    figures(&req.name, summary);
+    println!("  summary: {}", json.display());
+    if let Some(f) = &req.rerun.file {
+        println!("  rerun:   {}", f.display());
+    }
+    if let Some(f) = &req.mcap {
+        println!("  mcap:    {}", f.display());
+    }
+}
+
+/// A resumed run: the whole run's figures, and what was continued from where.
+pub fn resumed(archive: &Path, from: u64, summary: &RunSummary, json: &Path) {
+    figures(&summary.name, summary);
+    println!(
+        "  resumed at step {from}: the run's files hold the whole run ({} steps); the wall time is the resumed part's",
+        summary.steps
+    );
+    println!("  summary: {}", json.display());
+    println!("  mcap:    {}", archive.display());
+}
+
+/// The figures of a run's summary.
+fn figures(name: &str, summary: &RunSummary) {
     println!(
         "{}: {:?} after {} steps (t = {:.4}) in {:.2} s ({:.0} steps/s)",
-        req.name,
+        name,
         summary.status,
         summary.steps,
         summary.time,
@@ -75,18 +98,11 @@ pub fn run(req: &RunRequest, summary: &RunSummary, json: &Path) {
     );
     println!(
         "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
-        req.cfg.numerics.inner.solver.name(),
+        summary.config.numerics.inner.solver.name(),
         summary.inner_iterations_mean,
         summary.inner_iterations_max,
         summary.final_residual_max
     );
-    println!("  summary: {}", json.display());
-    if let Some(f) = &req.rerun.file {
-        println!("  rerun:   {}", f.display());
-    }
-    if let Some(f) = &req.mcap {
-        println!("  mcap:    {}", f.display());
-    }
 }
 
 /// The validation checks; returns how many failed.

@@ -63,13 +63,19 @@ pub struct EnergySnapshot {
     pub budget_error: f64,
 }
 
-/// Accumulates the budget step by step.
-#[derive(Debug, Clone, Default)]
+/// Accumulates the budget step by step.  Its fields are the whole of its state (a restart
+/// checkpoint archives them, so a resumed run continues the quadrature bit for bit).
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct EnergyBudget {
-    e0: f64,
-    prev: Powers,
-    prev2: Option<Powers>,
-    snap: EnergySnapshot,
+    /// `E_T(0)`.
+    pub e0: f64,
+    /// Powers of the newest level.
+    pub prev: Powers,
+    /// Powers of the level before (`None` after the first level: the quadrature starts with
+    /// the trapezoidal rule).
+    pub prev2: Option<Powers>,
+    /// The energies and budget terms of the newest level.
+    pub snap: EnergySnapshot,
 }
 
 fn am3(dt: f64, new: f64, cur: f64, old: Option<f64>) -> f64 {

@@ -431,7 +431,67 @@ fn loop_area(pts: &[V2], c: &Crossing) -> f64 {
     0.5 * twice.abs()
 }
 
+/// What a [`LoopTracker`] carries from step to step (its search buffers aside): the live
+/// loops with their last crossings, the next id, and every loop's record.  A restart
+/// checkpoint archives it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LoopState {
+    /// Live loops: id and the crossing that closes it.
+    pub live: Vec<(u32, Crossing)>,
+    /// The id the next loop gets.
+    pub next_id: u32,
+    /// Records of every loop so far, indexed by id.
+    pub records: Vec<LoopRecord>,
+}
+
+impl LoopState {
+    /// Checks the state against itself and a cable of `cells` cells: ids below `next_id`,
+    /// one record per id, live loops on ordered cells of the cable, live ids distinct and not
+    /// closed.  A tracker built from a state that passes cannot index out of bounds.
+    pub fn check(&self, cells: usize) -> Result<(), String> {
+        if self.records.len() != self.next_id as usize {
+            return Err(format!("{} loop records for next id {}", self.records.len(), self.next_id));
+        }
+        if let Some(r) = self.records.iter().enumerate().find(|(k, r)| r.id as usize != *k) {
+            return Err(format!("loop record {} has id {}", r.0, r.1.id));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (id, c) in &self.live {
+            let ok = (*id as usize) < self.records.len()
+                && seen.insert(*id)
+                && self.records[*id as usize].closed_step.is_none()
+                && c.seg_a + 1 < c.seg_b
+                && c.seg_b < cells
+                && [c.s_start, c.s_end, c.position[0], c.position[1]].iter().all(|v| v.is_finite());
+            if !ok {
+                return Err(format!("live loop {id} ({c:?}) is not a loop of this cable's records"));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl LoopTracker {
+    /// The state to restart from.
+    pub fn state(&self) -> LoopState {
+        LoopState {
+            live: self.live.iter().map(|l| (l.id, l.c)).collect(),
+            next_id: self.next_id,
+            records: self.records.clone(),
+        }
+    }
+
+    /// A tracker that continues from `state` (checked with [`LoopState::check`] by the
+    /// caller).
+    pub fn from_state(state: LoopState) -> Self {
+        LoopTracker {
+            live: state.live.into_iter().map(|(id, c)| Live { id, c }).collect(),
+            next_id: state.next_id,
+            records: state.records,
+            ..Default::default()
+        }
+    }
+
     /// Updates with the accepted state of `step` (`stretch[j]` is cell j's stretch).
     /// Returns the events of this step.
     pub fn update(&mut self, step: u64, time: f64, pts: &[V2], ds: f64, stretch: &[f64]) -> &[LoopEvent] {

@@ -8,7 +8,7 @@
 
 use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot};
 use crate::core::inner::{self, InnerFailure, InnerOptions, RkSpectrum, Workspace};
-use crate::core::loops::{LoopEvent, LoopTracker};
+use crate::core::loops::{LoopEvent, LoopState, LoopTracker};
 use crate::core::model::{CableModel, V2};
 use crate::core::scheme::{alpha::AlphaState, paper, TimeScheme};
 use crate::core::system::{Disc, ImplicitSystem, Want};
@@ -108,6 +108,70 @@ pub struct StepStats {
     pub loops: usize,
 }
 
+/// Everything a stepper carries besides its four levels, the newest level's velocities and
+/// its stretches: with them, enough to continue a run bit for bit (a restart checkpoint
+/// archives all of it; see [`Stepper::restart`] and [`Stepper::restore`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Restart {
+    /// Steps taken.
+    pub step: u64,
+    /// Generalized-alpha: the accelerations of the newest level and of the level before.
+    pub acceleration: Option<(Vec<V2>, Vec<V2>)>,
+    /// The energy budget's quadrature state.
+    pub budget: EnergyBudget,
+    /// The energies of the initial level (what a summary reports as `E_T(0)`).
+    pub initial_energy: EnergySnapshot,
+    /// The loop tracker's state, when loop detection is on.
+    pub loops: Option<LoopState>,
+    /// The last step's figures (`None` at the initial level).
+    pub last: Option<StepStats>,
+    /// Smallest stretch, its cell, and the largest stretch of the newest level.
+    pub stretch_range: (f64, usize, f64),
+    /// Residual evaluations so far.
+    pub total_residual_evals: u64,
+    /// Inner iterations so far.
+    pub total_inner_iterations: u64,
+}
+
+/// A restart that does not fit the problem it is restored into.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the restart state does not fit this run: {0}")]
+pub struct RestartMismatch(pub String);
+
+/// The smallest stretch, its (first) cell and the largest stretch of a level.
+pub fn stretch_range(stretch: &[f64]) -> (f64, usize, f64) {
+    let (mut lo, mut hi, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+    for (j, &l) in stretch.iter().enumerate() {
+        if l < lo {
+            lo = l;
+            at = j;
+        }
+        hi = hi.max(l);
+    }
+    (lo, at, hi)
+}
+
+impl StepStats {
+    /// The figures of a level that no step produced (the initial level, or a level read
+    /// back): no inner iterations, the stretch range of `stretch`.
+    pub fn of_level(step: u64, time: f64, stretch: &[f64], energy: EnergySnapshot, loops: usize) -> Self {
+        let (lambda_min, lambda_min_cell, lambda_max) = stretch_range(stretch);
+        StepStats {
+            step,
+            time,
+            inner_iterations: 0,
+            residual_evals: 0,
+            final_residual: 0.0,
+            dt_star: None,
+            lambda_min,
+            lambda_min_cell,
+            lambda_max,
+            energy,
+            loops,
+        }
+    }
+}
+
 /// The state a time scheme carries besides the levels: nothing for the paper's scheme, the
 /// acceleration for generalized-alpha.
 #[derive(Debug, Clone)]
@@ -143,6 +207,8 @@ pub struct Stepper {
     stretch_range: (f64, usize, f64),
     total_residual_evals: u64,
     total_inner_iterations: u64,
+    /// The energies of the initial level.
+    initial_energy: EnergySnapshot,
 }
 
 impl std::fmt::Debug for Stepper {
@@ -204,6 +270,7 @@ impl Stepper {
             stretch_range: (1.0, 0, 1.0),
             total_residual_evals: 0,
             total_inner_iterations: 0,
+            initial_energy: EnergySnapshot::default(),
         };
         // Level-0 diagnostics: velocity of W^0 from W^{-1..-3} (exact from rest), flux at
         // W^0, loads at t = 0; the history term of the inertia is zero here.
@@ -218,11 +285,94 @@ impl Stepper {
         let (powers, range) = level_powers(&s.sys, &s.w, &s.vel);
         s.stretch_range = range;
         s.budget.start(powers);
+        s.initial_energy = s.budget.snapshot();
         if let Some(t) = &mut s.loops {
             t.update(0, 0.0, &s.w, ds, &s.sys.eval.lam);
         }
         s.stretch.clone_from(&s.sys.eval.lam);
         s
+    }
+
+    /// The state to restart from at the current level (with [`Stepper::history`],
+    /// [`Stepper::velocities`] and [`Stepper::stretch`]).
+    pub fn restart(&self) -> Restart {
+        Restart {
+            step: self.step,
+            acceleration: match &self.scheme {
+                SchemeState::Paper => None,
+                SchemeState::Alpha(a) => Some(a.accelerations()),
+            },
+            budget: self.budget.clone(),
+            initial_energy: self.initial_energy,
+            loops: self.loops.as_ref().map(LoopTracker::state),
+            last: self.last,
+            stretch_range: self.stretch_range,
+            total_residual_evals: self.total_residual_evals,
+            total_inner_iterations: self.total_inner_iterations,
+        }
+    }
+
+    /// The stepper of `problem` continued from a restart point: its four levels (newest
+    /// first), the newest level's velocities and stretches, and the rest of its state.  The
+    /// steps that follow are bit for bit those the stepper that wrote the restart would have
+    /// taken.  Refused if the arrays or the scheme's state do not fit the problem (the
+    /// restart itself is assumed checked against its own figures by the reader).
+    pub fn restore(
+        problem: Problem,
+        opts: InnerOptions,
+        levels: [Vec<V2>; 4],
+        velocities: Vec<V2>,
+        stretch: Vec<f64>,
+        r: Restart,
+    ) -> Result<Self, RestartMismatch> {
+        let n = problem.cells;
+        let bad = |what: String| Err(RestartMismatch(what));
+        if levels.iter().any(|l| l.len() != n + 1) || velocities.len() != n + 1 || stretch.len() != n {
+            return bad(format!(
+                "levels of {:?} nodes, {} velocities, {} stretches for {n} cells",
+                levels.iter().map(Vec::len).collect::<Vec<_>>(),
+                velocities.len(),
+                stretch.len()
+            ));
+        }
+        let alpha = matches!(problem.scheme, TimeScheme::GeneralizedAlpha { .. });
+        match &r.acceleration {
+            Some((a, b)) if alpha && (a.len() != n + 1 || b.len() != n + 1) => {
+                return bad(format!("accelerations of {} and {} nodes for {n} cells", a.len(), b.len()))
+            }
+            Some(_) if !alpha => return bad("accelerations for the paper's scheme".into()),
+            None if alpha => return bad("no accelerations for generalized-alpha".into()),
+            _ => {}
+        }
+        if let Some(l) = &r.loops {
+            l.check(n).map_err(RestartMismatch)?;
+        }
+        if r.last.is_some_and(|st| st.step != r.step) || (r.step > 0) != r.last.is_some() {
+            return bad(format!("step {} with the last step's figures {:?}", r.step, r.last.map(|s| s.step)));
+        }
+        let detect_loops = r.loops.is_some();
+        let mut s =
+            Stepper::new(Problem { initial: InitialHistory::Levels(levels), ..problem }, opts, detect_loops);
+        if let (SchemeState::Alpha(st), Some((a, a_prev))) = (&mut s.scheme, r.acceleration) {
+            st.restore(a, a_prev);
+        }
+        s.step = r.step;
+        s.w.clone_from(&s.hist[0]);
+        s.vel = velocities;
+        s.stretch = stretch;
+        s.stretch_range = r.stretch_range;
+        s.budget = r.budget;
+        s.initial_energy = r.initial_energy;
+        s.loops = r.loops.map(LoopTracker::from_state);
+        s.last = r.last;
+        s.total_residual_evals = r.total_residual_evals;
+        s.total_inner_iterations = r.total_inner_iterations;
+        Ok(s)
+    }
+
+    /// The energies of the initial level.
+    pub fn initial_energy(&self) -> EnergySnapshot {
+        self.initial_energy
     }
 
     /// Advances one step.  On error the state is left at the last accepted level.

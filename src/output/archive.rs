@@ -83,7 +83,7 @@ pub enum ArchiveError {
 }
 
 /// One decoded message of the archive.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Record {
     /// `/cable/state`.
     State(proto::CableState),
@@ -381,23 +381,10 @@ fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), ArchiveError> 
     Ok((p, v))
 }
 
-/// The figures of an archived initial state (it has no diagnostics of its own).
-fn initial_stats(s: &proto::CableState) -> StepStats {
-    let lo = s.stretch.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = s.stretch.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    StepStats {
-        step: s.step,
-        time: s.time,
-        inner_iterations: 0,
-        residual_evals: 0,
-        final_residual: 0.0,
-        dt_star: None,
-        lambda_min: lo,
-        lambda_min_cell: 0,
-        lambda_max: hi,
-        energy: Default::default(),
-        loops: s.loop_ranges.len() / 2,
-    }
+/// The figures of an archived initial state (it has no diagnostics of its own; its
+/// energies are not archived in a plain state).
+pub(crate) fn initial_stats(s: &proto::CableState) -> StepStats {
+    StepStats::of_level(s.step, s.time, &s.stretch, Default::default(), s.loop_ranges.len() / 2)
 }
 
 /// Rebuilds the Rerun recording of a run from its archive alone: the archive's messages
@@ -419,6 +406,10 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         reference: scenario.reference.clone(),
         steps: scenario.steps,
         log_every,
+        checkpoint_every: md
+            .get(key::CHECKPOINT_EVERY)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(crate::run::CHECKPOINT_EVERY),
     };
     let mut sink = RerunSink::new(targets.clone());
     let mut report = ReplayReport::default();
@@ -437,6 +428,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                     stretch: &s.stretch,
                     loop_ranges: &s.loop_ranges,
                     history: None,
+                    restart: None,
                 }),
                 _ => None,
             };
@@ -482,6 +474,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                             stretch: &s.stretch,
                             loop_ranges: &s.loop_ranges,
                             history: None,
+                            restart: None,
                         }),
                         log_shape: true,
                         checkpoint: false,

@@ -4,7 +4,7 @@
 //! | topic | message | when |
 //! |---|---|---|
 //! | `/cable/state` | `cablesim.CableState` | every logged step, the initial and the final level |
-//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels | initial, every 10,000 steps, final |
+//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels and the restart state | initial, every `--checkpoint-every` steps (10,000), every flushed step, final |
 //! | `/cable/scene` | `foxglove.SceneUpdate` | every logged step (Foxglove 3D panel) |
 //! | `/diagnostics` | `cablesim.StepDiagnostics` | every step |
 //! | `/solver/residual` | `cablesim.InnerResidual` | every inner iteration (log time + iteration ns) |
@@ -52,8 +52,9 @@ const BATCH: usize = 512;
 /// Batches queued for the writer thread before the solver waits.
 const QUEUE: usize = 16;
 
-/// Messages, and whether to close the chunk and flush the file after them.
-type Batch = (Vec<(mcap::records::MessageHeader, Vec<u8>)>, bool);
+/// Messages, whether to close the chunk and flush the file after them, and whom to tell
+/// once that is done ([`McapSink::sync`]).
+type Batch = (Vec<(mcap::records::MessageHeader, Vec<u8>)>, bool, Option<SyncSender<()>>);
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
@@ -71,13 +72,16 @@ impl WriterThread {
     fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written = rx.into_iter().try_for_each(|(batch, flush)| {
+            let written = rx.into_iter().try_for_each(|(batch, flush, done)| {
                 for (h, data) in batch {
                     w.write_to_known_channel(&h, &data)?;
                 }
                 // Close the chunk and write it (and the buffered file) through.
                 if flush {
                     w.flush()?;
+                }
+                if let Some(d) = done {
+                    let _ = d.send(());
                 }
                 Ok(())
             });
@@ -103,7 +107,15 @@ impl WriterThread {
     /// Hands the batch over, with the order to close the chunk and flush after it.
     fn send(&mut self, flush: bool) -> bool {
         let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
-        (batch.is_empty() && !flush) || self.tx.send((batch, flush)).is_ok()
+        (batch.is_empty() && !flush) || self.tx.send((batch, flush, None)).is_ok()
+    }
+
+    /// Hands the batch over with the order to flush, and waits until the thread has written
+    /// everything through to the file.  `false` when the thread has stopped.
+    fn sync(&mut self) -> bool {
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+        let (done_tx, done_rx) = sync_channel(1);
+        self.tx.send((batch, true, Some(done_tx))).is_ok() && done_rx.recv().is_ok()
     }
 
     /// Waits for the thread: `Ok` once the file is complete, or the write error it hit.
@@ -144,6 +156,8 @@ pub struct McapSink {
     /// Time step of the run (archived with every state).
     dt: f64,
     seq: u32,
+    /// Metadata added to the run's record besides the run properties.
+    extra: BTreeMap<String, String>,
     /// Messages archived per topic (for summaries and tests).  Counted as they are handed
     /// to the writer thread; emptied when the archive could not be completed, since an
     /// unfinished file has no summary to check them against.
@@ -179,8 +193,37 @@ impl McapSink {
             ch: None,
             dt: 0.0,
             seq: 0,
+            extra: BTreeMap::new(),
             counts: BTreeMap::new(),
         }
+    }
+
+    /// Adds `key = value` to the archive's run metadata record.
+    pub fn with_metadata(mut self, key: &str, value: String) -> Self {
+        self.extra.insert(key.to_string(), value);
+        self
+    }
+
+    /// Writes everything handed over so far through to the file and waits until it is
+    /// there (the current chunk is closed): what a kill after this call leaves is readable
+    /// up to here.
+    pub fn sync(&mut self) -> Result<(), SinkError> {
+        let Some(w) = self.writer.as_mut() else { return Ok(()) };
+        if w.sync() {
+            return Ok(());
+        }
+        Err(self.stopped())
+    }
+
+    /// The error of a writer thread that has stopped (on a write error): the file is
+    /// incomplete, so the counts are dropped.
+    fn stopped(&mut self) -> SinkError {
+        self.counts.clear();
+        let t = self.writer.take().expect("checked");
+        t.join().err().unwrap_or_else(|| SinkError::Backend {
+            sink: "mcap",
+            source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread stopped early"),
+        })
     }
 
     fn write(
@@ -201,14 +244,7 @@ impl McapSink {
         let w = self.writer.as_mut().expect("started");
         if !w.push(header, data) {
             // The thread stopped on a write error: report it (the file is incomplete).
-            self.counts.clear();
-            let t = self.writer.take().expect("checked");
-            return Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
-                sink: "mcap",
-                source: Box::<dyn std::error::Error + Send + Sync>::from(
-                    "the MCAP writer thread stopped early",
-                ),
-            }));
+            return Err(self.stopped());
         }
         *self.counts.entry(topic).or_insert(0) += 1;
         Ok(())
@@ -221,16 +257,15 @@ impl McapSink {
         if w.send(true) {
             return Ok(());
         }
-        self.counts.clear();
-        let t = self.writer.take().expect("checked");
-        Err(t.join().err().unwrap_or_else(|| SinkError::Backend {
-            sink: "mcap",
-            source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread stopped early"),
-        }))
+        Err(self.stopped())
     }
 
     /// Schemas, channels and the run's metadata record.
-    fn register(w: &mut McapWriter, ctx: &RunContext) -> Result<Channels, SinkError> {
+    fn register(
+        w: &mut McapWriter,
+        ctx: &RunContext,
+        extra: &BTreeMap<String, String>,
+    ) -> Result<Channels, SinkError> {
         let project = proto::cablesim_schema();
         let none = BTreeMap::new();
         let mut channel = |schema: &str, data: &[u8], topic: &str| -> Result<u16, SinkError> {
@@ -250,6 +285,8 @@ impl McapSink {
             run_properties(ctx).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
         md.insert(key::MCAP_CRATE.to_string(), MCAP_CRATE_VERSION.to_string());
         md.insert(key::STEPS_PLANNED.to_string(), ctx.steps.to_string());
+        md.insert(key::CHECKPOINT_EVERY.to_string(), ctx.checkpoint_every.to_string());
+        md.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
         if let Some(r) = &ctx.reference {
             md.insert(key::REFERENCE.to_string(), r.describe());
         }
@@ -272,7 +309,8 @@ impl McapSink {
     fn write_shape(&mut self, r: &StepRecord, checkpoint: bool) -> Result<(), SinkError> {
         let ch = self.ch.expect("started");
         let Some(sv) = r.state else { return Ok(()) };
-        let StateView { positions: p, velocities: v, stretch: lam, loop_ranges, history: older } = sv;
+        let StateView { positions: p, velocities: v, stretch: lam, loop_ranges, history: older, restart } =
+            sv;
         let t = r.time();
         let mut history = Vec::new();
         if let (true, Some(levels)) = (checkpoint, older) {
@@ -296,6 +334,7 @@ impl McapSink {
             dt: self.dt,
             loop_ranges: loop_ranges.to_vec(),
             reference_l1: if checkpoint { 0.0 } else { r.reference_error.unwrap_or(0.0) },
+            restart: if checkpoint { restart.map(proto::RestartState::from) } else { None },
         };
         if checkpoint {
             return self.write(topics::CHECKPOINT, ch.checkpoint, ns(t), &state);
@@ -355,7 +394,7 @@ impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
         let mut w = write_options().create(BufWriter::new(file)).map_err(err)?;
-        let registered = Self::register(&mut w, ctx);
+        let registered = Self::register(&mut w, ctx, &self.extra);
         let ch = match registered {
             Ok(ch) => ch,
             Err(e) => {

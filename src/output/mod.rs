@@ -9,6 +9,7 @@ pub mod progress;
 pub mod proto;
 pub mod recover;
 pub mod rerun_sink;
+pub mod resume;
 pub mod style;
 pub mod summary;
 pub mod topics;

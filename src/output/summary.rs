@@ -70,6 +70,10 @@ pub struct RunSummary {
     /// Messages written to the MCAP archive per topic (empty without an archive).
     #[serde(default)]
     pub archive_messages: std::collections::BTreeMap<String, u64>,
+    /// A resumed run (`cablesim resume`): the checkpoint step it continued from.  Every
+    /// figure above still covers the whole run, except `wall_seconds` (the resumed part's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed_from_step: Option<u64>,
 }
 
 /// Collects a [`RunSummary`].
@@ -165,6 +169,7 @@ impl Sink for SummarySink {
             final_residual_max: self.res_max,
             dt_star_mean: (self.dts_n > 0).then(|| self.dts_sum / self.dts_n as f64),
             archive_messages: Default::default(),
+            resumed_from_step: None,
         });
         Ok(())
     }

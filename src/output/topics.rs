@@ -59,8 +59,13 @@ pub mod key {
     pub const SCENE_TOML: &str = "scene_toml";
     /// MCAP only: the mcap crate's version.
     pub const MCAP_CRATE: &str = "mcap_crate";
+    /// MCAP only: steps between restart checkpoints (besides the flushed steps).
+    pub const CHECKPOINT_EVERY: &str = "checkpoint_every";
     /// MCAP only: steps planned.
     pub const STEPS_PLANNED: &str = "steps_planned";
+    /// MCAP only: a resumed run's archive: the checkpoint step it continued from, and the
+    /// archive it was read from.
+    pub const RESUMED_FROM: &str = "resumed_from_step";
     /// MCAP only: the reference solution, where the scene has one.
     pub const REFERENCE: &str = "reference";
     /// The keys both files carry, in order.

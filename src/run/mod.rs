@@ -11,6 +11,9 @@ pub mod watchdog;
 
 pub use memory::Recorder;
 pub use record::{Outcome, RunContext, StateView, Status, StepRecord};
-pub use runner::{run, Finished, RunOptions, CHECKPOINT_EVERY, DEFAULT_FLUSH_EVERY, DEFAULT_LOG_EVERY};
+pub use runner::{
+    context, resume, run, start, Finished, RunOptions, CHECKPOINT_EVERY, DEFAULT_FLUSH_EVERY,
+    DEFAULT_LOG_EVERY,
+};
 pub use sink::{Sink, SinkError};
 pub use watchdog::RunError;

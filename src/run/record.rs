@@ -7,7 +7,7 @@ use std::sync::Arc;
 use crate::core::energy::EnergySnapshot;
 use crate::core::loops::{LoopEvent, LoopRecord};
 use crate::core::model::V2;
-use crate::core::stepper::StepStats;
+use crate::core::stepper::{Restart, StepStats};
 use crate::scenes::reference::Reference;
 use crate::scenes::Scene;
 
@@ -25,6 +25,9 @@ pub struct StateView<'a> {
     pub loop_ranges: &'a [u32],
     /// The three older levels the 5-level scheme restarts from; set on checkpoints.
     pub history: Option<&'a [Vec<V2>]>,
+    /// The rest of the stepper's state (accelerations, energy budget, loop tracker, ...);
+    /// set on checkpoints, with `history`.
+    pub restart: Option<&'a Restart>,
 }
 
 /// One level's record, the same for every sink.
@@ -74,6 +77,8 @@ pub struct RunContext<'a> {
     pub steps: u64,
     /// Shape decimation: the shape is logged every this many steps.
     pub log_every: u64,
+    /// A restart checkpoint every this many steps (besides the flushed steps).
+    pub checkpoint_every: u64,
 }
 
 /// How a run ended.

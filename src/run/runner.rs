@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::core::loops::LoopTracker;
-use crate::core::stepper::{StepStats, Stepper};
+use crate::core::stepper::{Restart, StepStats, Stepper};
 use crate::run::record::{Outcome, RunContext, StateView, Status, StepRecord};
 use crate::run::sink::{Sink, SinkError};
 use crate::run::watchdog::{watchdog, RunError};
@@ -77,27 +77,13 @@ fn level_stats(s: &Stepper) -> StepStats {
     if let Some(st) = s.last_stats() {
         return *st;
     }
-    let (mut lo, mut hi, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
-    for (j, &l) in s.stretch().iter().enumerate() {
-        if l < lo {
-            lo = l;
-            at = j;
-        }
-        hi = hi.max(l);
-    }
-    StepStats {
-        step: s.step_count(),
-        time: s.time(),
-        inner_iterations: 0,
-        residual_evals: 0,
-        final_residual: 0.0,
-        dt_star: None,
-        lambda_min: lo,
-        lambda_min_cell: at,
-        lambda_max: hi,
-        energy: s.energy(),
-        loops: s.loop_tracker().map_or(0, |t| t.count()),
-    }
+    StepStats::of_level(
+        s.step_count(),
+        s.time(),
+        s.stretch(),
+        s.energy(),
+        s.loop_tracker().map_or(0, |t| t.count()),
+    )
 }
 
 /// Builds the record of the stepper's current level.
@@ -111,6 +97,7 @@ fn record<'a>(
     residuals: bool,
     flush: bool,
     ranges: &'a mut Vec<u32>,
+    restart: &'a mut Option<Restart>,
     reference: Option<&dyn Reference>,
 ) -> StepRecord<'a> {
     if log_shape || checkpoint {
@@ -118,6 +105,7 @@ fn record<'a>(
     } else {
         ranges.clear();
     }
+    *restart = checkpoint.then(|| s.restart());
     let reference_error = match (log_shape, reference) {
         (true, Some(r)) => Some(l1_error(r, s.positions(), s.time())),
         _ => None,
@@ -132,6 +120,7 @@ fn record<'a>(
             stretch: s.stretch(),
             loop_ranges: ranges,
             history: checkpoint.then(|| &s.history()[1..]),
+            restart: restart.as_ref(),
         }),
         log_shape,
         checkpoint,
@@ -149,35 +138,86 @@ pub fn run(
     sinks: &mut [&mut dyn Sink],
     stop: &AtomicBool,
 ) -> Finished {
-    let log_every = opts.log_every.max(1);
-    let checkpoint_every = opts.checkpoint_every.max(1);
-    let mut stepper = Stepper::new(scenario.problem, cfg.numerics.inner, cfg.outputs.loops);
-    let ctx = RunContext {
+    let stepper = Stepper::new(scenario.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
+    let ctx = context(cfg, name, &scenario, opts);
+    let first_err = start(&ctx, &stepper, sinks).err();
+    drive(cfg, stepper, scenario, opts, sinks, stop, first_err)
+}
+
+/// Starts every sink with the record of the stepper's current level (a fresh stepper's
+/// initial level); every sink is started even if one fails, and the first error returned.
+pub fn start(ctx: &RunContext, stepper: &Stepper, sinks: &mut [&mut dyn Sink]) -> Result<(), SinkError> {
+    let (mut ranges, mut restart) = (Vec::new(), None);
+    let reference = ctx.reference.as_deref();
+    let rec = record(
+        stepper,
+        level_stats(stepper),
+        false,
+        true,
+        true,
+        false,
+        false,
+        &mut ranges,
+        &mut restart,
+        reference,
+    );
+    let mut first_err = None;
+    for s in sinks.iter_mut() {
+        if let Err(e) = s.start(ctx, &rec) {
+            first_err.get_or_insert(e);
+        }
+    }
+    first_err.map_or(Ok(()), Err)
+}
+
+/// What every sink is told at the start of a run of `scenario`.
+pub fn context<'a>(cfg: &'a Scene, name: &'a str, scenario: &Scenario, opts: &RunOptions) -> RunContext<'a> {
+    RunContext {
         config: cfg,
         name,
         reference: scenario.reference.clone(),
         steps: scenario.steps,
-        log_every,
-    };
+        log_every: opts.log_every.max(1),
+        checkpoint_every: opts.checkpoint_every.max(1),
+    }
+}
+
+/// Continues a run from a restored stepper (see [`Stepper::restore`]) whose sinks have
+/// already been started and handed the records up to its level (by the caller, from the
+/// archive of the run: they are re-emitted, not recomputed), to the end of `scenario`.
+pub fn resume(
+    cfg: &Scene,
+    stepper: Stepper,
+    scenario: Scenario,
+    opts: &RunOptions,
+    sinks: &mut [&mut dyn Sink],
+    stop: &AtomicBool,
+) -> Finished {
+    drive(cfg, stepper, scenario, opts, sinks, stop, None)
+}
+
+/// The step loop from the stepper's level to the scenario's last step, and the finish.
+fn drive(
+    cfg: &Scene,
+    mut stepper: Stepper,
+    scenario: Scenario,
+    opts: &RunOptions,
+    sinks: &mut [&mut dyn Sink],
+    stop: &AtomicBool,
+    mut first_err: Option<SinkError>,
+) -> Finished {
+    let log_every = opts.log_every.max(1);
+    let checkpoint_every = opts.checkpoint_every.max(1);
     let reference = scenario.reference.as_deref();
     let start = Instant::now();
-    let e0 = stepper.energy().total;
+    let e0 = stepper.initial_energy().total;
     let mut ranges = Vec::new();
-    let mut first_err: Option<SinkError> = None;
-    {
-        let rec =
-            record(&stepper, level_stats(&stepper), false, true, true, false, false, &mut ranges, reference);
-        for s in sinks.iter_mut() {
-            if let Err(e) = s.start(&ctx, &rec) {
-                first_err.get_or_insert(e);
-            }
-        }
-    }
+    let mut restart = None;
     let mut status = Status::Completed;
     let mut error = None;
     let mut flushed = Instant::now();
     if first_err.is_none() {
-        'steps: for _ in 0..scenario.steps {
+        'steps: for _ in stepper.step_count()..scenario.steps {
             if stop.load(Ordering::Relaxed) {
                 status = Status::Interrupted;
                 break;
@@ -190,15 +230,18 @@ pub fn run(
                     if flush {
                         flushed = Instant::now();
                     }
+                    // A flushed step is also a checkpoint: what a kill leaves on disk ends
+                    // (up to chunks closed by size since) at a restart point.
                     let rec = record(
                         &stepper,
                         stats,
                         true,
                         k.is_multiple_of(log_every),
-                        k.is_multiple_of(checkpoint_every),
+                        flush || k.is_multiple_of(checkpoint_every),
                         cfg.outputs.residuals,
                         flush,
                         &mut ranges,
+                        &mut restart,
                         reference,
                     );
                     for s in sinks.iter_mut() {
@@ -246,6 +289,7 @@ pub fn run(
             false,
             false,
             &mut ranges,
+            &mut restart,
             reference,
         );
         for s in sinks.iter_mut() {

@@ -1,4 +1,4 @@
-//! Hostile and damaged files: every reader path (`inspect`, `replay`, `recover`) ends each
+//! Hostile and damaged files: every reader path (`inspect`, `replay`, `recover`, `resume`) ends each
 //! case of a corpus with a clear error (exit 1 for damaged data, 2 for bad arguments) or a
 //! documented partial recovery (exit 0, a warning saying where the file was cut and what was
 //! read); none panics or aborts.  And the fixes of issue 12's panics and overflow.
@@ -27,8 +27,34 @@ fn cli(args: &[&str], file: &Path) -> (Option<i32>, String, String) {
 /// case: no panic, no abort, exit 0, 1 or 2, an error message on exit 1 or 2, and on exit 0
 /// for a damaged file, the warning that says what was recovered.
 fn all_readers(file: &Path, case: &str, damaged: bool) -> [i32; 3] {
+    let (codes, resume) = all_readers_and(file, case, damaged, true);
+    // The crafted files hold no run to continue: `resume` refuses them as damaged data.
+    assert_eq!(resume.map(|r| r.0), Some(1), "{case}: resume");
+    codes
+}
+
+/// What `resume` did with a file: its exit code, and on success the final state's bits.
+type Resumed = (i32, Option<Vec<u64>>);
+
+/// [`all_readers`], and with `resume`, `cablesim resume` on a copy of the file too (it runs
+/// the rest of the run where the file is resumable): its exit code, and the final state of
+/// the archive it finished.
+fn all_readers_and(file: &Path, case: &str, damaged: bool, resume: bool) -> ([i32; 3], Option<Resumed>) {
     let out = file.with_extension("out.mcap");
     let _ = std::fs::remove_file(&out);
+    let resumed = resume.then(|| {
+        let copy = file.with_extension("resume.mcap");
+        std::fs::copy(file, &copy).unwrap();
+        let (code, stdout, stderr) = cli(&["resume", "--quiet", "--no-rrd"], &copy);
+        let what = format!("{case}: resume: exit {code:?}\nstdout: {stdout}\nstderr: {stderr}");
+        assert!(!stderr.contains("panicked"), "{what}");
+        let code = code.unwrap_or_else(|| panic!("killed by a signal: {what}"));
+        assert!([0, 1, 2].contains(&code), "{what}");
+        if code != 0 {
+            assert!(stderr.contains("error: "), "{what}");
+        }
+        (code, (code == 0).then(|| final_state(&copy)))
+    });
     let runs = [
         cli(&["inspect"], file),
         cli(&["replay", "--no-rrd"], file),
@@ -50,7 +76,28 @@ fn all_readers(file: &Path, case: &str, damaged: bool) -> [i32; 3] {
         }
         codes[k] = code;
     }
-    codes
+    (codes, resumed)
+}
+
+/// The bits of an archive's last checkpoint: positions, velocities, stretches, older levels.
+fn final_state(path: &Path) -> Vec<u64> {
+    let mut last = None;
+    cablesim::output::archive::stream(
+        path,
+        |_, _| {},
+        |_, _, rec| {
+            if let cablesim::output::archive::Record::Checkpoint(c) = rec {
+                last = Some(c);
+            }
+            Ok(())
+        },
+    )
+    .unwrap();
+    let c = last.expect("a checkpoint");
+    [&c.x, &c.y, &c.vx, &c.vy, &c.stretch, &c.history]
+        .iter()
+        .flat_map(|v| v.iter().map(|x| x.to_bits()))
+        .collect()
 }
 
 /// A small real archive with several chunks (a chunk closes every 20 ms of wall time).
@@ -66,10 +113,10 @@ fn real_archive(dir: &Path) -> PathBuf {
 }
 
 /// Deterministic pseudo-random numbers (xorshift64*), so a failing case can be replayed.
-struct Rng(u64);
+pub struct Rng(pub u64);
 
 impl Rng {
-    fn next(&mut self) -> u64 {
+    pub fn next(&mut self) -> u64 {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
@@ -115,10 +162,28 @@ fn truncations_at_many_offsets_are_recovered_up_to_the_last_complete_chunk_or_re
     offsets.dedup();
     let mut recovered = Vec::new();
     let mut partial = 0;
-    for &n in &offsets {
+    let whole = final_state(&good);
+    let mut resumed = 0;
+    for (i, &n) in offsets.iter().enumerate() {
         let f = dir.join(format!("cut-{n}.mcap"));
         std::fs::write(&f, &buf[..n]).unwrap();
-        let codes = all_readers(&f, &format!("cut at {n} of {}", buf.len()), true);
+        // `resume` on a sample of the cuts (each resumable one runs the rest of the run).
+        let (codes, resume) = all_readers_and(&f, &format!("cut at {n} of {}", buf.len()), true, i % 6 == 0);
+        if let Some((code, state)) = resume {
+            // A cut after the first chunk of messages holds a checkpoint (step 0 at least),
+            // one before it at most the run's metadata (the run then starts again from its
+            // scene), one inside the header nothing (refused as damaged data).  Whatever is
+            // resumed ends in the uninterrupted run's final state, bit for bit.
+            if n >= first_chunk_end {
+                assert_eq!(code, 0, "cut at {n}");
+            }
+            if code == 0 {
+                assert!(state.unwrap() == whole, "cut at {n}: the resumed run ends elsewhere");
+                resumed += 1;
+            } else {
+                assert_eq!(code, 1, "cut at {n}");
+            }
+        }
         // A file cut after its first complete chunk of messages holds the run metadata and
         // the initial state: each reader recovers it.  Before that, all refuse it.
         if n >= first_chunk_end {
@@ -143,7 +208,8 @@ fn truncations_at_many_offsets_are_recovered_up_to_the_last_complete_chunk_or_re
             assert!(text.contains("steps 2500;"), "cut at {n}: {text}");
         }
     }
-    eprintln!("{} truncations, {partial} partial recoveries", offsets.len());
+    eprintln!("{} truncations, {partial} partial recoveries, {resumed} resumed to the end", offsets.len());
+    assert!(resumed >= 3, "{resumed} resumed cuts");
     // The PyPI reader accepts what recover wrote (a sample: first, middle, last).
     let sample = [&recovered[0], &recovered[recovered.len() / 2], recovered.last().unwrap()];
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/check_recovered.py");
@@ -172,7 +238,7 @@ fn random_byte_flips_end_in_an_error_or_a_documented_partial_recovery() {
         }
         let f = dir.join(format!("flip-{k}.mcap"));
         std::fs::write(&f, &b).unwrap();
-        let codes = all_readers(&f, &format!("flip case {k}"), false);
+        let (codes, _) = all_readers_and(&f, &format!("flip case {k}"), false, k % 4 == 0);
         if codes[0] == 0 {
             ok += 1;
         } else {

@@ -116,6 +116,19 @@ impl AlphaState {
         AlphaState { c: AlphaCoefficients::new(rho_inf), rho_inf, a_prev: a.clone(), a, prepared: None }
     }
 
+    /// The accelerations of the newest level and of the level before (a restart point).
+    pub(crate) fn accelerations(&self) -> (Vec<V2>, Vec<V2>) {
+        (self.a.clone(), self.a_prev.clone())
+    }
+
+    /// Continues from archived accelerations: the next step sets its nodes up afresh (the
+    /// same arithmetic as the finish that would have prepared them, so the same bits).
+    pub(crate) fn restore(&mut self, a: Vec<V2>, a_prev: Vec<V2>) {
+        self.a = a;
+        self.a_prev = a_prev;
+        self.prepared = None;
+    }
+
     /// The spectral radius at infinity.
     pub(crate) fn rho_inf(&self) -> f64 {
         self.rho_inf

@@ -123,6 +123,157 @@ pub struct CableState {
     /// no reference; checkpoints carry 0).
     #[prost(double, tag = "11")]
     pub reference_l1: f64,
+    /// Checkpoints only: the rest of the stepper's state, so `cablesim resume` continues the
+    /// run bit for bit.
+    #[prost(message, optional, tag = "12")]
+    pub restart: Option<RestartState>,
+}
+
+/// `cablesim.Powers`: energies and rates of one level (the budget's quadrature nodes).
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Powers {
+    #[prost(double, optional, tag = "1")]
+    pub kinetic: Option<f64>,
+    #[prost(double, optional, tag = "2")]
+    pub elastic: Option<f64>,
+    #[prost(double, optional, tag = "3")]
+    pub dissipation: Option<f64>,
+    #[prost(double, optional, tag = "4")]
+    pub pressure: Option<f64>,
+    #[prost(double, optional, tag = "5")]
+    pub boundary: Option<f64>,
+    #[prost(double, optional, tag = "6")]
+    pub source: Option<f64>,
+}
+
+/// `cablesim.Energy`: the energies and accumulated budget terms of one level.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Energy {
+    #[prost(double, optional, tag = "1")]
+    pub kinetic: Option<f64>,
+    #[prost(double, optional, tag = "2")]
+    pub elastic: Option<f64>,
+    #[prost(double, optional, tag = "3")]
+    pub total: Option<f64>,
+    #[prost(double, optional, tag = "4")]
+    pub dissipated: Option<f64>,
+    #[prost(double, optional, tag = "5")]
+    pub pressure_work: Option<f64>,
+    #[prost(double, optional, tag = "6")]
+    pub boundary_work: Option<f64>,
+    #[prost(double, optional, tag = "7")]
+    pub source_work: Option<f64>,
+    #[prost(double, optional, tag = "8")]
+    pub budget_error: Option<f64>,
+}
+
+/// `cablesim.LiveLoop`: a loop alive at a checkpoint, with the crossing that closes it.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct LiveLoop {
+    #[prost(uint32, tag = "1")]
+    pub id: u32,
+    #[prost(uint32, tag = "2")]
+    pub seg_a: u32,
+    #[prost(uint32, tag = "3")]
+    pub seg_b: u32,
+    #[prost(double, optional, tag = "4")]
+    pub s_start: Option<f64>,
+    #[prost(double, optional, tag = "5")]
+    pub s_end: Option<f64>,
+    #[prost(double, optional, tag = "6")]
+    pub x: Option<f64>,
+    #[prost(double, optional, tag = "7")]
+    pub y: Option<f64>,
+}
+
+/// `cablesim.LoopLife`: one loop's record so far.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct LoopLife {
+    #[prost(uint32, tag = "1")]
+    pub id: u32,
+    #[prost(uint64, tag = "2")]
+    pub formed_step: u64,
+    #[prost(double, optional, tag = "3")]
+    pub formed_time: Option<f64>,
+    #[prost(bool, tag = "4")]
+    pub closed: bool,
+    #[prost(uint64, tag = "5")]
+    pub closed_step: u64,
+    #[prost(double, optional, tag = "6")]
+    pub closed_time: Option<f64>,
+    #[prost(double, optional, tag = "7")]
+    pub s_start: Option<f64>,
+    #[prost(double, optional, tag = "8")]
+    pub s_end: Option<f64>,
+    #[prost(double, optional, tag = "9")]
+    pub x: Option<f64>,
+    #[prost(double, optional, tag = "10")]
+    pub y: Option<f64>,
+    #[prost(double, optional, tag = "11")]
+    pub max_s_length: Option<f64>,
+    #[prost(double, optional, tag = "12")]
+    pub max_area: Option<f64>,
+    #[prost(double, optional, tag = "13")]
+    pub min_stretch: Option<f64>,
+}
+
+/// `cablesim.RestartState`: what a checkpoint carries besides the levels, velocities and
+/// stretches (see `core::stepper::Restart`).  Its numbers are written with explicit presence
+/// (`optional`): a proto3 scalar equal to zero is not written, and `-0.0` would come back as
+/// `+0.0`; here every bit comes back.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct RestartState {
+    /// Generalized-alpha only: accelerations of the newest level, x0, y0, x1, y1, ...
+    #[prost(double, repeated, tag = "1")]
+    pub acceleration: Vec<f64>,
+    /// Generalized-alpha only: accelerations of the level before.
+    #[prost(double, repeated, tag = "2")]
+    pub acceleration_prev: Vec<f64>,
+    #[prost(bool, tag = "3")]
+    pub generalized_alpha: bool,
+    /// The budget: E_T(0), the powers of the newest two levels, the newest level's energies.
+    #[prost(double, optional, tag = "4")]
+    pub e0: Option<f64>,
+    #[prost(message, optional, tag = "5")]
+    pub prev: Option<Powers>,
+    #[prost(message, optional, tag = "6")]
+    pub prev2: Option<Powers>,
+    #[prost(message, optional, tag = "7")]
+    pub energy: Option<Energy>,
+    #[prost(message, optional, tag = "8")]
+    pub initial_energy: Option<Energy>,
+    /// Loop detection on.
+    #[prost(bool, tag = "9")]
+    pub loops_on: bool,
+    #[prost(message, repeated, tag = "10")]
+    pub live_loops: Vec<LiveLoop>,
+    #[prost(uint32, tag = "11")]
+    pub next_loop_id: u32,
+    #[prost(message, repeated, tag = "12")]
+    pub loops: Vec<LoopLife>,
+    /// The last step took place (false at the initial level); its figures besides the
+    /// stretch range and the energies (which are the level's, above) follow.
+    #[prost(bool, tag = "13")]
+    pub has_last: bool,
+    #[prost(double, optional, tag = "14")]
+    pub lambda_min: Option<f64>,
+    #[prost(uint32, tag = "15")]
+    pub lambda_min_cell: u32,
+    #[prost(double, optional, tag = "16")]
+    pub lambda_max: Option<f64>,
+    #[prost(uint64, tag = "17")]
+    pub total_residual_evals: u64,
+    #[prost(uint64, tag = "18")]
+    pub total_inner_iterations: u64,
+    #[prost(uint32, tag = "19")]
+    pub last_inner_iterations: u32,
+    #[prost(uint32, tag = "20")]
+    pub last_residual_evals: u32,
+    #[prost(double, optional, tag = "21")]
+    pub last_final_residual: Option<f64>,
+    /// RK only: the last step's pseudo-time step.
+    #[prost(double, optional, tag = "22")]
+    pub last_dt_star: Option<f64>,
 }
 
 /// `cablesim.StepDiagnostics`: every step's figures.
@@ -299,5 +450,236 @@ impl LoopEvent {
             position: [self.x, self.y],
             loops_now: self.loops_now as usize,
         }
+    }
+}
+
+fn flat(v: &[crate::core::model::V2]) -> Vec<f64> {
+    v.iter().flat_map(|q| [q.x, q.y]).collect()
+}
+
+fn powers_of(p: &crate::core::energy::Powers) -> Powers {
+    Powers {
+        kinetic: Some(p.kinetic),
+        elastic: Some(p.elastic),
+        dissipation: Some(p.dissipation),
+        pressure: Some(p.pressure),
+        boundary: Some(p.boundary),
+        source: Some(p.source),
+    }
+}
+
+fn energy_of(e: &crate::core::energy::EnergySnapshot) -> Energy {
+    Energy {
+        kinetic: Some(e.kinetic),
+        elastic: Some(e.elastic),
+        total: Some(e.total),
+        dissipated: Some(e.dissipated),
+        pressure_work: Some(e.pressure_work),
+        boundary_work: Some(e.boundary_work),
+        source_work: Some(e.source_work),
+        budget_error: Some(e.budget_error),
+    }
+}
+
+/// A number of the restart state, which every checkpoint writes.
+fn num(v: Option<f64>, what: &str) -> Result<f64, String> {
+    v.ok_or_else(|| format!("the restart state has no {what}"))
+}
+
+impl Powers {
+    fn to_powers(&self) -> Result<crate::core::energy::Powers, String> {
+        Ok(crate::core::energy::Powers {
+            kinetic: num(self.kinetic, "kinetic power")?,
+            elastic: num(self.elastic, "elastic power")?,
+            dissipation: num(self.dissipation, "dissipation")?,
+            pressure: num(self.pressure, "pressure power")?,
+            boundary: num(self.boundary, "boundary power")?,
+            source: num(self.source, "source power")?,
+        })
+    }
+}
+
+impl Energy {
+    /// Back to the energies of a level (`None`: a number is missing).
+    pub fn to_snapshot(&self) -> Result<crate::core::energy::EnergySnapshot, String> {
+        Ok(crate::core::energy::EnergySnapshot {
+            kinetic: num(self.kinetic, "kinetic energy")?,
+            elastic: num(self.elastic, "elastic energy")?,
+            total: num(self.total, "total energy")?,
+            dissipated: num(self.dissipated, "dissipated energy")?,
+            pressure_work: num(self.pressure_work, "pressure work")?,
+            boundary_work: num(self.boundary_work, "boundary work")?,
+            source_work: num(self.source_work, "source work")?,
+            budget_error: num(self.budget_error, "budget error")?,
+        })
+    }
+}
+
+impl From<&crate::core::stepper::Restart> for RestartState {
+    fn from(r: &crate::core::stepper::Restart) -> Self {
+        let (acceleration, acceleration_prev) =
+            r.acceleration.as_ref().map(|(a, b)| (flat(a), flat(b))).unwrap_or_default();
+        let (lmin, at, lmax) = r.stretch_range;
+        let loops = r.loops.as_ref();
+        RestartState {
+            acceleration,
+            acceleration_prev,
+            generalized_alpha: r.acceleration.is_some(),
+            e0: Some(r.budget.e0),
+            prev: Some(powers_of(&r.budget.prev)),
+            prev2: r.budget.prev2.as_ref().map(powers_of),
+            energy: Some(energy_of(&r.budget.snap)),
+            initial_energy: Some(energy_of(&r.initial_energy)),
+            loops_on: loops.is_some(),
+            live_loops: loops
+                .map(|l| {
+                    l.live
+                        .iter()
+                        .map(|(id, c)| LiveLoop {
+                            id: *id,
+                            seg_a: c.seg_a as u32,
+                            seg_b: c.seg_b as u32,
+                            s_start: Some(c.s_start),
+                            s_end: Some(c.s_end),
+                            x: Some(c.position[0]),
+                            y: Some(c.position[1]),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+            next_loop_id: loops.map_or(0, |l| l.next_id),
+            loops: loops
+                .map(|l| {
+                    l.records
+                        .iter()
+                        .map(|r| LoopLife {
+                            id: r.id,
+                            formed_step: r.formed_step,
+                            formed_time: Some(r.formed_time),
+                            closed: r.closed_step.is_some(),
+                            closed_step: r.closed_step.unwrap_or(0),
+                            closed_time: r.closed_time,
+                            s_start: Some(r.s_start),
+                            s_end: Some(r.s_end),
+                            x: Some(r.position[0]),
+                            y: Some(r.position[1]),
+                            max_s_length: Some(r.max_s_length),
+                            max_area: Some(r.max_area),
+                            min_stretch: Some(r.min_stretch),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+            has_last: r.last.is_some(),
+            lambda_min: Some(lmin),
+            lambda_min_cell: at as u32,
+            lambda_max: Some(lmax),
+            total_residual_evals: r.total_residual_evals,
+            total_inner_iterations: r.total_inner_iterations,
+            last_inner_iterations: r.last.map_or(0, |l| l.inner_iterations),
+            last_residual_evals: r.last.map_or(0, |l| l.residual_evals),
+            last_final_residual: r.last.map(|l| l.final_residual),
+            last_dt_star: r.last.and_then(|l| l.dt_star),
+        }
+    }
+}
+
+impl RestartState {
+    /// Back to the stepper's restart state at `step` of a run with time step `dt` (the
+    /// inverse of `From<&Restart>`); the stepper checks what it depends on when it is
+    /// restored.  An error names a missing or malformed part.
+    pub fn to_restart(&self, step: u64, dt: f64) -> Result<crate::core::stepper::Restart, String> {
+        use crate::core::model::V2;
+        let pairs = |v: &[f64], what: &str| -> Result<Vec<V2>, String> {
+            if v.len() % 2 == 1 {
+                return Err(format!("{what} has an odd number of values ({})", v.len()));
+            }
+            Ok(v.chunks_exact(2).map(|p| V2::new(p[0], p[1])).collect())
+        };
+        let missing = |what: &str| format!("the restart state has no {what}");
+        let acceleration = if self.generalized_alpha {
+            Some((
+                pairs(&self.acceleration, "acceleration")?,
+                pairs(&self.acceleration_prev, "acceleration_prev")?,
+            ))
+        } else {
+            None
+        };
+        let loops = if self.loops_on {
+            let mut live = Vec::with_capacity(self.live_loops.len());
+            for l in &self.live_loops {
+                let c = crate::core::loops::Crossing {
+                    seg_a: l.seg_a as usize,
+                    seg_b: l.seg_b as usize,
+                    s_start: num(l.s_start, "loop s_start")?,
+                    s_end: num(l.s_end, "loop s_end")?,
+                    position: [num(l.x, "loop x")?, num(l.y, "loop y")?],
+                };
+                live.push((l.id, c));
+            }
+            let mut records = Vec::with_capacity(self.loops.len());
+            for r in &self.loops {
+                records.push(crate::core::loops::LoopRecord {
+                    id: r.id,
+                    formed_step: r.formed_step,
+                    formed_time: num(r.formed_time, "loop formed_time")?,
+                    closed_step: r.closed.then_some(r.closed_step),
+                    closed_time: if r.closed { Some(num(r.closed_time, "loop closed_time")?) } else { None },
+                    s_start: num(r.s_start, "loop s_start")?,
+                    s_end: num(r.s_end, "loop s_end")?,
+                    position: [num(r.x, "loop x")?, num(r.y, "loop y")?],
+                    max_s_length: num(r.max_s_length, "loop max_s_length")?,
+                    max_area: num(r.max_area, "loop max_area")?,
+                    min_stretch: num(r.min_stretch, "loop min_stretch")?,
+                });
+            }
+            Some(crate::core::loops::LoopState { live, next_id: self.next_loop_id, records })
+        } else {
+            None
+        };
+        let snap = self.energy.as_ref().ok_or_else(|| missing("energies"))?.to_snapshot()?;
+        let range = (
+            num(self.lambda_min, "lambda_min")?,
+            self.lambda_min_cell as usize,
+            num(self.lambda_max, "lambda_max")?,
+        );
+        // The last step's figures: its energies and stretch range are the level's.
+        let last = if self.has_last {
+            Some(crate::core::stepper::StepStats {
+                step,
+                time: step as f64 * dt,
+                inner_iterations: self.last_inner_iterations,
+                residual_evals: self.last_residual_evals,
+                final_residual: num(self.last_final_residual, "last final residual")?,
+                dt_star: self.last_dt_star,
+                lambda_min: range.0,
+                lambda_min_cell: range.1,
+                lambda_max: range.2,
+                energy: snap,
+                loops: loops.as_ref().map_or(0, |l| l.live.len()),
+            })
+        } else {
+            None
+        };
+        Ok(crate::core::stepper::Restart {
+            step,
+            acceleration,
+            budget: crate::core::energy::EnergyBudget {
+                e0: num(self.e0, "e0")?,
+                prev: self.prev.as_ref().ok_or_else(|| missing("powers"))?.to_powers()?,
+                prev2: self.prev2.as_ref().map(Powers::to_powers).transpose()?,
+                snap,
+            },
+            initial_energy: self
+                .initial_energy
+                .as_ref()
+                .ok_or_else(|| missing("initial energies"))?
+                .to_snapshot()?,
+            loops,
+            last,
+            stretch_range: range,
+            total_residual_evals: self.total_residual_evals,
+            total_inner_iterations: self.total_inner_iterations,
+        })
     }
 }

@@ -197,6 +197,88 @@ pub fn cablesim_schema() -> Vec<u8> {
                         d("dt", 9),
                         rep(u32f("loop_ranges", 10)),
                         d("reference_l1", 11),
+                        fld("restart", 12, Message, Some(".cablesim.RestartState")),
+                    ],
+                ),
+                msg(
+                    "Powers",
+                    vec![
+                        d("kinetic", 1),
+                        d("elastic", 2),
+                        d("dissipation", 3),
+                        d("pressure", 4),
+                        d("boundary", 5),
+                        d("source", 6),
+                    ],
+                ),
+                msg(
+                    "Energy",
+                    vec![
+                        d("kinetic", 1),
+                        d("elastic", 2),
+                        d("total", 3),
+                        d("dissipated", 4),
+                        d("pressure_work", 5),
+                        d("boundary_work", 6),
+                        d("source_work", 7),
+                        d("budget_error", 8),
+                    ],
+                ),
+                msg(
+                    "LiveLoop",
+                    vec![
+                        u32f("id", 1),
+                        u32f("seg_a", 2),
+                        u32f("seg_b", 3),
+                        d("s_start", 4),
+                        d("s_end", 5),
+                        d("x", 6),
+                        d("y", 7),
+                    ],
+                ),
+                msg(
+                    "LoopLife",
+                    vec![
+                        u32f("id", 1),
+                        fld("formed_step", 2, Uint64, None),
+                        d("formed_time", 3),
+                        fld("closed", 4, Bool, None),
+                        fld("closed_step", 5, Uint64, None),
+                        d("closed_time", 6),
+                        d("s_start", 7),
+                        d("s_end", 8),
+                        d("x", 9),
+                        d("y", 10),
+                        d("max_s_length", 11),
+                        d("max_area", 12),
+                        d("min_stretch", 13),
+                    ],
+                ),
+                msg(
+                    "RestartState",
+                    vec![
+                        rep(d("acceleration", 1)),
+                        rep(d("acceleration_prev", 2)),
+                        fld("generalized_alpha", 3, Bool, None),
+                        d("e0", 4),
+                        fld("prev", 5, Message, Some(".cablesim.Powers")),
+                        fld("prev2", 6, Message, Some(".cablesim.Powers")),
+                        fld("energy", 7, Message, Some(".cablesim.Energy")),
+                        fld("initial_energy", 8, Message, Some(".cablesim.Energy")),
+                        fld("loops_on", 9, Bool, None),
+                        rep(fld("live_loops", 10, Message, Some(".cablesim.LiveLoop"))),
+                        u32f("next_loop_id", 11),
+                        rep(fld("loops", 12, Message, Some(".cablesim.LoopLife"))),
+                        fld("has_last", 13, Bool, None),
+                        d("lambda_min", 14),
+                        u32f("lambda_min_cell", 15),
+                        d("lambda_max", 16),
+                        fld("total_residual_evals", 17, Uint64, None),
+                        fld("total_inner_iterations", 18, Uint64, None),
+                        u32f("last_inner_iterations", 19),
+                        u32f("last_residual_evals", 20),
+                        d("last_final_residual", 21),
+                        d("last_dt_star", 22),
                     ],
                 ),
                 msg(
@@ -311,6 +393,11 @@ mod tests {
 
     /// Checks the wire form `bytes` against the descriptor `name` of `all`, recursively.
     fn check(all: &[(String, DescriptorProto)], name: &str, bytes: &[u8]) {
+        check_partial(all, name, bytes, &[]);
+    }
+
+    /// [`check`], where the fields (or the messages) named in `unset` may be left out.
+    fn check_partial(all: &[(String, DescriptorProto)], name: &str, bytes: &[u8], unset: &[&str]) {
         let d = &all.iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("{name} not declared")).1;
         let wire = walk(bytes);
         for (num, wt, payload) in &wire {
@@ -330,10 +417,13 @@ mod tests {
             };
             assert_eq!(*wt, expected, "{name}.{}: wire type {wt}, descriptor says {t:?}", f.name());
             if t == Type::Message {
-                check(all, f.type_name(), payload);
+                check_partial(all, f.type_name(), payload, unset);
             }
         }
-        for f in &d.field {
+        if unset.iter().any(|u| name.ends_with(u)) {
+            return;
+        }
+        for f in d.field.iter().filter(|f| !unset.contains(&f.name())) {
             assert!(
                 wire.iter().any(|(n, ..)| Some(*n as i32) == f.number),
                 "{name}.{} is declared but the struct does not encode it",
@@ -361,8 +451,81 @@ mod tests {
             dt: 1e-3,
             loop_ranges: vec![1, 2],
             reference_l1: 1e-4,
+            restart: None,
         };
-        check(&all, ".cablesim.CableState", &state.encode_to_vec());
+        check_partial(&all, ".cablesim.CableState", &state.encode_to_vec(), &["restart"]);
+        let one = Some(1.0);
+        let p = Powers {
+            kinetic: one,
+            elastic: one,
+            dissipation: one,
+            pressure: one,
+            boundary: one,
+            source: one,
+        };
+        let e = Energy {
+            kinetic: one,
+            elastic: one,
+            total: one,
+            dissipated: one,
+            pressure_work: one,
+            boundary_work: one,
+            source_work: one,
+            budget_error: one,
+        };
+        let life = LoopLife {
+            id: 1,
+            formed_step: 1,
+            formed_time: one,
+            closed: true,
+            closed_step: 2,
+            closed_time: one,
+            s_start: one,
+            s_end: one,
+            x: one,
+            y: one,
+            max_s_length: one,
+            max_area: one,
+            min_stretch: one,
+        };
+        let restart = RestartState {
+            acceleration: vec![1.0, 2.0],
+            acceleration_prev: vec![1.0, 2.0],
+            generalized_alpha: true,
+            e0: one,
+            prev: Some(p.clone()),
+            prev2: Some(p),
+            energy: Some(e.clone()),
+            initial_energy: Some(e),
+            loops_on: true,
+            live_loops: vec![LiveLoop {
+                id: 1,
+                seg_a: 1,
+                seg_b: 3,
+                s_start: one,
+                s_end: one,
+                x: one,
+                y: one,
+            }],
+            next_loop_id: 2,
+            loops: vec![life],
+            has_last: true,
+            lambda_min: one,
+            lambda_min_cell: 1,
+            lambda_max: one,
+            total_residual_evals: 1,
+            total_inner_iterations: 1,
+            last_inner_iterations: 1,
+            last_residual_evals: 1,
+            last_final_residual: one,
+            last_dt_star: one,
+        };
+        // A negative zero comes back as itself (explicit presence).
+        let z = RestartState { e0: Some(-0.0), ..restart.clone() };
+        let back = RestartState::decode(&z.encode_to_vec()[..]).unwrap();
+        assert!(back.e0.unwrap().is_sign_negative());
+        let checkpoint = CableState { restart: Some(restart), ..state };
+        check(&all, ".cablesim.CableState", &checkpoint.encode_to_vec());
         let d = StepDiagnostics {
             step: 1,
             time: 1.0,

@@ -1,0 +1,447 @@
+//! `cablesim resume`: continuing a run from its archive.
+//!
+//! A run's archive holds restart checkpoints (`/cable/checkpoint`: the four levels, the
+//! velocities and stretches, and [`proto::RestartState`], the rest of the stepper's state) at
+//! the start, every `checkpoint_every` steps, at every flushed step and at the end.  To resume:
+//!
+//! 1. [`resume_point`] reads the archive with the bounded, checked reader (an unfinished
+//!    archive is read up to its last complete record or chunk) and picks its last checkpoint
+//!    `K`, with the run's scene, name and cadences from the metadata record (an archive cut
+//!    before its first checkpoint starts again from the scene: `K` = 0);
+//! 2. [`ResumePoint::stepper`] restores the stepper at `K` ([`Stepper::restore`]: every array
+//!    is checked against the scene first);
+//! 3. [`ResumePoint::reemit`] hands the outputs the run's records up to `K` again, rebuilt
+//!    from the archive (as a replay does), with the flags the run gave them, so the new files
+//!    hold the same messages, chunks and recording as the run's own up to `K`;
+//! 4. the runner continues from `K` ([`crate::run::resume`]).
+//!
+//! The steps after `K` are recomputed, bit for bit what the run would have computed: the files
+//! of a resumed run equal an uninterrupted run's (tests/it/resume.rs).
+
+use std::path::Path;
+
+use crate::core::model::V2;
+use crate::core::stepper::{StepStats, Stepper};
+use crate::output::archive::{self, ArchiveError, Record};
+use crate::output::proto;
+use crate::output::topics::{self, key};
+use crate::run::{RunContext, Sink, StateView, StepRecord, CHECKPOINT_EVERY};
+use crate::scenes::reference::Scenario;
+use crate::scenes::Scene;
+
+/// How the archived run ended, where it says so.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Ended {
+    /// No outcome entry: the run was killed (or its archive cut).
+    Cut,
+    /// It completed all its steps: nothing to resume.
+    Completed(String),
+    /// Interrupted (Ctrl-C, SIGTERM) or stopped by a failing output: resumable.
+    Stopped(String),
+    /// It diverged: a resume would repeat the same steps and fail the same way.
+    Diverged(String),
+}
+
+/// Where an archived run can continue.
+#[derive(Debug, Clone)]
+pub struct ResumePoint {
+    /// The run's scene (validated).
+    pub config: Scene,
+    /// The run's name (file stem of its outputs).
+    pub name: String,
+    /// Its shape decimation.
+    pub log_every: u64,
+    /// Its checkpoint cadence in steps.
+    pub checkpoint_every: u64,
+    /// The checkpoint to continue from (checked against the scene); `None` when the archive
+    /// was cut before its first one: the run starts again from the scene (its initial level
+    /// is the scene's own), into the same files.
+    pub checkpoint: Option<proto::CableState>,
+    /// How the run ended.
+    pub ended: Ended,
+    /// The last step the archive holds (past the checkpoint where the run went on).
+    pub last_step: u64,
+    /// For an unfinished archive: where it was cut and what was read.
+    pub recovery: Option<String>,
+}
+
+/// Finds the last restart checkpoint of an archive.
+pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
+    let md = archive::run_metadata(path)?;
+    let config = archive::config_of(&md)?;
+    let name = md.get(key::NAME).cloned().unwrap_or_default();
+    let int = |k: &str, default: Option<u64>| -> Result<u64, ArchiveError> {
+        match (md.get(k), default) {
+            (Some(v), _) => v
+                .parse::<u64>()
+                .ok()
+                .filter(|v| *v > 0)
+                .ok_or_else(|| ArchiveError::Config(format!("{k} = {v:?} is not a positive integer"))),
+            (None, Some(d)) => Ok(d),
+            (None, None) => Err(ArchiveError::Config(format!("no {k} key"))),
+        }
+    };
+    let log_every = int(key::LOG_EVERY, None)?;
+    let checkpoint_every = int(key::CHECKPOINT_EVERY, Some(CHECKPOINT_EVERY))?;
+    let mut best: Option<proto::CableState> = None;
+    let mut ended = Ended::Cut;
+    let mut last_step = 0;
+    let read = archive::stream(
+        path,
+        |_, _| {},
+        |_, _, rec| {
+            match rec {
+                Record::Checkpoint(c) if c.restart.is_some() || c.step == 0 => best = Some(c),
+                Record::Diagnostics(d) => last_step = d.step,
+                Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
+                    ended = match l.level {
+                        0..=2 => Ended::Completed(l.message),
+                        3 => Ended::Stopped(l.message),
+                        _ if l.message.contains(": output failed: ") => Ended::Stopped(l.message),
+                        _ => Ended::Diverged(l.message),
+                    }
+                }
+                _ => {}
+            }
+            Ok(())
+        },
+    )?;
+    let recovery = read.recovery();
+    if let Some(c) = &best {
+        let dt = config.numerics.dt;
+        let expected = c.step as f64 * dt;
+        if c.dt != dt || (c.time - expected).abs() > 1e-9 * expected.max(1.0) {
+            return Err(ArchiveError::Inconsistent(format!(
+                "the checkpoint of step {} has dt {} and time {}, the scene dt {dt} (time {expected})",
+                c.step, c.dt, c.time
+            )));
+        }
+    } else if recovery.is_none() {
+        // A finished archive always holds its initial checkpoint.
+        return Err(ArchiveError::Inconsistent("the archive holds no checkpoint".into()));
+    }
+    Ok(ResumePoint {
+        config,
+        name,
+        log_every,
+        checkpoint_every,
+        checkpoint: best,
+        ended,
+        last_step,
+        recovery,
+    })
+}
+
+fn pairs(v: &[f64]) -> Vec<V2> {
+    v.chunks_exact(2).map(|p| V2::new(p[0], p[1])).collect()
+}
+
+impl ResumePoint {
+    /// The step the run continues from.
+    pub fn step(&self) -> u64 {
+        self.checkpoint.as_ref().map_or(0, |c| c.step)
+    }
+
+    /// Simulation time of that step.
+    pub fn time(&self) -> f64 {
+        self.checkpoint.as_ref().map_or(0.0, |c| c.time)
+    }
+
+    /// The stepper at the checkpoint, for `scenario` (built from [`ResumePoint::config`]).
+    pub fn stepper(&self, scenario: &Scenario) -> Result<Stepper, ArchiveError> {
+        let cfg = &self.config;
+        let fresh = || Stepper::new(scenario.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
+        let Some(c) = &self.checkpoint else { return Ok(fresh()) };
+        let Some(restart) = &c.restart else {
+            // Step 0 of an archive written before checkpoints carried the restart state: the
+            // initial level is the scene's own.
+            return Ok(fresh());
+        };
+        let bad = |e: String| ArchiveError::Inconsistent(format!("the checkpoint of step {}: {e}", c.step));
+        let n = c.x.len();
+        if c.history.len() != 6 * n {
+            return Err(bad(format!(
+                "{} older-level values with a restart state, expected {}",
+                c.history.len(),
+                6 * n
+            )));
+        }
+        let levels = [
+            c.x.iter().zip(&c.y).map(|(&x, &y)| V2::new(x, y)).collect(),
+            pairs(&c.history[..2 * n]),
+            pairs(&c.history[2 * n..4 * n]),
+            pairs(&c.history[4 * n..]),
+        ];
+        let vel = c.vx.iter().zip(&c.vy).map(|(&x, &y)| V2::new(x, y)).collect();
+        let r = restart.to_restart(c.step, c.dt).map_err(bad)?;
+        if r.loops.is_some() != cfg.outputs.loops {
+            return Err(bad(format!(
+                "loop detection {} in the checkpoint, {} in the scene",
+                r.loops.is_some(),
+                cfg.outputs.loops
+            )));
+        }
+        Stepper::restore(scenario.problem.clone(), cfg.numerics.inner, levels, vel, c.stretch.clone(), r)
+            .map_err(|e| bad(e.0))
+    }
+
+    /// Hands `sinks` the run's records from the start to the checkpoint, rebuilt from the
+    /// archive at `path` with the flags the run gave them: `start` with the initial level,
+    /// then `step` for each step up to the checkpoint's.  Without a checkpoint, `start` with
+    /// the initial level of `stepper` (fresh).
+    pub fn reemit(
+        &self,
+        path: &Path,
+        ctx: &RunContext,
+        stepper: &Stepper,
+        sinks: &mut [&mut dyn Sink],
+    ) -> Result<u64, ArchiveError> {
+        if self.checkpoint.is_none() {
+            crate::run::start(ctx, stepper, sinks)?;
+            return Ok(0);
+        }
+        let until = self.step();
+        let has_reference = ctx.reference.is_some();
+        let mut started = false;
+        let mut emitted = 0u64;
+        let mut pending = Pending::default();
+        let restart_initial =
+            self.checkpoint.as_ref().and_then(|c| c.restart.as_ref()).and_then(|r| r.initial_energy.clone());
+        let mut done = false;
+        archive::stream(
+            path,
+            |_, _| {},
+            |_, _, rec| {
+                if done {
+                    return Ok(());
+                }
+                match rec {
+                    Record::Checkpoint(c) if !started => pending.checkpoint = Some(c),
+                    Record::State(s) if !started => {
+                        // The initial level: the start writes its checkpoint, then its state.
+                        let c = pending.checkpoint.take().unwrap_or_else(|| s.clone());
+                        let mut st = archive::initial_stats(&s);
+                        if let Some(e) = &restart_initial {
+                            st.energy = e.to_snapshot().map_err(ArchiveError::Inconsistent)?;
+                        }
+                        let rec =
+                            pending_record(&c, Some(&s), st, &[], &[], true, true, false, has_reference)?;
+                        with_record(&rec, |r| {
+                            for k in sinks.iter_mut() {
+                                k.start(ctx, r)?;
+                            }
+                            Ok(())
+                        })?;
+                        started = true;
+                        if until == 0 {
+                            done = true;
+                        }
+                    }
+                    Record::Diagnostics(d) => {
+                        if let Some(p) = pending.take() {
+                            self.emit(p, ctx, sinks, has_reference)?;
+                            emitted += 1;
+                        }
+                        if d.step > until {
+                            done = true;
+                        } else {
+                            pending.diag = Some(d);
+                        }
+                    }
+                    Record::Residual(r) if pending.diag.is_some() => pending.residuals.push(r.residual),
+                    Record::LoopEvent(e) if pending.diag.is_some() => pending.events.push(e.to_event()),
+                    Record::State(s) if pending.diag.is_some() => pending.state = Some(s),
+                    Record::Checkpoint(c) if pending.diag.is_some() => pending.checkpoint = Some(c),
+                    Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
+                        if let Some(p) = pending.take() {
+                            self.emit(p, ctx, sinks, has_reference)?;
+                            emitted += 1;
+                        }
+                        done = true;
+                    }
+                    _ => {}
+                }
+                Ok(())
+            },
+        )?;
+        if !done {
+            if let Some(p) = pending.take() {
+                self.emit(p, ctx, sinks, has_reference)?;
+                emitted += 1;
+            }
+        }
+        if !started || emitted != until {
+            return Err(ArchiveError::Inconsistent(format!(
+                "the archive holds {emitted} steps before its checkpoint of step {until}"
+            )));
+        }
+        Ok(emitted)
+    }
+
+    /// One step's record with the flags the run gave it: the shape on the decimation's steps,
+    /// a checkpoint on the flushed steps and every `checkpoint_every` steps (a state or a
+    /// checkpoint the run's finish wrote at its last step is not a step's).
+    fn emit(
+        &self,
+        p: Pending,
+        ctx: &RunContext,
+        sinks: &mut [&mut dyn Sink],
+        has_reference: bool,
+    ) -> Result<(), ArchiveError> {
+        let Some(d) = p.diag else { return Ok(()) };
+        let k = d.step;
+        let log_shape = k.is_multiple_of(ctx.log_every) && p.state.is_some();
+        let checkpoint = (d.flushed || k.is_multiple_of(self.checkpoint_every)) && p.checkpoint.is_some();
+        let base = match (&p.state, &p.checkpoint) {
+            (Some(s), _) if log_shape => Some(s),
+            (_, Some(c)) if checkpoint => Some(c),
+            _ => None,
+        };
+        let stats = d.to_stats();
+        let cp = if checkpoint { p.checkpoint.as_ref() } else { None };
+        let rec = match base {
+            Some(b) => pending_record(
+                cp.unwrap_or(b),
+                if log_shape { p.state.as_ref() } else { None },
+                stats,
+                &p.residuals,
+                &p.events,
+                log_shape,
+                checkpoint,
+                d.flushed,
+                has_reference,
+            )?,
+            None => Owned {
+                stats,
+                residuals: p.residuals,
+                events: p.events,
+                state: None,
+                log_shape: false,
+                checkpoint: false,
+                flush: d.flushed,
+                reference_error: None,
+            },
+        };
+        with_record(&rec, |r| {
+            for s in sinks.iter_mut() {
+                s.step(r)?;
+            }
+            Ok(())
+        })
+    }
+}
+
+/// One archived step, gathered from its messages.
+#[derive(Default)]
+struct Pending {
+    diag: Option<proto::StepDiagnostics>,
+    residuals: Vec<f64>,
+    events: Vec<crate::core::loops::LoopEvent>,
+    state: Option<proto::CableState>,
+    checkpoint: Option<proto::CableState>,
+}
+
+impl Pending {
+    fn take(&mut self) -> Option<Pending> {
+        self.diag.is_some().then(|| std::mem::take(self))
+    }
+}
+
+/// An owned state: positions, velocities, stretches, loop ranges, and for a checkpoint its
+/// older levels and restart state.
+struct OwnedState {
+    positions: Vec<V2>,
+    velocities: Vec<V2>,
+    stretch: Vec<f64>,
+    loop_ranges: Vec<u32>,
+    history: Option<Vec<Vec<V2>>>,
+    restart: Option<crate::core::stepper::Restart>,
+}
+
+/// An owned record (what [`StepRecord`] borrows).
+struct Owned {
+    stats: StepStats,
+    residuals: Vec<f64>,
+    events: Vec<crate::core::loops::LoopEvent>,
+    state: Option<OwnedState>,
+    log_shape: bool,
+    checkpoint: bool,
+    flush: bool,
+    reference_error: Option<f64>,
+}
+
+/// The record of an archived level: its arrays from `base` (the checkpoint where it is one),
+/// its reference error from the logged `state`.
+#[allow(clippy::too_many_arguments)]
+fn pending_record(
+    base: &proto::CableState,
+    state: Option<&proto::CableState>,
+    stats: StepStats,
+    residuals: &[f64],
+    events: &[crate::core::loops::LoopEvent],
+    log_shape: bool,
+    checkpoint: bool,
+    flush: bool,
+    has_reference: bool,
+) -> Result<Owned, ArchiveError> {
+    let n = base.x.len();
+    let (history, restart) = if checkpoint && base.history.len() == 6 * n {
+        let h = &base.history;
+        let levels = vec![pairs(&h[..2 * n]), pairs(&h[2 * n..4 * n]), pairs(&h[4 * n..])];
+        let r = match &base.restart {
+            Some(r) => Some(r.to_restart(base.step, base.dt).map_err(|e| {
+                ArchiveError::Inconsistent(format!("the checkpoint of step {}: {e}", base.step))
+            })?),
+            None => None,
+        };
+        (Some(levels), r)
+    } else {
+        (None, None)
+    };
+    Ok(Owned {
+        stats,
+        residuals: residuals.to_vec(),
+        events: events.to_vec(),
+        state: Some(OwnedState {
+            positions: base.x.iter().zip(&base.y).map(|(&x, &y)| V2::new(x, y)).collect(),
+            velocities: base.vx.iter().zip(&base.vy).map(|(&x, &y)| V2::new(x, y)).collect(),
+            stretch: base.stretch.clone(),
+            loop_ranges: base.loop_ranges.clone(),
+            history,
+            restart,
+        }),
+        log_shape,
+        checkpoint,
+        flush,
+        reference_error: match (state, has_reference) {
+            (Some(s), true) => Some(s.reference_l1),
+            _ => None,
+        },
+    })
+}
+
+/// Calls `f` with the record `o` borrows as.
+fn with_record(
+    o: &Owned,
+    f: impl FnOnce(&StepRecord) -> Result<(), crate::run::SinkError>,
+) -> Result<(), ArchiveError> {
+    let state = o.state.as_ref().map(|s| StateView {
+        positions: &s.positions,
+        velocities: &s.velocities,
+        stretch: &s.stretch,
+        loop_ranges: &s.loop_ranges,
+        history: s.history.as_deref(),
+        restart: s.restart.as_ref(),
+    });
+    let rec = StepRecord {
+        stats: o.stats,
+        residuals: &o.residuals,
+        loop_events: &o.events,
+        state,
+        log_shape: o.log_shape,
+        checkpoint: o.checkpoint,
+        flush: o.flush,
+        reference_error: o.reference_error,
+    };
+    f(&rec).map_err(ArchiveError::Sink)
+}

@@ -1,0 +1,333 @@
+//! Resume: a run continued from a checkpoint ends bit for bit where the uninterrupted run
+//! ends: in the library (every scheme x inner solver, through the archive's encoding), and
+//! through the CLI after SIGKILLs at random moments (the archive's messages, the recording and
+//! the summary equal the uninterrupted run's).
+
+use std::path::Path;
+use std::process::Command;
+
+use prost::Message as _;
+
+use cablesim::core::stepper::Stepper;
+use cablesim::output::archive::{self, Record};
+use cablesim::output::proto;
+use cablesim::scenes::load;
+use cablesim::scenes::Scene;
+
+use crate::archive::venv_bin;
+use crate::cli::tempdir;
+use crate::hostile::Rng;
+
+fn cablesim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cablesim"))
+}
+
+/// A built-in scene with `--set` overrides.
+fn scene(name: &str, sets: &[&str]) -> Scene {
+    let b = cablesim::scenes::builtin(name).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    load::parse(b.text, b.path, None, &sets).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The four combinations of time scheme and inner solver.
+const COMBOS: [(&str, &str); 4] =
+    [("paper", "newton"), ("paper", "rk4"), ("generalized-alpha", "newton"), ("generalized-alpha", "rk4")];
+
+/// Every bit of a stepper's state that the next steps and the outputs depend on.
+fn fingerprint(s: &Stepper) -> (Vec<u64>, String) {
+    let mut bits = Vec::new();
+    for level in s.history() {
+        bits.extend(level.iter().flat_map(|q| [q.x.to_bits(), q.y.to_bits()]));
+    }
+    bits.extend(s.velocities().iter().flat_map(|q| [q.x.to_bits(), q.y.to_bits()]));
+    bits.extend(s.stretch().iter().map(|l| l.to_bits()));
+    // The rest (energy budget, loop records, counters, the last step's figures) through its
+    // Debug form, which prints every f64 exactly (shortest round-trip representation).
+    (bits, format!("{:?}", s.restart()))
+}
+
+/// Takes the checkpoint of a stepper the way the archive stores it: the restart state
+/// through its protobuf encoding, the levels as the archive's flat arrays.
+fn through_the_archive(s: &Stepper, problem: cablesim::core::stepper::Problem, cfg: &Scene) -> Stepper {
+    let bytes = proto::RestartState::from(&s.restart()).encode_to_vec();
+    let r = proto::RestartState::decode(&bytes[..]).unwrap().to_restart(s.step_count(), s.dt()).unwrap();
+    Stepper::restore(
+        problem,
+        cfg.numerics.inner,
+        s.history().clone(),
+        s.velocities().to_vec(),
+        s.stretch().to_vec(),
+        r,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_and_solver() {
+    // The pressure impact through its first interactions (loops form from step ~2,900), a
+    // free end, and the manufactured solution (exact levels before t = 0, a body force).
+    let mut cases = Vec::new();
+    for (scheme, inner) in COMBOS {
+        let s = [format!("numerics.scheme=\"{scheme}\""), format!("numerics.inner=\"{inner}\"")];
+        let steps = if inner == "rk4" { 3300 } else { 3600 };
+        let mut sets: Vec<&str> = s.iter().map(String::as_str).collect();
+        let st = format!("numerics.steps={steps}");
+        sets.push(&st);
+        cases.push((
+            format!("pressure-impact {scheme} {inner}"),
+            scene("pressure-impact", &sets),
+            steps / 2 + 7,
+        ));
+        if inner == "newton" {
+            cases.push((
+                format!("free-end {scheme}"),
+                scene("free-end", &s.each_ref().map(String::as_str)),
+                150,
+            ));
+            cases.push((format!("mms {scheme}"), scene("mms", &s.each_ref().map(String::as_str)), 5));
+        }
+    }
+    for (name, cfg, at) in cases {
+        let sc = cablesim::scenes::build(&cfg).unwrap();
+        let steps = sc.steps;
+        assert!(at < steps, "{name}: {at} < {steps}");
+        let mut straight = Stepper::new(sc.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
+        let mut first = Stepper::new(sc.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
+        for _ in 0..at {
+            straight.step().unwrap_or_else(|e| panic!("{name}: {e}"));
+            first.step().unwrap();
+        }
+        let mut resumed = through_the_archive(&first, sc.problem.clone(), &cfg);
+        drop(first);
+        let (fa, fb) = (fingerprint(&resumed), fingerprint(&straight));
+        assert!(fa.0 == fb.0, "{name}: restored levels, velocities or stretches at step {at}");
+        if fa.1 != fb.1 {
+            let i = fa.1.bytes().zip(fb.1.bytes()).position(|(x, y)| x != y).unwrap_or(0);
+            panic!(
+                "{name}: restored state at step {at}: {} vs {}",
+                &fa.1[i.saturating_sub(80)..(i + 80).min(fa.1.len())],
+                &fb.1[i.saturating_sub(80)..(i + 80).min(fb.1.len())]
+            );
+        }
+        for _ in at..steps {
+            let a = straight.step().unwrap_or_else(|e| panic!("{name}: {e}"));
+            let b = resumed.step().unwrap();
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{name}: step {}", a.step);
+        }
+        assert_eq!(fingerprint(&resumed), fingerprint(&straight), "{name}: final state");
+        if name.starts_with("pressure-impact") {
+            let loops = straight.loop_tracker().map_or(0, |t| t.records.len());
+            assert!(loops > 0, "{name}: the case crosses loop formation ({loops} loops)");
+        }
+    }
+}
+
+#[test]
+fn a_restart_that_does_not_fit_the_problem_is_refused_not_used() {
+    let cfg = scene("pressure-impact", &["numerics.steps=50"]);
+    let sc = cablesim::scenes::build(&cfg).unwrap();
+    let mut s = Stepper::new(sc.problem.clone(), cfg.numerics.inner, true);
+    for _ in 0..20 {
+        s.step().unwrap();
+    }
+    let restore = |levels: [Vec<_>; 4], r| {
+        Stepper::restore(
+            sc.problem.clone(),
+            cfg.numerics.inner,
+            levels,
+            s.velocities().to_vec(),
+            s.stretch().to_vec(),
+            r,
+        )
+    };
+    // Wrong node count.
+    let mut short = s.history().clone();
+    short[2].pop();
+    assert!(restore(short, s.restart()).unwrap_err().0.contains("levels of"));
+    // Accelerations for the paper's scheme.
+    let mut r = s.restart();
+    r.acceleration = Some((s.velocities().to_vec(), s.velocities().to_vec()));
+    assert!(restore(s.history().clone(), r).unwrap_err().0.contains("paper"));
+    // A live loop on cells the cable does not have, and a loop id without a record.
+    let mut r = s.restart();
+    let crossing = cablesim::core::loops::Crossing {
+        seg_a: 10,
+        seg_b: 5000,
+        s_start: 0.01,
+        s_end: 0.02,
+        position: [0.0, 0.0],
+    };
+    r.loops.as_mut().unwrap().live.push((0, crossing));
+    assert!(restore(s.history().clone(), r).unwrap_err().0.contains("live loop"));
+    // The last step's figures of another step.
+    let mut r = s.restart();
+    r.step += 1;
+    assert!(restore(s.history().clone(), r).is_err());
+    // And the right one is accepted.
+    assert!(restore(s.history().clone(), s.restart()).is_ok());
+}
+
+/// Every message of an archive: topic, log time, decoded record (sequence numbers are not
+/// compared: the reader does not expose them, and equal messages in equal order are what a
+/// reader sees).
+fn messages(path: &Path) -> Vec<(String, u64, Record)> {
+    let mut all = Vec::new();
+    archive::stream(
+        path,
+        |_, _| {},
+        |topic, t, rec| {
+            all.push((topic.to_string(), t, rec));
+            Ok(())
+        },
+    )
+    .unwrap();
+    all
+}
+
+fn summary(path: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let o = v.as_object_mut().unwrap();
+    // The wall time is the resumed part's.
+    for k in ["wall_seconds", "resumed_from_step"] {
+        o.remove(k);
+    }
+    v
+}
+
+/// The keys where two summaries differ (an assertion message of readable size).
+fn differing(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
+    let (a, b) = (a.as_object().unwrap(), b.as_object().unwrap());
+    a.keys().chain(b.keys()).filter(|k| a.get(*k) != b.get(*k)).cloned().collect()
+}
+
+fn run(dir: &Path, name: &str, scheme: &str, inner: &str, steps: u64) -> std::process::Child {
+    cablesim()
+        .args(["run", "pressure-impact", "--scheme", scheme, "--inner", inner, "--steps", &steps.to_string()])
+        // No wall-time cadence: flushes (and the chunks they cut) would differ from run to
+        // run; the kills then come at moments the size-closed chunks define.
+        .args(["--checkpoint-every", "250", "--flush-every", "3600", "--quiet", "--name", name, "--out"])
+        .arg(dir)
+        .spawn()
+        .unwrap()
+}
+
+fn resume(file: &Path) -> (i32, String) {
+    let out = cablesim().args(["resume", "--quiet", "--flush-every", "3600"]).arg(file).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Waits until `path` holds more than `bytes`, or the child exits.
+fn wait_for_size(child: &mut std::process::Child, path: &Path, bytes: u64) {
+    for _ in 0..2000 {
+        if std::fs::metadata(path).is_ok_and(|m| m.len() > bytes) || child.try_wait().unwrap().is_some() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupted_runs() {
+    let dir = tempdir("resume-kill");
+    let mut rng = Rng(0x5eed_cab1_e000_0001);
+    let mut report = Vec::new();
+    for (scheme, inner) in COMBOS {
+        // RK4 costs ~8x Newton per step here: fewer steps, the same crossing of the first
+        // interaction (loops from step ~2,900).
+        let steps = if inner == "rk4" { 3200 } else { 6000 };
+        let tag = format!("{}-{inner}", &scheme[..5]);
+        // The same name in two folders: the recording's id and name are the run's name.
+        let name = format!("run-{tag}");
+        let whole = dir.join(format!("whole-{tag}"));
+        let status = run(&whole, &name, scheme, inner, steps).wait().unwrap();
+        assert!(status.success(), "{tag}: the uninterrupted run");
+        let reference = messages(&whole.join(format!("{name}.mcap")));
+        let reference_summary = summary(&whole.join(format!("{name}.summary.json")));
+        assert!(!reference_summary["loops"].as_array().unwrap().is_empty(), "{tag}: loops formed");
+        for kill in 0..2 {
+            let at = dir.join(format!("killed-{tag}-{kill}"));
+            let file = at.join(format!("{name}.mcap"));
+            let mut child = run(&at, &name, scheme, inner, steps);
+            // Past the first chunks (the run's metadata and a few hundred steps), then a
+            // random moment.
+            wait_for_size(&mut child, &file, 300_000);
+            std::thread::sleep(std::time::Duration::from_millis(rng.next() % 400));
+            let _ = child.kill();
+            let finished_anyway = child.wait().unwrap().success();
+            let cut = messages_or_cut(&file);
+            let (code, err) = resume(&file);
+            let what = format!("{tag} kill {kill} (archive held {cut})");
+            assert_eq!(code, 0, "{what}: {err}");
+            if finished_anyway {
+                // The run ended before its kill: a resume has nothing to do.
+                report.push(format!("{what}: finished before the kill"));
+                continue;
+            }
+            assert!(messages(&file) == reference, "{what}: the resumed archive's messages differ");
+            let got = summary(&at.join(format!("{name}.summary.json")));
+            assert!(
+                got == reference_summary,
+                "{what}: the summaries differ in {:?}",
+                differing(&got, &reference_summary)
+            );
+            let cmp = Command::new(venv_bin().join("rerun"))
+                .args(["rrd", "compare", "--unordered"])
+                .arg(whole.join(format!("{name}.rrd")))
+                .arg(at.join(format!("{name}.rrd")))
+                .output()
+                .unwrap();
+            assert!(cmp.status.success(), "{what}: the recordings differ");
+            let md = archive::run_metadata(&file).unwrap();
+            assert!(md.contains_key("resumed_from_step"), "{what}: the archive says it was resumed");
+            report.push(format!("{what}: resumed, equal"));
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+}
+
+/// How much of an archive a reader gets (for the report): steps read.
+fn messages_or_cut(path: &Path) -> String {
+    match cablesim::output::resume::resume_point(path) {
+        Ok(p) => format!("{} steps, checkpoint {}", p.last_step, p.step()),
+        Err(e) => format!("unreadable: {e}"),
+    }
+}
+
+#[test]
+fn resume_refuses_what_it_cannot_continue_and_writes_nothing() {
+    let dir = tempdir("resume-refuse");
+    // A completed run: nothing to resume, exit 0, nothing written.
+    let out = cablesim()
+        .args(["run", "pressure-impact", "--steps", "40", "--quiet", "--no-rrd", "--name", "done", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let file = dir.join("done.mcap");
+    let before = std::fs::read(&file).unwrap();
+    let (code, _) = resume(&file);
+    assert_eq!(code, 0);
+    assert_eq!(std::fs::read(&file).unwrap(), before, "a completed archive is left alone");
+    assert!(!dir.join("done.rrd").exists());
+    // A diverged run (one Newton update cannot reach 1e-15: step 1 fails): the same steps
+    // would fail again; exit 2 naming why, nothing written.
+    let out = cablesim()
+        .args(["run", "pressure-impact", "--steps", "40", "--max-inner", "1", "--tol", "1e-15"])
+        .args(["--quiet", "--no-rrd", "--name", "bad", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let bad = dir.join("bad.mcap");
+    let before = std::fs::read(&bad).unwrap();
+    let (code, err) = resume(&bad);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a resume would take the same steps"), "{err}");
+    assert_eq!(std::fs::read(&bad).unwrap(), before);
+    // Bad arguments: a missing file, a directory, another extension: exit 2.
+    for f in [dir.join("missing.mcap"), dir.clone(), dir.join("done.summary.json")] {
+        let (code, err) = resume(&f);
+        assert_eq!(code, 2, "{}: {err}", f.display());
+        assert!(err.starts_with("error: "), "{err}");
+    }
+}
