@@ -356,6 +356,76 @@ fn crafted_empty_foreign_and_inconsistent_files_are_refused_with_exit_1() {
     assert!(err.contains("expected cablesim.CableState"), "{err}");
 }
 
+#[test]
+fn checkpoints_whose_restart_state_does_not_fit_the_run_are_refused_by_resume_with_exit_1() {
+    use prost::Message as _;
+    let dir = tempdir("hostile-restart");
+    let good = real_archive(&dir);
+    type Edit = fn(&mut cablesim::output::proto::RestartState);
+    let edits: [(&str, Edit, &str); 4] = [
+        (
+            "accelerations-for-the-paper-scheme",
+            |r| {
+                r.generalized_alpha = true;
+                r.acceleration = vec![0.0; 4];
+            },
+            "accelerations for the paper's scheme",
+        ),
+        (
+            "live-loop-off-the-cable",
+            |r| {
+                r.next_loop_id = r.loops.len() as u32;
+                r.live_loops.push(cablesim::output::proto::LiveLoop {
+                    id: 0,
+                    seg_a: 3,
+                    seg_b: 90_000,
+                    s_start: Some(0.1),
+                    s_end: Some(0.2),
+                    x: Some(0.0),
+                    y: Some(0.0),
+                });
+            },
+            "live loop 0",
+        ),
+        ("no-energies", |r| r.energy = None, "the restart state has no energies"),
+        ("loop-records-missing", |r| r.next_loop_id += 5, "loop records for next id"),
+    ];
+    for (name, edit, needle) in edits {
+        let f = dir.join(format!("{name}.mcap"));
+        rewrite(
+            &good,
+            &f,
+            |topic, data| match topic {
+                "/cable/checkpoint" => {
+                    let mut c = cablesim::output::proto::CableState::decode(data).unwrap();
+                    if let Some(r) = c.restart.as_mut() {
+                        if c.step > 0 {
+                            edit(r);
+                        }
+                    }
+                    Some(c.encode_to_vec())
+                }
+                // The run's end entry says interrupted: the archive asks to be resumed.
+                "/events" => {
+                    let mut l = cablesim::output::proto::Log::decode(data).unwrap();
+                    if l.name == "cablesim" {
+                        l.level = 3;
+                        l.message = "run interrupted after 2500 steps".into();
+                    }
+                    Some(l.encode_to_vec())
+                }
+                _ => None,
+            },
+            None,
+        );
+        let (code, _, err) = cli(&["resume", "--quiet", "--no-rrd"], &f);
+        assert_eq!(code, Some(1), "{name}: {err}");
+        assert!(err.starts_with("error: ") && err.contains(needle), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(!f.with_extension("mcap.resuming").exists(), "{name}: nothing written");
+    }
+}
+
 /// Copies an archive with the mcap crate's reader and writer, changing message payloads
 /// (`edit` returns the new bytes) or renaming a schema.
 fn rewrite(
