@@ -38,7 +38,14 @@ pub enum Command {
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
     },
-    /// Looping study of the pressure impact against viscosity, in parallel.
+    /// Many-run studies: plan a study file into a folder, run it (locally or as a Slurm job
+    /// array), merge the results (`docs/studies.md`).
+    Study {
+        #[command(subcommand)]
+        what: StudyCommand,
+    },
+    /// Looping study of the pressure impact against viscosity (a shorthand for a study of one
+    /// run per mu, planned, run and merged into OUT/sweep/).
     Sweep {
         /// Viscosities.
         #[arg(long, value_delimiter = ',', default_value = "1e-4,1.5e-4,2.5e-4,5e-4,1e-3")]
@@ -46,7 +53,7 @@ pub enum Command {
         /// Steps of each run (default: the paper's horizon).
         #[arg(long, default_value_t = 100_000)]
         steps: u64,
-        /// Output folder for sweep.json and sweep.png.
+        /// Output folder: the study in OUT/sweep/, the plot as OUT/sweep.png.
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
     },
@@ -311,4 +318,63 @@ pub struct RunArgs {
     /// (0.01 ..= 3600): what a killed run loses at most, about.
     #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
     pub flush_every: f64,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum StudyCommand {
+    /// Plan a study: write DIR/manifest.jsonl (one fully resolved run per line) and a copy of
+    /// the study file.  Planning twice gives the same manifest.
+    Plan {
+        /// The study file (TOML, see docs/studies.md).
+        file: PathBuf,
+        /// The study folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the runs of a planned study that are not published yet.
+    Run {
+        /// The study folder.
+        dir: PathBuf,
+        /// Runs at once (default: the cores of this machine).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Only the run of this manifest index (0-based; a Slurm array task's id).
+        #[arg(long, conflicts_with = "shard")]
+        index: Option<usize>,
+        /// Only shard I of N (0-based): the runs whose index is I modulo N.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// No progress bar and no line per run.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Write a Slurm job-array script (one task per run) and a merge script into DIR/slurm/;
+    /// with --submit, submit both (the merge after the array, --dependency=afterany).
+    Slurm {
+        /// The study folder.
+        dir: PathBuf,
+        /// Partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task (Slurm syntax, e.g. 00:10:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// Memory per task (e.g. 1G).
+        #[arg(long)]
+        mem: Option<String>,
+        /// Array tasks running at once (the array's %K).
+        #[arg(long)]
+        max_parallel: Option<usize>,
+        /// Array tasks (default: one per run, at most 1000; fewer tasks run shards).
+        #[arg(long)]
+        tasks: Option<usize>,
+        /// Submit with sbatch and print the job ids.
+        #[arg(long)]
+        submit: bool,
+    },
+    /// Merge a study folder: table (Parquet, CSV), failures, statistics, plots in DIR/merged/.
+    Merge {
+        /// The study folder.
+        dir: PathBuf,
+    },
 }

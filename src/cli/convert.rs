@@ -13,6 +13,8 @@ use cablesim::scenes::load;
 use cablesim::scenes::spec::ProfileKind;
 use cablesim::scenes::{ConfigError, Scene, SceneError};
 use cablesim::studies::stability::StabilityConfig;
+use cablesim::studies::study::exec::Selection;
+use cablesim::studies::study::slurm::SlurmOptions;
 use cablesim::studies::validate::{self, Ladder};
 
 use super::args::{
@@ -470,4 +472,81 @@ pub fn recover(a: &RecoverArgs) -> Result<(PathBuf, PathBuf), ConfigError> {
         return Err(bad("output", out.display(), "expected a file path other than the input"));
     }
     Ok((a.file.clone(), out))
+}
+
+/// `cablesim study run`: which runs, on how many threads.
+pub fn study_run(
+    jobs: Option<usize>,
+    index: Option<usize>,
+    shard: Option<&str>,
+    runs: usize,
+) -> Result<(Selection, usize), ConfigError> {
+    let jobs = match jobs {
+        None => cablesim::studies::parallel::cores(),
+        Some(j) => int_in("jobs", j as u64, 1, 4096)? as usize,
+    };
+    let sel = match (index, shard) {
+        (Some(k), _) => {
+            if k >= runs {
+                return Err(bad(
+                    "index",
+                    k,
+                    format!("expected a manifest index in [0, {}]", runs.saturating_sub(1)),
+                ));
+            }
+            Selection::Index(k)
+        }
+        (None, Some(s)) => {
+            let parsed = s
+                .split_once('/')
+                .and_then(|(i, n)| Some((i.trim().parse::<usize>().ok()?, n.trim().parse::<usize>().ok()?)));
+            match parsed {
+                Some((i, n)) if n >= 1 && i < n => Selection::Shard(i, n),
+                _ => return Err(bad("shard", s, "expected I/N with N >= 1 and 0 <= I < N")),
+            }
+        }
+        (None, None) => Selection::All,
+    };
+    Ok((sel, jobs))
+}
+
+/// A Slurm option's value: no spaces, quotes or newlines (it lands in a batch script).
+fn slurm_word(flag: &'static str, v: &Option<String>) -> Result<Option<String>, ConfigError> {
+    match v {
+        Some(s)
+            if s.is_empty() || !s.chars().all(|c| c.is_ascii_alphanumeric() || ":-_.,[]+".contains(c)) =>
+        {
+            Err(bad(flag, format!("{s:?}"), "expected a Slurm value of [A-Za-z0-9:-_.,[]+]"))
+        }
+        _ => Ok(v.clone()),
+    }
+}
+
+/// `cablesim study slurm`: the scripts' options.
+#[allow(clippy::too_many_arguments)]
+pub fn study_slurm(
+    partition: &Option<String>,
+    time: &Option<String>,
+    mem: &Option<String>,
+    max_parallel: Option<usize>,
+    tasks: Option<usize>,
+    runs: usize,
+    cablesim: PathBuf,
+) -> Result<SlurmOptions, ConfigError> {
+    if let Some(k) = max_parallel {
+        int_in("max-parallel", k as u64, 1, 1_000_000)?;
+    }
+    let most = runs.clamp(1, 1000);
+    let tasks = match tasks {
+        Some(t) => int_in("tasks", t as u64, 1, most as u64)? as usize,
+        None => most,
+    };
+    Ok(SlurmOptions {
+        partition: slurm_word("partition", partition)?,
+        time: slurm_word("time", time)?,
+        mem: slurm_word("mem", mem)?,
+        max_parallel,
+        tasks,
+        cablesim,
+    })
 }

@@ -4,6 +4,7 @@
 pub mod args;
 pub mod convert;
 pub mod report;
+pub mod study;
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -13,12 +14,12 @@ use anyhow::Context;
 
 use cablesim::output::{McapSink, ProgressSink, RerunSink, SummarySink};
 use cablesim::run::{self, RunOptions, Sink, Status, CHECKPOINT_EVERY};
-use cablesim::studies::{bench, stability, sweep, validate};
+use cablesim::studies::{bench, stability, validate};
 
 use args::{BenchCommand, Cli, Command};
 
 /// A rejected flag: the message, exit 2.
-fn refused(e: impl std::fmt::Display) -> ExitCode {
+pub(crate) fn refused(e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
 }
@@ -81,16 +82,12 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Study { what } => study::command(what),
         Command::Sweep { mu, steps, out } => {
             if let Err(e) = convert::sweep(&mu, steps) {
                 return Ok(refused(e));
             }
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let studies = sweep::sweep(&mu, steps);
-            print!("{}", sweep::table(&studies));
-            sweep::write_outputs(&out, &studies)?;
-            println!("wrote {} and {}", out.join("sweep.json").display(), out.join("sweep.png").display());
-            Ok(ExitCode::SUCCESS)
+            study::sweep(&mu, steps, &out)
         }
         Command::Stability { dt, cells, mu, dt_star, out } => {
             let c = match convert::stability(dt, cells, mu, dt_star) {

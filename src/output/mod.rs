@@ -15,5 +15,5 @@ pub mod topics;
 
 pub use mcap_sink::McapSink;
 pub use progress::ProgressSink;
-pub use rerun_sink::{RerunSink, RerunTargets};
+pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording};
 pub use summary::{RunSummary, SummarySink};

@@ -1,5 +1,6 @@
 //! PNG charts (plotters, bitmap back end, the bundled DejaVu Sans font): line charts with
-//! linear or logarithmic axes, used by `validate`, `figures` and `sweep`.
+//! linear or logarithmic axes and optional shaded bands, used by `validate`, `figures` and
+//! the studies.
 
 use std::path::Path;
 use std::sync::Once;
@@ -27,6 +28,9 @@ pub struct Series {
     pub markers: bool,
     /// Dashed (drawn as markers only when false and `markers` is false: a plain line).
     pub dashed: bool,
+    /// A shaded band (x, low, high) in the series' colour, drawn under the lines (e.g. a
+    /// confidence interval); empty: none.
+    pub band: Vec<(f64, f64, f64)>,
 }
 
 /// Axis scaling.
@@ -131,6 +135,11 @@ pub fn draw(path: &Path, chart: &Chart, series: &[Series], size: (u32, u32)) -> 
         .iter()
         .map(|s| Series {
             points: s.points.iter().map(|p| (tx(p.0, chart.x_scale), tx(p.1, chart.y_scale))).collect(),
+            band: s
+                .band
+                .iter()
+                .map(|b| (tx(b.0, chart.x_scale), tx(b.1, chart.y_scale), tx(b.2, chart.y_scale)))
+                .collect(),
             ..s.clone()
         })
         .collect();
@@ -149,8 +158,13 @@ fn draw_linear(path: &Path, chart: &Chart, series: &[Series], size: (u32, u32)) 
     let perr = |e: String| PlotError { path: path.display().to_string(), message: e };
     let mut xr =
         chart.x_range.unwrap_or_else(|| range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0))));
-    let mut yr =
-        chart.y_range.unwrap_or_else(|| range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1))));
+    let mut yr = chart.y_range.unwrap_or_else(|| {
+        range(
+            series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1).chain(s.band.iter().flat_map(|b| [b.1, b.2]))),
+        )
+    });
     if chart.equal_aspect {
         // Widen the shorter range so one unit has the same length on both axes.
         let plot_w = size.0 as f64 - 110.0;
@@ -180,6 +194,24 @@ fn draw_linear(path: &Path, chart: &Chart, series: &[Series], size: (u32, u32)) 
                 .map_err(|e| perr(e.to_string()))?;
             for (k, s) in series.iter().enumerate() {
                 let color = PALETTE[k % PALETTE.len()];
+                let band: Vec<(f64, f64, f64)> = s
+                    .band
+                    .iter()
+                    .copied()
+                    .filter(|b| b.0.is_finite() && b.1.is_finite() && b.2.is_finite())
+                    .collect();
+                if band.len() >= 2 {
+                    let outline: Vec<(f64, f64)> = band
+                        .iter()
+                        .map(|b| (b.0, b.2))
+                        .chain(band.iter().rev().map(|b| (b.0, b.1)))
+                        .collect();
+                    ctx.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.18).filled())))
+                        .map_err(|e| perr(e.to_string()))?;
+                } else if let [b] = band.as_slice() {
+                    ctx.draw_series(std::iter::once(PathElement::new(vec![(b.0, b.1), (b.0, b.2)], color)))
+                        .map_err(|e| perr(e.to_string()))?;
+                }
                 let pts: Vec<(f64, f64)> =
                     s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
                 let style = ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: 2 };
@@ -233,15 +265,15 @@ impl Chart {
 
 /// A plain line series.
 pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
-    Series { label: label.into(), points, markers: false, dashed: false }
+    Series { label: label.into(), points, markers: false, dashed: false, band: Vec::new() }
 }
 
 /// A line with markers.
 pub fn marked(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
-    Series { label: label.into(), points, markers: true, dashed: false }
+    Series { label: label.into(), points, markers: true, dashed: false, band: Vec::new() }
 }
 
 /// A dashed line.
 pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
-    Series { label: label.into(), points, markers: false, dashed: true }
+    Series { label: label.into(), points, markers: false, dashed: true, band: Vec::new() }
 }

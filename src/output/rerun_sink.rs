@@ -131,6 +131,7 @@ impl RerunLogger {
         name: &str,
         targets: &RerunTargets,
         properties: &[(&'static str, String)],
+        study: Option<&StudyRecording>,
     ) -> Result<Self, SinkError> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         // A file-only recording is chunked by row count alone (no time-based flush), so the
@@ -147,7 +148,11 @@ impl RerunLogger {
                 ..rerun::log::ChunkBatcherConfig::DEFAULT
             }
         };
-        let builder = RecordingStreamBuilder::new(APPLICATION_ID)
+        let app = match study {
+            Some(st) => rerun::ApplicationId::try_new(st.application_id.as_str()).map_err(err)?,
+            None => APPLICATION_ID.into(),
+        };
+        let builder = RecordingStreamBuilder::new(app)
             .batcher_config(batcher)
             .recording_id(name)
             .send_properties(true)
@@ -175,6 +180,14 @@ impl RerunLogger {
             props = props.with_component::<rerun::components::Text>(*k, [v.as_str()]);
         }
         rec.send_property(APPLICATION_ID, &props).map_err(err)?;
+        if let Some(st) = study {
+            let mut props = rerun::AnyValues::default();
+            for (k, v) in &st.properties {
+                let field = rerun::ComponentIdentifier::try_new(k).map_err(err)?;
+                props = props.with_component::<rerun::components::Text>(field, [v.as_str()]);
+            }
+            rec.send_property(STUDY_PROPERTIES, &props).map_err(err)?;
+        }
         // Series styling (static).
         for (path, name) in [
             ("stretch/min", "lam min"),
@@ -401,18 +414,38 @@ impl RerunLogger {
     }
 }
 
+/// A run of a study: the study's application id (so `rerun DIR/runs/*/*.rrd` opens the
+/// runs side by side) and the run's parameters, sent as the recording property
+/// [`STUDY_PROPERTIES`].
+#[derive(Debug, Clone)]
+pub struct StudyRecording {
+    /// The application id.
+    pub application_id: String,
+    /// (key, value) pairs.
+    pub properties: Vec<(String, String)>,
+}
+
+/// The recording-property group of a study run's parameters.
+pub const STUDY_PROPERTIES: &str = "study";
+
 /// Writes the Rerun recording of a run (or of its replay: the same records give the same
 /// recording).
 pub struct RerunSink {
     targets: RerunTargets,
     logger: Option<RerunLogger>,
     reference: Option<Arc<dyn Reference>>,
+    study: Option<StudyRecording>,
 }
 
 impl RerunSink {
     /// A sink with these targets.
     pub fn new(targets: RerunTargets) -> Self {
-        RerunSink { targets, logger: None, reference: None }
+        RerunSink { targets, logger: None, reference: None, study: None }
+    }
+
+    /// A sink for a study's run.
+    pub fn for_study(targets: RerunTargets, study: StudyRecording) -> Self {
+        RerunSink { study: Some(study), ..RerunSink::new(targets) }
     }
 
     fn shape(&mut self, r: &StepRecord) -> Result<(), SinkError> {
@@ -428,7 +461,8 @@ impl RerunSink {
 
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
-        self.logger = Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx))?);
+        self.logger =
+            Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx), self.study.as_ref())?);
         self.reference = ctx.reference.clone();
         self.shape(initial)?;
         let looping = initial.state.is_some_and(|s| !s.loop_ranges.is_empty());

@@ -1,11 +1,13 @@
 //! Many-run studies, each driving its runs through [`crate::run::runner`] (so the watchdog
-//! guards every run): validation against the exact solution, the looping sweep, the paper's
-//! figures, the benchmarks and the stability report.
+//! guards every run): validation against the exact solution, planned many-run studies (and
+//! the looping sweep, their shorthand), the paper's figures, the benchmarks and the
+//! stability report.
 
 pub mod bench;
 pub mod figures;
 pub mod parallel;
 pub mod stability;
+pub mod study;
 pub mod sweep;
 pub mod validate;
 

@@ -1,0 +1,233 @@
+//! `cablesim study ...` and `cablesim sweep` (a study of one run per mu): plan, run, Slurm,
+//! merge.  Flags are checked in [`super::convert`]; a refused study file exits 2 before
+//! anything is written.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use cablesim::run::Status;
+use cablesim::studies::study::exec::{self, RunResult, Selection};
+use cablesim::studies::study::{merge, plan, slurm, spec};
+
+use super::args::StudyCommand;
+use super::{convert, refused};
+
+/// `cablesim study ...`.
+pub fn command(what: StudyCommand) -> anyhow::Result<ExitCode> {
+    match what {
+        StudyCommand::Plan { file, out } => plan_cmd(&file, &out),
+        StudyCommand::Run { dir, jobs, index, shard, quiet } => {
+            let (file, runs) = match plan::read_folder(&dir) {
+                Ok(x) => x,
+                Err(e) => return Ok(refused(format!("{}: not a planned study folder: {e}", dir.display()))),
+            };
+            let (sel, jobs) = match convert::study_run(jobs, index, shard.as_deref(), runs.len()) {
+                Ok(x) => x,
+                Err(e) => return Ok(refused(e)),
+            };
+            run_cmd(&dir, &file, &runs, sel, jobs, quiet)
+        }
+        StudyCommand::Slurm { dir, partition, time, mem, max_parallel, tasks, submit } => {
+            let (_, runs) = match plan::read_folder(&dir) {
+                Ok(x) => x,
+                Err(e) => return Ok(refused(format!("{}: not a planned study folder: {e}", dir.display()))),
+            };
+            let bin = std::env::current_exe().context("locating the cablesim binary")?;
+            let o = match convert::study_slurm(&partition, &time, &mem, max_parallel, tasks, runs.len(), bin)
+            {
+                Ok(o) => o,
+                Err(e) => return Ok(refused(e)),
+            };
+            let dir = dir.canonicalize().with_context(|| format!("resolving {}", dir.display()))?;
+            let (a, m) = slurm::write_scripts(&dir, runs.len(), &o)?;
+            println!(
+                "wrote {} ({} runs in {} array tasks) and {}",
+                a.display(),
+                runs.len(),
+                o.tasks,
+                m.display()
+            );
+            if submit {
+                let (ja, jm) = slurm::submit(&a, &m)?;
+                println!("submitted array job {ja}");
+                println!("submitted merge job {jm} (--dependency=afterany:{ja})");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        StudyCommand::Merge { dir } => {
+            let (file, runs) = match plan::read_folder(&dir) {
+                Ok(x) => x,
+                Err(e) => return Ok(refused(format!("{}: not a planned study folder: {e}", dir.display()))),
+            };
+            let m = merge::merge(&dir, &file, &runs, source_commit())?;
+            report_merge(&m);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// The source commit for the statistics: `CABLESIM_COMMIT`, else the working directory's
+/// `git rev-parse HEAD` (None outside a repository).
+fn source_commit() -> Option<String> {
+    if let Ok(c) = std::env::var("CABLESIM_COMMIT") {
+        return Some(c);
+    }
+    let out = std::process::Command::new("git").args(["rev-parse", "HEAD"]).output().ok()?;
+    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn report_merge(m: &merge::Merged) {
+    for f in &m.files {
+        println!("wrote {}", f.display());
+    }
+    let r = &m.stats.runs;
+    println!(
+        "{} runs in the manifest, {} published, {} completed; {} failures listed",
+        r["manifest"],
+        r["published"],
+        r["completed"],
+        m.failures.len()
+    );
+}
+
+fn plan_cmd(file: &Path, out: &Path) -> anyhow::Result<ExitCode> {
+    let study = match spec::read(file) {
+        Ok(s) => s,
+        Err(e) => return Ok(refused(e)),
+    };
+    let runs = match plan::plan(&study) {
+        Ok(r) => r,
+        Err(e) => return Ok(refused(e)),
+    };
+    match plan::write(out, &study, &runs) {
+        Ok(()) => {}
+        Err(e @ plan::FolderError::Other { .. }) => return Ok(refused(e)),
+        Err(e) => return Err(e.into()),
+    }
+    println!(
+        "planned {} runs ({} points x {} replicas) into {}",
+        runs.len(),
+        study.points.len(),
+        study.file.ensemble.replicas,
+        out.join(plan::MANIFEST).display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the selected runs with a progress bar; the exit code says whether all were published.
+fn run_cmd(
+    dir: &Path,
+    file: &spec::StudyFile,
+    runs: &[plan::PlannedRun],
+    sel: Selection,
+    jobs: usize,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = Arc::clone(&stop);
+        // A second study run in one process (the sweep's) finds the handler installed.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let n = runs.iter().filter(|r| sel.takes(r.index)).count();
+    let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
+    if quiet {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, ETA {eta} {msg}")
+            .expect("a valid template"),
+    );
+    let lines = Mutex::new(Vec::new());
+    let each = |r: &plan::PlannedRun, res: &Result<RunResult, exec::ExecError>| {
+        let line = match res {
+            Ok(RunResult::Published { qoi, wall_seconds }) if qoi.status == Status::Completed => {
+                format!("run {} ({}): completed in {wall_seconds:.2} s", r.index, r.id)
+            }
+            Ok(RunResult::Published { qoi, .. }) => format!(
+                "run {} ({}): {:?}, recorded: {}",
+                r.index,
+                r.id,
+                qoi.status,
+                qoi.error.clone().unwrap_or_default()
+            ),
+            Ok(RunResult::AlreadyDone) => format!("run {} ({}): already published", r.index, r.id),
+            Ok(RunResult::Busy) => format!("run {} ({}): running in another process", r.index, r.id),
+            Ok(RunResult::Unpublished { status, message }) => {
+                format!("run {} ({}): {status:?}, not published: {message}", r.index, r.id)
+            }
+            Err(e) => format!("run {} ({}): error: {e}", r.index, r.id),
+        };
+        if !quiet {
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(&line);
+            }
+        }
+        bar.inc(1);
+        lines.lock().expect("no panic while locked").push(line);
+    };
+    let reports = exec::run_many(dir, file, runs, sel, jobs, &stop, &each);
+    bar.finish_and_clear();
+    let mut count = std::collections::BTreeMap::<&str, usize>::new();
+    let mut code = ExitCode::SUCCESS;
+    for (_, r) in &reports {
+        let k = match r {
+            Ok(RunResult::Published { qoi, .. }) if qoi.status == Status::Completed => "completed",
+            Ok(RunResult::Published { .. }) => "failed (recorded)",
+            Ok(RunResult::AlreadyDone) => "already published",
+            Ok(RunResult::Busy) => "busy elsewhere",
+            Ok(RunResult::Unpublished { status: Status::Interrupted, .. }) => {
+                code = ExitCode::from(130);
+                "interrupted"
+            }
+            Ok(RunResult::Unpublished { .. }) | Err(_) => {
+                if code == ExitCode::SUCCESS {
+                    code = ExitCode::from(1);
+                }
+                "not published (error)"
+            }
+        };
+        *count.entry(k).or_default() += 1;
+    }
+    if !quiet {
+        let parts: Vec<String> = count.iter().map(|(k, v)| format!("{v} {k}")).collect();
+        println!("{} runs selected: {}", reports.len(), parts.join(", "));
+    }
+    for (_, r) in &reports {
+        if let Err(e) = r {
+            eprintln!("error: {e}");
+        }
+    }
+    Ok(code)
+}
+
+/// `cablesim sweep`: the study of one run per mu in OUT/sweep/, its plot as OUT/sweep.png.
+pub fn sweep(mu: &[f64], steps: u64, out: &Path) -> anyhow::Result<ExitCode> {
+    let text = cablesim::studies::sweep::study_text(mu, steps);
+    let study = match spec::parse(&text, "cablesim sweep", None) {
+        Ok(s) => s,
+        Err(e) => return Ok(refused(e)),
+    };
+    let runs = plan::plan(&study)?;
+    let dir: PathBuf = out.join("sweep");
+    // The folder is the shorthand's own: a different sweep replaces it.
+    if let Err(plan::FolderError::Other { .. }) = plan::write(&dir, &study, &runs) {
+        std::fs::remove_dir_all(&dir).with_context(|| format!("replacing {}", dir.display()))?;
+        plan::write(&dir, &study, &runs)?;
+    }
+    let code = run_cmd(&dir, &study.file, &runs, Selection::All, cablesim::studies::parallel::cores(), true)?;
+    let m = merge::merge(&dir, &study.file, &runs, source_commit())?;
+    print!("{}", cablesim::studies::sweep::table(&m));
+    let png = out.join("sweep.png");
+    std::fs::copy(dir.join("merged").join("plots").join("sweep.png"), &png)
+        .with_context(|| format!("writing {}", png.display()))?;
+    println!("wrote {} and {}", dir.join("merged").display(), png.display());
+    Ok(code)
+}
