@@ -11,5 +11,6 @@ mod layers;
 mod orders;
 mod scene_files;
 mod solvers;
+mod study;
 mod symmetry;
 mod validation;

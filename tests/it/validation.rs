@@ -57,18 +57,28 @@ fn validation_ladders_converge_monotonically_for_both_laws_and_three_speeds() {
 
 /// The studies run through the runner, so its watchdog guards them: the inviscid pressure
 /// impact with the paper's scheme grows without bound (its undamped modes amplify by about
-/// 1 + (5/12)(w dt)^4 per step), and the sweep's run reports the watchdog's diagnosis
-/// instead of looping on to a non-finite state or a meaningless loop count.
+/// 1 + (5/12)(w dt)^4 per step), and the study's run is published as diverged with the
+/// watchdog's diagnosis instead of looping on to a non-finite state or a meaningless loop
+/// count.
 #[test]
 fn a_study_run_that_trips_the_watchdog_reports_it() {
-    use cablesim::run::RunError;
-    use cablesim::studies::RunFailure;
-    let st = cablesim::studies::sweep::study(0.0, 20_000);
-    let f = st.failure.clone().expect("the inviscid run must be stopped");
+    use cablesim::run::Status;
+    use cablesim::studies::study::{exec, plan, spec};
+    let text = cablesim::studies::sweep::study_text(&[0.0], 20_000);
+    let study = spec::parse(&text, "test", None).unwrap();
+    let runs = plan::plan(&study).unwrap();
+    let dir = crate::cli::tempdir("watchdog-study");
+    plan::write(&dir, &study, &runs).unwrap();
+    let r = exec::run_one(&dir, &study.file, &runs[0], &std::sync::atomic::AtomicBool::new(false)).unwrap();
+    let exec::RunResult::Published { qoi, .. } = r else { panic!("{r:?}") };
     // Measured: stopped at step 75 (t = 0.0375), unexplained energy 7.3 against a scale of
     // 14.6 (the limit is half the scale).  Before the studies ran through the runner, the
     // same study stepped on to its last step.
-    assert!(matches!(f, RunFailure::Run(RunError::EnergyGrowth { .. })), "{f}");
-    assert!(st.steps < 1000, "stopped at step {}", st.steps);
-    assert!(f.to_string().contains("inviscid run with the 5-level scheme"), "{f}");
+    assert_eq!(qoi.status, Status::Diverged);
+    assert!(qoi.steps < 1000, "stopped at step {}", qoi.steps);
+    let e = qoi.error.clone().unwrap_or_default();
+    assert!(e.contains("inviscid run with the 5-level scheme"), "{e}");
+    let m = cablesim::studies::study::merge::merge(&dir, &study.file, &runs, None).unwrap();
+    assert_eq!(m.failures.len(), 1);
+    assert_eq!(m.failures[0].status, "diverged");
 }

@@ -1,0 +1,412 @@
+//! Studies at scale: a bad study file is refused with its key path and writes nothing;
+//! planning is deterministic and its ids are stable; shards partition the manifest and give
+//! the table a whole run gives; a `study run` killed mid-study resumes without re-running a
+//! finished run or publishing a half-written one; the Parquet table reads back (here and in
+//! pyarrow); the Slurm script is the job array the issue describes.
+
+use std::collections::BTreeMap;
+use std::os::unix::fs::MetadataExt as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use cablesim::studies::study::merge::{Column, Table};
+
+use crate::cli::tempdir;
+
+fn cablesim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cablesim"))
+}
+
+fn run(args: &[&str]) -> Output {
+    cablesim().args(args).output().unwrap()
+}
+
+fn ok(out: Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr)
+}
+
+/// A small study: the pressure impact for `steps` steps, mu x replicas.
+fn small_study(steps: u64, mus: &str, replicas: u64) -> String {
+    format!(
+        r#"[study]
+name = "small"
+scene = "pressure-impact"
+set = ["numerics.steps={steps}", "outputs.log_every=100"]
+
+[grid]
+"cable.mu" = [{mus}]
+
+[ensemble]
+replicas = {replicas}
+seed = 7
+epsilon = 1e-6
+perturb = ["loads.pressure.0.magnitude"]
+
+[qoi]
+energy_at = [0.05, 0.1]
+
+[[qoi.windows]]
+name = "load"
+start = 0.0
+end = 0.1
+
+[[qoi.windows]]
+name = "after"
+start = 0.1
+end = 100.0
+
+[[plots]]
+x = "window"
+y = "loops"
+"#
+    )
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn plan(file: &Path, out: &Path) {
+    ok(run(&["study", "plan", file.to_str().unwrap(), "--out", out.to_str().unwrap()]));
+}
+
+/// The merged table without the wall-time column (the only one that may differ between two
+/// executions of the same manifest).
+fn merged_without_wall_time(dir: &Path) -> Table {
+    ok(run(&["study", "merge", dir.to_str().unwrap()]));
+    let mut t = Table::read_parquet(&dir.join("merged/table.parquet")).unwrap();
+    let k = t.names.iter().position(|n| n == "wall_seconds").unwrap();
+    t.names.remove(k);
+    t.columns.remove(k);
+    t
+}
+
+#[test]
+fn bad_study_files_exit_2_with_the_key_path_and_write_nothing() {
+    let d = tempdir("study-bad");
+    let good = small_study(50, "2.5e-4", 2);
+    let cases: Vec<(String, &str)> = vec![
+        (good.replace("[ensemble]", "[ensemble]\nreplica = 3"), "replica"),
+        (good.clone() + "\n[extra]\nx = 1\n", "extra"),
+        (good.replace("\"cable.mu\" = [2.5e-4]", "\"cable.mu\" = []"), "grid.\"cable.mu\""),
+        (good.replace("\"cable.mu\" = [2.5e-4]", "\"cable.muu\" = [1e-3]"), "grid.\"cable.muu\"[0]"),
+        (good.replace("\"cable.mu\" = [2.5e-4]", "\"viscosity\" = [1e-3]"), "grid.\"viscosity\"[0]"),
+        (good.replace("\"cable.mu\" = [2.5e-4]", "\"cable.mu\" = [1e-3, -1.0]"), "grid.\"cable.mu\"[1]"),
+        (good.replace("\"cable.mu\" = [2.5e-4]", "\"cable.mu\" = [1e-3, 1e-3]"), "grid.\"cable.mu\""),
+        (good.replace("replicas = 2", "replicas = 0"), "ensemble.replicas"),
+        (good.replace("epsilon = 1e-6", "epsilon = 2.0"), "ensemble.epsilon"),
+        (good.replace("loads.pressure.0.magnitude\"]", "cable.cells\"]"), "ensemble.perturb[0]"),
+        (
+            good.replace("loads.pressure.0.magnitude\"]", "loads.pressure.3.magnitude\"]"),
+            "ensemble.perturb[0]",
+        ),
+        (good.replace("end = 0.1\n", "end = -0.1\n"), "qoi.windows[0].end"),
+        (good.replace("name = \"after\"", "name = \"load\""), "qoi.windows[1].name"),
+        (good.replace("y = \"loops\"", "y = \"loopz\""), "plots[0].y"),
+        (good.replace("scene = \"pressure-impact\"", "scene = \"no-such-scene\""), "study.scene"),
+        (
+            good.clone() + "\n[[zip]]\n\"numerics.dt\" = [1e-3, 5e-4]\n\"cable.cells\" = [250]\n",
+            "zip[0].\"numerics.dt\"",
+        ),
+        (good.clone() + "\n[[zip]]\n\"cable.mu\" = [1e-3]\n", "zip[0].\"cable.mu\""),
+        (good.replace("[grid]", "[grid\n"), "line 6"),
+    ];
+    for (k, (text, path)) in cases.iter().enumerate() {
+        let f = write(&d, &format!("bad{k}.toml"), text);
+        let out_dir = d.join(format!("out{k}"));
+        let out = run(&["study", "plan", f.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {k} ({path}): {err}");
+        assert!(err.contains(path), "case {k}: expected {path:?} in {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!out_dir.exists(), "case {k} wrote {}", out_dir.display());
+    }
+    // The good one plans.
+    plan(&write(&d, "good.toml", &good), &d.join("good"));
+}
+
+#[test]
+fn planning_is_deterministic_and_the_ids_are_stable() {
+    let d = tempdir("study-plan");
+    let f = write(&d, "s.toml", &small_study(50, "1e-4, 2.5e-4, 1e-3", 3));
+    plan(&f, &d.join("a"));
+    plan(&f, &d.join("b"));
+    let a = std::fs::read(d.join("a/manifest.jsonl")).unwrap();
+    assert_eq!(a, std::fs::read(d.join("b/manifest.jsonl")).unwrap());
+    // Planning again into the same folder: the same bytes, accepted.
+    plan(&f, &d.join("a"));
+    assert_eq!(a, std::fs::read(d.join("a/manifest.jsonl")).unwrap());
+    assert_eq!(std::fs::read(d.join("a/study.toml")).unwrap(), std::fs::read(&f).unwrap());
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8(a).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 9);
+    // Points outer, replicas inner; seeds seed + r; common factors across points.
+    assert_eq!(lines[4]["point"], 1);
+    assert_eq!(lines[4]["replica"], 1);
+    assert_eq!(lines[4]["seed"], 8);
+    assert_eq!(lines[1]["perturbation"], lines[4]["perturbation"]);
+    assert_ne!(lines[0]["perturbation"], lines[1]["perturbation"]);
+    // The id is SHA-256 of the scene's canonical JSON and the seed: recomputed here from the
+    // manifest line's scene, and pinned (a change of the serialisation would re-id every run).
+    use sha2::Digest as _;
+    let scene = serde_json::to_string(&lines[0]["scene"]).unwrap();
+    let re_serialised: cablesim::scenes::Scene = serde_json::from_str(&scene).unwrap();
+    let canonical = serde_json::to_string(&re_serialised).unwrap();
+    let h = sha2::Sha256::digest(format!("{canonical}\n7").as_bytes());
+    let id: String = h.iter().take(8).map(|b| format!("{b:02x}")).collect();
+    assert_eq!(lines[0]["id"], id);
+    assert_eq!(id, "068956c8cc568d0d", "the id of this run changed");
+    // A folder holding another study's manifest is refused.
+    let g = write(&d, "g.toml", &small_study(60, "1e-4", 1));
+    let out = run(&["study", "plan", g.to_str().unwrap(), "--out", d.join("a").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn shards_cover_the_manifest_once_and_merge_to_the_table_of_a_whole_run() {
+    let d = tempdir("study-shards");
+    let f = write(&d, "s.toml", &small_study(300, "2.5e-4, 1e-3", 3));
+    let (whole, sharded) = (d.join("whole"), d.join("sharded"));
+    plan(&f, &whole);
+    plan(&f, &sharded);
+    ok(run(&["study", "run", whole.to_str().unwrap(), "--jobs", "2"]));
+    let mut published = 0;
+    for i in 0..4 {
+        let shard = format!("{i}/4");
+        ok(run(&["study", "run", sharded.to_str().unwrap(), "--shard", &shard, "--jobs", "1"]));
+        let dirs: Vec<String> = std::fs::read_dir(sharded.join("runs"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .filter(|n| !n.contains('.'))
+            .collect();
+        // Shard i of 4 of 6 runs: indices i and i + 4 (when < 6).
+        let size = (0..6).filter(|k| k % 4 == i).count();
+        published += size;
+        assert_eq!(dirs.len(), published, "after shard {shard}: {dirs:?}");
+    }
+    // Running a shard again runs nothing.
+    let again = ok(run(&["study", "run", sharded.to_str().unwrap(), "--shard", "0/4"]));
+    assert!(again.contains("2 already published"), "{again}");
+    let (a, b) = (merged_without_wall_time(&whole), merged_without_wall_time(&sharded));
+    assert_eq!(a.rows(), 6);
+    assert_eq!(a, b, "the same manifest gave different tables");
+    // One run by index, into a third folder: its row equals the whole run's.
+    let one = d.join("one");
+    plan(&f, &one);
+    ok(run(&["study", "run", one.to_str().unwrap(), "--index", "4"]));
+    let t = merged_without_wall_time(&one);
+    assert_eq!(t.rows(), 1);
+    let row = |t: &Table, r: usize| -> Vec<String> {
+        t.columns
+            .iter()
+            .map(|c| match c {
+                Column::F64(v) => format!("{:?}", v[r]),
+                Column::I64(v) => format!("{:?}", v[r]),
+                Column::U64(v) => format!("{:?}", v[r]),
+                Column::Str(v) => format!("{:?}", v[r]),
+            })
+            .collect()
+    };
+    assert_eq!(row(&t, 0), row(&a, 4));
+    // The failures list names the five runs the third folder did not run.
+    let failures: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(one.join("merged/failures.json")).unwrap()).unwrap();
+    assert_eq!(failures.as_array().unwrap().len(), 5);
+    assert!(failures.as_array().unwrap().iter().all(|f| f["status"] == "not run"));
+    // Bad selections: exit 2 with the flag.
+    for (args, flag) in
+        [(vec!["--index", "6"], "index"), (vec!["--shard", "4/4"], "shard"), (vec!["--jobs", "0"], "jobs")]
+    {
+        let mut a = vec!["study", "run", one.to_str().unwrap()];
+        a.extend(args);
+        let out = run(&a);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(flag));
+    }
+}
+
+/// (inode, mtime in ns) of every file of every published run.
+fn published_files(dir: &Path) -> BTreeMap<PathBuf, (u64, i64)> {
+    let mut m = BTreeMap::new();
+    for e in std::fs::read_dir(dir.join("runs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() && !p.to_string_lossy().ends_with(".partial") {
+            for f in std::fs::read_dir(&p).unwrap() {
+                let f = f.unwrap().path();
+                let md = std::fs::metadata(&f).unwrap();
+                m.insert(f, (md.ino(), md.mtime() * 1_000_000_000 + md.mtime_nsec()));
+            }
+        }
+    }
+    m
+}
+
+fn count(dir: &Path, partial: bool) -> usize {
+    std::fs::read_dir(dir.join("runs")).map_or(0, |r| {
+        r.filter(|e| {
+            let n = e.as_ref().unwrap().file_name().to_string_lossy().to_string();
+            if partial {
+                n.ends_with(".partial")
+            } else {
+                !n.contains('.')
+            }
+        })
+        .count()
+    })
+}
+
+#[test]
+fn a_study_run_killed_mid_study_resumes_without_rerunning_or_publishing_half_runs() {
+    let d = tempdir("study-kill");
+    // 8 runs of 6000 steps, one at a time: about 0.3 s each with the files here, so the
+    // kill lands with runs published and one being written.
+    let f = write(&d, "s.toml", &small_study(6000, "2.5e-4, 1e-3", 4));
+    let s = d.join("s");
+    plan(&f, &s);
+    let mut child =
+        cablesim().args(["study", "run", s.to_str().unwrap(), "--jobs", "1", "--quiet"]).spawn().unwrap();
+    let t0 = Instant::now();
+    while !(count(&s, false) >= 2 && count(&s, true) == 1) {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no run published in 120 s");
+        assert!(child.try_wait().unwrap().is_none(), "the study ended before it could be killed");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let before = published_files(&s);
+    let n_before = count(&s, false);
+    assert!(count(&s, true) == 1, "a half-written run is left as .partial");
+    // Every published run is whole: its quantities, summary, scene and both files.
+    for e in std::fs::read_dir(s.join("runs")).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        if p.is_dir() && !name.contains('.') {
+            for file in
+                ["qoi.json", "summary.json", "scene.toml", &format!("{name}.rrd"), &format!("{name}.mcap")]
+            {
+                assert!(p.join(file).metadata().is_ok_and(|m| m.len() > 0), "{}/{file}", p.display());
+            }
+        }
+    }
+    let out = ok(run(&["study", "run", s.to_str().unwrap(), "--jobs", "2"]));
+    assert!(out.contains(&format!("{n_before} already published")), "{out}");
+    assert!(out.contains(&format!("{} completed", 8 - n_before)), "{out}");
+    assert_eq!(count(&s, false), 8);
+    assert_eq!(count(&s, true), 0, "the killed run's folder was taken over");
+    let after = published_files(&s);
+    for (f, id) in &before {
+        assert_eq!(after.get(f), Some(id), "{} was rewritten", f.display());
+    }
+    // The restarted run equals an uninterrupted one: the same table as a fresh folder's.
+    let fresh = d.join("fresh");
+    plan(&f, &fresh);
+    ok(run(&["study", "run", fresh.to_str().unwrap(), "--jobs", "2"]));
+    assert_eq!(merged_without_wall_time(&s), merged_without_wall_time(&fresh));
+}
+
+#[test]
+fn the_parquet_table_reads_back_here_and_in_pyarrow_and_equals_the_csv() {
+    let d = tempdir("study-parquet");
+    let f = write(&d, "s.toml", &small_study(300, "2.5e-4, 1e-3", 2));
+    let s = d.join("s");
+    plan(&f, &s);
+    ok(run(&["study", "run", s.to_str().unwrap()]));
+    ok(run(&["study", "merge", s.to_str().unwrap()]));
+    let t = Table::read_parquet(&s.join("merged/table.parquet")).unwrap();
+    assert_eq!(t.rows(), 4);
+    assert_eq!(t.csv(), std::fs::read_to_string(s.join("merged/table.csv")).unwrap());
+    assert!(t.names.contains(&"loops_load".to_string()) && t.names.contains(&"E_T_at_0.05".to_string()));
+    assert!(s.join("merged/plots/loops_vs_window.png").metadata().unwrap().len() > 1000);
+    // pyarrow: every column, the same values as the CSV (floats compared exactly: both are
+    // the same f64s, the CSV in its shortest round-trip form).
+    let script = r#"
+import csv, math, sys
+import pyarrow.parquet as pq
+t = pq.read_table(sys.argv[1]).to_pylist()
+rows = list(csv.DictReader(open(sys.argv[2])))
+assert len(t) == len(rows), (len(t), len(rows))
+for a, b in zip(t, rows):
+    assert list(a) == list(b), (list(a), list(b))
+    for k, v in a.items():
+        s = b[k]
+        if v is None:
+            assert s == "", (k, s)
+        elif isinstance(v, float):
+            assert (math.isnan(v) and s == "NaN") or v == float(s), (k, v, s)
+        elif isinstance(v, int):
+            assert v == int(s), (k, v, s)
+        else:
+            assert v == s, (k, v, s)
+print("pyarrow read", len(t), "rows,", len(t[0]), "columns")
+"#;
+    let out = Command::new(crate::archive::venv_bin().join("python"))
+        .args(["-c", script])
+        .arg(s.join("merged/table.parquet"))
+        .arg(s.join("merged/table.csv"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Statistics: one entry per point, n = the replicas, the mean inside its interval.
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.join("merged/stats.json")).unwrap()).unwrap();
+    let points = st["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    for p in points {
+        let q = &p["quantities"]["E_T_at_0.1"];
+        assert_eq!(q["n"], 2);
+        let (m, lo, hi) =
+            (q["mean"].as_f64().unwrap(), q["ci_low"].as_f64().unwrap(), q["ci_high"].as_f64().unwrap());
+        assert!(lo <= m && m <= hi, "{q}");
+    }
+}
+
+#[test]
+fn the_slurm_script_is_a_job_array_of_one_task_per_run_with_a_merge_after_it() {
+    let d = tempdir("study-slurm");
+    let f = write(&d, "s.toml", &small_study(50, "2.5e-4, 1e-3", 4));
+    let s = d.join("s");
+    plan(&f, &s);
+    ok(run(&[
+        "study",
+        "slurm",
+        s.to_str().unwrap(),
+        "--partition",
+        "debug",
+        "--time",
+        "00:05:00",
+        "--mem",
+        "1G",
+        "--max-parallel",
+        "2",
+    ]));
+    let a = std::fs::read_to_string(s.join("slurm/array.sh")).unwrap();
+    for want in [
+        "#SBATCH --array=0-7%2",
+        "#SBATCH --partition=debug",
+        "#SBATCH --time=00:05:00",
+        "#SBATCH --mem=1G",
+        "study run",
+        "--index \"$SLURM_ARRAY_TASK_ID\"",
+    ] {
+        assert!(a.contains(want), "{want:?} not in\n{a}");
+    }
+    assert!(std::fs::read_to_string(s.join("slurm/merge.sh")).unwrap().contains("study merge"));
+    // Fewer tasks than runs: each task runs a shard.
+    ok(run(&["study", "slurm", s.to_str().unwrap(), "--tasks", "3"]));
+    let a = std::fs::read_to_string(s.join("slurm/array.sh")).unwrap();
+    assert!(a.contains("#SBATCH --array=0-2\n") && a.contains("--shard \"$SLURM_ARRAY_TASK_ID/3\""), "{a}");
+    // A value that would break the script is refused.
+    let out = run(&["study", "slurm", s.to_str().unwrap(), "--partition", "a b"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("partition"));
+}
