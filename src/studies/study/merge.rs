@@ -296,7 +296,9 @@ fn qoi_value(q: &RunQoi, col: &str) -> Option<f64> {
                         "formed" => w.lam_min.map(|_| f64::from(u8::from(w.loops > 0))),
                         "lam_min" => w.lam_min,
                         "lam_pre" => w.lam_pre,
-                        _ => w.lam_pre.map(|l| f64::from(u8::from(l < 0.5))),
+                        "t_first" => w.t_first,
+                        "lam_before" => w.lam_before,
+                        _ => w.lam_before.map(|l| f64::from(u8::from(l < 0.5))),
                     };
                 }
             }
@@ -384,6 +386,9 @@ fn point_label(params: &BTreeMap<String, serde_json::Value>) -> String {
     params.iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ")
 }
 
+/// A line's points and its band's (x, low, high) points.
+type Line = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+
 /// Draws the study's plots into `out`.
 fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<PathBuf>, MergeError> {
     let mut files = Vec::new();
@@ -423,8 +428,7 @@ fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<Pat
             );
         } else {
             // One line per y column and per combination of the other varied keys.
-            let mut groups: BTreeMap<(String, String), (Vec<(f64, f64)>, Vec<(f64, f64, f64)>)> =
-                BTreeMap::new();
+            let mut groups: BTreeMap<(String, String), Line> = BTreeMap::new();
             for ps in points {
                 let Some(x) = ps.params.get(&p.x).and_then(|v| v.as_f64()) else { continue };
                 let mut rest = ps.params.clone();

@@ -7,8 +7,12 @@
 //! * `lam_min`: the smallest cell stretch of the cable over the window's levels;
 //! * `lam_pre`: the smallest stretch from the window's start up to and including the level
 //!   where its first loop formed (absent without loops): what preceded the loop;
-//! * `pre_below_half`: 1 if `lam_pre < 0.5`, 0 if not, absent without loops (its mean is the
-//!   fraction of looping windows that lam < 0.5 preceded).
+//! * `t_first`: the time its first loop formed (absent without loops);
+//! * `lam_before`: the smallest stretch over the `qoi.lookback` time units (default 0.5, half
+//!   a wave crossing) up to and including that level, whatever window they lie in (absent
+//!   without loops): what preceded the loop, independent of where the window starts;
+//! * `pre_below_half`: 1 if `lam_before < 0.5`, 0 if not, absent without loops (its mean is
+//!   the fraction of looping windows that lam < 0.5 preceded).
 //!
 //! Per run: status, steps, time, the smallest stretch, the loop count, final E_T, the largest
 //! relative budget error, inner iterations (mean, max), wall time, and E_T at the levels
@@ -35,6 +39,12 @@ pub struct WindowQoi {
     pub lam_min: Option<f64>,
     /// Smallest stretch up to its first loop's level.
     pub lam_pre: Option<f64>,
+    /// Time of its first loop.
+    #[serde(default)]
+    pub t_first: Option<f64>,
+    /// Smallest stretch over the lookback before (and at) its first loop.
+    #[serde(default)]
+    pub lam_before: Option<f64>,
 }
 
 /// E_T at a requested time.
@@ -92,6 +102,9 @@ pub struct QoiSink {
     budget_max: f64,
     e0: f64,
     e_max: f64,
+    lookback: f64,
+    /// (time, smallest stretch) of the levels within the lookback of the last one.
+    recent: std::collections::VecDeque<(f64, f64)>,
 }
 
 impl QoiSink {
@@ -108,6 +121,8 @@ impl QoiSink {
                     loops: 0,
                     lam_min: None,
                     lam_pre: None,
+                    t_first: None,
+                    lam_before: None,
                 })
                 .collect(),
             first_loop_seen: vec![false; spec.windows.len()],
@@ -119,12 +134,18 @@ impl QoiSink {
             budget_max: 0.0,
             e0: 0.0,
             e_max: 0.0,
+            lookback: spec.lookback,
+            recent: std::collections::VecDeque::new(),
         }
     }
 
     fn level(&mut self, r: &StepRecord) {
         let (t, lam, step) = (r.stats.time, r.stats.lambda_min, r.stats.step);
         self.lambda_min = self.lambda_min.min(lam);
+        self.recent.push_back((t, lam));
+        while self.recent.front().is_some_and(|&(t0, _)| t0 < t - self.lookback) {
+            self.recent.pop_front();
+        }
         for (w, seen) in self.windows.iter_mut().zip(&mut self.first_loop_seen) {
             if t >= w.start && t < w.end {
                 w.lam_min = Some(w.lam_min.map_or(lam, |m| m.min(lam)));
@@ -138,6 +159,10 @@ impl QoiSink {
             for (w, seen) in self.windows.iter_mut().zip(&mut self.first_loop_seen) {
                 if e.time >= w.start && e.time < w.end {
                     w.loops += 1;
+                    if !*seen {
+                        w.t_first = Some(e.time);
+                        w.lam_before = self.recent.iter().map(|&(_, l)| l).reduce(f64::min);
+                    }
                     *seen = true;
                 }
             }
@@ -199,6 +224,7 @@ impl Sink for QoiSink {
         self.e_max = self.e0;
         self.lambda_min = initial.stats.lambda_min;
         let (t, lam) = (initial.stats.time, initial.stats.lambda_min);
+        self.recent.push_back((t, lam));
         for w in &mut self.windows {
             if t >= w.start && t < w.end {
                 w.lam_min = Some(lam);

@@ -94,8 +94,14 @@ pub struct WindowSpec {
     pub end: f64,
 }
 
+impl Default for QoiSpec {
+    fn default() -> Self {
+        QoiSpec { windows: Vec::new(), energy_at: Vec::new(), lookback: default_lookback() }
+    }
+}
+
 /// `[qoi]`.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QoiSpec {
     /// Interaction windows.
@@ -104,6 +110,13 @@ pub struct QoiSpec {
     /// Times at which E_T is reported (the level nearest to each).
     #[serde(default)]
     pub energy_at: Vec<f64>,
+    /// How far back before a window's first loop `lam_before` looks: (0, 1000] time units.
+    #[serde(default = "default_lookback")]
+    pub lookback: f64,
+}
+
+fn default_lookback() -> f64 {
+    0.5
 }
 
 /// The y of a plot: one column, or several.
@@ -193,7 +206,8 @@ pub struct Study {
 pub const MAX_RUNS: u64 = 1_000_000;
 
 /// The built-in families of per-window columns.
-pub const WINDOW_FAMILIES: [&str; 5] = ["loops", "formed", "lam_min", "lam_pre", "pre_below_half"];
+pub const WINDOW_FAMILIES: [&str; 7] =
+    ["loops", "formed", "lam_min", "lam_pre", "t_first", "lam_before", "pre_below_half"];
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -361,6 +375,10 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
         if !(w.end.is_finite() && w.end > w.start) {
             return Err(key(at("end"), format!("{}: expected a finite time > start = {}", w.end, w.start)));
         }
+    }
+    let lb = file.qoi.lookback;
+    if !(lb.is_finite() && lb > 0.0 && lb <= 1000.0) {
+        return Err(key("qoi.lookback".into(), format!("{lb}: expected a finite time in (0, 1000]")));
     }
     for (i, t) in file.qoi.energy_at.iter().enumerate() {
         if !(t.is_finite() && *t >= 0.0) {
