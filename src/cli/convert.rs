@@ -391,6 +391,9 @@ pub fn sweep(mu: &[f64], steps: u64) -> Result<(), ConfigError> {
             return Err(bad("mu", m, "expected a finite value in [0, 10]"));
         }
     }
+    if let Some(m) = mu.iter().enumerate().find(|(i, m)| mu[..*i].contains(m)).map(|(_, m)| m) {
+        return Err(bad("mu", m, "listed twice: expected distinct viscosities"));
+    }
     int_in("steps", steps, 1, 1_000_000_000)?;
     // The pressure impact's own checks (its load must fit in the run).
     let mut c = Scene::paper("pressure-impact");

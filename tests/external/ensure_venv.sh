@@ -8,7 +8,8 @@ venv="${CABLESIM_VENV:-$HOME/.cache/cablesim-venv}"
 mkdir -p "$(dirname "$venv")"
 exec 9>"$venv.lock"
 flock 9
-if ! "$venv/bin/python" -c "import mcap, mcap_protobuf, rerun, moordyn, scipy" >/dev/null 2>&1; then
+# pyarrow (a dependency of rerun-sdk) reads the studies' Parquet tables in the tests.
+if ! "$venv/bin/python" -c "import mcap, mcap_protobuf, rerun, moordyn, scipy, pyarrow" >/dev/null 2>&1; then
   python3 -m venv "$venv" >&2
   # The file readers for the tests; MoorDyn and scipy for the peer benchmark script.
   "$venv/bin/pip" install --quiet --disable-pip-version-check \

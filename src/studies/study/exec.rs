@@ -145,7 +145,7 @@ fn study_recording(study: &StudyFile, r: &PlannedRun) -> StudyRecording {
         ("seed".to_string(), r.seed.to_string()),
     ];
     properties.extend(r.params.iter().map(|(k, v)| (k.clone(), v.to_string())));
-    properties.extend(r.perturbation.iter().map(|(k, f)| (format!("perturbation {k}"), format!("{f:?}"))));
+    properties.extend(r.perturbation.iter().map(|(k, f)| (format!("factor.{k}"), format!("{f:?}"))));
     StudyRecording { application_id: format!("cablesim-study-{}", study.study.name), properties }
 }
 
