@@ -410,3 +410,43 @@ fn the_slurm_script_is_a_job_array_of_one_task_per_run_with_a_merge_after_it() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("partition"));
 }
+
+#[test]
+fn two_study_runs_on_one_folder_never_run_the_same_run() {
+    // Two processes on one folder (two Slurm tasks, or a local run beside a cluster's): the
+    // lock lets each run be run by one of them, the other skips it or finds it published.
+    let d = tempdir("study-two");
+    let f = write(&d, "s.toml", &small_study(1500, "2.5e-4, 1e-3", 4));
+    let s = d.join("s");
+    plan(&f, &s);
+    let spawn = || {
+        cablesim()
+            .args(["study", "run", s.to_str().unwrap(), "--jobs", "1"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    let outs = [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()];
+    let mut completed = 0;
+    for o in &outs {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stderr);
+        let mine = text.lines().filter(|l| l.contains(": completed in ")).count();
+        // Both ran runs side by side (8 runs of about 0.2 s each: the second process starts
+        // within milliseconds of the first), so the lock was contended, not idle.
+        assert!(mine >= 1, "one process ran nothing:\n{text}");
+        completed += mine;
+    }
+    // Each of the 8 runs was run exactly once, by one process or the other.
+    assert_eq!(
+        completed,
+        8,
+        "{}\n{}",
+        String::from_utf8_lossy(&outs[0].stderr),
+        String::from_utf8_lossy(&outs[1].stderr)
+    );
+    assert_eq!(count(&s, false), 8);
+    assert_eq!(count(&s, true), 0);
+}
