@@ -450,7 +450,7 @@ fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<Pat
                 series.push(Series { band, ..plot::marked(label, pts) });
             }
             chart = Chart::new(
-                format!("{}: {} against {} ({band_note})", study.study.name, ys.join(", "), p.x),
+                format!("{}: against {} ({band_note})", study.study.name, p.x),
                 p.x.as_str(),
                 if ys.len() == 1 { ys[0].as_str() } else { "value" },
             );
