@@ -450,3 +450,28 @@ fn two_study_runs_on_one_folder_never_run_the_same_run() {
     assert_eq!(count(&s, false), 8);
     assert_eq!(count(&s, true), 0);
 }
+
+#[test]
+fn grid_values_valid_only_together_are_accepted_and_a_bad_combination_names_its_point() {
+    let d = tempdir("study-together");
+    // dt_star applies only to the rk4 inner solver: alone it is refused, with rk4 it is valid.
+    let base = small_study(20, "2.5e-4", 1);
+    let ok_text = base.clone() + "\n[[zip]]\n\"numerics.inner\" = [\"rk4\"]\n\"numerics.dt_star\" = [1e-7]\n";
+    plan(&write(&d, "ok.toml", &ok_text), &d.join("ok"));
+    let m = std::fs::read_to_string(d.join("ok/manifest.jsonl")).unwrap();
+    assert!(m.contains("\"inner\":\"rk4\"") && m.contains("\"dt_star\":1e-7"), "{m}");
+    // dt_star with the Newton solver of the base scene: refused, naming the value.
+    let bad =
+        base.replace("\"cable.mu\" = [2.5e-4]", "\"cable.mu\" = [2.5e-4]\n\"numerics.dt_star\" = [1e-7]");
+    let out = run(&[
+        "study",
+        "plan",
+        write(&d, "bad.toml", &bad).to_str().unwrap(),
+        "--out",
+        d.join("bad").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("grid.\"numerics.dt_star\"[0]") && err.contains("rk4"), "{err}");
+    assert!(!d.join("bad").exists());
+}

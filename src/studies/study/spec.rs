@@ -305,6 +305,7 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
         }
         axes.push((0..len).map(|i| group.iter().map(|(k, v)| (k.clone(), v[i].clone())).collect()).collect());
     }
+    let mut alone: BTreeMap<(String, String), (String, String)> = BTreeMap::new();
     for (k, path) in &seen {
         let vals: Vec<&toml::Value> = file
             .grid
@@ -315,7 +316,18 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
             if let toml::Value::Table(_) = v {
                 return Err(key(format!("{path}[{i}]"), "expected a value, not a table".into()));
             }
-            scene_at(&[set_of(k, v)]).map_err(|e| key(format!("{path}[{i}]"), scene_message(k, &e)))?;
+            // A key that is no scene key, or a malformed override, is refused here; a value the
+            // scene refuses on its own may be valid together with the point's other values
+            // (`numerics.inner = "rk4"` with `numerics.dt_star`), so it is only noted, and
+            // named below if a point holding it is refused.
+            if let Err(e) = scene_at(&[set_of(k, v)]) {
+                let unknown = matches!(&e, SceneError::Key { message, .. } if message.starts_with("unknown field"))
+                    || matches!(&e, SceneError::Override { .. });
+                if unknown {
+                    return Err(key(format!("{path}[{i}]"), scene_message(k, &e)));
+                }
+                alone.insert((k.to_string(), v.to_string()), (format!("{path}[{i}]"), scene_message(k, &e)));
+            }
         }
         if vals.iter().enumerate().any(|(i, v)| vals[..i].contains(v)) {
             return Err(key(path.clone(), "a value is listed twice (the same run twice)".into()));
@@ -397,8 +409,13 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
         let values: Vec<(String, toml::Value)> =
             idx.iter().zip(&axes).flat_map(|(&i, a)| a[i].iter().cloned()).collect();
         let sets: Vec<String> = values.iter().map(|(k, v)| set_of(k, v)).collect();
-        let scene = scene_at(&sets)
-            .map_err(|e| key(format!("point {}", points.len()), format!("{} ({})", e, sets.join(", "))))?;
+        let scene = scene_at(&sets).map_err(|e| {
+            // Name the value that is refused on its own, if one is; else the combination.
+            match values.iter().find_map(|(k, v)| alone.get(&(k.clone(), v.to_string()))) {
+                Some((path, message)) => key(path.clone(), message.clone()),
+                None => key(format!("point {}", points.len()), format!("{} ({})", e, sets.join(", "))),
+            }
+        })?;
         points.push(Point { values, scene });
         for d in (0..axes.len()).rev() {
             idx[d] += 1;
