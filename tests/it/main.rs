@@ -12,5 +12,6 @@ mod orders;
 mod resume;
 mod scene_files;
 mod solvers;
+mod study;
 mod symmetry;
 mod validation;
