@@ -419,6 +419,8 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         reference: scenario.reference.clone(),
         steps: scenario.steps,
         log_every,
+        // Archives written before the start time was archived replay with the epoch.
+        started_unix_ns: get(key::STARTED).parse().unwrap_or(0),
     };
     let mut sink = RerunSink::new(targets.clone());
     let mut report = ReplayReport::default();

@@ -2,6 +2,7 @@
 //! writers (all implement [`crate::run::Sink`]), archive reading, and plots.
 
 pub mod archive;
+pub mod blueprint;
 pub mod mcap_read;
 pub mod mcap_sink;
 pub mod plot;

@@ -1,21 +1,27 @@
-//! The Rerun recording: the cable as a line strip coloured by stretch, the stretch profile,
-//! scalar series (never decimated), inner residuals on their own timeline, loop events on
-//! the timeline, a per-scene default blueprint, and the configuration as recording
-//! properties.  Timelines: `step` (sequence), `time` (simulation time), `inner` (global
-//! inner-iteration counter).  Wall-clock `log_time` is off.
+//! The Rerun recording: the cable as a line strip coloured by stretch (drawn with y up), the
+//! stretch profile as a bar chart, scalar series (never decimated), the inner residuals in
+//! log10 (each step's history as a bar chart, every iteration on the `inner` timeline), loop
+//! events on the timeline, a per-scene default layout ([`crate::output::blueprint`]), and the
+//! configuration as recording properties.  Timelines: `step` (sequence), `time` (simulation
+//! time), `inner` (global inner-iteration counter).  Wall-clock `log_time` is off; the
+//! recording's start time is the run's (archived, so a replay has the same).
 //!
-//! Entities:
+//! Entities (positions in paper coordinates; `cable` carries a static mirror transform so
+//! that the 2D view, whose y axis points down, shows y up):
 //! * `cable` (segments coloured by stretch), `cable/loops` (loops highlighted while they
-//!   exist), `cable/reference` (the scene's reference solution, when it has one);
-//! * `stretch/profile` (lam against S), `stretch/min`, `stretch/max`;
-//! * `energy/E_T`, `energy/D`, `energy/W_p`, `energy/W_b`, `energy/budget_error`;
-//! * `solver/iterations`, `solver/final_residual`, `solver/residual` (every iteration);
+//!   exist, with loop detection), `cable/reference` (the scene's reference solution, when it
+//!   has one);
+//! * `stretch/profile` (bar chart of lam over the cells, abscissa S), `stretch/min`,
+//!   `stretch/max`, `stretch/half` (the lam = 0.5 line, two points);
+//! * `energy/E_T`, `energy/D`, `energy/W_p`, `energy/W_b`, `energy/budget_relative`
+//!   (`E_T + D - W - E_T(0)` over `max(E_T(0), |W|)`, the watchdog's scale);
+//! * `solver/iterations`, `solver/residual_evals`, `solver/log10_final_residual` (per step),
+//!   `solver/convergence` (bar chart: this step's log10 residual per iteration, index 0 the
+//!   predictor), `solver/log10_residual` (every iteration, `inner` timeline only);
 //! * `reference/l1_error` (logged steps, scenes with a reference solution);
-//! * `loops/count`, `loops/state` (state lane: "looping" / "none"), `events` (WARN text log).
+//! * `loops/count`, `loops/state` (state lane: "looping" / "none"), with loop detection;
+//!   `events` (WARN text log).
 
-use rerun::blueprint::{
-    Blueprint, Horizontal, StateTimelineView, TextLogView, TimePanel, TimeSeriesView, Vertical,
-};
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
 use std::sync::Arc;
@@ -23,8 +29,10 @@ use std::sync::Arc;
 use crate::core::loops::LoopEvent;
 use crate::core::model::V2;
 use crate::core::stepper::StepStats;
+use crate::output::blueprint::{self, Layout};
 use crate::output::style::{loop_event_text, run_properties, stretch_color};
 use crate::output::topics::APPLICATION_ID;
+use crate::run::watchdog::ENERGY_SCALE_FLOOR;
 use crate::run::{Outcome, RunContext, Sink, SinkError, StepRecord};
 use crate::scenes::Reference;
 
@@ -53,15 +61,38 @@ const SERIES: [&str; 11] = [
     "energy/D",
     "energy/W_p",
     "energy/W_b",
-    "energy/budget_error",
+    "energy/budget_relative",
     "solver/iterations",
-    "solver/final_residual",
+    "solver/log10_final_residual",
     "loops/count",
     "solver/residual_evals",
 ];
 
+/// Index of `loops/count` in [`SERIES`] (not logged without loop detection).
+const LOOPS_COUNT: usize = 9;
+
 /// One step's scalar values, in the order of [`SERIES`].
 pub type SeriesRow = [f64; 11];
+
+/// log10 of a residual; a zero residual (the initial level has none) is left out of the
+/// plots (NaN).
+fn log10(r: f64) -> f64 {
+    if r > 0.0 {
+        r.log10()
+    } else {
+        f64::NAN
+    }
+}
+
+/// The energy budget error relative to the energy put in: `E_T(0)` (recovered from the step's
+/// own figures, so a replay computes the same) or the work done, whichever is larger, with
+/// the watchdog's floor.
+pub fn budget_relative(st: &StepStats) -> f64 {
+    let e = &st.energy;
+    let work = e.pressure_work.abs() + e.boundary_work.abs() + e.source_work.abs();
+    let e0 = e.total + e.dissipated - e.pressure_work - e.boundary_work - e.source_work - e.budget_error;
+    e.budget_error / e0.abs().max(work).max(ENERGY_SCALE_FLOOR)
+}
 
 /// Builds the row of [`SERIES`] values of a step from its figures.
 pub fn series_row(st: &StepStats) -> SeriesRow {
@@ -73,56 +104,53 @@ pub fn series_row(st: &StepStats) -> SeriesRow {
         d.dissipated,
         d.pressure_work,
         d.boundary_work,
-        d.budget_error,
+        budget_relative(st),
         d.inner_iterations as f64,
-        d.final_residual,
+        log10(d.final_residual),
         d.loops as f64,
         d.residual_evals as f64,
     ]
 }
 
+/// Colours of the series: distinct within every view.
+const SERIES_STYLE: [(&str, &str, u32); 14] = [
+    ("stretch/min", "lam min", 0x1E88E5FF),
+    ("stretch/max", "lam max", 0xE53935FF),
+    ("stretch/half", "lam = 0.5", 0x757575FF),
+    ("energy/E_T", "E_T", 0x6A1B9AFF),
+    ("energy/D", "D (dissipated)", 0xEF6C00FF),
+    ("energy/W_p", "W_p (pressure work)", 0x2E7D32FF),
+    ("energy/W_b", "W_b (end work)", 0x00838FFF),
+    ("energy/budget_relative", "(E_T + D - W_p - W_b - W_s - E_T(0)) / max(E_T(0), |W|)", 0xC62828FF),
+    ("solver/iterations", "inner iterations", 0x1565C0FF),
+    ("solver/residual_evals", "residual evaluations", 0xF9A825FF),
+    ("solver/log10_final_residual", "log10 final residual", 0xAD1457FF),
+    ("solver/log10_residual", "log10 residual per inner iteration", 0x4527A0FF),
+    ("loops/count", "loops alive", 0xF57F17FF),
+    ("reference/l1_error", "L1 error against the reference", 0x43A047FF),
+];
+
 /// Logs cablesim records into a recording stream.
 struct RerunLogger {
     rec: RecordingStream,
+    layout: Layout,
     steps: Vec<i64>,
     times: Vec<f64>,
     rows: Vec<SeriesRow>,
+    /// Per step: this step's log10 residual history (`solver/convergence`).
+    conv: Vec<rerun::components::TensorData>,
     res_inner: Vec<i64>,
-    res_steps: Vec<i64>,
-    res_times: Vec<f64>,
     res_values: Vec<f64>,
     inner_counter: i64,
     looping: Option<bool>,
-}
-
-/// Default layout: cable and stretch views on the left, energy, residual and loop lanes on
-/// the right, the event log below.
-fn blueprint() -> Blueprint {
-    Blueprint::new(Horizontal::new([
-        Vertical::new([
-            rerun::blueprint::Spatial2DView::new("Cable").with_origin("/cable").into(),
-            rerun::blueprint::Spatial2DView::new("Stretch profile lam(S)")
-                .with_origin("/stretch/profile")
-                .into(),
-        ])
-        .with_row_shares([3.0, 2.0])
-        .into(),
-        Vertical::new([
-            TimeSeriesView::new("Stretch min / max")
-                .with_origin("/stretch")
-                .with_contents(["/stretch/min", "/stretch/max"])
-                .into(),
-            TimeSeriesView::new("Energy").with_origin("/energy").into(),
-            TimeSeriesView::new("Error against the reference").with_origin("/reference").into(),
-            TimeSeriesView::new("Inner residual").with_origin("/solver").into(),
-            StateTimelineView::new("Loops").with_origin("/loops/state").into(),
-            TextLogView::new("Events").with_origin("/events").into(),
-        ])
-        .with_row_shares([2.0, 2.0, 1.0, 2.0, 1.0, 2.0])
-        .into(),
-    ]))
-    .with_auto_views(false)
-    .with_time_panel(TimePanel::new().with_timeline("step"))
+    /// Bounding box of every logged shape (x min, x max, y min, y max).
+    extent: [f64; 4],
+    /// Every step's largest stretch (the stretch axis of the final layout).
+    lam_max: Vec<f32>,
+    lam_lo: f64,
+    last: (u64, f64),
+    /// The static abscissa of `stretch/profile` is logged.
+    profile_axis: bool,
 }
 
 impl RerunLogger {
@@ -131,6 +159,8 @@ impl RerunLogger {
         name: &str,
         targets: &RerunTargets,
         properties: &[(&'static str, String)],
+        started_unix_ns: i64,
+        layout: Layout,
     ) -> Result<Self, SinkError> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         // A file-only recording is chunked by row count alone (no time-based flush), so the
@@ -147,13 +177,13 @@ impl RerunLogger {
                 ..rerun::log::ChunkBatcherConfig::DEFAULT
             }
         };
+        // The layout is sent once the initial level is logged (see `Sink::start`).
         let builder = RecordingStreamBuilder::new(APPLICATION_ID)
             .batcher_config(batcher)
             .recording_id(name)
             .send_properties(true)
             .recording_name(name)
-            .recording_started(0i64)
-            .with_blueprint(blueprint());
+            .recording_started(started_unix_ns);
         // Spawn (and fail) before creating the file, so a missing viewer leaves no empty file.
         let mut url = targets.connect.clone();
         if targets.spawn {
@@ -176,27 +206,20 @@ impl RerunLogger {
         }
         rec.send_property(APPLICATION_ID, &props).map_err(err)?;
         // Series styling (static).
-        for (path, name) in [
-            ("stretch/min", "lam min"),
-            ("stretch/max", "lam max"),
-            ("energy/E_T", "E_T"),
-            ("energy/D", "D (dissipated)"),
-            ("energy/W_p", "W_p (pressure work)"),
-            ("energy/W_b", "W_b (end work)"),
-            ("energy/budget_error", "E_T + D - W_p - W_b - E_T(0)"),
-            ("solver/iterations", "inner iterations"),
-            ("solver/final_residual", "final residual"),
-            ("solver/residual_evals", "residual evaluations"),
-            ("loops/count", "loops"),
-            ("reference/l1_error", "L1 error against the reference"),
-        ] {
-            rec.log_static(path, &rerun::SeriesLines::new().with_names([name])).map_err(err)?;
+        for (path, name, color) in SERIES_STYLE {
+            if path == "solver/log10_residual" {
+                rec.log_static(path, &rerun::SeriesPoints::new().with_names([name]).with_colors([color]))
+                    .map_err(err)?;
+            } else {
+                rec.log_static(path, &rerun::SeriesLines::new().with_names([name]).with_colors([color]))
+                    .map_err(err)?;
+            }
         }
-        rec.log_static(
-            "solver/residual",
-            &rerun::SeriesPoints::new().with_names(["residual per inner iteration"]),
-        )
-        .map_err(err)?;
+        // The paper draws y up; Rerun's 2D views draw y down: the cable (and what hangs below
+        // it) is mirrored by its transform, its positions stay the paper's.
+        rec.log_static("cable", &rerun::Transform3D::from_scale([1.0, -1.0, 1.0])).map_err(err)?;
+        rec.log_static("solver/convergence", &rerun::BarChart::update_fields().with_color(0x4527A0FFu32))
+            .map_err(err)?;
         rec.log_static(
             "loops/state",
             &rerun::StateConfiguration::new()
@@ -206,15 +229,20 @@ impl RerunLogger {
         .map_err(err)?;
         Ok(RerunLogger {
             rec,
+            layout,
             steps: Vec::with_capacity(1024),
             times: Vec::with_capacity(1024),
             rows: Vec::with_capacity(1024),
+            conv: Vec::with_capacity(1024),
             res_inner: Vec::new(),
-            res_steps: Vec::new(),
-            res_times: Vec::new(),
             res_values: Vec::new(),
             inner_counter: 0,
             looping: None,
+            extent: [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
+            lam_max: Vec::new(),
+            lam_lo: f64::INFINITY,
+            last: (0, 0.0),
+            profile_axis: false,
         })
     }
 
@@ -223,17 +251,28 @@ impl RerunLogger {
         self.rec.set_duration_secs("time", time);
     }
 
+    /// The lam = 0.5 line the paper relates loops to: one point at this step.
+    fn half_line(&self, step: u64, time: f64) -> Result<(), SinkError> {
+        self.at(step, time);
+        self.rec.log("stretch/half", &rerun::Scalars::single(0.5)).map_err(err)
+    }
+
     /// One step's scalars and inner residuals (buffered, sent in batches).
     fn scalars(&mut self, step: u64, time: f64, row: SeriesRow, residuals: &[f64]) -> Result<(), SinkError> {
         self.steps.push(step as i64);
         self.times.push(time);
         self.rows.push(row);
-        for &r in residuals {
-            self.res_inner.push(self.inner_counter);
-            self.res_steps.push(step as i64);
-            self.res_times.push(time);
-            self.res_values.push(r);
-            self.inner_counter += 1;
+        self.lam_max.push(row[1] as f32);
+        self.lam_lo = self.lam_lo.min(row[0]);
+        self.last = (step, time);
+        let hist: Vec<f32> = residuals.iter().map(|&r| log10(r) as f32).collect();
+        self.conv.push(hist.into());
+        if self.layout.residuals {
+            for &r in residuals {
+                self.res_inner.push(self.inner_counter);
+                self.res_values.push(log10(r));
+                self.inner_counter += 1;
+            }
         }
         if self.steps.len() >= 1000 {
             self.flush_series()?;
@@ -252,30 +291,42 @@ impl RerunLogger {
 
     fn flush_series(&mut self) -> Result<(), SinkError> {
         if !self.steps.is_empty() {
+            let times = || {
+                [
+                    TimeColumn::new_sequence("step", self.steps.iter().copied()),
+                    TimeColumn::new_duration_secs("time", self.times.iter().copied()),
+                ]
+            };
             for (k, path) in SERIES.iter().enumerate() {
+                if k == LOOPS_COUNT && !self.layout.loops {
+                    continue;
+                }
                 self.rec
                     .send_columns(
                         *path,
-                        [
-                            TimeColumn::new_sequence("step", self.steps.iter().copied()),
-                            TimeColumn::new_duration_secs("time", self.times.iter().copied()),
-                        ],
+                        times(),
                         rerun::Scalars::new(self.rows.iter().map(|r| r[k]))
                             .columns_of_unit_batches()
                             .map_err(err)?,
                     )
                     .map_err(err)?;
             }
+            self.rec
+                .send_columns(
+                    "solver/convergence",
+                    times(),
+                    rerun::BarChart::update_fields()
+                        .with_many_values(self.conv.drain(..))
+                        .columns_of_unit_batches()
+                        .map_err(err)?,
+                )
+                .map_err(err)?;
         }
         if !self.res_values.is_empty() {
             self.rec
                 .send_columns(
-                    "solver/residual",
-                    [
-                        TimeColumn::new_sequence("inner", self.res_inner.iter().copied()),
-                        TimeColumn::new_sequence("step", self.res_steps.iter().copied()),
-                        TimeColumn::new_duration_secs("time", self.res_times.iter().copied()),
-                    ],
+                    "solver/log10_residual",
+                    [TimeColumn::new_sequence("inner", self.res_inner.iter().copied())],
                     rerun::Scalars::new(self.res_values.iter().copied())
                         .columns_of_unit_batches()
                         .map_err(err)?,
@@ -285,11 +336,30 @@ impl RerunLogger {
         self.steps.clear();
         self.times.clear();
         self.rows.clear();
+        self.conv.clear();
         self.res_inner.clear();
-        self.res_steps.clear();
-        self.res_times.clear();
         self.res_values.clear();
         Ok(())
+    }
+
+    /// The layout for what was logged so far: the cable framed to the bounding box of every
+    /// logged shape; once the run is over, the stretch axis clipped to the largest stretch of
+    /// 99.5 % of the steps (an impulsive start's spike of a few steps would flatten the rest).
+    fn send_layout(&mut self, finished: bool) -> Result<(), SinkError> {
+        if self.extent[0].is_finite() {
+            self.layout.frame = blueprint::frame_around(self.extent);
+        }
+        if finished && !self.lam_max.is_empty() {
+            let mut v = self.lam_max.clone();
+            let k = ((v.len() as f64 * 0.995) as usize).min(v.len() - 1);
+            let (_, hi, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+            let (lo, hi) = (self.lam_lo.min(0.5), (*hi as f64).max(1.0));
+            if lo.is_finite() && hi.is_finite() {
+                let pad = 0.05 * (hi - lo);
+                self.layout.stretch_axis = Some(((lo - pad).max(0.0), hi + pad));
+            }
+        }
+        blueprint::send(&self.rec, &self.layout).map_err(err)
     }
 
     /// The cable shape: segments coloured by stretch, the stretch profile, live loops
@@ -324,30 +394,46 @@ impl RerunLogger {
                     .with_radii([rerun::Radius::new_ui_points(2.0)]),
             )
             .map_err(err)?;
-        let strips: Vec<Vec<[f32; 2]>> = loops
-            .chunks_exact(2)
-            .map(|r| pts[r[0] as usize..=r[1] as usize].iter().map(f).collect())
-            .collect();
-        self.rec
-            .log(
-                "cable/loops",
-                &rerun::LineStrips2D::new(strips)
-                    .with_colors([0xFFD600FFu32])
-                    .with_radii([rerun::Radius::new_ui_points(4.0)])
-                    .with_draw_order(10.0),
-            )
-            .map_err(err)?;
-        let ds = 1.0 / n as f64;
-        let profile: Vec<[f32; 2]> =
-            stretch.iter().enumerate().map(|(j, &l)| [((j as f64 + 0.5) * ds) as f32, l as f32]).collect();
-        self.rec
-            .log(
-                "stretch/profile",
-                &rerun::LineStrips2D::new([profile, vec![[0.0, 1.0], [1.0, 1.0]]])
-                    .with_colors([0x1E88E5FFu32, 0x9E9E9EFFu32])
-                    .with_labels(["lam(S)", "lam = 1"]),
-            )
-            .map_err(err)?;
+        if self.layout.loops {
+            let strips: Vec<Vec<[f32; 2]>> = loops
+                .chunks_exact(2)
+                .map(|r| pts[r[0] as usize..=r[1] as usize].iter().map(f).collect())
+                .collect();
+            self.rec
+                .log(
+                    "cable/loops",
+                    &rerun::LineStrips2D::new(strips)
+                        .with_colors([0xFFD600FFu32])
+                        .with_radii([rerun::Radius::new_ui_points(4.0)])
+                        .with_draw_order(10.0),
+                )
+                .map_err(err)?;
+        }
+        for p in pts {
+            self.extent = [
+                self.extent[0].min(p.x),
+                self.extent[1].max(p.x),
+                self.extent[2].min(p.y),
+                self.extent[3].max(p.y),
+            ];
+        }
+        if !self.profile_axis {
+            // The bars' abscissa (S at the cell centres) and widths do not change: static.
+            let ds = 1.0 / n as f64;
+            let centres: Vec<f32> = (0..n).map(|j| ((j as f64 + 0.5) * ds) as f32).collect();
+            self.rec
+                .log_static(
+                    "stretch/profile",
+                    &rerun::BarChart::update_fields()
+                        .with_abscissa(centres)
+                        .with_widths(vec![ds as f32; n])
+                        .with_color(0x1E88E5FFu32),
+                )
+                .map_err(err)?;
+            self.profile_axis = true;
+        }
+        let lam: Vec<f32> = stretch.iter().map(|&l| l as f32).collect();
+        self.rec.log("stretch/profile", &rerun::BarChart::update_fields().with_values(lam)).map_err(err)?;
         if let Some((r, l1)) = reference {
             let m = pts.len() - 1;
             let rp: Vec<[f32; 2]> = (0..=m).map(|i| f(&r.position(i as f64 / m as f64, time))).collect();
@@ -366,6 +452,9 @@ impl RerunLogger {
 
     /// A loop event: WARN text on the timeline, and the state lane.
     fn loop_event(&mut self, e: &LoopEvent) -> Result<(), SinkError> {
+        if !self.layout.loops {
+            return Ok(());
+        }
         self.at(e.step, e.time);
         let level = rerun::TextLogLevel::WARN;
         self.rec.log("events", &rerun::TextLog::new(loop_event_text(e)).with_level(level)).map_err(err)?;
@@ -428,11 +517,34 @@ impl RerunSink {
 
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
-        self.logger = Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx))?);
+        let layout = Layout {
+            reference: ctx.reference.is_some(),
+            loops: ctx.config.outputs.loops,
+            residuals: ctx.config.outputs.residuals,
+            frame: [-1.0, 1.0, -1.0, 1.0],
+            stretch_axis: None,
+        };
+        let live = self.targets.spawn || self.targets.connect.is_some();
+        self.logger =
+            Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx), ctx.started_unix_ns, layout)?);
         self.reference = ctx.reference.clone();
         self.shape(initial)?;
-        let looping = initial.state.is_some_and(|s| !s.loop_ranges.is_empty());
-        self.logger.as_mut().expect("opened").set_looping(0, 0.0, looping)
+        let lg = self.logger.as_mut().expect("opened");
+        if lg.layout.loops {
+            let looping = initial.state.is_some_and(|s| !s.loop_ranges.is_empty());
+            lg.set_looping(0, 0.0, looping)?;
+        }
+        lg.half_line(0, 0.0)?;
+        if !live {
+            // A file gets its layout at the end, framed to the whole run (a file cut by a
+            // kill has none: `recover` and `replay` rebuild it with one).
+            return Ok(());
+        }
+        // A live viewer gets it now.  It names the `step` timeline: the initial level goes
+        // out first (a viewer would otherwise start on a timeline it does not know yet); the
+        // viewer may not be listening yet, hence the bounded wait.
+        let _ = lg.rec.flush_with_timeout(std::time::Duration::from_secs(2));
+        lg.send_layout(false)
     }
 
     fn step(&mut self, r: &StepRecord) -> Result<(), SinkError> {
@@ -460,6 +572,11 @@ impl Sink for RerunSink {
         let mut lg = self.logger.take().expect("checked");
         let (text, failed) = o.text();
         lg.outcome(o.steps, o.time, &text, failed)?;
+        let (step, time) = lg.last;
+        lg.half_line(step, time)?;
+        // The final layout: framed to the whole run.
+        lg.flush_series()?;
+        lg.send_layout(true)?;
         lg.close()
     }
 }

@@ -42,5 +42,6 @@ pub fn run_properties(ctx: &RunContext) -> Vec<(&'static str, String)> {
         (key::LOG_EVERY, ctx.log_every.to_string()),
         (key::SCENE, ctx.config.name.clone()),
         (key::SCENE_TOML, crate::scenes::load::to_toml(ctx.config)),
+        (key::STARTED, ctx.started_unix_ns.to_string()),
     ]
 }

@@ -57,6 +57,9 @@ pub mod key {
     pub const SCENE: &str = "scene";
     /// The resolved scene as a TOML scene file (it reproduces the run).
     pub const SCENE_TOML: &str = "scene_toml";
+    /// Wall-clock start of the run, ns since the Unix epoch (the Rerun recording's start
+    /// time; archived so that a replay has it).
+    pub const STARTED: &str = "started_unix_ns";
     /// MCAP only: the mcap crate's version.
     pub const MCAP_CRATE: &str = "mcap_crate";
     /// MCAP only: steps planned.
@@ -64,7 +67,7 @@ pub mod key {
     /// MCAP only: the reference solution, where the scene has one.
     pub const REFERENCE: &str = "reference";
     /// The keys both files carry, in order.
-    pub const COMMON: [&str; 7] = [NAME, CONFIG, VERSION, RERUN_CRATE, LOG_EVERY, SCENE, SCENE_TOML];
+    pub const COMMON: [&str; 8] = [NAME, CONFIG, VERSION, RERUN_CRATE, LOG_EVERY, SCENE, SCENE_TOML, STARTED];
 }
 
 /// Version of the rerun crate the recordings are written with.

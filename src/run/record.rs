@@ -74,6 +74,9 @@ pub struct RunContext<'a> {
     pub steps: u64,
     /// Shape decimation: the shape is logged every this many steps.
     pub log_every: u64,
+    /// Wall-clock start of the run, ns since the Unix epoch (archived: a replay has the
+    /// run's, not its own).
+    pub started_unix_ns: i64,
 }
 
 /// How a run ended.

@@ -158,6 +158,9 @@ pub fn run(
         reference: scenario.reference.clone(),
         steps: scenario.steps,
         log_every,
+        started_unix_ns: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as i64),
     };
     let reference = scenario.reference.as_deref();
     let start = Instant::now();

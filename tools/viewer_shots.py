@@ -1,0 +1,204 @@
+#!/usr/bin/env python3
+"""Opens a recording in the Rerun web viewer in headless Chromium, saves screenshots and
+measures how responsive the viewer is.
+
+    tools/viewer_shots.py RECORDING.rrd --out DIR [--prefix NAME] [--seek 1.46]
+                          [--switch-timeline] [--playback 10] [--shot-at STEP ...]
+
+Set-up (verified on a 2-core machine with software rendering):
+* Debian `chromium` (`apt-get install chromium`); PyPI `playwright` in any virtual environment
+  (`pip install playwright`, never `playwright install`: the script drives /usr/bin/chromium);
+* the Rerun CLI of the rerun-sdk 0.36.3 wheel (`--rerun`, default: `rerun` on PATH), started as
+  `rerun --web-viewer --serve-web --bind 127.0.0.1 FILE`;
+* the viewer URL with `&renderer=webgl` (WebGPU crashes on SwiftShader).
+
+What it measures, from a requestAnimationFrame probe injected before the viewer starts (the
+viewer is a single-threaded wasm app: while it ingests data or draws a heavy frame, the page's
+frames stall, so the probe's frame gaps are the viewer's frame times):
+* `load_s`: from navigation to the end of the last stall longer than 1 s before a quiet
+  window (the file streamed in and the first full layout drawn);
+* `switch_s`: from the click that selects the `time` timeline to the first 2 s window whose
+  frames are all shorter than 0.5 s (with the longest stall, `switch_max_gap_s`);
+* `playback_fps`: frames per second while playing `step` (Space toggles playback; the time
+  field is saved before and after as `*_play_from.png` / `*_play_to.png` to read how far
+  playback went).
+
+Screenshots: `PREFIX_default.png` (the default layout after loading, at the time cursor the
+viewer chose), `PREFIX_seek.png` (after typing `--seek` into the time field of the `time`
+timeline), and the timing figures in `PREFIX_timing.json`.
+
+The coordinates of the time panel's controls (timeline menu, time field) are those of Rerun
+0.36.3 at 1600x1000 with the default panels; `--timeline-menu` / `--time-field` override them.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+PROBE = """
+window.__gaps = [];
+window.__last = performance.now();
+window.__t0 = performance.timeOrigin;
+function __tick(t) {
+  window.__gaps.push([window.__last, t]);
+  window.__last = t;
+  requestAnimationFrame(__tick);
+}
+requestAnimationFrame(__tick);
+"""
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def frames(page, since_ms):
+    """Frame (start, end) pairs in ms since navigation with end >= since_ms."""
+    g = page.evaluate(f"window.__gaps.filter(x => x[1] >= {since_ms})")
+    return [(a, b) for a, b in g]
+
+
+def now_ms(page):
+    return page.evaluate("performance.now()")
+
+
+def wait_quiet(page, since_ms, gap_ms, window_ms, timeout_s):
+    """Waits until a window of `window_ms` whose frame gaps are all below `gap_ms`; returns the
+    end of the last frame gap above `gap_ms` before it (ms), and the longest gap."""
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        time.sleep(1.0)
+        f = frames(page, since_ms)
+        if not f:
+            continue
+        t_now = f[-1][1]
+        long = [b for a, b in f if b - a > gap_ms]
+        last_long = long[-1] if long else since_ms
+        if t_now - last_long >= window_ms:
+            return last_long, max(b - a for a, b in f)
+    f = frames(page, since_ms)
+    return None, (max(b - a for a, b in f) if f else None)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("recording")
+    ap.add_argument("--out", default=".")
+    ap.add_argument("--prefix", default=None)
+    ap.add_argument("--rerun", default=shutil.which("rerun") or "rerun")
+    ap.add_argument("--chromium", default="/usr/bin/chromium")
+    ap.add_argument("--width", type=int, default=1600)
+    ap.add_argument("--height", type=int, default=1000)
+    ap.add_argument("--load-timeout", type=float, default=240)
+    ap.add_argument("--seek", type=float, default=None, help="simulation time to show (time timeline)")
+    ap.add_argument("--switch-timeline", action="store_true", help="measure the step -> time switch")
+    ap.add_argument("--playback", type=float, default=0, help="seconds of playback to measure")
+    ap.add_argument("--timeline-menu", default="129,865", help="x,y of the timeline menu")
+    ap.add_argument("--time-menu-item", default="143,940", help="x,y of the `time` entry of the menu")
+    ap.add_argument("--time-field", default="345,865", help="x,y of the time field")
+    ap.add_argument("--extra-wait", type=float, default=3)
+    a = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    prefix = os.path.join(a.out, a.prefix or os.path.splitext(os.path.basename(a.recording))[0])
+    os.makedirs(a.out, exist_ok=True)
+    web, grpc = free_port(), free_port()
+    log = open(prefix + "_server.log", "w")
+    srv = subprocess.Popen(
+        [a.rerun, "--web-viewer", "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web),
+         "--port", str(grpc), a.recording],
+        stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    timing = {"recording": a.recording, "size_bytes": os.path.getsize(a.recording)}
+    try:
+        time.sleep(3)
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl"
+        xy = lambda s: tuple(float(v) for v in s.split(","))
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=a.chromium, headless=True, args=[
+                "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                "--ignore-gpu-blocklist", "--disable-background-networking", "--disable-component-update",
+                "--disable-sync", "--no-first-run"])
+            ctx = b.new_context(viewport={"width": a.width, "height": a.height})
+            ctx.add_init_script(PROBE)
+            pg = ctx.new_page()
+            logs = []
+            pg.on("console", lambda m: logs.append(f"{m.type}: {m.text}"[:400]))
+            pg.goto(url)
+            end, gap = wait_quiet(pg, 0, 1000, 8000, a.load_timeout)
+            timing["load_s"] = None if end is None else round(end / 1000, 2)
+            timing["load_max_gap_s"] = None if gap is None else round(gap / 1000, 2)
+            time.sleep(a.extra_wait)
+            pg.screenshot(path=prefix + "_default.png", timeout=120000)
+            field = dict(x=0, y=xy(a.time_field)[1] - 15, width=600, height=30)
+
+            def playing():
+                one = pg.screenshot(clip=field)
+                time.sleep(1.5)
+                return pg.screenshot(clip=field) != one
+
+            def toggle_until(want):
+                for _ in range(3):
+                    if playing() == want:
+                        return True
+                    pg.mouse.click(a.width / 2, 12)  # focus without selecting anything
+                    pg.keyboard.press("Space")
+                    time.sleep(1)
+                return playing() == want
+
+            if a.playback > 0:
+                timing["play_started"] = toggle_until(True)
+                pg.screenshot(path=prefix + "_play_from.png", clip=field)
+                t0 = now_ms(pg)
+                time.sleep(a.playback)
+                f = frames(pg, t0)
+                pg.screenshot(path=prefix + "_play_to.png", clip=field)
+                span = (f[-1][1] - t0) / 1000 if f else a.playback
+                timing["playback_s"] = round(span, 2)
+                timing["playback_fps"] = round(len(f) / span, 2) if span > 0 else None
+                timing["playback_max_frame_s"] = round(max(b - a for a, b in f) / 1000, 2) if f else None
+                pg.screenshot(path=prefix + "_played.png", timeout=120000)
+            timing["paused"] = toggle_until(False)
+            if a.switch_timeline or a.seek is not None:
+                pg.mouse.click(*xy(a.timeline_menu))
+                time.sleep(1.5)
+                pg.screenshot(path=prefix + "_menu.png")
+                t0 = now_ms(pg)
+                pg.mouse.click(*xy(a.time_menu_item))
+                end, gap = wait_quiet(pg, t0, 250, 2000, 900)
+                timing["switch_s"] = None if end is None else round((end - t0) / 1000, 2)
+                timing["switch_max_gap_s"] = None if gap is None else round(gap / 1000, 2)
+                time.sleep(a.extra_wait)
+                pg.screenshot(path=prefix + "_time.png", timeout=120000)
+            if a.seek is not None:
+                pg.mouse.dblclick(*xy(a.time_field))
+                time.sleep(0.5)
+                pg.keyboard.press("Control+A")
+                pg.keyboard.type(f"{a.seek}s")
+                pg.keyboard.press("Enter")
+                time.sleep(1)
+                wait_quiet(pg, now_ms(pg), 500, 2000, 300)
+                time.sleep(a.extra_wait)
+                pg.mouse.move(a.width - 5, 5)
+                time.sleep(1)
+                pg.screenshot(path=prefix + "_seek.png", timeout=120000)
+            open(prefix + "_console.log", "w").write("\n".join(logs))
+            b.close()
+    finally:
+        os.killpg(srv.pid, signal.SIGTERM)
+        srv.wait(10)
+    json.dump(timing, open(prefix + "_timing.json", "w"), indent=1)
+    print(json.dumps(timing))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
