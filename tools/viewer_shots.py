@@ -91,6 +91,8 @@ def wait_quiet(page, since_ms, gap_ms, window_ms, timeout_s):
 
 
 def main():
+    # A SIGTERM (timeout) still stops the viewer server below.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("recording")
     ap.add_argument("--out", default=".")
@@ -139,7 +141,7 @@ def main():
             timing["load_max_gap_s"] = None if gap is None else round(gap / 1000, 2)
             time.sleep(a.extra_wait)
             pg.screenshot(path=prefix + "_default.png", timeout=120000)
-            field = dict(x=0, y=xy(a.time_field)[1] - 15, width=600, height=30)
+            field = dict(x=0, y=xy(a.time_field)[1] - 15, width=a.width, height=30)
 
             def playing():
                 one = pg.screenshot(clip=field)
@@ -157,11 +159,14 @@ def main():
 
             if a.playback > 0:
                 timing["play_started"] = toggle_until(True)
+                t_from = time.time()
                 pg.screenshot(path=prefix + "_play_from.png", clip=field)
                 t0 = now_ms(pg)
                 time.sleep(a.playback)
                 f = frames(pg, t0)
                 pg.screenshot(path=prefix + "_play_to.png", clip=field)
+                # Read the two time fields off the crops: steps / this many seconds.
+                timing["play_field_interval_s"] = round(time.time() - t_from, 2)
                 span = (f[-1][1] - t0) / 1000 if f else a.playback
                 timing["playback_s"] = round(span, 2)
                 timing["playback_fps"] = round(len(f) / span, 2) if span > 0 else None
@@ -192,6 +197,11 @@ def main():
                 time.sleep(1)
                 pg.screenshot(path=prefix + "_seek.png", timeout=120000)
             open(prefix + "_console.log", "w").write("\n".join(logs))
+            # The viewer's notifications are logged to the console too (e.g. a blueprint
+            # naming a timeline the recording does not have yet).
+            timing["console_warnings"] = sorted({
+                l[:160] for l in logs
+                if l.startswith(("warning", "error")) and ("not found" in l or "Timeline" in l)})
             b.close()
     finally:
         os.killpg(srv.pid, signal.SIGTERM)

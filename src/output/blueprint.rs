@@ -14,11 +14,20 @@
 //! +-------------------------+---------------------------------------------+
 //! ```
 //!
-//! The time series show the whole run on `step` and `time` (their time axis spans the whole
-//! timeline instead of the viewer's default window around the cursor); legends sit where the curves are not (or are hidden for one series:
-//! the view's title names it).  The per-iteration residuals live on the `inner` timeline only,
-//! in a tab of their own, so that no view the `step`/`time` timelines drive draws 200,000
-//! points.
+//! The per-step plots show a window of +- 1000 steps around the time cursor on `step`, and
+//! the same simulated span (+- 1000 dt) on `time` ([`WINDOW_STEPS`]): that is Rerun's own
+//! default on a sequence timeline, kept on purpose, and now also on `time`, where the default
+//! (the whole timeline below 60 s) froze the viewer.  Measured in the web viewer on the
+//! paper's run (100,000 steps, software rendering): with every plot showing the whole run,
+//! each frame collects and aggregates 1.1 million points and playback ran at 0.4 frames/s;
+//! the window keeps it interactive (the README's measurements).  Zoom out in a plot (or set
+//! its visible range) to see more of the run.  Legends are hidden (they covered the curves)
+//! and the titles name the colours.  Once the run is over the cable is framed to the bounding
+//! box of every logged shape, and the stretch axis is fixed to the run's range, clipped where
+//! a short spike (the impulsive start) would flatten the rest ([`robust_axis`]): it does not
+//! jump while the cursor moves, and the lam = 0.5 line stays in view.  The per-iteration
+//! residuals live on the `inner` timeline only, in a tab of their own, so that no view the
+//! `step`/`time` timelines drive draws 200,000 points.
 //!
 //! The Rust SDK's blueprint API has no setters for view properties (visual bounds, axes,
 //! legends, visible ranges); they are logged into the same blueprint store here, before its
@@ -32,7 +41,9 @@ use rerun::external::re_log_types::LogMsg;
 use rerun::external::re_sdk_types::blueprint::archetypes as bpa;
 use rerun::external::re_sdk_types::blueprint::components as bpc;
 use rerun::external::re_sdk_types::datatypes as dt;
-use rerun::{AsComponents, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, SerializedComponentBatch};
+use rerun::{
+    AsComponents, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, SerializedComponentBatch,
+};
 
 use crate::output::topics::APPLICATION_ID;
 
@@ -49,28 +60,66 @@ pub struct Layout {
     pub frame: [f64; 4],
     /// The stretch axis (min, max); `None`: automatic.
     pub stretch_axis: Option<(f64, f64)>,
+    /// The time step, s (the window of the per-step plots on `time`).
+    pub dt: f64,
+    /// The ends do work (`W_b` is shown); `false` once a run is known to have none.
+    pub end_work: bool,
 }
 
-/// The names of the views of a layout, in order (for tests and the README).
+impl Layout {
+    /// The layout of a scene before its run: what it logs, a frame and automatic axes.
+    pub fn new(reference: bool, loops: bool, residuals: bool, dt: f64) -> Self {
+        Layout {
+            reference,
+            loops,
+            residuals,
+            frame: [-1.0, 1.0, -1.0, 1.0],
+            stretch_axis: None,
+            dt,
+            end_work: true,
+        }
+    }
+}
+
+/// View titles (the legends are hidden: they covered the curves; the titles name the colours).
+mod title {
+    pub const CABLE: &str = "Cable (y up), coloured by stretch; loops yellow";
+    pub const PROFILE: &str = "Stretch profile lam(S)";
+    pub const STRETCH: &str = "lam min (blue), lam max (red), lam = 0.5 (grey)";
+    pub const LOOPS: &str = "Loops alive";
+    pub const LOOPING: &str = "Looping";
+    pub const E_T: &str = "E_T (kinetic + strain)";
+    pub const WORK: &str = "D (orange), W_p (green), W_b (teal)";
+    pub const WORK_NO_ENDS: &str = "D dissipated (orange), W_p (green)";
+    pub const BUDGET: &str = "Energy budget error / work done";
+    pub const ITERATIONS: &str = "Iterations (blue), residual evals (yellow)";
+    pub const FINAL: &str = "log10 final residual per step";
+    pub const STEP: &str = "This step: log10 residual per iteration";
+    pub const REFERENCE: &str = "L1 error against the reference";
+    pub const EVENTS: &str = "Events";
+    pub const ALL: &str = "All iterations: log10 residual (timeline inner)";
+}
+
+/// The titles of the views of a layout, in order (for tests and the README).
 pub fn view_names(l: &Layout) -> Vec<&'static str> {
-    let mut v = vec!["Cable (y up)", "Stretch profile lam(S)", "Stretch lam min / max, lam = 0.5"];
+    let mut v = vec![title::CABLE, title::PROFILE, title::STRETCH];
     if l.loops {
-        v.extend(["Loops alive", "Looping"]);
+        v.extend([title::LOOPS, title::LOOPING]);
     }
     v.extend([
-        "E_T (kinetic + strain)",
-        "Work and dissipation",
-        "Energy budget error / work done",
-        "Inner iterations per step",
-        "log10 final residual per step",
-        "Step convergence: log10 residual / iteration",
+        title::E_T,
+        if l.end_work { title::WORK } else { title::WORK_NO_ENDS },
+        title::BUDGET,
+        title::ITERATIONS,
+        title::FINAL,
+        title::STEP,
     ]);
     if l.reference {
-        v.push("L1 error against the reference");
+        v.push(title::REFERENCE);
     }
-    v.push("Events");
+    v.push(title::EVENTS);
     if l.residuals {
-        v.push("All iterations: log10 residual (timeline inner)");
+        v.push(title::ALL);
     }
     v
 }
@@ -92,42 +141,53 @@ impl Props {
     }
 }
 
-fn axis_everything() -> bpa::TimeAxis {
-    bpa::TimeAxis::new()
-        .with_link(bpc::LinkAxis::Independent)
-        .with_view_range(bpc::TimeRange(dt::TimeRange::EVERYTHING))
+/// Steps each side of the time cursor the per-step plots show (see the module notes).
+pub const WINDOW_STEPS: i64 = 1000;
+
+/// The per-step plots' window on `step` and `time`: the cursor +- [`WINDOW_STEPS`] steps
+/// (+- that many time steps of simulated time).
+fn window(dt_s: f64) -> bpa::VisibleTimeRanges {
+    let around = |timeline: &str, half: i64| {
+        bpc::VisibleTimeRange(dt::VisibleTimeRange {
+            timeline: timeline.into(),
+            range: dt::TimeRange::from_cursor_plus_minus(half),
+        })
+    };
+    let half_ns = (WINDOW_STEPS as f64 * dt_s * 1e9).round().max(1.0) as i64;
+    bpa::VisibleTimeRanges::new([around("step", WINDOW_STEPS), around("time", half_ns)])
 }
 
-fn legend(corner: Option<bpc::Corner2D>) -> bpa::PlotLegend {
-    match corner {
-        Some(c) => bpa::PlotLegend::new().with_corner(c).with_visible(true),
-        None => bpa::PlotLegend::new().with_visible(false),
-    }
+fn no_legend() -> bpa::PlotLegend {
+    bpa::PlotLegend::new().with_visible(false)
 }
 
-/// A time series over the whole run, legend in `corner` (hidden for `None`), y axis `range`.
+/// A time series without legend, its window `range` (`None`: the viewer's default), its y
+/// axis `y` (`None`: automatic).
 fn series(
     p: &mut Props,
     name: &str,
     contents: &[&str],
-    corner: Option<bpc::Corner2D>,
-    range: Option<(f64, f64)>,
+    range: Option<&bpa::VisibleTimeRanges>,
+    y: Option<(f64, f64)>,
 ) -> ContainerLike {
     let v = TimeSeriesView::new(name).with_origin("/").with_contents(contents.iter().copied());
-    let (axis, leg) = (axis_everything(), legend(corner));
-    match range {
-        Some((lo, hi)) => {
-            let y = bpa::ScalarAxis::new().with_range(rerun::components::Range1D::new(lo, hi));
-            p.view(v, &[("TimeAxis", &axis), ("PlotLegend", &leg), ("ScalarAxis", &y)])
-        }
-        None => p.view(v, &[("TimeAxis", &axis), ("PlotLegend", &leg)]),
+    let leg = no_legend();
+    let y = y.map(|(lo, hi)| bpa::ScalarAxis::new().with_range(rerun::components::Range1D::new(lo, hi)));
+    let mut props: Vec<(&str, &dyn AsComponents)> = vec![("PlotLegend", &leg)];
+    if let Some(r) = range {
+        props.push(("VisibleTimeRanges", r));
     }
+    if let Some(y) = &y {
+        props.push(("ScalarAxis", y));
+    }
+    p.view(v, &props)
 }
 
 /// The layout as a blueprint, and the view properties to log with it.
 fn build(l: &Layout) -> (Blueprint, Props) {
-    use bpc::Corner2D::LeftTop;
     let mut p = Props::default();
+    let w = window(l.dt);
+    let w = Some(&w);
     let [x0, x1, y0, y1] = l.frame;
     // The cable view's space is the root, where `cable` is mirrored (y up): the frame's y
     // range is the mirror of the paper's.
@@ -136,57 +196,49 @@ fn build(l: &Layout) -> (Blueprint, Props) {
         y_range: dt::Range1D([-y1, -y0]),
     }));
     let cable = p.view(
-        Spatial2DView::new(view_names(l)[0]).with_origin("/").with_contents(["/cable/**"]),
+        Spatial2DView::new(title::CABLE).with_origin("/").with_contents(["/cable/**"]),
         &[("VisualBounds2D", &bounds)],
     );
     let profile = p.view(
-        BarChartView::new("Stretch profile lam(S)").with_origin("/stretch/profile"),
-        &[("PlotLegend", &legend(None))],
+        BarChartView::new(title::PROFILE).with_origin("/stretch/profile"),
+        &[("PlotLegend", &no_legend())],
     );
-    let mut log_tabs = vec![TextLogView::new("Events").with_origin("/events").into()];
+    let mut log_tabs = vec![TextLogView::new(title::EVENTS).with_origin("/events").into()];
     if l.residuals {
-        log_tabs.push(series(
-            &mut p,
-            "All iterations: log10 residual (timeline inner)",
-            &["/solver/log10_residual"],
-            None,
-            None,
-        ));
+        // The viewer's default window on `inner` (+- 1000 iterations).
+        log_tabs.push(series(&mut p, title::ALL, &["/solver/log10_residual"], None, None));
     }
     let left = Vertical::new([cable, profile, Tabs::new(log_tabs).into()]).with_row_shares([3.2, 1.6, 1.2]);
 
-    let stretch = series(
-        &mut p,
-        "Stretch lam min / max, lam = 0.5",
-        &["/stretch/min", "/stretch/max", "/stretch/half"],
-        Some(LeftTop),
-        l.stretch_axis,
-    );
+    let stretch =
+        series(&mut p, title::STRETCH, &["/stretch/min", "/stretch/max", "/stretch/half"], w, l.stretch_axis);
     let mut stretch_row = vec![stretch];
     let mut shares = vec![2.0];
     if l.loops {
-        stretch_row.push(series(&mut p, "Loops alive", &["/loops/count"], None, None));
-        stretch_row.push(StateTimelineView::new("Looping").with_origin("/loops/state").into());
+        stretch_row.push(series(&mut p, title::LOOPS, &["/loops/count"], w, None));
+        stretch_row.push(StateTimelineView::new(title::LOOPING).with_origin("/loops/state").into());
         shares.extend([1.0, 1.0]);
     }
+    let work: &[&str] =
+        if l.end_work { &["/energy/D", "/energy/W_p", "/energy/W_b"] } else { &["/energy/D", "/energy/W_p"] };
     let energy = Horizontal::new([
-        series(&mut p, "E_T (kinetic + strain)", &["/energy/E_T"], None, None),
-        series(&mut p, "Work and dissipation", &["/energy/D", "/energy/W_p", "/energy/W_b"], Some(LeftTop), None),
-        series(&mut p, "Energy budget error / work done", &["/energy/budget_relative"], None, None),
+        series(&mut p, title::E_T, &["/energy/E_T"], w, None),
+        series(&mut p, if l.end_work { title::WORK } else { title::WORK_NO_ENDS }, work, w, None),
+        series(&mut p, title::BUDGET, &["/energy/budget_relative"], w, None),
     ]);
     let solver = Horizontal::new([
-        series(&mut p, "Inner iterations per step", &["/solver/iterations", "/solver/residual_evals"], Some(LeftTop), None),
-        series(&mut p, "log10 final residual per step", &["/solver/log10_final_residual"], None, None),
+        series(&mut p, title::ITERATIONS, &["/solver/iterations", "/solver/residual_evals"], w, None),
+        series(&mut p, title::FINAL, &["/solver/log10_final_residual"], w, None),
         p.view(
-            BarChartView::new("Step convergence: log10 residual / iteration").with_origin("/solver/convergence"),
-            &[("PlotLegend", &legend(None))],
+            BarChartView::new(title::STEP).with_origin("/solver/convergence"),
+            &[("PlotLegend", &no_legend())],
         ),
     ]);
     let mut right: Vec<ContainerLike> =
         vec![Horizontal::new(stretch_row).with_column_shares(shares).into(), energy.into(), solver.into()];
     let mut right_shares = vec![1.0, 1.0, 1.0];
     if l.reference {
-        right.push(series(&mut p, "L1 error against the reference", &["/reference/l1_error"], None, None));
+        right.push(series(&mut p, title::REFERENCE, &["/reference/l1_error"], w, None));
         right_shares.push(0.7);
     }
     let root = Horizontal::new([left.into(), Vertical::new(right).with_row_shares(right_shares).into()])
@@ -195,11 +247,7 @@ fn build(l: &Layout) -> (Blueprint, Props) {
         .with_auto_views(false)
         .with_blueprint_panel(BlueprintPanel::new().with_state(bpc::PanelState::Collapsed))
         .with_selection_panel(SelectionPanel::new().with_state(bpc::PanelState::Collapsed))
-        .with_time_panel(
-            TimePanel::new()
-                .with_timeline("step")
-                .with_state(bpc::PanelState::Collapsed),
-        );
+        .with_time_panel(TimePanel::new().with_timeline("step").with_state(bpc::PanelState::Collapsed));
     (bp, p)
 }
 
@@ -235,6 +283,32 @@ pub fn send(rec: &RecordingStream, l: &Layout) -> RecordingStreamResult<()> {
     Ok(())
 }
 
+/// The axis of a series of `values` (one per step), clipped when a short spike (an impulsive
+/// start, a pressure pulse) would flatten the rest: from the 1st to the 99th percentile
+/// (with `floor` as the bottom where given, and always including 0 when `zero`), with a 5 %
+/// margin, when the full range is more than twice that; `None` (automatic) otherwise.
+pub fn robust_axis(values: &[f32], floor: Option<f64>, zero: bool) -> Option<(f64, f64)> {
+    let mut v: Vec<f32> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.len() < 100 {
+        return None;
+    }
+    v.sort_unstable_by(f32::total_cmp);
+    let q = |p: f64| v[((v.len() - 1) as f64 * p) as usize] as f64;
+    let (min, max) = (v[0] as f64, v[v.len() - 1] as f64);
+    let mut lo = floor.unwrap_or_else(|| q(0.01));
+    let mut hi = q(0.99);
+    if zero {
+        lo = lo.min(0.0);
+        hi = hi.max(0.0);
+    }
+    let full = max.max(hi) - min.min(lo);
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) || full <= 2.0 * (hi - lo) {
+        return None;
+    }
+    let pad = 0.05 * (hi - lo);
+    Some((if floor.is_some() { lo } else { lo - pad }, hi + pad))
+}
+
 /// The frame of the cable view around a bounding box (x min, x max, y min, y max): a margin
 /// of 6 % of the larger side, and never thinner than a quarter of the width (a straight cable
 /// at the start is a line).
@@ -244,4 +318,41 @@ pub fn frame_around(b: [f64; 4]) -> [f64; 4] {
     let m = 0.06 * side;
     let (cy, hh) = (0.5 * (b[2] + b[3]), (0.5 * h).max(0.125 * w));
     [b[0] - m, b[1] + m, cy - hh - m, cy + hh + m]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_short_spike_is_clipped_and_a_steady_series_is_not() {
+        // 1000 steps near 1.2 after a 10-step spike to 30 (the impulsive start).
+        let mut v = vec![30.0f32; 10];
+        v.extend((0..1000).map(|k| 1.2 + 0.01 * (k % 7) as f32));
+        let (lo, hi) = robust_axis(&v, Some(0.45), false).unwrap();
+        assert_eq!(lo, 0.45);
+        assert!(hi > 1.2 && hi < 1.4, "{hi}");
+        let steady: Vec<f32> = (0..1000).map(|k| 1.0 + (k as f32) * 1e-3).collect();
+        assert_eq!(robust_axis(&steady, Some(0.45), false), None);
+        assert_eq!(robust_axis(&v[..50], Some(0.45), false), None, "too few steps to tell");
+    }
+
+    #[test]
+    fn a_straight_cable_gets_a_frame_with_height() {
+        let [x0, x1, y0, y1] = frame_around([-0.5, 0.5, 0.0, 0.0]);
+        assert!(x0 < -0.5 && x1 > 0.5);
+        assert!(y1 - y0 >= 0.25, "{y0} {y1}");
+        assert!((y0 + y1).abs() < 1e-12, "centred on the cable");
+    }
+
+    #[test]
+    fn the_views_follow_what_the_scene_logs() {
+        let all = view_names(&Layout::new(true, true, true, 1e-3));
+        let none = view_names(&Layout { end_work: false, ..Layout::new(false, false, false, 1e-3) });
+        assert!(all.contains(&title::REFERENCE) && all.contains(&title::LOOPS) && all.contains(&title::ALL));
+        for t in [title::REFERENCE, title::LOOPS, title::LOOPING, title::ALL, title::WORK] {
+            assert!(!none.contains(&t), "{t}");
+        }
+        assert!(none.contains(&title::WORK_NO_ENDS) && none.contains(&title::STEP));
+    }
 }

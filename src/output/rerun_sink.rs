@@ -147,6 +147,8 @@ struct RerunLogger {
     extent: [f64; 4],
     /// Every step's largest stretch (the stretch axis of the final layout).
     lam_max: Vec<f32>,
+    /// Some step had end work.
+    end_work: bool,
     lam_lo: f64,
     last: (u64, f64),
     /// The static abscissa of `stretch/profile` is logged.
@@ -207,6 +209,16 @@ impl RerunLogger {
         rec.send_property(APPLICATION_ID, &props).map_err(err)?;
         // Series styling (static).
         for (path, name, color) in SERIES_STYLE {
+            // Only the entities the scene logs (a static style alone makes an entity).
+            let logged = match path {
+                "loops/count" => layout.loops,
+                "reference/l1_error" => layout.reference,
+                "solver/log10_residual" => layout.residuals,
+                _ => true,
+            };
+            if !logged {
+                continue;
+            }
             if path == "solver/log10_residual" {
                 rec.log_static(path, &rerun::SeriesPoints::new().with_names([name]).with_colors([color]))
                     .map_err(err)?;
@@ -220,13 +232,15 @@ impl RerunLogger {
         rec.log_static("cable", &rerun::Transform3D::from_scale([1.0, -1.0, 1.0])).map_err(err)?;
         rec.log_static("solver/convergence", &rerun::BarChart::update_fields().with_color(0x4527A0FFu32))
             .map_err(err)?;
-        rec.log_static(
-            "loops/state",
-            &rerun::StateConfiguration::new()
-                .with_values(["none", "looping"])
-                .with_colors([0x9E9E9EFFu32, 0xE53935FFu32]),
-        )
-        .map_err(err)?;
+        if layout.loops {
+            rec.log_static(
+                "loops/state",
+                &rerun::StateConfiguration::new()
+                    .with_values(["none", "looping"])
+                    .with_colors([0x9E9E9EFFu32, 0xE53935FFu32]),
+            )
+            .map_err(err)?;
+        }
         Ok(RerunLogger {
             rec,
             layout,
@@ -240,6 +254,7 @@ impl RerunLogger {
             looping: None,
             extent: [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
             lam_max: Vec::new(),
+            end_work: false,
             lam_lo: f64::INFINITY,
             last: (0, 0.0),
             profile_axis: false,
@@ -264,6 +279,8 @@ impl RerunLogger {
         self.rows.push(row);
         self.lam_max.push(row[1] as f32);
         self.lam_lo = self.lam_lo.min(row[0]);
+        // Round-off moves W_b of fixed ends by ~1e-31: the watchdog's floor tells work.
+        self.end_work |= row[5].abs() > ENERGY_SCALE_FLOOR;
         self.last = (step, time);
         let hist: Vec<f32> = residuals.iter().map(|&r| log10(r) as f32).collect();
         self.conv.push(hist.into());
@@ -343,21 +360,21 @@ impl RerunLogger {
     }
 
     /// The layout for what was logged so far: the cable framed to the bounding box of every
-    /// logged shape; once the run is over, the stretch axis clipped to the largest stretch of
-    /// 99.5 % of the steps (an impulsive start's spike of a few steps would flatten the rest).
+    /// logged shape; once the run is over, the stretch axis fixed to the run's range (clipped
+    /// where a short spike would flatten the rest, [`blueprint::robust_axis`]), and `W_b` left
+    /// out of a run whose ends did no work.
     fn send_layout(&mut self, finished: bool) -> Result<(), SinkError> {
         if self.extent[0].is_finite() {
             self.layout.frame = blueprint::frame_around(self.extent);
         }
-        if finished && !self.lam_max.is_empty() {
-            let mut v = self.lam_max.clone();
-            let k = ((v.len() as f64 * 0.995) as usize).min(v.len() - 1);
-            let (_, hi, _) = v.select_nth_unstable_by(k, f32::total_cmp);
-            let (lo, hi) = (self.lam_lo.min(0.5), (*hi as f64).max(1.0));
-            if lo.is_finite() && hi.is_finite() {
-                let pad = 0.05 * (hi - lo);
-                self.layout.stretch_axis = Some(((lo - pad).max(0.0), hi + pad));
-            }
+        if finished {
+            let lo = if self.lam_lo.is_finite() { (self.lam_lo.min(0.5) - 0.05).max(0.0) } else { 0.0 };
+            // lam min and max share the axis: its top from lam max, its bottom from lam min
+            // and the lam = 0.5 line.
+            let top = self.lam_max.iter().copied().fold(1.0f32, f32::max) as f64;
+            self.layout.stretch_axis = blueprint::robust_axis(&self.lam_max, Some(lo), false)
+                .or((top.is_finite() && top > lo).then_some((lo, top + 0.05 * (top - lo))));
+            self.layout.end_work = self.end_work;
         }
         blueprint::send(&self.rec, &self.layout).map_err(err)
     }
@@ -517,16 +534,16 @@ impl RerunSink {
 
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
-        let layout = Layout {
-            reference: ctx.reference.is_some(),
-            loops: ctx.config.outputs.loops,
-            residuals: ctx.config.outputs.residuals,
-            frame: [-1.0, 1.0, -1.0, 1.0],
-            stretch_axis: None,
-        };
+        let o = &ctx.config.outputs;
+        let layout = Layout::new(ctx.reference.is_some(), o.loops, o.residuals, ctx.config.numerics.dt);
         let live = self.targets.spawn || self.targets.connect.is_some();
-        self.logger =
-            Some(RerunLogger::open(ctx.name, &self.targets, &run_properties(ctx), ctx.started_unix_ns, layout)?);
+        self.logger = Some(RerunLogger::open(
+            ctx.name,
+            &self.targets,
+            &run_properties(ctx),
+            ctx.started_unix_ns,
+            layout,
+        )?);
         self.reference = ctx.reference.clone();
         self.shape(initial)?;
         let lg = self.logger.as_mut().expect("opened");

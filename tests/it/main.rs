@@ -13,3 +13,4 @@ mod scene_files;
 mod solvers;
 mod symmetry;
 mod validation;
+mod viewer;
