@@ -103,6 +103,7 @@ def main():
     ap.add_argument("--height", type=int, default=1000)
     ap.add_argument("--load-timeout", type=float, default=240)
     ap.add_argument("--seek", type=float, default=None, help="simulation time to show (time timeline)")
+    ap.add_argument("--seek-step", type=int, default=None, help="step to show (step timeline, no switch)")
     ap.add_argument("--switch-timeline", action="store_true", help="measure the step -> time switch")
     ap.add_argument("--playback", type=float, default=0, help="seconds of playback to measure")
     ap.add_argument("--timeline-menu", default="129,865", help="x,y of the timeline menu")
@@ -121,6 +122,10 @@ def main():
          "--port", str(grpc), a.recording],
         stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     timing = {"recording": a.recording, "size_bytes": os.path.getsize(a.recording)}
+
+    def save():
+        json.dump(timing, open(prefix + "_timing.json", "w"), indent=1)
+
     try:
         time.sleep(3)
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl"
@@ -139,6 +144,7 @@ def main():
             end, gap = wait_quiet(pg, 0, 1000, 8000, a.load_timeout)
             timing["load_s"] = None if end is None else round(end / 1000, 2)
             timing["load_max_gap_s"] = None if gap is None else round(gap / 1000, 2)
+            save()
             time.sleep(a.extra_wait)
             pg.screenshot(path=prefix + "_default.png", timeout=120000)
             field = dict(x=0, y=xy(a.time_field)[1] - 15, width=a.width, height=30)
@@ -171,6 +177,7 @@ def main():
                 timing["playback_s"] = round(span, 2)
                 timing["playback_fps"] = round(len(f) / span, 2) if span > 0 else None
                 timing["playback_max_frame_s"] = round(max(b - a for a, b in f) / 1000, 2) if f else None
+                save()
                 pg.screenshot(path=prefix + "_played.png", timeout=120000)
             timing["paused"] = toggle_until(False)
             if a.switch_timeline or a.seek is not None:
@@ -182,21 +189,28 @@ def main():
                 end, gap = wait_quiet(pg, t0, 250, 2000, 900)
                 timing["switch_s"] = None if end is None else round((end - t0) / 1000, 2)
                 timing["switch_max_gap_s"] = None if gap is None else round(gap / 1000, 2)
+                save()
                 time.sleep(a.extra_wait)
                 pg.screenshot(path=prefix + "_time.png", timeout=120000)
-            if a.seek is not None:
+            if a.seek is not None or a.seek_step is not None:
                 pg.mouse.dblclick(*xy(a.time_field))
                 time.sleep(0.5)
                 pg.keyboard.press("Control+A")
-                pg.keyboard.type(f"{a.seek}s")
+                pg.keyboard.type(f"{a.seek}s" if a.seek is not None else str(a.seek_step))
                 pg.keyboard.press("Enter")
                 time.sleep(1)
-                wait_quiet(pg, now_ms(pg), 500, 2000, 300)
+                t0 = now_ms(pg)
+                end, gap = wait_quiet(pg, t0, 500, 2000, 180)
+                timing["seek_s"] = None if end is None else round((end - t0) / 1000, 2)
+                save()
                 time.sleep(a.extra_wait)
                 pg.mouse.move(a.width - 5, 5)
                 time.sleep(1)
                 pg.screenshot(path=prefix + "_seek.png", timeout=120000)
             open(prefix + "_console.log", "w").write("\n".join(logs))
+            # Every frame gap longer than 100 ms: (start s, length s), for a closer look.
+            json.dump([(round(a_ / 1000, 2), round((b_ - a_) / 1000, 2)) for a_, b_ in frames(pg, 0) if b_ - a_ > 100],
+                      open(prefix + "_frames.json", "w"))
             # The viewer's notifications are logged to the console too (e.g. a blueprint
             # naming a timeline the recording does not have yet).
             timing["console_warnings"] = sorted({

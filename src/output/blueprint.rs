@@ -23,9 +23,10 @@
 //! the window keeps it interactive (the README's measurements).  Zoom out in a plot (or set
 //! its visible range) to see more of the run.  Legends are hidden (they covered the curves)
 //! and the titles name the colours.  Once the run is over the cable is framed to the bounding
-//! box of every logged shape, and the stretch axis is fixed to the run's range, clipped where
-//! a short spike (the impulsive start) would flatten the rest ([`robust_axis`]): it does not
-//! jump while the cursor moves, and the lam = 0.5 line stays in view.  The per-iteration
+//! box of every logged shape, and the stretch and budget-error axes are fixed to the run's
+//! range (the budget's with 0), clipped where a short spike (the impulsive start) would
+//! flatten the rest ([`robust_axis`]): they do not jump while the cursor moves, the lam = 0.5
+//! line stays in view, and a near-constant budget error is not zoomed into its round-off.  The per-iteration
 //! residuals live on the `inner` timeline only, in a tab of their own, so that no view the
 //! `step`/`time` timelines drive draws 200,000 points.
 //!
@@ -60,6 +61,9 @@ pub struct Layout {
     pub frame: [f64; 4],
     /// The stretch axis (min, max); `None`: automatic.
     pub stretch_axis: Option<(f64, f64)>,
+    /// The budget error axis (min, max), fixed to the run's range and 0 (in a window, an
+    /// automatic axis zooms into round-off); `None`: automatic.
+    pub budget_axis: Option<(f64, f64)>,
     /// The time step, s (the window of the per-step plots on `time`).
     pub dt: f64,
     /// The ends do work (`W_b` is shown); `false` once a run is known to have none.
@@ -75,6 +79,7 @@ impl Layout {
             residuals,
             frame: [-1.0, 1.0, -1.0, 1.0],
             stretch_axis: None,
+            budget_axis: None,
             dt,
             end_work: true,
         }
@@ -224,7 +229,7 @@ fn build(l: &Layout) -> (Blueprint, Props) {
     let energy = Horizontal::new([
         series(&mut p, title::E_T, &["/energy/E_T"], w, None),
         series(&mut p, if l.end_work { title::WORK } else { title::WORK_NO_ENDS }, work, w, None),
-        series(&mut p, title::BUDGET, &["/energy/budget_relative"], w, None),
+        series(&mut p, title::BUDGET, &["/energy/budget_relative"], w, l.budget_axis),
     ]);
     let solver = Horizontal::new([
         series(&mut p, title::ITERATIONS, &["/solver/iterations", "/solver/residual_evals"], w, None),

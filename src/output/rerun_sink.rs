@@ -145,8 +145,10 @@ struct RerunLogger {
     looping: Option<bool>,
     /// Bounding box of every logged shape (x min, x max, y min, y max).
     extent: [f64; 4],
-    /// Every step's largest stretch (the stretch axis of the final layout).
+    /// Every step's largest stretch and relative budget error (the fixed axes of the final
+    /// layout).
     lam_max: Vec<f32>,
+    budget: Vec<f32>,
     /// Some step had end work.
     end_work: bool,
     lam_lo: f64,
@@ -254,6 +256,7 @@ impl RerunLogger {
             looping: None,
             extent: [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
             lam_max: Vec::new(),
+            budget: Vec::new(),
             end_work: false,
             lam_lo: f64::INFINITY,
             last: (0, 0.0),
@@ -278,6 +281,7 @@ impl RerunLogger {
         self.times.push(time);
         self.rows.push(row);
         self.lam_max.push(row[1] as f32);
+        self.budget.push(row[6] as f32);
         self.lam_lo = self.lam_lo.min(row[0]);
         // Round-off moves W_b of fixed ends by ~1e-31: the watchdog's floor tells work.
         self.end_work |= row[5].abs() > ENERGY_SCALE_FLOOR;
@@ -374,6 +378,10 @@ impl RerunLogger {
             let top = self.lam_max.iter().copied().fold(1.0f32, f32::max) as f64;
             self.layout.stretch_axis = blueprint::robust_axis(&self.lam_max, Some(lo), false)
                 .or((top.is_finite() && top > lo).then_some((lo, top + 0.05 * (top - lo))));
+            let (b0, b1) = self.budget.iter().fold((0.0f32, 0.0f32), |(a, b), &x| (a.min(x), b.max(x)));
+            let pad = 0.05 * (b1 - b0) as f64;
+            self.layout.budget_axis = blueprint::robust_axis(&self.budget, None, true)
+                .or(((b1 > b0) && pad.is_finite()).then_some((b0 as f64 - pad, b1 as f64 + pad)));
             self.layout.end_work = self.end_work;
         }
         blueprint::send(&self.rec, &self.layout).map_err(err)
