@@ -2,8 +2,8 @@
 """Opens a recording in the Rerun web viewer in headless Chromium, saves screenshots and
 measures how responsive the viewer is.
 
-    tools/viewer_shots.py RECORDING.rrd --out DIR [--prefix NAME] [--seek 1.46]
-                          [--switch-timeline] [--playback 10] [--shot-at STEP ...]
+    tools/viewer_shots.py RECORDING.rrd --out DIR [--prefix NAME] [--seek 1.475 | --seek-step N]
+                          [--switch-timeline] [--playback 10]
 
 Set-up (verified on a 2-core machine with software rendering):
 * Debian `chromium` (`apt-get install chromium`); PyPI `playwright` in any virtual environment
@@ -15,8 +15,9 @@ Set-up (verified on a 2-core machine with software rendering):
 What it measures, from a requestAnimationFrame probe injected before the viewer starts (the
 viewer is a single-threaded wasm app: while it ingests data or draws a heavy frame, the page's
 frames stall, so the probe's frame gaps are the viewer's frame times):
-* `load_s`: from navigation to the end of the last stall longer than 1 s before a quiet
-  window (the file streamed in and the first full layout drawn);
+* `load_s`: from navigation to the end of the last stall longer than 1 s before an 8 s window
+  without one (a rough figure: `PREFIX_frames.json` lists every frame longer than 0.1 s, the
+  README reads the load off it as the end of the last stall of 2 s or more);
 * `switch_s`: from the click that selects the `time` timeline to the first 2 s window whose
   frames are all shorter than 0.5 s (with the longest stall, `switch_max_gap_s`);
 * `playback_fps`: frames per second while playing `step` (Space toggles playback; the time
@@ -24,11 +25,15 @@ frames stall, so the probe's frame gaps are the viewer's frame times):
   playback went).
 
 Screenshots: `PREFIX_default.png` (the default layout after loading, at the time cursor the
-viewer chose), `PREFIX_seek.png` (after typing `--seek` into the time field of the `time`
-timeline), and the timing figures in `PREFIX_timing.json`.
+viewer chose), `PREFIX_time.png` (after the switch to `time`), `PREFIX_seek.png` (after typing
+`--seek` seconds, or `--seek-step` on the current timeline, into the time field), and the
+figures in `PREFIX_timing.json` (written as they come), with `console_warnings` (the viewer's
+warnings about timelines, e.g. a layout naming one the recording does not have yet).
 
-The coordinates of the time panel's controls (timeline menu, time field) are those of Rerun
-0.36.3 at 1600x1000 with the default panels; `--timeline-menu` / `--time-field` override them.
+The coordinates of the time panel's controls (timeline menu, its `time` entry, time field)
+default to those of cablesim's layout in Rerun 0.36.3 at 1600x1000 (collapsed time panel);
+for a recording with an expanded time panel (cablesim before issue 15) pass
+`--timeline-menu 129,865 --time-menu-item 143,940 --time-field 345,865`.
 """
 
 import argparse
@@ -106,9 +111,9 @@ def main():
     ap.add_argument("--seek-step", type=int, default=None, help="step to show (step timeline, no switch)")
     ap.add_argument("--switch-timeline", action="store_true", help="measure the step -> time switch")
     ap.add_argument("--playback", type=float, default=0, help="seconds of playback to measure")
-    ap.add_argument("--timeline-menu", default="129,865", help="x,y of the timeline menu")
-    ap.add_argument("--time-menu-item", default="143,940", help="x,y of the `time` entry of the menu")
-    ap.add_argument("--time-field", default="345,865", help="x,y of the time field")
+    ap.add_argument("--timeline-menu", default="129,986", help="x,y of the timeline menu")
+    ap.add_argument("--time-menu-item", default="143,960", help="x,y of the `time` entry of the menu")
+    ap.add_argument("--time-field", default="1532,986", help="x,y of the time field")
     ap.add_argument("--extra-wait", type=float, default=3)
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright

@@ -97,7 +97,7 @@ mod title {
     pub const WORK: &str = "D (orange), W_p (green), W_b (teal)";
     pub const WORK_NO_ENDS: &str = "D dissipated (orange), W_p (green)";
     pub const BUDGET: &str = "Energy budget error / work done";
-    pub const ITERATIONS: &str = "Iterations (blue), residual evals (yellow)";
+    pub const ITERATIONS: &str = "Iterations (blue), evaluations (yellow)";
     pub const FINAL: &str = "log10 final residual per step";
     pub const STEP: &str = "This step: log10 residual per iteration";
     pub const REFERENCE: &str = "L1 error against the reference";

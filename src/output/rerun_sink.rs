@@ -372,10 +372,13 @@ impl RerunLogger {
             self.layout.frame = blueprint::frame_around(self.extent);
         }
         if finished {
-            let lo = if self.lam_lo.is_finite() { (self.lam_lo.min(0.5) - 0.05).max(0.0) } else { 0.0 };
             // lam min and max share the axis: its top from lam max, its bottom from lam min
             // and the lam = 0.5 line.
             let top = self.lam_max.iter().copied().fold(1.0f32, f32::max) as f64;
+            // The bottom: below lam min and the lam = 0.5 line, with a margin (the line must
+            // not sit on the axis).
+            let base = if self.lam_lo.is_finite() { self.lam_lo.min(0.5) } else { 0.5 };
+            let lo = (base - 0.08 * (top.min(3.0) - base).max(0.5)).max(0.0);
             self.layout.stretch_axis = blueprint::robust_axis(&self.lam_max, Some(lo), false)
                 .or((top.is_finite() && top > lo).then_some((lo, top + 0.05 * (top - lo))));
             let (b0, b1) = self.budget.iter().fold((0.0f32, 0.0f32), |(a, b), &x| (a.min(x), b.max(x)));
