@@ -66,7 +66,7 @@ pub struct Layout {
     pub budget_axis: Option<(f64, f64)>,
     /// The time step, s (the window of the per-step plots on `time`).
     pub dt: f64,
-    /// The ends do work (`W_b` is shown); `false` once a run is known to have none.
+    /// An end is prescribed to move, so the ends do work (`W_b` is logged and shown).
     pub end_work: bool,
 }
 
@@ -97,7 +97,7 @@ mod title {
     pub const WORK: &str = "D (orange), W_p (green), W_b (teal)";
     pub const WORK_NO_ENDS: &str = "D dissipated (orange), W_p (green)";
     pub const BUDGET: &str = "Energy budget error / work done";
-    pub const ITERATIONS: &str = "Iterations (blue), evaluations (yellow)";
+    pub const ITERATIONS: &str = "Inner iterations per step";
     pub const FINAL: &str = "log10 final residual per step";
     pub const STEP: &str = "This step: log10 residual per iteration";
     pub const REFERENCE: &str = "L1 error against the reference";
@@ -232,7 +232,7 @@ fn build(l: &Layout) -> (Blueprint, Props) {
         series(&mut p, title::BUDGET, &["/energy/budget_relative"], w, l.budget_axis),
     ]);
     let solver = Horizontal::new([
-        series(&mut p, title::ITERATIONS, &["/solver/iterations", "/solver/residual_evals"], w, None),
+        series(&mut p, title::ITERATIONS, &["/solver/iterations"], w, None),
         series(&mut p, title::FINAL, &["/solver/log10_final_residual"], w, None),
         p.view(
             BarChartView::new(title::STEP).with_origin("/solver/convergence"),

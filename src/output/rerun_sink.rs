@@ -13,9 +13,10 @@
 //!   has one);
 //! * `stretch/profile` (bar chart of lam over the cells, abscissa S), `stretch/min`,
 //!   `stretch/max`, `stretch/half` (the lam = 0.5 line, two points);
-//! * `energy/E_T`, `energy/D`, `energy/W_p`, `energy/W_b`, `energy/budget_relative`
+//! * `energy/E_T`, `energy/D`, `energy/W_p`, `energy/W_b` (when an end is prescribed to
+//!   move), `energy/budget_relative`
 //!   (`E_T + D - W - E_T(0)` over `max(E_T(0), |W|)`, the watchdog's scale);
-//! * `solver/iterations`, `solver/residual_evals`, `solver/log10_final_residual` (per step),
+//! * `solver/iterations`, `solver/log10_final_residual` (per step),
 //!   `solver/convergence` (bar chart: this step's log10 residual per iteration, index 0 the
 //!   predictor), `solver/log10_residual` (every iteration, `inner` timeline only);
 //! * `reference/l1_error` (logged steps, scenes with a reference solution);
@@ -54,7 +55,11 @@ pub struct RerunTargets {
 }
 
 /// The scalar series, one value per step, batched into `send_columns` calls.
-const SERIES: [&str; 11] = [
+///
+/// The residual evaluations per step are left to the archive (`/diagnostics`): the
+/// iterations say the same for Newton, and the logging budget went to each step's
+/// convergence history instead.
+const SERIES: [&str; 10] = [
     "stretch/min",
     "stretch/max",
     "energy/E_T",
@@ -65,14 +70,16 @@ const SERIES: [&str; 11] = [
     "solver/iterations",
     "solver/log10_final_residual",
     "loops/count",
-    "solver/residual_evals",
 ];
 
 /// Index of `loops/count` in [`SERIES`] (not logged without loop detection).
 const LOOPS_COUNT: usize = 9;
+/// Index of `energy/W_b` in [`SERIES`] (not logged when neither end is prescribed to move:
+/// fixed and free ends do no work).
+const END_WORK: usize = 5;
 
 /// One step's scalar values, in the order of [`SERIES`].
-pub type SeriesRow = [f64; 11];
+pub type SeriesRow = [f64; 10];
 
 /// log10 of a residual; a zero residual (the initial level has none) is left out of the
 /// plots (NaN).
@@ -108,12 +115,11 @@ pub fn series_row(st: &StepStats) -> SeriesRow {
         d.inner_iterations as f64,
         log10(d.final_residual),
         d.loops as f64,
-        d.residual_evals as f64,
     ]
 }
 
 /// Colours of the series: distinct within every view.
-const SERIES_STYLE: [(&str, &str, u32); 14] = [
+const SERIES_STYLE: [(&str, &str, u32); 13] = [
     ("stretch/min", "lam min", 0x1E88E5FF),
     ("stretch/max", "lam max", 0xE53935FF),
     ("stretch/half", "lam = 0.5", 0x757575FF),
@@ -123,7 +129,6 @@ const SERIES_STYLE: [(&str, &str, u32); 14] = [
     ("energy/W_b", "W_b (end work)", 0x00838FFF),
     ("energy/budget_relative", "(E_T + D - W_p - W_b - W_s - E_T(0)) / max(E_T(0), |W|)", 0xC62828FF),
     ("solver/iterations", "inner iterations", 0x1565C0FF),
-    ("solver/residual_evals", "residual evaluations", 0xF9A825FF),
     ("solver/log10_final_residual", "log10 final residual", 0xAD1457FF),
     ("solver/log10_residual", "log10 residual per inner iteration", 0x4527A0FF),
     ("loops/count", "loops alive", 0xF57F17FF),
@@ -149,8 +154,6 @@ struct RerunLogger {
     /// layout).
     lam_max: Vec<f32>,
     budget: Vec<f32>,
-    /// Some step had end work.
-    end_work: bool,
     lam_lo: f64,
     last: (u64, f64),
     /// The static abscissa of `stretch/profile` is logged.
@@ -214,6 +217,7 @@ impl RerunLogger {
             // Only the entities the scene logs (a static style alone makes an entity).
             let logged = match path {
                 "loops/count" => layout.loops,
+                "energy/W_b" => layout.end_work,
                 "reference/l1_error" => layout.reference,
                 "solver/log10_residual" => layout.residuals,
                 _ => true,
@@ -257,7 +261,6 @@ impl RerunLogger {
             extent: [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
             lam_max: Vec::new(),
             budget: Vec::new(),
-            end_work: false,
             lam_lo: f64::INFINITY,
             last: (0, 0.0),
             profile_axis: false,
@@ -283,8 +286,6 @@ impl RerunLogger {
         self.lam_max.push(row[1] as f32);
         self.budget.push(row[6] as f32);
         self.lam_lo = self.lam_lo.min(row[0]);
-        // Round-off moves W_b of fixed ends by ~1e-31: the watchdog's floor tells work.
-        self.end_work |= row[5].abs() > ENERGY_SCALE_FLOOR;
         self.last = (step, time);
         let hist: Vec<f32> = residuals.iter().map(|&r| log10(r) as f32).collect();
         self.conv.push(hist.into());
@@ -319,7 +320,7 @@ impl RerunLogger {
                 ]
             };
             for (k, path) in SERIES.iter().enumerate() {
-                if k == LOOPS_COUNT && !self.layout.loops {
+                if (k == LOOPS_COUNT && !self.layout.loops) || (k == END_WORK && !self.layout.end_work) {
                     continue;
                 }
                 self.rec
@@ -365,8 +366,7 @@ impl RerunLogger {
 
     /// The layout for what was logged so far: the cable framed to the bounding box of every
     /// logged shape; once the run is over, the stretch axis fixed to the run's range (clipped
-    /// where a short spike would flatten the rest, [`blueprint::robust_axis`]), and `W_b` left
-    /// out of a run whose ends did no work.
+    /// where a short spike would flatten the rest, [`blueprint::robust_axis`]).
     fn send_layout(&mut self, finished: bool) -> Result<(), SinkError> {
         if self.extent[0].is_finite() {
             self.layout.frame = blueprint::frame_around(self.extent);
@@ -385,7 +385,6 @@ impl RerunLogger {
             let pad = 0.05 * (b1 - b0) as f64;
             self.layout.budget_axis = blueprint::robust_axis(&self.budget, None, true)
                 .or(((b1 > b0) && pad.is_finite()).then_some((b0 as f64 - pad, b1 as f64 + pad)));
-            self.layout.end_work = self.end_work;
         }
         blueprint::send(&self.rec, &self.layout).map_err(err)
     }
@@ -546,7 +545,13 @@ impl RerunSink {
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let o = &ctx.config.outputs;
-        let layout = Layout::new(ctx.reference.is_some(), o.loops, o.residuals, ctx.config.numerics.dt);
+        use crate::scenes::spec::EndKind;
+        let moves = |k: EndKind| matches!(k, EndKind::Velocity | EndKind::Path | EndKind::Sinusoid);
+        let ends = &ctx.config.ends;
+        let layout = Layout {
+            end_work: moves(ends.left.kind) || moves(ends.right.kind),
+            ..Layout::new(ctx.reference.is_some(), o.loops, o.residuals, ctx.config.numerics.dt)
+        };
         let live = self.targets.spawn || self.targets.connect.is_some();
         self.logger = Some(RerunLogger::open(
             ctx.name,
