@@ -321,12 +321,7 @@ fn resume(
         );
     }
     {
-        let ctx = run::context(
-            &cfg,
-            &point.name,
-            &scenario,
-            &RunOptions { checkpoint_every: point.checkpoint_every, ..opts },
-        );
+        let ctx = point.context(&point.name, &scenario);
         let mut sinks = outputs.sinks(true);
         point
             .reemit(&a.file, &ctx, &stepper, &mut sinks)

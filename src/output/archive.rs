@@ -410,6 +410,8 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             .get(key::CHECKPOINT_EVERY)
             .and_then(|v| v.parse().ok())
             .unwrap_or(crate::run::CHECKPOINT_EVERY),
+        // Archives written before the start time was archived replay with the epoch.
+        started_unix_ns: get(key::STARTED).parse().unwrap_or(0),
     };
     let mut sink = RerunSink::new(targets.clone());
     let mut report = ReplayReport::default();

@@ -53,6 +53,9 @@ pub struct ResumePoint {
     pub log_every: u64,
     /// Its checkpoint cadence in steps.
     pub checkpoint_every: u64,
+    /// Its wall-clock start, ns since the Unix epoch (the recording's start time; 0 for an
+    /// archive written before it was archived).
+    pub started_unix_ns: i64,
     /// The checkpoint to continue from (checked against the scene); `None` when the archive
     /// was cut before its first one: the run starts again from the scene (its initial level
     /// is the scene's own), into the same files.
@@ -120,11 +123,13 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
         // A finished archive always holds its initial checkpoint.
         return Err(ArchiveError::Inconsistent("the archive holds no checkpoint".into()));
     }
+    let started_unix_ns = md.get(key::STARTED).and_then(|v| v.parse().ok()).unwrap_or(0);
     Ok(ResumePoint {
         config,
         name,
         log_every,
         checkpoint_every,
+        started_unix_ns,
         checkpoint: best,
         ended,
         last_step,
@@ -137,6 +142,21 @@ fn pairs(v: &[f64]) -> Vec<V2> {
 }
 
 impl ResumePoint {
+    /// What the sinks are told at the start of the resumed run: the run's own name,
+    /// cadences and start time, as the killed run told them (`name` may differ from the
+    /// archive's where the caller names the run: a study names it by its id).
+    pub fn context<'a>(&'a self, name: &'a str, scenario: &Scenario) -> RunContext<'a> {
+        RunContext {
+            config: &self.config,
+            name,
+            reference: scenario.reference.clone(),
+            steps: scenario.steps,
+            log_every: self.log_every,
+            checkpoint_every: self.checkpoint_every,
+            started_unix_ns: self.started_unix_ns,
+        }
+    }
+
     /// The step the run continues from.
     pub fn step(&self) -> u64 {
         self.checkpoint.as_ref().map_or(0, |c| c.step)

@@ -79,6 +79,9 @@ pub struct RunContext<'a> {
     pub log_every: u64,
     /// A restart checkpoint every this many steps (besides the flushed steps).
     pub checkpoint_every: u64,
+    /// Wall-clock start of the run, ns since the Unix epoch (archived: a replay has the
+    /// run's, not its own).
+    pub started_unix_ns: i64,
 }
 
 /// How a run ended.

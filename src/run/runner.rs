@@ -170,6 +170,17 @@ pub fn start(ctx: &RunContext, stepper: &Stepper, sinks: &mut [&mut dyn Sink]) -
     first_err.map_or(Ok(()), Err)
 }
 
+/// The wall-clock start of a run, ns since the Unix epoch: now, or the `SOURCE_DATE_EPOCH`
+/// environment variable's seconds where it is set (the reproducible-builds convention: two
+/// runs made with it write the same recording start time, so their recordings compare
+/// equal; the tests use it).
+pub fn started_unix_ns() -> i64 {
+    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH").ok().and_then(|v| v.trim().parse::<i64>().ok()) {
+        return s.saturating_mul(1_000_000_000);
+    }
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as i64)
+}
+
 /// What every sink is told at the start of a run of `scenario`.
 pub fn context<'a>(cfg: &'a Scene, name: &'a str, scenario: &Scenario, opts: &RunOptions) -> RunContext<'a> {
     RunContext {
@@ -179,6 +190,7 @@ pub fn context<'a>(cfg: &'a Scene, name: &'a str, scenario: &Scenario, opts: &Ru
         steps: scenario.steps,
         log_every: opts.log_every.max(1),
         checkpoint_every: opts.checkpoint_every.max(1),
+        started_unix_ns: started_unix_ns(),
     }
 }
 

@@ -15,3 +15,4 @@ mod solvers;
 mod study;
 mod symmetry;
 mod validation;
+mod viewer;

@@ -202,6 +202,9 @@ fn differing(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
 
 fn run(dir: &Path, name: &str, scheme: &str, inner: &str, steps: u64) -> std::process::Child {
     cablesim()
+        // One recording start time for every run (the resumed one keeps its killed run's):
+        // the recordings then compare equal.
+        .env("SOURCE_DATE_EPOCH", "1765670400")
         .args(["run", "pressure-impact", "--scheme", scheme, "--inner", inner, "--steps", &steps.to_string()])
         // No wall-time cadence: flushes (and the chunks they cut) would differ from run to
         // run; the kills then come at moments the size-closed chunks define.

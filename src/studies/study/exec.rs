@@ -242,12 +242,7 @@ pub fn run_one(
         None => crate::run::run(&r.scene, &r.id, scenario, &opts, &mut sinks!(), stop),
         Some(p) => {
             let stepper = p.stepper(&scenario).map_err(|e| refused(format!("resuming: {e}")))?;
-            let ctx = crate::run::context(
-                &r.scene,
-                &r.id,
-                &scenario,
-                &RunOptions { checkpoint_every: p.checkpoint_every, ..opts },
-            );
+            let ctx = p.context(&r.id, &scenario);
             p.reemit(&mcap, &ctx, &stepper, &mut sinks!()).map_err(|e| refused(format!("resuming: {e}")))?;
             archive.sync().map_err(|e| refused(format!("resuming: {}", e.chain())))?;
             std::fs::rename(&mcap_out, &mcap).map_err(ioe(&mcap))?;
