@@ -363,7 +363,7 @@ struct Gathered {
 }
 
 /// The positions of an archived state, checked against its own arrays.
-fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), ArchiveError> {
+pub(crate) fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), ArchiveError> {
     let n = s.x.len();
     if n < 2 || s.y.len() != n || s.vx.len() != n || s.vy.len() != n || s.stretch.len() + 1 != n {
         return Err(ArchiveError::Inconsistent(format!(

@@ -137,8 +137,13 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     })
 }
 
-fn pairs(v: &[f64]) -> Vec<V2> {
-    v.chunks_exact(2).map(|p| V2::new(p[0], p[1])).collect()
+/// The three older levels of a checkpoint (`history`, 6 values per node, checked to be
+/// that long by the reader).
+fn older_levels(h: &[f64], nodes: usize) -> [Vec<V2>; 3] {
+    let level = |k: usize| {
+        h[2 * k * nodes..2 * (k + 1) * nodes].chunks_exact(2).map(|p| V2::new(p[0], p[1])).collect()
+    };
+    [level(0), level(1), level(2)]
 }
 
 impl ResumePoint {
@@ -186,13 +191,9 @@ impl ResumePoint {
                 6 * n
             )));
         }
-        let levels = [
-            c.x.iter().zip(&c.y).map(|(&x, &y)| V2::new(x, y)).collect(),
-            pairs(&c.history[..2 * n]),
-            pairs(&c.history[2 * n..4 * n]),
-            pairs(&c.history[4 * n..]),
-        ];
-        let vel = c.vx.iter().zip(&c.vy).map(|(&x, &y)| V2::new(x, y)).collect();
+        let (positions, vel) = archive::positions(c)?;
+        let [h1, h2, h3] = older_levels(&c.history, n);
+        let levels = [positions, h1, h2, h3];
         let r = restart.to_restart(c.step, c.dt).map_err(bad)?;
         if r.loops.is_some() != cfg.outputs.loops {
             return Err(bad(format!(
@@ -405,9 +406,10 @@ fn pending_record(
     has_reference: bool,
 ) -> Result<Owned, ArchiveError> {
     let n = base.x.len();
+    let (positions, velocities) = archive::positions(base)?;
     let (history, restart) = if checkpoint && base.history.len() == 6 * n {
         let h = &base.history;
-        let levels = vec![pairs(&h[..2 * n]), pairs(&h[2 * n..4 * n]), pairs(&h[4 * n..])];
+        let levels = older_levels(h, n).to_vec();
         let r = match &base.restart {
             Some(r) => Some(r.to_restart(base.step, base.dt).map_err(|e| {
                 ArchiveError::Inconsistent(format!("the checkpoint of step {}: {e}", base.step))
@@ -423,8 +425,8 @@ fn pending_record(
         residuals: residuals.to_vec(),
         events: events.to_vec(),
         state: Some(OwnedState {
-            positions: base.x.iter().zip(&base.y).map(|(&x, &y)| V2::new(x, y)).collect(),
-            velocities: base.vx.iter().zip(&base.vy).map(|(&x, &y)| V2::new(x, y)).collect(),
+            positions,
+            velocities,
             stretch: base.stretch.clone(),
             loop_ranges: base.loop_ranges.clone(),
             history,
