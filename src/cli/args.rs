@@ -233,6 +233,7 @@ pub enum LawArg {
 pub enum SchemeArg {
     Paper,
     GeneralizedAlpha,
+    Leapfrog,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -257,8 +258,13 @@ pub struct RunArgs {
     #[arg(long)]
     pub cells: Option<usize>,
     /// Time step.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "courant")]
     pub dt: Option<f64>,
+    /// Time step as a fraction of the leapfrog's stability limit at the start (wave speeds,
+    /// viscosity and pressure of the first step; dS/1 for an inviscid cable at rest), for
+    /// any scheme; the horizon is kept.
+    #[arg(long)]
+    pub courant: Option<f64>,
     /// Simulated duration (rounded to whole steps).
     #[arg(long, conflicts_with = "steps")]
     pub t_end: Option<f64>,
@@ -289,7 +295,8 @@ pub struct RunArgs {
     /// Inner solver.
     #[arg(long, value_enum)]
     pub inner: Option<InnerArg>,
-    /// Time integrator: the paper's 5-level formula or generalized-alpha.
+    /// Time integrator: the paper's 5-level formula, generalized-alpha, or the explicit
+    /// leapfrog (no inner solver; stopped if dt exceeds its stability limit).
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
     /// Generalized-alpha spectral radius at infinity, 0..=1 (default 0.8).

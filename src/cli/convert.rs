@@ -50,6 +50,7 @@ fn scheme(s: SchemeArg, rho_inf: f64) -> Result<TimeScheme, ConfigError> {
             check_range("rho-inf", rho_inf, 0.0, 1.0, false)?;
             TimeScheme::GeneralizedAlpha { rho_inf }
         }
+        SchemeArg::Leapfrog => TimeScheme::Leapfrog,
     })
 }
 
@@ -275,11 +276,12 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
             // A scene already on generalized-alpha keeps its rho_inf unless --rho-inf says.
             let keep = match c.numerics.scheme {
                 TimeScheme::GeneralizedAlpha { rho_inf } => rho_inf,
-                TimeScheme::Paper => DEFAULT_RHO_INF,
+                TimeScheme::Paper | TimeScheme::Leapfrog => DEFAULT_RHO_INF,
             };
             c.numerics.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(keep) }
         }
         (Some(SchemeArg::Paper), None) => c.numerics.scheme = TimeScheme::Paper,
+        (Some(SchemeArg::Leapfrog), None) => c.numerics.scheme = TimeScheme::Leapfrog,
         (None, Some(r)) if matches!(c.numerics.scheme, TimeScheme::GeneralizedAlpha { .. }) => {
             c.numerics.scheme = TimeScheme::GeneralizedAlpha { rho_inf: r }
         }
@@ -311,6 +313,13 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
         .into());
     }
     c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
+    if let Some(cn) = a.courant {
+        if !(cn.is_finite() && cn > 0.0 && cn <= 16.0) {
+            return Err(bad("courant", cn, "expected 0 < courant <= 16").into());
+        }
+        c.set_courant(cn)?;
+        c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
+    }
     let rrd = a.out.join(format!("{name}.rrd"));
     Ok(RunRequest {
         rerun: RerunTargets {

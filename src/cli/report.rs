@@ -96,13 +96,21 @@ fn figures(name: &str, summary: &RunSummary) {
         summary.energy_budget_error_max,
         summary.energy_budget_error_relative
     );
-    println!(
-        "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
-        summary.config.numerics.inner.solver.name(),
-        summary.inner_iterations_mean,
-        summary.inner_iterations_max,
-        summary.final_residual_max
-    );
+    if summary.config.numerics.scheme.is_explicit() {
+        println!(
+            "  explicit ({}): one force evaluation per step, dt = {:.4e}",
+            summary.config.numerics.scheme.name(),
+            summary.config.numerics.dt
+        );
+    } else {
+        println!(
+            "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
+            summary.config.numerics.inner.solver.name(),
+            summary.inner_iterations_mean,
+            summary.inner_iterations_max,
+            summary.final_residual_max
+        );
+    }
 }
 
 /// The validation checks; returns how many failed.

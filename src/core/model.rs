@@ -149,6 +149,26 @@ impl EndMotion {
         }
     }
 
+    /// Velocity of the end at time `t` (0 for a fixed or free end; a constant-velocity end
+    /// is at rest for `t <= 0`; a path by a central difference, step 1e-5 (truncation
+    /// ~1e-11 for the smooth paths shipped, rounding ~1e-11)).
+    pub fn velocity(&self, t: f64) -> V2 {
+        match self {
+            EndMotion::Fixed(_) | EndMotion::Free => V2::zeros(),
+            EndMotion::ConstantVelocity { velocity, .. } => {
+                if t > 0.0 {
+                    *velocity
+                } else {
+                    V2::zeros()
+                }
+            }
+            EndMotion::Path(f) => {
+                let h = 1e-5;
+                (f(t + h) - f(t - h)) / (2.0 * h)
+            }
+        }
+    }
+
     /// Whether the end is free.
     pub fn is_free(&self) -> bool {
         matches!(self, EndMotion::Free)

@@ -10,6 +10,7 @@ use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot};
 use crate::core::inner::{self, InnerFailure, InnerOptions, RkSpectrum, Workspace};
 use crate::core::loops::{LoopEvent, LoopState, LoopTracker};
 use crate::core::model::{CableModel, V2};
+use crate::core::scheme::leapfrog::{self, LeapfrogState};
 use crate::core::scheme::{alpha::AlphaState, paper, TimeScheme};
 use crate::core::system::{Disc, ImplicitSystem, Want};
 
@@ -79,6 +80,25 @@ pub enum StepError {
          {stretch:.4}): the tension direction is undefined where a cell collapses"
     )]
     SingularJacobian { step: u64, time: f64, node: usize, stretch: f64 },
+    /// The explicit step exceeds its stability limit (see [`leapfrog::stable_dt`]).
+    #[error(
+        "step {step} (t = {time:.6}): dt = {dt:.4e} exceeds the leapfrog's stability limit \
+         {limit:.4e} here: largest wave speed {c_max:.4} at cell {cell} (stretch {stretch:.4}), \
+         elastic limit dS/c_max = {elastic_limit:.4e}, viscous limit dS^2/(4 mu) = {viscous_limit:.4e}, \
+         pressure |p| = {p_max:.4e}; take a smaller --dt (or --courant below 1) or an implicit scheme"
+    )]
+    Unstable {
+        step: u64,
+        time: f64,
+        dt: f64,
+        limit: f64,
+        c_max: f64,
+        cell: usize,
+        stretch: f64,
+        elastic_limit: f64,
+        viscous_limit: f64,
+        p_max: f64,
+    },
 }
 
 /// Figures of one accepted step.
@@ -173,11 +193,12 @@ impl StepStats {
 }
 
 /// The state a time scheme carries besides the levels: nothing for the paper's scheme, the
-/// acceleration for generalized-alpha.
+/// acceleration for generalized-alpha and the leapfrog.
 #[derive(Debug, Clone)]
 enum SchemeState {
     Paper,
     Alpha(AlphaState),
+    Leapfrog(LeapfrogState),
 }
 
 /// Advances the scheme one step at a time; owns the state, its history and every workspace
@@ -278,8 +299,15 @@ impl Stepper {
         s.sys.set_loads(&s.model, 0, 0.0);
         let w0 = s.hist[0].clone();
         s.sys.forces(&w0, &s.vel, Want::Residual);
-        if let TimeScheme::GeneralizedAlpha { rho_inf } = problem.scheme {
-            s.scheme = SchemeState::Alpha(AlphaState::start(rho_inf, &s.sys.eval.res, &s.model));
+        match problem.scheme {
+            TimeScheme::Paper => {}
+            TimeScheme::GeneralizedAlpha { rho_inf } => {
+                s.scheme = SchemeState::Alpha(AlphaState::start(rho_inf, &s.sys.eval.res, &s.model))
+            }
+            TimeScheme::Leapfrog => {
+                s.scheme =
+                    SchemeState::Leapfrog(LeapfrogState::start(&s.sys.eval.res, &s.model, &s.sys.eval.lam))
+            }
         }
         s.w = w0;
         let (powers, range) = level_powers(&s.sys, &s.w, &s.vel);
@@ -301,6 +329,7 @@ impl Stepper {
             acceleration: match &self.scheme {
                 SchemeState::Paper => None,
                 SchemeState::Alpha(a) => Some(a.accelerations()),
+                SchemeState::Leapfrog(l) => Some(l.accelerations()),
             },
             budget: self.budget.clone(),
             initial_energy: self.initial_energy,
@@ -335,13 +364,13 @@ impl Stepper {
                 stretch.len()
             ));
         }
-        let alpha = matches!(problem.scheme, TimeScheme::GeneralizedAlpha { .. });
+        let carries = !matches!(problem.scheme, TimeScheme::Paper);
         match &r.acceleration {
-            Some((a, b)) if alpha && (a.len() != n + 1 || b.len() != n + 1) => {
+            Some((a, b)) if carries && (a.len() != n + 1 || b.len() != n + 1) => {
                 return bad(format!("accelerations of {} and {} nodes for {n} cells", a.len(), b.len()))
             }
-            Some(_) if !alpha => return bad("accelerations for the paper's scheme".into()),
-            None if alpha => return bad("no accelerations for generalized-alpha".into()),
+            Some(_) if !carries => return bad("accelerations for the paper's scheme".into()),
+            None if carries => return bad(format!("no accelerations for {}", problem.scheme.name())),
             _ => {}
         }
         if let Some(l) = &r.loops {
@@ -353,8 +382,10 @@ impl Stepper {
         let detect_loops = r.loops.is_some();
         let mut s =
             Stepper::new(Problem { initial: InitialHistory::Levels(levels), ..problem }, opts, detect_loops);
-        if let (SchemeState::Alpha(st), Some((a, a_prev))) = (&mut s.scheme, r.acceleration) {
-            st.restore(a, a_prev);
+        match (&mut s.scheme, r.acceleration) {
+            (SchemeState::Alpha(st), Some((a, a_prev))) => st.restore(a, a_prev),
+            (SchemeState::Leapfrog(st), Some((a, a_prev))) => st.restore(a, a_prev, s.model.law, &stretch),
+            _ => {}
         }
         s.step = r.step;
         s.w.clone_from(&s.hist[0]);
@@ -379,15 +410,23 @@ impl Stepper {
     pub fn step(&mut self) -> Result<StepStats, StepError> {
         let level = self.step + 1;
         let t1 = level as f64 * self.dt;
-        self.prepare_step(level);
         self.residuals.clear();
-
-        let solved =
-            inner::solve(&self.opts, &mut self.sys, &mut self.w, &mut self.work, &mut self.residuals);
-        let st = solved.map_err(|f| self.step_error(f, level, t1))?;
+        let st = if let SchemeState::Leapfrog(lf) = &mut self.scheme {
+            // One force evaluation, no inner solve: no iterations, no residual history.
+            let x = &self.hist[0];
+            let stepped = lf.step(level, self.dt, &self.model, x, &mut self.vel, &mut self.sys, &mut self.w);
+            stepped.map_err(|e| self.unstable(e, level, t1))?;
+            inner::InnerStats { iterations: 0, residual_evals: 1, residual: 0.0, dt_star: None }
+        } else {
+            self.prepare_step(level);
+            let solved =
+                inner::solve(&self.opts, &mut self.sys, &mut self.w, &mut self.work, &mut self.residuals);
+            let st = solved.map_err(|f| self.step_error(f, level, t1))?;
+            self.finish_level(level, t1);
+            st
+        };
         self.total_residual_evals += st.residual_evals as u64;
         self.total_inner_iterations += st.iterations as u64;
-        self.finish_level(level, t1);
 
         let (powers, (lmin, at, lmax)) = level_powers(&self.sys, &self.w, &self.vel);
         self.stretch_range = (lmin, at, lmax);
@@ -442,6 +481,12 @@ impl Stepper {
                 }
                 self.sys.set_loads(&self.model, level, t1);
             }
+            SchemeState::Leapfrog(_) => {
+                // No implicit system: its "predictor" is the newest level (only the probes and
+                // the micro-benchmarks set a leapfrog step up this way).
+                self.w.clone_from(&self.hist[0]);
+                self.sys.set_loads(&self.model, level, t1);
+            }
             SchemeState::Alpha(st) => {
                 let t_af =
                     st.prepare(level, dt, &self.model, &self.hist[0], &self.vel, &mut self.sys, &mut self.w);
@@ -455,6 +500,8 @@ impl Stepper {
     fn finish_level(&mut self, level: u64, t1: f64) {
         match &mut self.scheme {
             SchemeState::Paper => paper::finish(&self.sys, &self.w, &mut self.vel),
+            // The leapfrog's step finishes its level itself.
+            SchemeState::Leapfrog(_) => {}
             SchemeState::Alpha(st) => {
                 let (x, next) = {
                     let [h0, _, _, h3] = &mut self.hist;
@@ -466,6 +513,46 @@ impl Stepper {
                 self.sys.set_loads(&self.model, level, t1);
                 self.sys.forces(&self.w, &self.vel, Want::Stretch);
             }
+        }
+    }
+
+    /// The step error of a step above the leapfrog's limit: the limit and where the fastest
+    /// wave is.
+    fn unstable(&self, e: leapfrog::Exceeded, step: u64, time: f64) -> StepError {
+        let (cell, _) = leapfrog::fastest_cell(self.model.law, &self.stretch);
+        StepError::Unstable {
+            step,
+            time,
+            dt: self.dt,
+            limit: e.limit,
+            c_max: e.c2_max.max(0.0).sqrt(),
+            cell,
+            stretch: self.stretch[cell],
+            elastic_limit: e.elastic_limit,
+            viscous_limit: e.viscous_limit,
+            p_max: e.p_max,
+        }
+    }
+
+    /// Turns the leapfrog's stability guard off or on (off only to measure the limit: a
+    /// step above it then goes ahead).  No effect for the implicit schemes.
+    pub fn set_stability_guard(&mut self, on: bool) {
+        if let SchemeState::Leapfrog(l) = &mut self.scheme {
+            l.set_guard(on);
+        }
+    }
+
+    /// The leapfrog's stability limit for the next step from the newest level (`None` for
+    /// the implicit schemes).
+    pub fn stable_dt(&mut self) -> Option<f64> {
+        let level = self.step + 1;
+        let t1 = level as f64 * self.dt;
+        match &self.scheme {
+            SchemeState::Leapfrog(l) => {
+                self.sys.set_loads(&self.model, level, t1);
+                Some(l.limit(self.model.mu, &self.sys).0)
+            }
+            _ => None,
         }
     }
 
@@ -604,6 +691,18 @@ impl Stepper {
         self.sys.residual(&self.w, Want::Residual)
     }
 
+    /// Micro-benchmark hook: the forces of the newest level with its velocities (the
+    /// leapfrog's one evaluation per step; the residual rows hold minus the accelerations).
+    pub fn bench_forces(&mut self) -> f64 {
+        let want = if leapfrog::law_wave_speed_bound(self.model.law).is_some() {
+            Want::Residual
+        } else {
+            Want::WaveSpeeds
+        };
+        self.sys.forces(&self.hist[0], &self.vel, want);
+        self.sys.eval.res[1].x
+    }
+
     /// Micro-benchmark hook: the Newton matrix at the last evaluated iterate.
     pub fn bench_assemble(&mut self) {
         self.sys.assemble(&self.w);
@@ -630,6 +729,7 @@ impl Stepper {
         match &self.scheme {
             SchemeState::Paper => TimeScheme::Paper,
             SchemeState::Alpha(st) => TimeScheme::GeneralizedAlpha { rho_inf: st.rho_inf() },
+            SchemeState::Leapfrog(_) => TimeScheme::Leapfrog,
         }
     }
 

@@ -406,6 +406,20 @@ impl ImplicitSystem {
         evaluate(&d0, w, &self.cin, vel, &self.loads, &mut self.eval, want)
     }
 
+    /// The fluxes of the two end cells at positions `w` with velocities `vel`, from the
+    /// stretches the last evaluation left (the energy budget's boundary power needs the
+    /// flux with the new level's velocities; an explicit step evaluated it with predicted
+    /// ones).
+    pub(crate) fn end_fluxes(&mut self, w: &[V2], vel: &[V2]) {
+        let d = self.disc;
+        let n = d.n;
+        for j in [0, n - 1] {
+            let a = (w[j + 1] - w[j]) * d.inv_ds;
+            let to = d.law.tension_over_stretch(self.eval.lam[j]);
+            self.eval.flux[j] = a * to + (vel[j + 1] - vel[j]) * (d.mu * d.inv_ds);
+        }
+    }
+
     /// The Newton matrix at the iterate `w` of the last evaluation.
     #[inline]
     pub(crate) fn assemble(&mut self, w: &[V2]) {

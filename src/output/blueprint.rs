@@ -68,6 +68,9 @@ pub struct Layout {
     pub dt: f64,
     /// An end is prescribed to move, so the ends do work (`W_b` is logged and shown).
     pub end_work: bool,
+    /// An inner solver runs (an implicit scheme): its iterations, final residuals and each
+    /// step's convergence are logged and shown; the explicit leapfrog has none.
+    pub solver: bool,
 }
 
 impl Layout {
@@ -82,6 +85,7 @@ impl Layout {
             budget_axis: None,
             dt,
             end_work: true,
+            solver: true,
         }
     }
 }
@@ -111,14 +115,10 @@ pub fn view_names(l: &Layout) -> Vec<&'static str> {
     if l.loops {
         v.extend([title::LOOPS, title::LOOPING]);
     }
-    v.extend([
-        title::E_T,
-        if l.end_work { title::WORK } else { title::WORK_NO_ENDS },
-        title::BUDGET,
-        title::ITERATIONS,
-        title::FINAL,
-        title::STEP,
-    ]);
+    v.extend([title::E_T, if l.end_work { title::WORK } else { title::WORK_NO_ENDS }, title::BUDGET]);
+    if l.solver {
+        v.extend([title::ITERATIONS, title::FINAL, title::STEP]);
+    }
     if l.reference {
         v.push(title::REFERENCE);
     }
@@ -231,17 +231,21 @@ fn build(l: &Layout) -> (Blueprint, Props) {
         series(&mut p, if l.end_work { title::WORK } else { title::WORK_NO_ENDS }, work, w, None),
         series(&mut p, title::BUDGET, &["/energy/budget_relative"], w, l.budget_axis),
     ]);
-    let solver = Horizontal::new([
-        series(&mut p, title::ITERATIONS, &["/solver/iterations"], w, None),
-        series(&mut p, title::FINAL, &["/solver/log10_final_residual"], w, None),
-        p.view(
-            BarChartView::new(title::STEP).with_origin("/solver/convergence"),
-            &[("PlotLegend", &no_legend())],
-        ),
-    ]);
     let mut right: Vec<ContainerLike> =
-        vec![Horizontal::new(stretch_row).with_column_shares(shares).into(), energy.into(), solver.into()];
-    let mut right_shares = vec![1.0, 1.0, 1.0];
+        vec![Horizontal::new(stretch_row).with_column_shares(shares).into(), energy.into()];
+    let mut right_shares = vec![1.0, 1.0];
+    if l.solver {
+        let solver = Horizontal::new([
+            series(&mut p, title::ITERATIONS, &["/solver/iterations"], w, None),
+            series(&mut p, title::FINAL, &["/solver/log10_final_residual"], w, None),
+            p.view(
+                BarChartView::new(title::STEP).with_origin("/solver/convergence"),
+                &[("PlotLegend", &no_legend())],
+            ),
+        ]);
+        right.push(solver.into());
+        right_shares.push(1.0);
+    }
     if l.reference {
         right.push(series(&mut p, title::REFERENCE, &["/reference/l1_error"], w, None));
         right_shares.push(0.7);
@@ -359,5 +363,9 @@ mod tests {
             assert!(!none.contains(&t), "{t}");
         }
         assert!(none.contains(&title::WORK_NO_ENDS) && none.contains(&title::STEP));
+        let explicit = view_names(&Layout { solver: false, ..Layout::new(true, true, false, 1e-3) });
+        for t in [title::ITERATIONS, title::FINAL, title::STEP, title::ALL] {
+            assert!(!explicit.contains(&t), "an explicit scheme has no inner solver: {t}");
+        }
     }
 }

@@ -74,6 +74,8 @@ const SERIES: [&str; 10] = [
 
 /// Index of `loops/count` in [`SERIES`] (not logged without loop detection).
 const LOOPS_COUNT: usize = 9;
+/// Indices of the inner solver's series in [`SERIES`] (not logged for the explicit scheme).
+const SOLVER: [usize; 2] = [7, 8];
 /// Index of `energy/W_b` in [`SERIES`] (not logged when neither end is prescribed to move:
 /// fixed and free ends do no work).
 const END_WORK: usize = 5;
@@ -232,7 +234,8 @@ impl RerunLogger {
                 "loops/count" => layout.loops,
                 "energy/W_b" => layout.end_work,
                 "reference/l1_error" => layout.reference,
-                "solver/log10_residual" => layout.residuals,
+                "solver/log10_residual" => layout.residuals && layout.solver,
+                "solver/iterations" | "solver/log10_final_residual" => layout.solver,
                 _ => true,
             };
             if !logged {
@@ -249,8 +252,10 @@ impl RerunLogger {
         // The paper draws y up; Rerun's 2D views draw y down: the cable (and what hangs below
         // it) is mirrored by its transform, its positions stay the paper's.
         rec.log_static("cable", &rerun::Transform3D::from_scale([1.0, -1.0, 1.0])).map_err(err)?;
-        rec.log_static("solver/convergence", &rerun::BarChart::update_fields().with_color(0x4527A0FFu32))
-            .map_err(err)?;
+        if layout.solver {
+            rec.log_static("solver/convergence", &rerun::BarChart::update_fields().with_color(0x4527A0FFu32))
+                .map_err(err)?;
+        }
         if layout.loops {
             rec.log_static(
                 "loops/state",
@@ -300,8 +305,10 @@ impl RerunLogger {
         self.budget.push(row[6] as f32);
         self.lam_lo = self.lam_lo.min(row[0]);
         self.last = (step, time);
-        let hist: Vec<f32> = residuals.iter().map(|&r| log10(r) as f32).collect();
-        self.conv.push(hist.into());
+        if self.layout.solver {
+            let hist: Vec<f32> = residuals.iter().map(|&r| log10(r) as f32).collect();
+            self.conv.push(hist.into());
+        }
         if self.layout.residuals {
             for &r in residuals {
                 self.res_inner.push(self.inner_counter);
@@ -333,7 +340,10 @@ impl RerunLogger {
                 ]
             };
             for (k, path) in SERIES.iter().enumerate() {
-                if (k == LOOPS_COUNT && !self.layout.loops) || (k == END_WORK && !self.layout.end_work) {
+                if (k == LOOPS_COUNT && !self.layout.loops)
+                    || (k == END_WORK && !self.layout.end_work)
+                    || (SOLVER.contains(&k) && !self.layout.solver)
+                {
                     continue;
                 }
                 self.rec
@@ -346,16 +356,18 @@ impl RerunLogger {
                     )
                     .map_err(err)?;
             }
-            self.rec
-                .send_columns(
-                    "solver/convergence",
-                    times(),
-                    rerun::BarChart::update_fields()
-                        .with_many_values(self.conv.drain(..))
-                        .columns_of_unit_batches()
-                        .map_err(err)?,
-                )
-                .map_err(err)?;
+            if self.layout.solver {
+                self.rec
+                    .send_columns(
+                        "solver/convergence",
+                        times(),
+                        rerun::BarChart::update_fields()
+                            .with_many_values(self.conv.drain(..))
+                            .columns_of_unit_batches()
+                            .map_err(err)?,
+                    )
+                    .map_err(err)?;
+            }
         }
         if !self.res_values.is_empty() {
             self.rec
@@ -583,6 +595,7 @@ impl Sink for RerunSink {
         let ends = &ctx.config.ends;
         let layout = Layout {
             end_work: moves(ends.left.kind) || moves(ends.right.kind),
+            solver: !ctx.config.numerics.scheme.is_explicit(),
             ..Layout::new(ctx.reference.is_some(), o.loops, o.residuals, ctx.config.numerics.dt)
         };
         let live = self.targets.spawn || self.targets.connect.is_some();

@@ -93,6 +93,10 @@ fn likely_cause(cfg: &Scene) -> String {
         TimeScheme::GeneralizedAlpha { .. } => {
             "the step is too large for the stiffness of this state (compression?); reduce --dt".to_string()
         }
+        TimeScheme::Leapfrog => "the explicit step grew a mode although it was within the stability limit \
+            of the linearised, uniform state (a strongly non-uniform or compressed state is stiffer, and a \
+            cell in compression grows physically); reduce --dt or use an implicit scheme"
+            .to_string(),
     }
 }
 

@@ -111,6 +111,39 @@ impl Scene {
     }
 }
 
+impl Scene {
+    /// The leapfrog's stability limit for the scene's first step (its initial stretches and
+    /// the loads of step 1; see `core::scheme::leapfrog::stable_dt`): the step that
+    /// `courant = 1` means, for every scheme.
+    pub fn explicit_step_limit(&self) -> Result<f64, ConfigError> {
+        let mut s = self.clone();
+        s.numerics.scheme = crate::core::scheme::TimeScheme::Leapfrog;
+        let sc = build(&s)?;
+        let mut stepper = crate::core::stepper::Stepper::new(sc.problem, s.numerics.inner, false);
+        Ok(stepper.stable_dt().unwrap_or(f64::NAN))
+    }
+
+    /// Sets `dt` to `courant` times [`Scene::explicit_step_limit`], keeping the horizon (the
+    /// file's `t_end`, else steps x dt); returns the new step.
+    pub fn set_courant(&mut self, courant: f64) -> Result<f64, ConfigError> {
+        let horizon = self.numerics.t_end.unwrap_or_else(|| self.t_end());
+        let dt = courant * self.explicit_step_limit()?;
+        let steps = (horizon / dt).round().max(1.0);
+        if !(dt.is_finite() && dt > 0.0 && dt <= 1.0 && steps <= 1e9) {
+            return Err(config::bad(
+                "courant",
+                courant,
+                format!(
+                    "gives dt = {dt:e} for a horizon of {horizon}: expected 0 < dt <= 1 and at most 1e9 steps"
+                ),
+            ));
+        }
+        self.numerics.dt = dt;
+        self.numerics.steps = steps as u64;
+        Ok(dt)
+    }
+}
+
 /// Builds the scenario of a scene (validated here first).
 pub fn build(scene: &Scene) -> Result<Scenario, ConfigError> {
     scene.validate()?;

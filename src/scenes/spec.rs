@@ -289,6 +289,8 @@ pub enum SchemeName {
     Paper,
     /// Generalized-alpha.
     GeneralizedAlpha,
+    /// The explicit leapfrog.
+    Leapfrog,
 }
 
 /// The inner solver's name.
@@ -376,6 +378,10 @@ impl TryFrom<NumericsFile> for Numerics {
             (SchemeName::GeneralizedAlpha, r) => {
                 TimeScheme::GeneralizedAlpha { rho_inf: r.unwrap_or(DEFAULT_RHO_INF) }
             }
+            (SchemeName::Leapfrog, None) => TimeScheme::Leapfrog,
+            (SchemeName::Leapfrog, Some(r)) => {
+                return Err(format!("rho_inf = {r} applies only to scheme = \"generalized-alpha\""))
+            }
         };
         let solver = match (f.inner, f.dt_star, f.rk_alpha) {
             (InnerName::Newton, None, None) => InnerSolver::Newton,
@@ -414,6 +420,7 @@ impl From<Numerics> for NumericsFile {
         let (scheme, rho_inf) = match n.scheme {
             TimeScheme::Paper => (SchemeName::Paper, None),
             TimeScheme::GeneralizedAlpha { rho_inf } => (SchemeName::GeneralizedAlpha, Some(rho_inf)),
+            TimeScheme::Leapfrog => (SchemeName::Leapfrog, None),
         };
         let (inner, dt_star, rk_alpha) = match n.inner.solver {
             InnerSolver::Newton => (InnerName::Newton, None, None),

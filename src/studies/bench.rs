@@ -68,6 +68,7 @@ impl Method {
         let s = match self.scheme {
             TimeScheme::Paper => "paper".to_string(),
             TimeScheme::GeneralizedAlpha { rho_inf } => format!("g-alpha {rho_inf}"),
+            TimeScheme::Leapfrog => return "leapfrog".to_string(),
         };
         format!("{s} + {}", self.inner.name())
     }
@@ -155,7 +156,7 @@ pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f6
     c.numerics.scheme = m.scheme;
     c.cable.mu = match m.scheme {
         TimeScheme::Paper => 0.125 / cells as f64,
-        TimeScheme::GeneralizedAlpha { .. } => 0.0,
+        TimeScheme::GeneralizedAlpha { .. } | TimeScheme::Leapfrog => 0.0,
     };
     c.numerics.inner = InnerOptions {
         solver: m.inner,
@@ -354,6 +355,16 @@ pub struct KernelTimes {
     pub loop_search_grid_ns: f64,
     /// One whole Newton step (all of the above plus bookkeeping), ns.
     pub step_ns: f64,
+    /// The compute bound of a force evaluation: its unavoidable throughput-bound operations
+    /// alone, one square root and one division per cell (`1 - 1/sqrt(|a|^2)` over the
+    /// cells, Hooke's `T/lam`), ns.
+    pub floor_ns: f64,
+    /// The leapfrog's force evaluation (forces and stretches of a level, the viscous term
+    /// included), ns.
+    pub forces_ns: f64,
+    /// One whole leapfrog step (kicks, drift, the force evaluation, the energy budget; loop
+    /// detection off), ns.
+    pub leapfrog_step_ns: f64,
 }
 
 /// Times the kernels.
@@ -398,7 +409,37 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     }) - time_kernel(b, 20, || {
         std::hint::black_box(clone.clone());
     });
+    // The leapfrog on the same scene and step.
+    let mut lf_cfg = cfg.clone();
+    lf_cfg.numerics.scheme = TimeScheme::Leapfrog;
+    lf_cfg.outputs.loops = false;
+    let f = crate::studies::run(&lf_cfg, &mut [])?;
+    if let Some(e) = crate::studies::failure(&f) {
+        return Err(e);
+    }
+    let mut lf = f.stepper;
+    let forces_ns = time_kernel(b, r, || {
+        std::hint::black_box(lf.bench_forces());
+    });
+    let squared: Vec<f64> = lf.stretch().iter().map(|l| l * l).collect();
+    let mut out = vec![0.0; squared.len()];
+    let floor_ns = time_kernel(b, r, || {
+        for (o, &l2) in out.iter_mut().zip(std::hint::black_box(&squared)) {
+            *o = 1.0 - 1.0 / l2.sqrt();
+        }
+        std::hint::black_box(&mut out);
+    });
+    let lf_clone = lf.clone();
+    let leapfrog_step_ns = time_kernel(b, 50, || {
+        let mut c = lf_clone.clone();
+        std::hint::black_box(c.step().is_ok());
+    }) - time_kernel(b, 50, || {
+        std::hint::black_box(lf_clone.clone());
+    });
     Ok(KernelTimes {
+        floor_ns,
+        forces_ns,
+        leapfrog_step_ns,
         cells: cfg.cable.cells,
         residual_ns,
         jacobian_ns,

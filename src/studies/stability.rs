@@ -65,6 +65,11 @@ pub fn spectral_radius(scheme: TimeScheme, z: f64, nu: f64) -> f64 {
                 None => f64::NAN,
             }
         }
+        TimeScheme::Leapfrog => crate::core::scheme::leapfrog::amplification(1.0, k, c)
+            .complex_eigenvalues()
+            .iter()
+            .map(|e| e.norm())
+            .fold(0.0, f64::max),
     }
 }
 
@@ -78,7 +83,9 @@ pub struct Row {
 }
 
 /// The schemes and viscosities tabulated: the paper's scheme inviscid and at the paper's
-/// nu = 0.5, generalized-alpha at rho_inf = 1, 0.8, 0.5, 0 (inviscid), and 0.8 with nu = 0.5.
+/// nu = 0.5, generalized-alpha at rho_inf = 1, 0.8, 0.5, 0 (inviscid), and 0.8 with nu = 0.5,
+/// the leapfrog inviscid and with nu = 0.5 (stable up to w dt = 2, and up to
+/// w dt = 2 / sqrt(1 + 4 nu) with damping).
 pub fn columns(nu: f64) -> Vec<(String, TimeScheme, f64)> {
     let ga = |r: f64| TimeScheme::GeneralizedAlpha { rho_inf: r };
     vec![
@@ -89,6 +96,8 @@ pub fn columns(nu: f64) -> Vec<(String, TimeScheme, f64)> {
         ("g-alpha 0.5, mu=0".into(), ga(0.5), 0.0),
         ("g-alpha 0, mu=0".into(), ga(0.0), 0.0),
         (format!("g-alpha 0.8, mu/dt={nu}"), ga(0.8), nu),
+        ("leapfrog, mu=0".into(), TimeScheme::Leapfrog, 0.0),
+        (format!("leapfrog, mu/dt={nu}"), TimeScheme::Leapfrog, nu),
     ]
 }
 
@@ -115,6 +124,21 @@ mod tests {
         for z in [0.05, 0.1, 0.2, 0.5] {
             assert!(spectral_radius(TimeScheme::Paper, z, 0.5) <= 1.0, "z = {z}");
         }
+    }
+
+    #[test]
+    fn the_leapfrog_is_stable_up_to_its_limit_and_unstable_beyond() {
+        // Inviscid: |eigenvalues| = 1 for w dt < 2 (symplectic: no damping, no growth),
+        // growth beyond.  With nu = mu/dt = 0.5 the limit solves z (nu z + sqrt(nu^2 z^2 + 1))
+        // = 2, i.e. z = 2/sqrt(1 + 4 nu) = 1.1547 (the formula of `leapfrog::stable_dt`).
+        for z in [0.1, 0.5, 1.0, 1.9] {
+            let r = spectral_radius(TimeScheme::Leapfrog, z, 0.0);
+            assert!((r - 1.0).abs() < 1e-9, "z {z}: {r}");
+        }
+        assert!(spectral_radius(TimeScheme::Leapfrog, 2.01, 0.0) > 1.05);
+        let lim = 2.0 / (1.0f64 + 4.0 * 0.5).sqrt();
+        assert!(spectral_radius(TimeScheme::Leapfrog, lim * 0.99, 0.5) <= 1.0 + 1e-12);
+        assert!(spectral_radius(TimeScheme::Leapfrog, lim * 1.01, 0.5) > 1.0 + 1e-4);
     }
 
     #[test]

@@ -83,6 +83,34 @@ fn inviscid_pressure_impact_with_generalized_alpha_stays_bounded_through_near_co
     assert!(e.budget_error < 0.0 && e.budget_error > -0.35 * e.pressure_work, "{e:?}");
 }
 
+/// The same inviscid run with the leapfrog: it has no numerical dissipation, so the grid-scale
+/// wrinkles of the ill-posed compression (c_T^2 < 0 grows fastest at the grid scale) are not
+/// removed: the run completes 10,000 steps within the stability limit, but the budget error
+/// is positive (energy created, measured +2.8 = 25 % of W_p = 11.4, E_T above W_p) and cells
+/// are compressed to a stretch of 3e-4.  The leapfrog needs the physical viscosity here (with
+/// the paper's mu it runs the full 100,000 steps with a budget error of -3.4 % of W_p).
+#[test]
+fn inviscid_pressure_impact_with_the_leapfrog_creates_energy_where_compression_is_ill_posed() {
+    let mut c = pressure(0.25, 10_000);
+    c.cable.mu = 0.0;
+    c.numerics.scheme = TimeScheme::Leapfrog;
+    let f = run(&c);
+    assert_eq!(f.outcome.status, Status::Completed, "{:?}", f.outcome.error);
+    let e = f.stepper.energy();
+    let lmin = f.stepper.stretch().iter().copied().fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "budget error {:.3} of W_p {:.3}, E_T {:.3}, stretch min now {lmin:.2e}",
+        e.budget_error, e.pressure_work, e.total
+    );
+    assert!(e.budget_error > 0.1 * e.pressure_work && e.budget_error < 0.5 * e.pressure_work, "{e:?}");
+    let mut v = pressure(0.25, 10_000);
+    v.numerics.scheme = TimeScheme::Leapfrog;
+    let f = run(&v);
+    let e = f.stepper.energy();
+    assert_eq!(f.outcome.status, Status::Completed, "{:?}", f.outcome.error);
+    assert!(e.budget_error.abs() < 0.05 * e.pressure_work, "with the paper's mu: {e:?}");
+}
+
 /// Inviscid transverse impact, 10,000 steps (dt 1e-4, t = 1): generalized-alpha conserves
 /// the energy budget (the end's work U V^2 t goes into E_T) to 1e-4 of the work (measured
 /// 2e-5 at rho_inf = 1, below 1e-5 at 0.8), and the angle is within 0.05 % of the exact

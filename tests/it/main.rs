@@ -8,6 +8,7 @@ mod energy;
 mod hard_cases;
 mod hostile;
 mod layers;
+mod leapfrog;
 mod orders;
 mod resume;
 mod scene_files;

@@ -29,9 +29,15 @@ fn scene(name: &str, sets: &[&str]) -> Scene {
     load::parse(b.text, b.path, None, &sets).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The four combinations of time scheme and inner solver.
-const COMBOS: [(&str, &str); 4] =
-    [("paper", "newton"), ("paper", "rk4"), ("generalized-alpha", "newton"), ("generalized-alpha", "rk4")];
+/// The combinations of time scheme and inner solver (the explicit leapfrog has none; its
+/// inner key is ignored).
+const COMBOS: [(&str, &str); 5] = [
+    ("paper", "newton"),
+    ("paper", "rk4"),
+    ("generalized-alpha", "newton"),
+    ("generalized-alpha", "rk4"),
+    ("leapfrog", "newton"),
+];
 
 /// Every bit of a stepper's state that the next steps and the outputs depend on.
 fn fingerprint(s: &Stepper) -> (Vec<u64>, String) {
@@ -84,7 +90,13 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
                 scene("free-end", &s.each_ref().map(String::as_str)),
                 150,
             ));
-            cases.push((format!("mms {scheme}"), scene("mms", &s.each_ref().map(String::as_str)), 5));
+            // The leapfrog on the MMS's 200 cells needs a step within its viscous limit
+            // (6.25e-4).
+            let mut mms_sets: Vec<&str> = s.iter().map(String::as_str).collect();
+            if scheme == "leapfrog" {
+                mms_sets.push("numerics.dt=5e-4");
+            }
+            cases.push((format!("mms {scheme}"), scene("mms", &mms_sets), 5));
         }
     }
     for (name, cfg, at) in cases {

@@ -1,5 +1,5 @@
-//! The time schemes: the paper's 5-level formula ([`paper`]) and generalized-alpha
-//! ([`alpha`]), one [`TimeScheme`] value naming the choice.  The pseudo-time iteration of
+//! The time schemes: the paper's 5-level formula ([`paper`]), generalized-alpha
+//! ([`alpha`]) and the explicit leapfrog ([`leapfrog`]), one [`TimeScheme`] value naming the choice.  The pseudo-time iteration of
 //! Eqs. 20–23 is an inner solver: [`crate::core::inner::rk`].
 //!
 //! The paper's scheme (Eq. 19):
@@ -19,6 +19,7 @@
 //!   for the scenes shipped.
 
 pub mod alpha;
+pub mod leapfrog;
 pub mod paper;
 
 pub use alpha::AlphaCoefficients;
@@ -42,6 +43,11 @@ pub enum TimeScheme {
         /// Spectral radius at infinite frequency.
         rho_inf: f64,
     },
+    /// The explicit symplectic leapfrog (Störmer–Verlet, kick-drift-kick) with the Voigt
+    /// term on a predicted velocity: second order, one force evaluation per step, no inner
+    /// solve; stable for `dt` up to [`leapfrog::stable_dt`], which the stepper checks every
+    /// step.
+    Leapfrog,
 }
 
 impl TimeScheme {
@@ -54,6 +60,9 @@ impl TimeScheme {
                 let c = AlphaCoefficients::new(rho_inf);
                 ((1.0 - c.alpha_m) / ((1.0 - c.alpha_f) * c.beta * dt * dt), c.gamma / (c.beta * dt))
             }
+            // No implicit system: the central difference's slopes, so that a residual's
+            // position-equivalent scale (dt^2) means the same as for the other schemes.
+            TimeScheme::Leapfrog => (1.0 / (dt * dt), 1.0 / dt),
         }
     }
 
@@ -62,6 +71,12 @@ impl TimeScheme {
         match self {
             TimeScheme::Paper => "paper",
             TimeScheme::GeneralizedAlpha { .. } => "generalized-alpha",
+            TimeScheme::Leapfrog => "leapfrog",
         }
+    }
+
+    /// Whether the scheme is explicit (no inner solver, a stability limit on `dt`).
+    pub fn is_explicit(&self) -> bool {
+        matches!(self, TimeScheme::Leapfrog)
     }
 }

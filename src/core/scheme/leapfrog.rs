@@ -1,0 +1,340 @@
+//! The explicit symplectic leapfrog (Störmer–Verlet, kick-drift-kick; the central difference
+//! in velocity form), with the Voigt viscosity explicit on a predicted velocity, and its
+//! stability limit.
+//!
+//! One step from `(x_n, v_n, a_n)`:
+//!
+//! ```text
+//! v_{n+1/2} = v_n + (dt/2) a_n              kick
+//! x_{n+1}   = x_n + dt v_{n+1/2}            drift
+//! v*        = v_n + dt a_n                  predicted velocity (viscous term only)
+//! a_{n+1}   = a(x_{n+1}, v*, t_{n+1})       one force evaluation
+//! v_{n+1}   = v_{n+1/2} + (dt/2) a_{n+1}    kick
+//! ```
+//!
+//! Without viscosity `v*` is unused and this is Störmer–Verlet: symplectic, time-reversible,
+//! second order, one force evaluation per step.  The viscous flux needs the velocity of the
+//! new level; `v*` is its second-order prediction (error O(dt^2), entering the step through
+//! a dt/2 kick: the local error stays O(dt^3), the global O(dt^2)).  Evaluating it with
+//! `v_{n+1/2}` instead would be first order.
+//!
+//! **Stability.**  On the scalar test equation `x'' = -w^2 x - g x'` the step is stable (all
+//! three eigenvalues of its amplification matrix on `(x, v, a)` in the unit disc) exactly for
+//!
+//! ```text
+//! dt <= 2 / (g + sqrt(g^2 + w^2))
+//! ```
+//!
+//! (`dt w <= 2` without damping; `dt g <= 1` for damping alone).  The unit test
+//! `the_limit_is_where_the_amplification_matrix_leaves_the_unit_disc` checks the formula
+//! against the matrix's eigenvalues.  For the cable, linearised about its current state,
+//! Gershgorin bounds the operators node by node: the elastic stiffness of cell `j` has
+//! eigenvalues `c_L^2 = T'(lam_j)` and `c_T^2 = T(lam_j)/lam_j`, so
+//! `w^2 <= 4 c_max^2 / dS^2` with `c_max^2` the largest of them over the cells (a negative
+//! `c_T^2`, compression, is a physical growth, not a step limit); the Voigt term is
+//! `mu` times the same difference operator on the velocity, `g <= 4 mu / dS^2`; a follower
+//! pressure `p` adds the symmetric operator `p [[0, -D], [D, 0]]` (`D` the central first
+//! difference, eigenvalues up to `1/dS`), `w^2 += |p|_max / dS`.  A free end's half mass
+//! keeps every bound (its Gershgorin row is the same).  The bound is sharp for the straight
+//! uniform cable, the state every shipped scene starts from.
+
+// Node loops over parallel arrays.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::Matrix3;
+
+use crate::core::model::{CableModel, Law, V2};
+use crate::core::system::{ImplicitSystem, Want};
+
+/// The largest stable step of the leapfrog for a largest squared wave speed `c2_max`,
+/// viscosity `mu`, cell length `1/inv_ds` and largest pressure magnitude `p_max` (0 when no
+/// pressure acts): `2 / (g + sqrt(g^2 + w^2))` with `w^2 = 4 c2_max / dS^2 + p_max / dS`
+/// and `g = 4 mu / dS^2` (module docs).
+pub fn stable_dt(c2_max: f64, mu: f64, inv_ds: f64, p_max: f64) -> f64 {
+    let w2 = 4.0 * c2_max.max(0.0) * inv_ds * inv_ds + p_max.abs() * inv_ds;
+    let g = 4.0 * mu * inv_ds * inv_ds;
+    2.0 / (g + (g * g + w2).sqrt())
+}
+
+/// The largest squared wave speed of a law over every stretch, when one exists: Hooke's
+/// `c_L^2 = 1` and `c_T^2 = 1 - 1/lam < 1`, so 1; Mooney–Rivlin's `c_L` grows without
+/// bound in compression (`None`: the stepper takes it from the stretches each step).
+pub fn law_wave_speed_bound(law: Law) -> Option<f64> {
+    match law {
+        Law::Hooke => Some(1.0),
+        Law::MooneyRivlin { .. } => None,
+    }
+}
+
+/// The step exceeds the stability limit of the leapfrog (what the stepper reports).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exceeded {
+    /// The limit at the state the step starts from.
+    pub limit: f64,
+    /// Largest squared wave speed there.
+    pub c2_max: f64,
+    /// Largest pressure magnitude of the step.
+    pub p_max: f64,
+    /// The viscous limit alone, `dS^2 / (4 mu)` (infinite without viscosity).
+    pub viscous_limit: f64,
+    /// The elastic limit alone, `dS / c_max`.
+    pub elastic_limit: f64,
+}
+
+/// The leapfrog's state besides positions and velocities: the acceleration of the newest
+/// level and of the level before (a restart archives both; the step uses the newest), the
+/// predicted velocities (scratch), and the guard's figures.
+#[derive(Debug, Clone)]
+pub(crate) struct LeapfrogState {
+    a: Vec<V2>,
+    a_prev: Vec<V2>,
+    vp: Vec<V2>,
+    /// The law's state-independent wave-speed bound, if it has one.
+    c2_bound: Option<f64>,
+    /// Largest squared wave speed of the newest level (from its force evaluation).
+    pub(crate) c2_max: f64,
+    /// Whether the guard stops a step above the limit (off only to measure the limit).
+    pub(crate) guard: bool,
+}
+
+impl LeapfrogState {
+    /// The state at the initial level: the acceleration from the equation of motion
+    /// (`forces_res` is the residual of the operator alone at the level with its velocities,
+    /// `-a` at the unknown nodes), and the wave speeds of its stretches `lam`.
+    pub(crate) fn start(forces_res: &[V2], model: &CableModel, lam: &[f64]) -> Self {
+        let n = forces_res.len() - 1;
+        let mut a = vec![V2::zeros(); n + 1];
+        let (lo, hi) = unknown_range(model, n);
+        for i in lo..=hi {
+            a[i] = -forces_res[i];
+        }
+        let c2_bound = law_wave_speed_bound(model.law);
+        let c2_max = c2_bound.unwrap_or_else(|| max_wave_speed_sq(model.law, lam));
+        LeapfrogState { a_prev: a.clone(), a, vp: vec![V2::zeros(); n + 1], c2_bound, c2_max, guard: true }
+    }
+
+    /// The accelerations of the newest level and of the level before (a restart point).
+    pub(crate) fn accelerations(&self) -> (Vec<V2>, Vec<V2>) {
+        (self.a.clone(), self.a_prev.clone())
+    }
+
+    /// Continues from archived accelerations and the newest level's stretches.
+    pub(crate) fn restore(&mut self, a: Vec<V2>, a_prev: Vec<V2>, law: Law, lam: &[f64]) {
+        self.a = a;
+        self.a_prev = a_prev;
+        self.c2_max = self.c2_bound.unwrap_or_else(|| max_wave_speed_sq(law, lam));
+    }
+
+    /// The stability limit of the step whose loads are in `sys`, and their largest pressure.
+    pub(crate) fn limit(&self, mu: f64, sys: &ImplicitSystem) -> (f64, f64) {
+        let p_max = match sys.loads.pressure {
+            Some((p0, p1)) => sys.loads.p[p0..=p1].iter().fold(0.0f64, |m, p| m.max(p.abs())),
+            None => 0.0,
+        };
+        (stable_dt(self.c2_max, mu, sys.disc.inv_ds, p_max), p_max)
+    }
+
+    /// The stability check of step `level` (loads of that level already in `sys`): `Err`
+    /// with the limit when `dt` exceeds it.
+    pub(crate) fn check(&self, dt: f64, mu: f64, sys: &ImplicitSystem) -> Result<(), Exceeded> {
+        let d = &sys.disc;
+        let (limit, p_max) = self.limit(mu, sys);
+        // A relative slack of 1e-9 absorbs the rounding of the stretches (Mooney–Rivlin's
+        // c_L^2 at rest evaluates to 1 + 6e-14): far below the bound's own margin, the
+        // fixed-end grid's highest mode lying (pi / 2N)^2 (>= 4e-8 relatively, N <= 1e4)
+        // below 4 / dS^2.
+        if !self.guard || dt <= limit * (1.0 + 1e-9) {
+            return Ok(());
+        }
+        Err(Exceeded {
+            limit,
+            c2_max: self.c2_max,
+            p_max,
+            viscous_limit: if mu > 0.0 { d.ds * d.ds / (4.0 * mu) } else { f64::INFINITY },
+            elastic_limit: d.ds / self.c2_max.max(0.0).sqrt(),
+        })
+    }
+
+    /// Advances `x` (the newest level, velocities `vel`) by one step into `w` and `vel`; the
+    /// forces of the new level are left in `sys.eval` (stretches, fluxes: the end cells'
+    /// with the new velocities, as the energy budget needs them).  Checks the stability
+    /// limit first (with the loads of the new level): above it nothing but the loads is
+    /// touched.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn step(
+        &mut self,
+        level: u64,
+        dt: f64,
+        model: &CableModel,
+        x: &[V2],
+        vel: &mut [V2],
+        sys: &mut ImplicitSystem,
+        w: &mut [V2],
+    ) -> Result<(), Exceeded> {
+        let n = sys.disc.n;
+        let t1 = level as f64 * dt;
+        sys.set_loads(model, level, t1);
+        self.check(dt, model.mu, sys)?;
+        let h = 0.5 * dt;
+        let (lo, hi) = unknown_range(model, n);
+        let viscous = sys.disc.mu != 0.0;
+        {
+            let (x, w, vel, a) = (&x[..=n], &mut w[..=n], &mut vel[..=n], &self.a[..=n]);
+            for i in lo..=hi {
+                let vh = vel[i] + a[i] * h;
+                w[i] = x[i] + vh * dt;
+                vel[i] = vh;
+            }
+            if viscous {
+                // The predicted velocity v_n + dt a_n = 2 v_{n+1/2} - v_n; v_n is gone, so
+                // from the half step: v_{n+1/2} + (dt/2) a_n.
+                let vp = &mut self.vp[..=n];
+                for i in lo..=hi {
+                    vp[i] = vel[i] + a[i] * h;
+                }
+            }
+        }
+        for (i, end) in [(0, &model.left), (n, &model.right)] {
+            if !end.is_free() {
+                w[i] = end.position(t1);
+                let v = end.velocity(t1);
+                vel[i] = v;
+                self.vp[i] = v;
+            }
+        }
+        let want = if self.c2_bound.is_some() { Want::Residual } else { Want::WaveSpeeds };
+        // Without viscosity the velocities do not enter the forces.
+        let v_forces: &[V2] = if viscous { &self.vp } else { vel };
+        sys.forces(w, v_forces, want);
+        if want == Want::WaveSpeeds {
+            self.c2_max = sys.eval.c2_max;
+        }
+        std::mem::swap(&mut self.a, &mut self.a_prev);
+        let (res, a, vel) = (&sys.eval.res[..=n], &mut self.a[..=n], &mut vel[..=n]);
+        for i in lo..=hi {
+            a[i] = -res[i];
+            vel[i] += a[i] * h;
+        }
+        if viscous {
+            sys.end_fluxes(w, vel);
+        }
+        Ok(())
+    }
+
+    /// Turns the guard off (to measure the limit) or on.
+    pub(crate) fn set_guard(&mut self, on: bool) {
+        self.guard = on;
+    }
+}
+
+/// The amplification matrix of one step of length `dt` on `x'' = -k x - g x'`, acting on
+/// the state `(x, v, a)` (the stability analysis of the module docs and of `cablesim
+/// stability`).
+pub fn amplification(dt: f64, k: f64, g: f64) -> Matrix3<f64> {
+    let mut m = Matrix3::zeros();
+    for c in 0..3 {
+        let mut e = [0.0; 3];
+        e[c] = 1.0;
+        let [x, v, a] = e;
+        let vh = v + 0.5 * dt * a;
+        let x1 = x + dt * vh;
+        let vp = v + dt * a;
+        let a1 = -k * x1 - g * vp;
+        let v1 = vh + 0.5 * dt * a1;
+        m.set_column(c, &nalgebra::Vector3::new(x1, v1, a1));
+    }
+    m
+}
+
+/// The unknown (not prescribed) nodes: the interior, and the free ends.
+fn unknown_range(model: &CableModel, n: usize) -> (usize, usize) {
+    (usize::from(!model.left.is_free()), if model.right.is_free() { n } else { n - 1 })
+}
+
+/// The largest of `c_L^2 = T'` and `c_T^2 = T/lam` over the stretches `lam`.
+pub(crate) fn max_wave_speed_sq(law: Law, lam: &[f64]) -> f64 {
+    lam.iter().fold(0.0f64, |m, &l| {
+        let (to, sl) = law.tension_over_stretch_and_slope(l);
+        m.max(to).max(sl)
+    })
+}
+
+/// The cell with the largest squared wave speed and that speed (for a diagnosis).
+pub fn fastest_cell(law: Law, lam: &[f64]) -> (usize, f64) {
+    let mut best = (0, f64::NEG_INFINITY);
+    for (j, &l) in lam.iter().enumerate() {
+        let (to, sl) = law.tension_over_stretch_and_slope(l);
+        let c2 = to.max(sl);
+        if c2 > best.1 {
+            best = (j, c2);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spectral_radius(m: &Matrix3<f64>) -> f64 {
+        m.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_limit_is_where_the_amplification_matrix_leaves_the_unit_disc() {
+        // For damping ratios from 0 to 5 the spectral radius is at most 1 (to rounding) 0.1 %
+        // below the limit and above 1 + 1e-6 at 0.1 % above it: the formula is the boundary
+        // to 0.1 %.  (At the limit itself an eigenvalue sits on -1, so the margin is set
+        // by how fast it leaves; 1e-6 is well above the eigenvalue solver's ~1e-13.)
+        for zeta in [0.0, 0.01, 0.1, 0.3, 0.5, 1.0, 2.0, 5.0] {
+            let w: f64 = 1.0;
+            let g = 2.0 * zeta * w;
+            let lim = 2.0 / (g + (g * g + w * w).sqrt());
+            // The cable's formula reduces to it for one cell of a uniform chain: 4 c2 / dS^2
+            // = w^2 and 4 mu / dS^2 = g with dS = 1.
+            assert!((stable_dt(0.25, g / 4.0, 1.0, 0.0) - lim).abs() < 1e-15);
+            let below = spectral_radius(&amplification(lim * 0.999, w * w, g));
+            let above = spectral_radius(&amplification(lim * 1.001, w * w, g));
+            assert!(below <= 1.0 + 1e-12, "zeta {zeta}: rho {below} below the limit");
+            assert!(above > 1.0 + 1e-6, "zeta {zeta}: rho {above} above the limit");
+        }
+    }
+
+    #[test]
+    fn the_step_is_second_order_on_the_damped_oscillator() {
+        // x'' = -x - 0.2 x', x(0) = 1, v(0) = 0: errors at t = 2 for dt and dt/2 have a
+        // ratio of 4 (second order) to within 2 % at these steps (the next term is O(dt^2)
+        // relative).
+        let (k, g) = (1.0f64, 0.2f64);
+        let exact = |t: f64| {
+            let wd = (k - g * g / 4.0).sqrt();
+            (-g * t / 2.0).exp() * ((wd * t).cos() + g / (2.0 * wd) * (wd * t).sin())
+        };
+        let run = |dt: f64| {
+            let steps = (2.0 / dt).round() as usize;
+            let (mut x, mut v) = (1.0, 0.0);
+            let mut a = -k * x - g * v;
+            for _ in 0..steps {
+                let vh = v + 0.5 * dt * a;
+                x += dt * vh;
+                let vp = v + dt * a;
+                a = -k * x - g * vp;
+                v = vh + 0.5 * dt * a;
+            }
+            (x - exact(2.0)).abs()
+        };
+        let ratio = run(0.01) / run(0.005);
+        assert!((ratio - 4.0).abs() < 0.08, "ratio {ratio}");
+    }
+
+    #[test]
+    fn hooke_wave_speeds_never_exceed_one_and_mooney_rivlin_grow_in_compression() {
+        for lam in [0.05, 0.3, 0.9, 1.0, 1.7, 30.0] {
+            assert!(max_wave_speed_sq(Law::Hooke, &[lam]) <= 1.0);
+        }
+        let mr = Law::MooneyRivlin { beta: 0.6 };
+        assert!((max_wave_speed_sq(mr, &[1.0]) - 1.0).abs() < 1e-15);
+        assert!(max_wave_speed_sq(mr, &[0.5]) > 4.0);
+        assert_eq!(fastest_cell(mr, &[1.2, 0.5, 1.0]).0, 1);
+    }
+}
