@@ -50,7 +50,8 @@ TIMING
     line, Euler, 20,000 calls) and reported.  Create/Init/Close are not timed.  Pruning
     before timing: within one MoorDyn family (scheme + damping form) a configuration whose
     error and node-steps are both no better than another's is dropped (the cost per
-    node-step is the family's).
+    node-step is the family's); across families, one that another configuration beats with
+    no larger error in under a third of the (untimed, one-call) search run's time.
 
 EQUAL-ERROR SPEED RATIO
     Target error: the smallest L1 error MoorDyn RK4 with BA = 0 reaches at 800 segments
@@ -373,8 +374,10 @@ class MoorDyn:
         finally:
             with quiet_fds(self.log):
                 md.Close(system)
-        finite = bool(np.all(np.isfinite(P)) and np.all(np.isfinite(Vn)))
-        vmax = float(np.linalg.norm(Vn, axis=1).max()) if finite else float("inf")
+        with np.errstate(over="ignore", invalid="ignore"):  # blown-up runs: huge finite states
+            finite = bool(np.all(np.isfinite(P)) and np.all(np.isfinite(Vn)))
+            vmax = float(np.linalg.norm(Vn, axis=1).max()) if finite else float("inf")
+            finite = finite and math.isfinite(vmax)
         ref = self.refs.get(N, {})
         vlimit = STABLE_OVER_REFERENCE * ref["vmax"] if "vmax" in ref else STABLE_OVER_REFERENCE * 1.5 * max(V, self.p["phi"])
         out = {"scheme_name": label, "cells": N, "courant": dtM * N, "dt": dtM, "steps": n, "BA": BA,
@@ -480,6 +483,14 @@ def prune_family(rows: list[dict]) -> list[dict]:
         if not dominated:
             keep.append(r)
     return keep
+
+
+def prune_across(rows: list[dict], margin: float = 3.0) -> list[dict]:
+    """Drop configurations that another MoorDyn configuration (any family) beats clearly: no larger
+    error in less than 1/margin of the untimed search run's wall time (one call, no Python).  The
+    margin is well above this machine's timing noise, so nothing that could be on a front is lost."""
+    return [r for r in rows
+            if not any(o["l1"] <= r["l1"] and o["wall"] * margin < r["wall"] for o in rows if o is not r)]
 
 
 # --------------------------------------------------------------------------- cablesim
@@ -718,7 +729,9 @@ def main(argv=None) -> int:
                     r["family"] = f"MoorDyn {name.upper()} " + {"none": "BA=0", "BA": "BA>0", "zeta": "-zeta"}[form]
                     r["scheme"] = name
                 candidates += kept
-        print(f"   {len(candidates)} MoorDyn configurations to time (after pruning within families)")
+        n_family = len(candidates)
+        candidates = prune_across(candidates)
+        print(f"   {len(candidates)} MoorDyn configurations to time ({n_family} after pruning within families)")
         # 3. scipy competitor sweep (untimed first solve: error, success)
         mol_cands = []
         for method in prof["mol_methods"]:
