@@ -22,7 +22,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::model::V2;
+use crate::core::model::{Law, V2};
 use crate::core::system::ImplicitSystem;
 
 /// Energies and rates of one level.
@@ -124,33 +124,46 @@ impl EnergyBudget {
     }
 }
 
+/// The sum of `f(0) .. f(len - 1)` in four partial sums (term k goes to sum k mod 4), added
+/// as `(s0 + s1) + (s2 + s3)`.
+#[inline(always)]
+fn sum4(len: usize, f: impl Fn(usize) -> f64) -> f64 {
+    let mut s = [0.0f64; 4];
+    let full = len / 4 * 4;
+    for k in (0..full).step_by(4) {
+        s[0] += f(k);
+        s[1] += f(k + 1);
+        s[2] += f(k + 2);
+        s[3] += f(k + 3);
+    }
+    for k in full..len {
+        s[k - full] += f(k);
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
 /// Energies and powers of the level `w` with velocities `vel`, whose evaluation has just
 /// filled the stretches and the end fluxes of `sys` (loads of the level in `sys.loads`); also
 /// the smallest stretch, its cell and the largest stretch.
 pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64, usize, f64)) {
     let d = sys.disc;
     let n = d.n;
-    // One pass over the cells: strain energy, the stretch range, and the kinetic energy of
-    // the interior nodes (node j+1 with cell j).
-    let (mut elastic, mut kinetic) = (0.0, 0.0);
-    let (mut lmin, mut lmax, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
+    let lam = &sys.eval.lam[..n];
     let vel = &vel[..=n];
-    let energy = |lam: f64| d.law.strain_energy(lam);
-    for (j, &lam) in sys.eval.lam[..n].iter().enumerate() {
-        elastic += energy(lam);
-        if lam < lmin {
-            lmin = lam;
-            at = j;
-        }
-        if lam > lmax {
-            lmax = lam;
-        }
-        if j + 1 < n {
-            kinetic += vel[j + 1].norm_squared();
-        }
-    }
-    elastic *= d.ds;
-    kinetic *= 0.5 * d.ds;
+    // Sums over the cells and nodes in four interleaved partial sums (a strict left-to-right
+    // sum is one dependency chain, latency-bound: four chains let the additions overlap and
+    // vectorise), each folded in a fixed order, so the result is the same on every run.
+    let elastic = match d.law {
+        Law::Hooke => sum4(n, |j| Law::Hooke.strain_energy(lam[j])),
+        law @ Law::MooneyRivlin { .. } => sum4(n, |j| law.strain_energy(lam[j])),
+    } * d.ds;
+    let (lmin, lmax) =
+        lam.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &l| (lo.min(l), hi.max(l)));
+    // The first cell at the minimum (a NaN stretch compares false everywhere: cell 0).
+    let at = lam.iter().position(|&l| l == lmin).unwrap_or(0);
+    // The kinetic energy of the interior nodes.
+    let inner = &vel[1..n];
+    let mut kinetic = sum4(n - 1, |i| inner[i].norm_squared()) * (0.5 * d.ds);
     if d.lo == 0 || d.hi == n {
         // A free end node carries half a cell's mass: (dS/2) |v|^2 / 2.
         for (i, free) in [(0, d.lo == 0), (n, d.hi == n)] {
@@ -159,13 +172,12 @@ pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Power
             }
         }
     }
-    let mut dissipation = 0.0;
-    if d.mu != 0.0 {
-        for j in 0..n {
-            dissipation += (vel[j + 1] - vel[j]).norm_squared();
-        }
-        dissipation *= d.mu * d.inv_ds;
-    }
+    let dissipation = if d.mu != 0.0 {
+        let (left, right) = (&vel[..n], &vel[1..=n]);
+        sum4(n, |j| (right[j] - left[j]).norm_squared()) * (d.mu * d.inv_ds)
+    } else {
+        0.0
+    };
     let loads = &sys.loads;
     let mut pressure = 0.0;
     if let Some((p0, p1)) = loads.pressure {

@@ -178,20 +178,24 @@ impl LeapfrogState {
         let h = 0.5 * dt;
         let (lo, hi) = unknown_range(model, n);
         let viscous = sys.disc.mu != 0.0;
-        {
-            let (x, w, vel, a) = (&x[..=n], &mut w[..=n], &mut vel[..=n], &self.a[..=n]);
-            for i in lo..=hi {
-                let vh = vel[i] + a[i] * h;
-                w[i] = x[i] + vh * dt;
-                vel[i] = vh;
+        // Kick and drift of the unknown nodes; the predicted velocity v_n + dt a_n =
+        // v_{n+1/2} + (dt/2) a_n for the viscous term.  Zipped slices: no bounds checks, so
+        // the loops vectorise.
+        let (x, a) = (&x[lo..=hi], &self.a[lo..=hi]);
+        let (wu, vu) = (&mut w[lo..=hi], &mut vel[lo..=hi]);
+        if viscous {
+            let vp = &mut self.vp[lo..=hi];
+            for ((((w, v), p), &x), &a) in wu.iter_mut().zip(vu.iter_mut()).zip(vp.iter_mut()).zip(x).zip(a) {
+                let vh = *v + a * h;
+                *w = x + vh * dt;
+                *v = vh;
+                *p = vh + a * h;
             }
-            if viscous {
-                // The predicted velocity v_n + dt a_n = 2 v_{n+1/2} - v_n; v_n is gone, so
-                // from the half step: v_{n+1/2} + (dt/2) a_n.
-                let vp = &mut self.vp[..=n];
-                for i in lo..=hi {
-                    vp[i] = vel[i] + a[i] * h;
-                }
+        } else {
+            for (((w, v), &x), &a) in wu.iter_mut().zip(vu.iter_mut()).zip(x).zip(a) {
+                let vh = *v + a * h;
+                *w = x + vh * dt;
+                *v = vh;
             }
         }
         for (i, end) in [(0, &model.left), (n, &model.right)] {
@@ -210,10 +214,10 @@ impl LeapfrogState {
             self.c2_max = sys.eval.c2_max;
         }
         std::mem::swap(&mut self.a, &mut self.a_prev);
-        let (res, a, vel) = (&sys.eval.res[..=n], &mut self.a[..=n], &mut vel[..=n]);
-        for i in lo..=hi {
-            a[i] = -res[i];
-            vel[i] += a[i] * h;
+        let (res, a, vu) = (&sys.eval.res[lo..=hi], &mut self.a[lo..=hi], &mut vel[lo..=hi]);
+        for ((a, v), &r) in a.iter_mut().zip(vu.iter_mut()).zip(res) {
+            *a = -r;
+            *v += *a * h;
         }
         if viscous {
             sys.end_fluxes(w, vel);
