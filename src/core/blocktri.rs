@@ -6,27 +6,91 @@
 //! Courant numbers, and the matrix is block SPD for pure tension at any Courant number (the
 //! pressure term only adds a small antisymmetric part).  A singular pivot block is reported.
 //!
+//! The elimination reads the matrix through [`BlockRows`], one block row at a time (stored
+//! blocks: [`Blocks`]).
+//!
 //! The factorisation ([`Factorization::factor`]) and the substitutions
 //! ([`Factorization::solve`]) are separate: one factorisation serves any number of
 //! right-hand sides, and the kernel benchmark times the two apart.
+
+use std::ops::{Add, Div, Mul, Sub};
 
 use nalgebra::Matrix2;
 
 use crate::core::model::V2;
 
+/// A 2x2 block, row-major `[a00, a01, a10, a11]` (plain numbers: the elimination packs two
+/// rows' blocks side by side, one per vector lane).
+pub type Block = [f64; 4];
+
+/// Row-major block of a nalgebra matrix.
+#[inline(always)]
+pub fn block(m: &Matrix2<f64>) -> Block {
+    [m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]]
+}
+
+/// A block-tridiagonal matrix, one block row at a time: row `u` is
+/// `lower(u) x_{u-1} + diag(u) x_u + upper(u) x_{u+1}` (`lower(0)` and `upper(len-1)` are
+/// never asked for).
+pub trait BlockRows {
+    /// Number of block rows.
+    fn len(&self) -> usize;
+    /// Whether there are no rows.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Diagonal block of row `u`.
+    fn diag(&self, u: usize) -> Block;
+    /// Block coupling row `u` to row `u - 1`.
+    fn lower(&self, u: usize) -> Block;
+    /// Block coupling row `u` to row `u + 1`.
+    fn upper(&self, u: usize) -> Block;
+}
+
+/// Stored blocks: `diag[i]`, `lower[i]` (row i to i-1, `lower[0]` unused), `upper[i]` (row i
+/// to i+1, last unused).
+#[derive(Debug, Clone, Copy)]
+pub struct Blocks<'a> {
+    /// Diagonal blocks.
+    pub diag: &'a [Matrix2<f64>],
+    /// Sub-diagonal blocks.
+    pub lower: &'a [Matrix2<f64>],
+    /// Super-diagonal blocks.
+    pub upper: &'a [Matrix2<f64>],
+}
+
+impl BlockRows for Blocks<'_> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        self.diag.len()
+    }
+    #[inline(always)]
+    fn diag(&self, u: usize) -> Block {
+        block(&self.diag[u])
+    }
+    #[inline(always)]
+    fn lower(&self, u: usize) -> Block {
+        block(&self.lower[u])
+    }
+    #[inline(always)]
+    fn upper(&self, u: usize) -> Block {
+        block(&self.upper[u])
+    }
+}
+
 /// The twisted factorisation of one block-tridiagonal matrix, and its workspace: no
 /// allocation per factorisation once the size is reached.
 ///
-/// Row `i` of the top part (`i < k`) stores the multiplier `M_i = L_i P_{i-1}^{-1}` and the
-/// inverse pivot `P_i^{-1}`; the bottom part (`i > k`) stores the mirror image
-/// `U_i P_{i+1}^{-1}`; the twist row `k` takes a multiplier from each side.  The back
-/// substitution reads the off-diagonal blocks of the matrix itself.
+/// With the pivots `P_i` of the top part (`i < k`, eliminated downwards) and of the bottom
+/// part (`i > k`, eliminated upwards, the mirror image), row `i` stores `P_i^{-1}` and the
+/// back-substitution coupling `G_i = P_i^{-1} U_i` (top; `P_i^{-1} L_i` at the bottom), so
+/// that the back substitution is `x_i = z_i - G_i x_{i+1}`: one product and one
+/// subtraction on its chain.  The forward elimination reads the off-diagonal blocks of the
+/// matrix itself.
 #[derive(Debug, Default, Clone)]
 pub struct Factorization {
-    mult: Vec<Matrix2<f64>>,
-    inv: Vec<Matrix2<f64>>,
-    /// The twist row's multiplier from the bottom side (`mult[k]` holds the top one).
-    twist_mult_bottom: Matrix2<f64>,
+    g: Vec<Block>,
+    inv: Vec<Block>,
     /// Order of the factorised matrix (0 before the first factorisation).
     n: usize,
 }
@@ -38,50 +102,199 @@ pub struct SingularPivot {
     pub row: usize,
 }
 
-/// Adjugate of a 2x2 block: `inv(m) = adj(m) / det(m)`.
-#[inline(always)]
-fn adj(m: &Matrix2<f64>) -> Matrix2<f64> {
-    Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)])
+/// What the elimination works on: one `f64` (a single chain) or two side by side (the top
+/// and bottom chains in the two lanes of one vector register; every operation is the same
+/// correctly rounded IEEE operation in either form, so the results are identical).
+trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> {
+    fn splat(x: f64) -> Self;
+    /// Whether every lane is finite and non-zero (an invertible pivot's `1/det`).
+    fn all_invertible(self) -> bool;
 }
 
-/// `1/det(m)`, or the singular row.  One division, and a single finiteness test that also
-/// catches a zero determinant.  The same formula for a block and its mirror image (so the
+impl Lane for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn all_invertible(self) -> bool {
+        self.is_finite() && self != 0.0
+    }
+}
+
+/// Two lanes: the top chain in lane 0, the bottom chain in lane 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+struct F2([f64; 2]);
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for F2 {
+            type Output = F2;
+            #[inline(always)]
+            fn $f(self, o: F2) -> F2 {
+                F2([self.0[0] $op o.0[0], self.0[1] $op o.0[1]])
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl Lane for F2 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F2([x, x])
+    }
+    #[inline(always)]
+    fn all_invertible(self) -> bool {
+        self.0[0].all_invertible() && self.0[1].all_invertible()
+    }
+}
+
+type M<L> = [L; 4];
+type V<L> = [L; 2];
+
+#[inline(always)]
+fn mm<L: Lane>(a: &M<L>, b: &M<L>) -> M<L> {
+    [
+        a[0] * b[0] + a[1] * b[2],
+        a[0] * b[1] + a[1] * b[3],
+        a[2] * b[0] + a[3] * b[2],
+        a[2] * b[1] + a[3] * b[3],
+    ]
+}
+
+#[inline(always)]
+fn mv<L: Lane>(a: &M<L>, x: &V<L>) -> V<L> {
+    [a[0] * x[0] + a[1] * x[1], a[2] * x[0] + a[3] * x[1]]
+}
+
+#[inline(always)]
+fn scale<L: Lane>(a: &M<L>, s: L) -> M<L> {
+    [a[0] * s, a[1] * s, a[2] * s, a[3] * s]
+}
+
+/// `a - b s`.
+#[inline(always)]
+fn sub_scaled<L: Lane>(a: &M<L>, b: &M<L>, s: L) -> M<L> {
+    [a[0] - b[0] * s, a[1] - b[1] * s, a[2] - b[2] * s, a[3] - b[3] * s]
+}
+
+#[inline(always)]
+fn vsub<L: Lane>(a: &V<L>, b: &V<L>) -> V<L> {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+/// Adjugate of a 2x2 block: `inv(m) = adj(m) / det(m)`.
+#[inline(always)]
+fn adj<L: Lane>(m: &M<L>) -> M<L> {
+    let z = L::splat(0.0);
+    [m[3], z - m[1], z - m[2], m[0]]
+}
+
+/// `1/det(m)`: one division; the same formula for a block and its mirror image (so the
 /// mirror symmetry stays exact).
 #[inline(always)]
-fn inv_det(m: &Matrix2<f64>, row: usize) -> Result<f64, SingularPivot> {
-    let r = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
-    if r.is_finite() && r != 0.0 {
-        Ok(r)
-    } else {
-        Err(SingularPivot { row })
-    }
+fn inv_det<L: Lane>(m: &M<L>) -> L {
+    L::splat(1.0) / (m[0] * m[3] - m[1] * m[2])
+}
+
+/// Two blocks side by side, one per lane.
+#[inline(always)]
+fn pair(a: Block, b: Block) -> M<F2> {
+    [F2([a[0], b[0]]), F2([a[1], b[1]]), F2([a[2], b[2]]), F2([a[3], b[3]])]
+}
+
+#[inline(always)]
+fn pair_v(a: V2, b: V2) -> V<F2> {
+    [F2([a.x, b.x]), F2([a.y, b.y])]
+}
+
+#[inline(always)]
+fn lane_m(m: &M<F2>, l: usize) -> Block {
+    [m[0].0[l], m[1].0[l], m[2].0[l], m[3].0[l]]
+}
+
+#[inline(always)]
+fn lane_v(v: &V<F2>, l: usize) -> V2 {
+    V2::new(v[0].0[l], v[1].0[l])
+}
+
+/// One chain's state after a row: its pivot `p` with `r = 1/det p`, the coupling `cb` of
+/// that row to the next one down the chain, and the solved eliminated right-hand side
+/// `z = P^{-1} y`.
+#[derive(Clone, Copy)]
+struct Chain<L> {
+    p: M<L>,
+    r: L,
+    cb: M<L>,
+    z: V<L>,
+}
+
+/// What one elimination row leaves: the previous row's back-substitution coupling
+/// `G = P^{-1} cb`, this row's inverse pivot and its `z`.
+struct RowOut<L> {
+    g_prev: M<L>,
+    inv: M<L>,
+}
+
+/// The first row of a chain.
+#[inline(always)]
+fn first_row<L: Lane>(d: M<L>, cb: M<L>, b: V<L>) -> (Chain<L>, M<L>) {
+    let r = inv_det(&d);
+    let inv = scale(&adj(&d), r);
+    (Chain { p: d, r, cb, z: mv(&inv, &b) }, inv)
+}
+
+/// One elimination row from the previous row's state: `c` couples this row to the
+/// previous one, `cb` this row to the next.  The products `H = adj(P) cb_prev` and
+/// `X = c H` do not wait on the division, so only `1/det`, one scaling and one
+/// subtraction sit on the chain from pivot to pivot:
+/// `P_i = D_i - X r_prev`, `G_prev = H r_prev`, `y = b - c z_prev`, `z = P_i^{-1} y`.
+#[inline(always)]
+fn next_row<L: Lane>(s: &mut Chain<L>, d: M<L>, c: M<L>, cb: M<L>, b: V<L>) -> RowOut<L> {
+    let h = mm(&adj(&s.p), &s.cb);
+    let x = mm(&c, &h);
+    let g_prev = scale(&h, s.r);
+    let p = sub_scaled(&d, &x, s.r);
+    let y = vsub(&b, &mv(&c, &s.z));
+    let r = inv_det(&p);
+    let inv = scale(&adj(&p), r);
+    *s = Chain { p, r, cb, z: mv(&inv, &y) };
+    RowOut { g_prev, inv }
+}
+
+/// The rows' blocks for the top (lane 0: row `i`) and the bottom (lane 1: row `j`) chain: the
+/// diagonal, the coupling to the previous row of the chain, and to the next one.
+#[inline(always)]
+fn paired_rows<R: BlockRows>(rows: &R, i: usize, j: usize) -> (M<F2>, M<F2>, M<F2>) {
+    (pair(rows.diag(i), rows.diag(j)), pair(rows.lower(i), rows.upper(j)), pair(rows.upper(i), rows.lower(j)))
 }
 
 impl Factorization {
     /// Factorises the block-tridiagonal matrix with diagonal blocks `diag[i]`, sub-diagonal
     /// blocks `lower[i]` (coupling row i to i-1, `lower[0]` unused) and super-diagonal
     /// blocks `upper[i]` (row i to i+1, last unused).
-    ///
-    /// Twisted factorisation: eliminate from the top and from the bottom towards the middle
-    /// row `k = n/2`.  Same cost as the one-sided Thomas algorithm, and mirror-exact: when
-    /// the matrix is the image of itself under the reflection row `i <-> n-1-i` conjugated
-    /// by `diag(-1, 1)` (the mirror-symmetric pressure impact), both halves perform the same
-    /// floating-point operations up to exact sign flips, so solutions of mirror-symmetric
-    /// systems are mirror-symmetric bit for bit.  A one-sided sweep breaks the symmetry at
-    /// round-off level, which the compressive instability then amplifies.
-    ///
-    /// Each row waits on the previous row's pivot.  The pivot recursion is written
-    /// `P_i = D_i - (L_i adj(P_{i-1}) U_{i-1}) / det(P_{i-1})` so that the products run in
-    /// parallel with the determinant and its division, and only the division and one fused
-    /// update remain on the critical path; the two elimination chains are interleaved so the
-    /// processor overlaps their latencies.
     pub fn factor(
         &mut self,
         diag: &[Matrix2<f64>],
         lower: &[Matrix2<f64>],
         upper: &[Matrix2<f64>],
     ) -> Result<(), SingularPivot> {
-        self.eliminate::<false>(diag, lower, upper, &mut [])
+        self.eliminate::<false, _>(&Self::blocks(diag, lower, upper), &mut [])
+    }
+
+    fn blocks<'a>(
+        diag: &'a [Matrix2<f64>],
+        lower: &'a [Matrix2<f64>],
+        upper: &'a [Matrix2<f64>],
+    ) -> Blocks<'a> {
+        let n = diag.len();
+        assert!(lower.len() == n && upper.len() == n, "block arrays of different lengths");
+        Blocks { diag, lower, upper }
     }
 
     /// Factorises as [`Self::factor`] and solves `A x = rhs` in place: the forward
@@ -95,218 +308,197 @@ impl Factorization {
         rhs: &mut [V2],
     ) -> Result<(), SingularPivot> {
         assert_eq!(rhs.len(), diag.len(), "right-hand side of the wrong size for this matrix");
-        self.eliminate::<true>(diag, lower, upper, rhs)?;
-        self.back_substitute(lower, upper, rhs);
+        self.eliminate::<true, _>(&Self::blocks(diag, lower, upper), rhs)?;
+        self.back_substitute(rhs);
         Ok(())
     }
 
-    /// The twisted elimination, with the forward elimination of `rhs` when `RHS`; leaves
-    /// `rhs[k]` solved.
+    /// Twisted factorisation: eliminate from the top and from the bottom towards the middle
+    /// row `k = n/2`.  Same cost as the one-sided Thomas algorithm, and mirror-exact: when
+    /// the matrix is the image of itself under the reflection row `i <-> n-1-i` conjugated
+    /// by `diag(-1, 1)` (the mirror-symmetric pressure impact), both halves perform the same
+    /// floating-point operations up to exact sign flips, so solutions of mirror-symmetric
+    /// systems are mirror-symmetric bit for bit.  A one-sided sweep breaks the symmetry at
+    /// round-off level, which the compressive instability then amplifies.
     ///
-    /// Written with iterators over pre-split slices (top rows forward, bottom rows backward)
-    /// so the loop carries no bounds checks, and the previous row's pivot and eliminated
-    /// right-hand side stay in registers.
-    fn eliminate<const RHS: bool>(
+    /// Each row waits on the previous row's pivot: the two chains run side by side in the
+    /// two lanes of one vector register (same operations, so the mirror exactness holds),
+    /// which halves the instructions; an even order leaves the top one row more, done
+    /// alone.  With `RHS`, the forward elimination of `rhs` rides along and leaves `z_i` in
+    /// `rhs[i]` (the twist row solved).
+    fn eliminate<const RHS: bool, R: BlockRows>(
         &mut self,
-        diag: &[Matrix2<f64>],
-        lower: &[Matrix2<f64>],
-        upper: &[Matrix2<f64>],
+        rows: &R,
         rhs: &mut [V2],
     ) -> Result<(), SingularPivot> {
-        let n = diag.len();
-        assert!(lower.len() == n && upper.len() == n, "block arrays of different lengths");
+        let n = rows.len();
         assert!(!RHS || rhs.len() == n, "right-hand side of the wrong size for this matrix");
         self.n = 0;
-        self.mult.resize(n, Matrix2::zeros());
-        self.inv.resize(n, Matrix2::zeros());
+        self.g.resize(n, [0.0; 4]);
+        self.inv.resize(n, [0.0; 4]);
         if n == 0 {
             return Ok(());
         }
         let k = n / 2;
-        let nb = n - 1 - k; // rows in the bottom part
-                            // Rows 0..k on top, k the twist, k+1..n at the bottom.
-        let (mult_top, mult_rest) = self.mult.split_at_mut(k);
-        let (inv_top, inv_rest) = self.inv.split_at_mut(k);
-        let (mult_twist, mult_bot) = mult_rest.split_at_mut(1);
-        let (inv_twist, inv_bot) = inv_rest.split_at_mut(1);
-        let (rhs_top, rhs_rest) = if RHS { rhs.split_at_mut(k) } else { (&mut [][..], &mut [][..]) };
-        let (rhs_twist, rhs_bot) = if RHS { rhs_rest.split_at_mut(1) } else { (&mut [][..], &mut [][..]) };
-        // Per side: the previous row's pivot, its 1/det, and its eliminated right-hand side.
-        let mut top = (diag[0], 0.0, V2::zeros());
-        let mut bot = (diag[n - 1], 0.0, V2::zeros());
-        if k > 0 {
-            top.1 = inv_det(&top.0, 0)?;
-            inv_top[0] = adj(&top.0) * top.1;
-            if RHS {
-                top.2 = rhs_top[0];
-            }
-        }
+        let nb = n - 1 - k; // rows in the bottom part (nb == k or k - 1)
+        let b_at = |rhs: &[V2], i: usize| if RHS { rhs[i] } else { V2::zeros() };
+        let bad = |row| Err(SingularPivot { row });
+        // The paired chains: top rows 0..nb, bottom rows n-1 down to n-nb.
+        let mut top: Option<Chain<f64>> = None;
+        let mut bot: Option<Chain<f64>> = None;
         if nb > 0 {
-            bot.1 = inv_det(&bot.0, n - 1)?;
-            inv_bot[nb - 1] = adj(&bot.0) * bot.1;
+            let d = pair(rows.diag(0), rows.diag(n - 1));
+            let cb = pair(rows.upper(0), rows.lower(n - 1));
+            let (mut s, inv) = first_row(d, cb, pair_v(b_at(rhs, 0), b_at(rhs, n - 1)));
+            if !s.r.all_invertible() {
+                return bad(if s.r.0[0].all_invertible() { n - 1 } else { 0 });
+            }
+            self.inv[0] = lane_m(&inv, 0);
+            self.inv[n - 1] = lane_m(&inv, 1);
             if RHS {
-                bot.2 = rhs_bot[nb - 1];
+                rhs[0] = lane_v(&s.z, 0);
+                rhs[n - 1] = lane_v(&s.z, 1);
             }
+            for i in 1..nb {
+                let j = n - 1 - i;
+                let (d, c, cb) = paired_rows(rows, i, j);
+                let out = next_row(&mut s, d, c, cb, pair_v(b_at(rhs, i), b_at(rhs, j)));
+                if !s.r.all_invertible() {
+                    return bad(if s.r.0[0].all_invertible() { j } else { i });
+                }
+                self.g[i - 1] = lane_m(&out.g_prev, 0);
+                self.g[j + 1] = lane_m(&out.g_prev, 1);
+                self.inv[i] = lane_m(&out.inv, 0);
+                self.inv[j] = lane_m(&out.inv, 1);
+                if RHS {
+                    rhs[i] = lane_v(&s.z, 0);
+                    rhs[j] = lane_v(&s.z, 1);
+                }
+            }
+            let lane = |l: usize| Chain {
+                p: lane_m(&s.p, l),
+                r: s.r.0[l],
+                cb: lane_m(&s.cb, l),
+                z: [s.z[0].0[l], s.z[1].0[l]],
+            };
+            top = Some(lane(0));
+            bot = Some(lane(1));
         }
-        // Rows after each side's first, up to the twist (empty ranges for n <= 3).
-        let top_rows = k.min(1)..k;
-        let bot_rows = (k + 1).min(n - 1)..n - 1;
-        let mut t_it = top_rows
-            .clone()
-            .zip(diag[top_rows.clone()].iter().zip(lower[top_rows.clone()].iter()))
-            .zip(upper[..top_rows.len()].iter())
-            .zip(mult_top[top_rows.clone()].iter_mut().zip(inv_top[top_rows.clone()].iter_mut()));
-        let mut b_it = bot_rows
-            .clone()
-            .rev()
-            .zip(diag[bot_rows.clone()].iter().rev().zip(upper[bot_rows.clone()].iter().rev()))
-            .zip(lower[bot_rows.start + 1..].iter().rev())
-            .zip(mult_bot[..bot_rows.len()].iter_mut().rev().zip(inv_bot[..bot_rows.len()].iter_mut().rev()));
-        let mut t_rhs = rhs_top.iter_mut().skip(1);
-        let mut b_rhs = rhs_bot.iter_mut().rev().skip(1);
-        loop {
-            let t = t_it.next();
-            let b = b_it.next();
-            if t.is_none() && b.is_none() {
-                break;
+        // The top's extra row when n is even (row k-1 = nb), alone.
+        if k > nb {
+            let i = nb;
+            let (d, c, cb) = (rows.diag(i), if i > 0 { rows.lower(i) } else { [0.0; 4] }, rows.upper(i));
+            let b = b_at(rhs, i);
+            let s = match &mut top {
+                None => first_row(d, cb, [b.x, b.y]).0,
+                Some(s) => {
+                    let out = next_row(s, d, c, cb, [b.x, b.y]);
+                    self.g[i - 1] = out.g_prev;
+                    *s
+                }
+            };
+            if !s.r.all_invertible() {
+                return bad(i);
             }
-            if let Some((((i, (d, c)), c_back), (m, inv))) = t {
-                row::<RHS>(&mut top, d, c, c_back, m, inv, t_rhs.next(), i)?;
+            self.inv[i] = scale(&adj(&s.p), s.r);
+            if RHS {
+                rhs[i] = V2::new(s.z[0], s.z[1]);
             }
-            if let Some((((i, (d, c)), c_back), (m, inv))) = b {
-                row::<RHS>(&mut bot, d, c, c_back, m, inv, b_rhs.next(), i)?;
-            }
+            top = Some(s);
         }
         // The twist row takes both sides.
-        let mut piv = diag[k];
-        let mut y = if RHS { rhs_twist[0] } else { V2::zeros() };
-        if k > 0 {
-            let x = lower[k] * adj(&top.0);
-            let m = x * top.1;
-            mult_twist[0] = m;
-            piv -= (x * upper[k - 1]) * top.1;
-            y -= m * top.2;
+        let mut piv = rows.diag(k);
+        let mut y = b_at(rhs, k);
+        if let Some(s) = top {
+            let c = rows.lower(k);
+            let h = mm(&adj(&s.p), &s.cb);
+            self.g[k - 1] = scale(&h, s.r);
+            piv = sub_scaled(&piv, &mm(&c, &h), s.r);
+            let cz = mv(&c, &s.z);
+            y -= V2::new(cz[0], cz[1]);
         }
-        if k + 1 < n {
-            let x = upper[k] * adj(&bot.0);
-            let m = x * bot.1;
-            self.twist_mult_bottom = m;
-            piv -= (x * lower[k + 1]) * bot.1;
-            y -= m * bot.2;
+        if let Some(s) = bot {
+            let c = rows.upper(k);
+            let h = mm(&adj(&s.p), &s.cb);
+            self.g[k + 1] = scale(&h, s.r);
+            piv = sub_scaled(&piv, &mm(&c, &h), s.r);
+            let cz = mv(&c, &s.z);
+            y -= V2::new(cz[0], cz[1]);
         }
-        let r = inv_det(&piv, k)?;
-        inv_twist[0] = adj(&piv) * r;
+        let r = inv_det(&piv);
+        if !r.all_invertible() {
+            return bad(k);
+        }
+        self.inv[k] = scale(&adj(&piv), r);
         if RHS {
-            rhs_twist[0] = inv_twist[0] * y;
+            let x = mv(&self.inv[k], &[y.x, y.y]);
+            rhs[k] = V2::new(x[0], x[1]);
         }
         self.n = n;
         Ok(())
     }
 
-    /// `x_k` from the eliminated right-hand side.
-    fn solve_twist_row(&self, rhs: &mut [V2]) {
-        let (n, k) = (self.n, self.n / 2);
-        let mut y = rhs[k];
-        if k > 0 {
-            y -= self.mult[k] * rhs[k - 1];
-        }
-        if k + 1 < n {
-            y -= self.twist_mult_bottom * rhs[k + 1];
-        }
-        rhs[k] = self.inv[k] * y;
-    }
-
     /// Solves `A x = rhs` in place (`rhs` becomes `x`) with the last factorisation of `A`,
     /// whose off-diagonal blocks are passed again.  `rhs` must have one entry per block row.
+    /// The same operations as the fused [`Self::factor_solve`]: the same solution bit for bit.
     pub fn solve(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
         let n = self.n;
         assert_eq!(rhs.len(), n, "right-hand side of the wrong size for this factorisation");
+        assert!(lower.len() == n && upper.len() == n, "block arrays of different lengths");
+        if n == 0 {
+            return;
+        }
+        let k = n / 2;
+        let apply = |m: &Block, v: V2| {
+            let x = mv(m, &[v.x, v.y]);
+            V2::new(x[0], x[1])
+        };
+        // Forward: z_i = P_i^{-1} (b_i - L_i z_{i-1}) from the top, the mirror image from the
+        // bottom.
+        for i in 0..k {
+            let y = if i == 0 { rhs[0] } else { rhs[i] - apply(&block(&lower[i]), rhs[i - 1]) };
+            rhs[i] = apply(&self.inv[i], y);
+        }
+        for j in (k + 1..n).rev() {
+            let y = if j == n - 1 { rhs[j] } else { rhs[j] - apply(&block(&upper[j]), rhs[j + 1]) };
+            rhs[j] = apply(&self.inv[j], y);
+        }
+        let mut y = rhs[k];
+        if k > 0 {
+            y -= apply(&block(&lower[k]), rhs[k - 1]);
+        }
+        if k + 1 < n {
+            y -= apply(&block(&upper[k]), rhs[k + 1]);
+        }
+        rhs[k] = apply(&self.inv[k], y);
+        self.back_substitute(rhs);
+    }
+
+    /// Substitute outwards from the twist row: `x_i = z_i - G_i x_{i+1}` up, the mirror
+    /// image down, the two chains in the two lanes.
+    fn back_substitute(&self, rhs: &mut [V2]) {
+        let n = self.n;
         if n == 0 {
             return;
         }
         let k = n / 2;
         let nb = n - 1 - k;
-        // Forward: y_i = b_i - M_i y_{i-1} from the top, the mirror image from the bottom
-        // (the same operations as in the fused elimination).
-        for j in 1..k.max(nb) {
-            if j < k {
-                let prev = rhs[j - 1];
-                rhs[j] -= self.mult[j] * prev;
-            }
-            if j < nb {
-                let i = n - 1 - j;
-                let next = rhs[i + 1];
-                rhs[i] -= self.mult[i] * next;
-            }
+        let mut x = pair_v(rhs[k], rhs[k]);
+        for t in 0..nb {
+            let (i, j) = (k - 1 - t, k + 1 + t);
+            let z = pair_v(rhs[i], rhs[j]);
+            x = vsub(&z, &mv(&pair(self.g[i], self.g[j]), &x));
+            rhs[i] = lane_v(&x, 0);
+            rhs[j] = lane_v(&x, 1);
         }
-        self.solve_twist_row(rhs);
-        self.back_substitute(lower, upper, rhs);
-    }
-
-    /// Substitute outwards from the twist row: `x_i = P_i^{-1} (y_i - U_i x_{i+1})` up, the
-    /// mirror image down (iterators over pre-split slices, the neighbour in a register).
-    fn back_substitute(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
-        let n = self.n;
-        if n == 0 {
-            return;
-        }
-        let k = n / 2;
-        let (top, rest) = rhs.split_at_mut(k);
-        let (twist, bot) = rest.split_at_mut(1);
-        let (mut up, mut down) = (twist[0], twist[0]);
-        let mut t_it = top.iter_mut().rev().zip(self.inv[..k].iter().rev().zip(upper[..k].iter().rev()));
-        let mut b_it = bot.iter_mut().zip(self.inv[k + 1..n].iter().zip(lower[k + 1..n].iter()));
-        loop {
-            let t = t_it.next();
-            let b = b_it.next();
-            if t.is_none() && b.is_none() {
-                break;
-            }
-            if let Some((x, (inv, u))) = t {
-                *x = inv * (*x - u * up);
-                up = *x;
-            }
-            if let Some((x, (inv, l))) = b {
-                *x = inv * (*x - l * down);
-                down = *x;
-            }
+        if k > nb {
+            // The top's extra row (row 0 of an even order).
+            let i = k - 1 - nb;
+            let up = lane_v(&x, 0);
+            let gx = mv(&self.g[i], &[up.x, up.y]);
+            rhs[i] -= V2::new(gx[0], gx[1]);
         }
     }
-}
-
-/// One elimination row: from the previous pivot `p` (with `r = 1/det p`) and its eliminated
-/// right-hand side `y` in `state`, through the coupling blocks `c` (this row to the previous
-/// one) and `c_back` (the previous row to this one).  The products `c adj(p)` and
-/// `c adj(p) c_back` do not wait on the division, so only `1/det`, one scaling and one
-/// subtraction sit on the chain from pivot to pivot.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn row<const RHS: bool>(
-    state: &mut (Matrix2<f64>, f64, V2),
-    d: &Matrix2<f64>,
-    c: &Matrix2<f64>,
-    c_back: &Matrix2<f64>,
-    mult: &mut Matrix2<f64>,
-    inv: &mut Matrix2<f64>,
-    b: Option<&mut V2>,
-    index: usize,
-) -> Result<(), SingularPivot> {
-    let (p, r, y) = *state;
-    let x = c * adj(&p);
-    let m = x * r;
-    *mult = m;
-    let piv = d - (x * c_back) * r;
-    let r_new = inv_det(&piv, index)?;
-    *inv = adj(&piv) * r_new;
-    let mut y_new = V2::zeros();
-    if RHS {
-        if let Some(b) = b {
-            *b -= m * y;
-            y_new = *b;
-        }
-    }
-    *state = (piv, r_new, y_new);
-    Ok(())
 }
 
 /// Factorises and solves `A x = rhs` in place (`rhs` becomes `x`); see
@@ -335,7 +527,8 @@ mod tests {
     #[test]
     fn block_thomas_matches_a_dense_lu_solve() {
         let mut s = 7u64;
-        for n in [1usize, 2, 3, 10, 57] {
+        // Odd and even orders: the paired chains, the top's extra row, a lone twist row.
+        for n in [1usize, 2, 3, 4, 10, 57, 499, 500] {
             let mut r = || lcg(&mut s);
             let mk = |r: &mut dyn FnMut() -> f64| Matrix2::new(r(), r(), r(), r());
             let mut diag = Vec::new();

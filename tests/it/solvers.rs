@@ -218,3 +218,32 @@ fn newton_jacobian_with_a_free_end_matches_finite_differences() {
         assert!(worst <= 1e-6 * scale, "{scheme}: worst |J - FD| = {worst:e} vs scale {scale:e}");
     }
 }
+
+/// Newton converges quadratically: at every update of the paper's run (load, release,
+/// first loops; 2000 steps at tol 1e-14) from a residual above 1e-10,
+/// `rho_{k+1} <= C rho_k^2 + floor`.  Measured: rho_{k+1}/rho_k^2 <= 97 wherever rho_{k+1}
+/// lies above 1e-13 (below it the residual is round-off: eps times the mass term's
+/// ~1e7 entries, scaled by dt^2/eta_1); C = 1e3 leaves a factor 10.  A wrong block of the
+/// matrix or of its factorisation, or a stale factorisation (a chord step), converges only
+/// linearly, `rho_{k+1} ~ q rho_k`: from rho_k = 1e-7 a contraction q = 1e-3 already
+/// exceeds the bound.
+#[test]
+fn newton_converges_quadratically_on_the_paper_run() {
+    let cfg = Scene::paper("pressure-impact");
+    let sc = cablesim::scenes::build(&cfg).unwrap();
+    let mut s = Stepper::new(sc.problem, newton(1e-14), false);
+    let (c, floor) = (1e3, 1e-13);
+    let (mut checked, mut small) = (0, 0);
+    for step in 1..=2000 {
+        s.step().unwrap_or_else(|e| panic!("{e}"));
+        for p in s.residual_history().windows(2) {
+            if p[0] > 1e-10 {
+                assert!(p[1] <= c * p[0] * p[0] + floor, "step {step}: {:e} -> {:e}", p[0], p[1]);
+                checked += 1;
+                small += usize::from(p[0] < 1e-7);
+            }
+        }
+    }
+    // Enough updates, and enough of them from small residuals, where the bound is tight.
+    assert!(checked > 1000 && small > 100, "{checked} updates, {small} from below 1e-7");
+}

@@ -38,10 +38,8 @@ pub(crate) fn solve(
         if let Some(end) = rule.end(rho, it, evals, None, sys, || None) {
             return end;
         }
+        ws.delta.copy_from_slice(&sys.eval.res[lo..hi + 1]);
         sys.assemble(w);
-        for i in lo..hi + 1 {
-            ws.delta[i - lo] = sys.eval.res[i];
-        }
         if let Err(e) = ws.bt.factor_solve(&sys.jac.diag, &sys.jac.lower, &sys.jac.upper, &mut ws.delta) {
             return Err(InnerFailure::Singular { node: e.row + lo });
         }
