@@ -361,6 +361,7 @@ fn run_bench(what: BenchCommand) -> anyhow::Result<ExitCode> {
             let samples =
                 bench::work_precision(if full { bench::Profile::Full } else { bench::Profile::Short });
             print!("{}", bench::table(&samples));
+            print!("{}", bench::fastest(&samples));
             std::fs::write(out.join("work_precision.json"), serde_json::to_string_pretty(&samples)?)?;
             for f in bench::plots(&out, &samples)? {
                 println!("wrote {}", f.display());

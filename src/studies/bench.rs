@@ -74,7 +74,8 @@ impl Method {
     }
 }
 
-/// The four methods: {paper, generalized-alpha 0.8} x {newton, rk4}.
+/// The five methods: {paper, generalized-alpha 0.8} x {newton, rk4}, and the leapfrog
+/// (which has no inner solver).
 pub fn methods() -> Vec<Method> {
     let mut v = Vec::new();
     for scheme in [TimeScheme::Paper, TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF }] {
@@ -82,6 +83,7 @@ pub fn methods() -> Vec<Method> {
             v.push(Method { scheme, inner });
         }
     }
+    v.push(Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::Newton });
     v
 }
 
@@ -197,6 +199,7 @@ pub fn work_precision(profile: Profile) -> Vec<Sample> {
             }
         }
     }
+    out.extend(pressure_work_precision(profile, repeats));
     // Manufactured solution (all terms active), max-norm error at t = 0.5.
     let mms_cells: Vec<usize> = match profile {
         Profile::Short => vec![25, 50],
@@ -211,9 +214,99 @@ pub fn work_precision(profile: Profile) -> Vec<Sample> {
                 c.numerics.steps = (0.5 / c.numerics.dt).round() as u64;
                 c.numerics.scheme = m.scheme;
                 c.numerics.inner = InnerOptions { solver: m.inner, tol: 1e-12, max_iter: 2000 };
+                let mut cn = cn;
+                if m.scheme.is_explicit() {
+                    // The MMS's viscosity (mu = 1e-2) puts the leapfrog's limit far below dS:
+                    // its Courant number is a fraction of that limit, and at most 0.9 of it
+                    // (the manufactured pressure varies in time, so the limit does too).
+                    cn = cn.min(0.9);
+                    if c.set_courant(cn).is_err() {
+                        continue;
+                    }
+                }
                 let label = format!("{} Cn {cn}", m.label());
                 out.push(measure("mms t=0.5", label, &c, repeats));
             }
+        }
+    }
+    out
+}
+
+/// The paper's pressure impact (500 cells, mu = 2.5e-4) with its load kept in physical time
+/// (|p| = 3000 for t in (0, 5e-3], the paper's ten steps of 5e-4, at every dt), up to
+/// `T_PRESSURE` = 1, before the first wave interaction (from t ~ 1.46 loops form and the
+/// dynamics is chaotic: a pointwise error is then meaningless).
+pub fn pressure_scene(dt: f64, m: Method) -> Scene {
+    let mut c = Scene::paper("pressure-impact");
+    c.numerics.dt = dt;
+    c.numerics.steps = (T_PRESSURE / dt).round() as u64;
+    c.numerics.scheme = m.scheme;
+    c.numerics.inner = InnerOptions {
+        solver: m.inner,
+        tol: 1e-10,
+        max_iter: match m.inner {
+            InnerSolver::Rk4 { .. } => 2000,
+            InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
+        },
+    };
+    // Every level in (0, 5e-3] loaded; the end 1e-9 relatively above 5e-3 so that rounding
+    // of k dt never drops the last one.
+    let p = &mut c.loads.pressure[0];
+    p.profile = crate::scenes::spec::ProfileKind::Times;
+    p.first_step = None;
+    p.last_step = None;
+    // From just after t = 0: the initial level carries no load (the leapfrog's first kick
+    // uses its acceleration).
+    p.start = Some(1e-9);
+    p.end = Some(5e-3 * (1.0 + 1e-9));
+    c.outputs.loops = false;
+    c
+}
+
+/// Horizon of the pressure impact's work-precision case.
+pub const T_PRESSURE: f64 = 1.0;
+
+/// The pressure impact's work-precision rows: every method at dt = 1e-3 .. 6.25e-5 (the
+/// paper's 5e-4 among them), the max-norm position error at t = 1 against a converged
+/// reference (the leapfrog at dt = 5e-4/128; it and generalized-alpha at 5e-4/64 differ by
+/// the `reference_check` row's error).
+pub fn pressure_work_precision(profile: Profile, repeats: usize) -> Vec<Sample> {
+    let lf = Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::Newton };
+    let reference = |dt: f64, m: Method| -> Option<Vec<crate::core::model::V2>> {
+        let f = crate::studies::run(&pressure_scene(dt, m), &mut []).ok()?;
+        crate::studies::failure(&f).is_none().then(|| f.stepper.positions().to_vec())
+    };
+    let Some(exact) = reference(5e-4 / 128.0, lf) else { return Vec::new() };
+    let max_diff =
+        |p: &[crate::core::model::V2]| p.iter().zip(&exact).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+    let case = "pressure-impact t=1 (vs converged reference)";
+    let mut out = Vec::new();
+    let ga = Method {
+        scheme: TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF },
+        inner: InnerSolver::Newton,
+    };
+    if let Some(p) = reference(5e-4 / 64.0, ga) {
+        let mut s =
+            measure(case, "reference_check g-alpha 0.8 + newton".into(), &pressure_scene(5e-4 / 64.0, ga), 1);
+        s.error = max_diff(&p);
+        out.push(s);
+    }
+    let dts: &[f64] = match profile {
+        Profile::Short => &[1e-3, 5e-4],
+        Profile::Full => &[1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5],
+    };
+    for m in methods() {
+        for &dt in dts {
+            let cfg = pressure_scene(dt, m);
+            let mut s = measure(case, format!("{} dt {dt:e}", m.label()), &cfg, repeats);
+            if s.failure.is_none() {
+                // `measure` leaves the last run's state; rerun once for the positions (the
+                // reference error is not part of the timing).
+                if let Some(p) = reference(dt, m) {
+                    s.error = max_diff(&p);
+                }
+            }
+            out.push(s);
         }
     }
     out
@@ -276,6 +369,57 @@ pub fn table(samples: &[Sample]) -> String {
         }
     }
     s
+}
+
+/// Which method is fastest at which error: per case and per error bound (decades), the
+/// method and configuration with the smallest median wall time among the runs at or below
+/// that error.
+pub fn fastest(samples: &[Sample]) -> String {
+    let mut cases: Vec<&str> = samples.iter().map(|s| s.case.as_str()).collect();
+    cases.dedup();
+    let mut out = String::from("\nFastest at each error (median wall of the step loop):\n");
+    for case in cases {
+        out += &format!("{case}\n");
+        let ok: Vec<&Sample> = samples
+            .iter()
+            .filter(|s| {
+                s.case == case
+                    && s.failure.is_none()
+                    && s.error.is_finite()
+                    && !s.method.starts_with("reference")
+            })
+            .collect();
+        for k in 1..=10 {
+            let bound = 10f64.powi(-k);
+            let best = ok
+                .iter()
+                .filter(|s| s.error <= bound)
+                .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds));
+            let Some(b) = best else { break };
+            // The runner-up of another method, for the ratio.
+            let family =
+                |m: &str| m.split(" Cn ").next().unwrap_or(m).split(" dt ").next().unwrap_or(m).to_string();
+            let second = ok
+                .iter()
+                .filter(|s| s.error <= bound && family(&s.method) != family(&b.method))
+                .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds));
+            out += &format!(
+                "  error <= {bound:.0e}: {} N {} ({:.3e}, {:.4} s){}\n",
+                b.method,
+                b.cells,
+                b.error,
+                b.wall_seconds,
+                second.map_or(String::new(), |s| format!(
+                    "; next other method {} N {} {:.4} s ({:.1}x)",
+                    s.method,
+                    s.cells,
+                    s.wall_seconds,
+                    s.wall_seconds / b.wall_seconds
+                ))
+            );
+        }
+    }
+    out
 }
 
 /// One PNG per case: error against wall time, one line per method.

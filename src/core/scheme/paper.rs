@@ -19,13 +19,16 @@ pub const BDF3: [f64; 4] = [11.0 / 6.0, -18.0 / 6.0, 9.0 / 6.0, -2.0 / 6.0];
 pub(crate) fn prepare(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2], dt: f64) {
     let inv_dt2 = 1.0 / (dt * dt);
     let inv_dt = 1.0 / dt;
+    let m = sys.disc.n + 1;
     let [h0, h1, h2, h3] = hist;
-    for i in 0..=sys.disc.n {
-        sys.cin[i] = (h0[i] * ETA[1] + h1[i] * ETA[2] + h2[i] * ETA[3] + h3[i] * ETA[4]) * inv_dt2;
-        sys.vh[i] = (h0[i] * BDF3[1] + h1[i] * BDF3[2] + h2[i] * BDF3[3]) * inv_dt;
-    }
-    for i in 0..=sys.disc.n {
-        w[i] = h0[i] * 4.0 - h1[i] * 6.0 + h2[i] * 4.0 - h3[i];
+    let (h0, h1, h2, h3) = (&h0[..m], &h1[..m], &h2[..m], &h3[..m]);
+    // Zipped slices: no bounds checks, one pass, vectorised.
+    let nodes = sys.cin[..m].iter_mut().zip(sys.vh[..m].iter_mut()).zip(w[..m].iter_mut());
+    for (i, ((cin, vh), w)) in nodes.enumerate() {
+        let (a, b, c, d) = (h0[i], h1[i], h2[i], h3[i]);
+        *cin = (a * ETA[1] + b * ETA[2] + c * ETA[3] + d * ETA[4]) * inv_dt2;
+        *vh = (a * BDF3[1] + b * BDF3[2] + c * BDF3[3]) * inv_dt;
+        *w = a * 4.0 - b * 6.0 + c * 4.0 - d;
     }
 }
 
