@@ -12,8 +12,8 @@ use std::sync::Arc;
 
 use anyhow::Context;
 
-use cablesim::output::{McapSink, ProgressSink, RerunSink, SummarySink};
-use cablesim::run::{self, RunOptions, Sink, Status};
+use cablesim::output::{FileSinks, McapSink, ProgressSink, RerunSink, SummarySink};
+use cablesim::run::{self, RunOptions, Sink, Status, Threaded};
 use cablesim::studies::{bench, stability, validate};
 
 use args::{BenchCommand, Cli, Command};
@@ -151,37 +151,39 @@ fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
-/// The outputs of a run.
+/// The outputs of a run: the summary and the progress bar on the solver's thread (they
+/// cost it nothing), the files on an output thread of their own.
 struct Outputs {
     summary: SummarySink,
     progress: ProgressSink,
-    rerun: Option<RerunSink>,
-    mcap: Option<McapSink>,
+    files: Option<Threaded<FileSinks>>,
 }
 
 impl Outputs {
     fn new(rerun: &cablesim::output::RerunTargets, mcap: Option<McapSink>) -> Self {
         let want_rerun = rerun.file.is_some() || rerun.spawn || rerun.connect.is_some();
+        let files = FileSinks { rerun: want_rerun.then(|| RerunSink::new(rerun.clone())), mcap };
         Outputs {
             summary: SummarySink::default(),
             progress: ProgressSink::default(),
-            rerun: want_rerun.then(|| RerunSink::new(rerun.clone())),
-            mcap,
+            files: files.any().then(|| Threaded::new(files)),
         }
     }
 
     fn sinks(&mut self, quiet: bool) -> Vec<&mut dyn Sink> {
         let mut sinks: Vec<&mut dyn Sink> = vec![&mut self.summary];
-        if let Some(r) = &mut self.rerun {
-            sinks.push(r);
-        }
-        if let Some(m) = &mut self.mcap {
-            sinks.push(m);
+        if let Some(f) = &mut self.files {
+            sinks.push(f);
         }
         if !quiet {
             sinks.push(&mut self.progress);
         }
         sinks
+    }
+
+    /// The archive, once the run has finished (its message counts).
+    fn mcap(&self) -> Option<&McapSink> {
+        self.files.as_ref()?.inner()?.mcap.as_ref()
     }
 }
 
@@ -197,12 +199,13 @@ fn conclude(
     report: impl FnOnce(&cablesim::output::RunSummary),
 ) -> anyhow::Result<ExitCode> {
     let outcome = finished.outcome;
+    let counts = outputs.mcap().map(|m| m.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect());
     let mut summary = outputs.summary.summary.context("summary was not produced")?;
     // A sink that failed while finishing changed the outcome after the summary took it.
     summary.status = outcome.status;
     summary.error = outcome.error.as_ref().map(|e| e.to_string());
-    if let Some(m) = &outputs.mcap {
-        summary.archive_messages = m.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    if let Some(c) = counts {
+        summary.archive_messages = c;
     }
     extra(&mut summary);
     summary.write_json(json)?;
@@ -332,8 +335,8 @@ fn resume(
     // they were; a kill after it, a new archive to resume from).  The recording needs no
     // sync: a later resume rewrites it whole from the archive (and a sync would cut its
     // chunks where the uninterrupted run's are not cut).
-    if let Some(m) = &mut outputs.mcap {
-        m.sync().context("writing the archive")?;
+    if let Some(f) = &mut outputs.files {
+        f.call(|f| f.mcap.as_mut().map_or(Ok(()), McapSink::sync)).context("writing the archive")?;
     }
     std::fs::rename(&mcap_tmp, &a.file).with_context(|| format!("replacing {}", a.file.display()))?;
     if !a.no_rrd {

@@ -3,6 +3,7 @@
 
 pub mod archive;
 pub mod blueprint;
+pub mod files;
 pub mod mcap_read;
 pub mod mcap_sink;
 pub mod plot;
@@ -15,6 +16,7 @@ pub mod style;
 pub mod summary;
 pub mod topics;
 
+pub use files::FileSinks;
 pub use mcap_sink::McapSink;
 pub use progress::ProgressSink;
 pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording};

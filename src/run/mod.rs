@@ -1,12 +1,13 @@
 //! One run: the loop that drives a [`crate::core::stepper::Stepper`] ([`runner`]), the
-//! per-level record every sink receives ([`record`]), the [`Sink`] trait ([`sink`]), the
-//! watchdog ([`watchdog`]) and an in-memory recording sink for tests and studies
-//! ([`memory`]).
+//! per-level record every sink receives ([`record`]), the [`Sink`] trait ([`sink`]), a
+//! wrapper that runs a sink on a thread of its own ([`threaded`]), the watchdog
+//! ([`watchdog`]) and an in-memory recording sink for tests and studies ([`memory`]).
 
 pub mod memory;
 pub mod record;
 pub mod runner;
 pub mod sink;
+pub mod threaded;
 pub mod watchdog;
 
 pub use memory::Recorder;
@@ -16,4 +17,5 @@ pub use runner::{
     DEFAULT_LOG_EVERY,
 };
 pub use sink::{Sink, SinkError};
+pub use threaded::Threaded;
 pub use watchdog::RunError;

@@ -428,11 +428,12 @@ pub struct Throughput {
 }
 
 /// The paper's run (500 cells, `steps` steps, loop detection on) per inner solver, logging
-/// off, each file alone, and the default (both files) into `dir`; wall time is the median of
+/// off, each file alone, and the default (both files) into `dir`, the files written on an output
+/// thread as the command line writes them; wall time is the median of
 /// `repeats`.  The RK rows are measured off and default only.
 pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Throughput> {
-    use crate::output::{McapSink, RerunSink, RerunTargets};
-    use crate::run::{RunOptions, Sink};
+    use crate::output::{FileSinks, McapSink, RerunSink, RerunTargets};
+    use crate::run::{RunOptions, Sink, Threaded};
     let mut out = Vec::new();
     for inner in [InnerSolver::Newton, Scene::rk4_default()] {
         let variants: &[&str] = match inner {
@@ -450,15 +451,18 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
             let mut iters = 0.0;
             for _ in 0..repeats.max(1) {
                 let sc = crate::scenes::build(&cfg).expect("valid");
-                let mut rr =
+                // As the command line writes them: both files on one output thread.
+                let rr =
                     RerunSink::new(RerunTargets { file: Some(dir.join("bench.rrd")), ..Default::default() });
-                let mut mc = McapSink::new(&dir.join("bench.mcap"));
+                let mc = McapSink::new(&dir.join("bench.mcap"));
+                let files = FileSinks {
+                    rerun: (logging == "default" || logging == "rrd").then_some(rr),
+                    mcap: (logging == "default" || logging == "mcap").then_some(mc),
+                };
+                let mut threaded = files.any().then(|| Threaded::new(files));
                 let mut sinks: Vec<&mut dyn Sink> = Vec::new();
-                if logging == "default" || logging == "rrd" {
-                    sinks.push(&mut rr);
-                }
-                if logging == "default" || logging == "mcap" {
-                    sinks.push(&mut mc);
+                if let Some(t) = &mut threaded {
+                    sinks.push(t);
                 }
                 let t0 = Instant::now();
                 let f = crate::run::run(

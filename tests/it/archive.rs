@@ -231,3 +231,55 @@ fn a_sink_failing_mid_run_stops_it_as_output_failed_in_the_summary_and_the_archi
     let report = cablesim::output::archive::inspect(&mcap).unwrap();
     assert!(report.contains("outcome: run stopped: step 120: output failed: test: disk gone"), "{report}");
 }
+
+/// The output thread ([`cablesim::run::Threaded`], how the command line writes the files)
+/// hands its sink the records an unwrapped sink gets, in order: every step's figures, the
+/// loop events, the logged states and the outcome, through a run long enough to form loops
+/// and to fill many batches.
+#[test]
+fn a_sink_on_the_output_thread_receives_the_records_an_unwrapped_one_does() {
+    use cablesim::run::{Recorder, Threaded};
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 1_500);
+    let scenario = cablesim::scenes::build(&cfg).unwrap();
+    let mut direct = Recorder::new().logged_states().step_stats();
+    let mut threaded = Threaded::new(Recorder::new().logged_states().step_stats());
+    let finished = {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut direct, &mut threaded];
+        runner::run(&cfg, "threaded", scenario, &RunOptions::default(), &mut sinks, &AtomicBool::new(false))
+    };
+    assert_eq!(finished.outcome.status, Status::Completed);
+    let t = threaded.inner().expect("the sink is back after the finish");
+    assert_eq!(t.stats.len(), 1_501);
+    assert_eq!(t.stats, direct.stats);
+    assert!(!direct.loop_events.is_empty(), "the run forms loops");
+    assert_eq!(t.loop_events, direct.loop_events);
+    assert_eq!(t.states.len(), 1_500 / 50 + 1);
+    assert_eq!(t.states, direct.states);
+    assert_eq!(t.lambda_min.to_bits(), direct.lambda_min.to_bits());
+    let (a, b) = (t.outcome.as_ref().unwrap(), direct.outcome.as_ref().unwrap());
+    assert_eq!((a.status, a.steps, a.loops.clone()), (b.status, b.steps, b.loops.clone()));
+}
+
+/// A sink failing on the output thread stops the run as a failed output, naming the
+/// failure, within the queue's bound of steps after the failing one.
+#[test]
+fn a_sink_failing_on_the_output_thread_stops_the_run_within_the_queue_bound() {
+    use cablesim::run::threaded::{Threaded, BATCH, QUEUE};
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 3_000);
+    let scenario = cablesim::scenes::build(&cfg).unwrap();
+    let mut summary = cablesim::output::SummarySink::default();
+    let mut fail = Threaded::new(FailAt(120));
+    let finished = {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary, &mut fail];
+        runner::run(&cfg, "fail", scenario, &RunOptions::default(), &mut sinks, &AtomicBool::new(false))
+    };
+    assert_eq!(finished.outcome.status, Status::OutputFailed);
+    // The solver runs ahead of the thread by at most the queued batches, the batch the
+    // thread works on and the one being filled.
+    let bound = 120 + ((QUEUE + 2) * BATCH) as u64;
+    assert!((120..=bound).contains(&finished.outcome.steps), "stopped at {}", finished.outcome.steps);
+    let s = summary.summary.unwrap();
+    assert_eq!(s.status, Status::OutputFailed);
+    let e = s.error.unwrap();
+    assert!(e.ends_with("output failed: test: disk gone"), "{e}");
+}
