@@ -1,7 +1,8 @@
 //! The run's two files, the Rerun recording and the MCAP archive, as one sink: the command
 //! line runs it on one output thread ([`crate::run::Threaded`]), beside the solver.
 
-use crate::output::{McapSink, RerunSink};
+use crate::output::mcap_sink::McapSink;
+use crate::output::rerun_sink::RerunSink;
 use crate::run::{Outcome, RunContext, Sink, SinkError, StepRecord};
 
 /// The recording and the archive of a run (either may be off).
