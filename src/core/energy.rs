@@ -157,8 +157,11 @@ pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Power
         Law::Hooke => sum4(n, |j| Law::Hooke.strain_energy(lam[j])),
         law @ Law::MooneyRivlin { .. } => sum4(n, |j| law.strain_energy(lam[j])),
     } * d.ds;
-    let (lmin, lmax) =
-        lam.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &l| (lo.min(l), hi.max(l)));
+    // Compare-and-select (one minsd/maxsd each; a NaN stretch is skipped, as f64::min would,
+    // without its extra NaN test).
+    let (lmin, lmax) = lam.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &l| {
+        (if l < lo { l } else { lo }, if l > hi { l } else { hi })
+    });
     // The first cell at the minimum (a NaN stretch compares false everywhere: cell 0).
     let at = lam.iter().position(|&l| l == lmin).unwrap_or(0);
     // The kinetic energy of the interior nodes.

@@ -695,7 +695,7 @@ impl Stepper {
     /// leapfrog's one evaluation per step; the residual rows hold minus the accelerations).
     pub fn bench_forces(&mut self) -> f64 {
         let want = if leapfrog::law_wave_speed_bound(self.model.law).is_some() {
-            Want::Residual
+            Want::Forces
         } else {
             Want::WaveSpeeds
         };

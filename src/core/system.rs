@@ -102,6 +102,9 @@ pub(crate) enum Want {
     Residual,
     /// Also the range of wave speeds (the RK pseudo-step needs it).
     WaveSpeeds,
+    /// Flux, stretch and residual rows without their norm (an explicit step's accelerations):
+    /// returns 0.
+    Forces,
     /// Stretch of every cell and the flux of the two end cells only (the diagnostics of a
     /// new level): no residual, returns 0.
     Stretch,
@@ -190,6 +193,8 @@ fn evaluate_law(
         worst = worst.max(r.x.abs().max(r.y.abs()));
     };
     let loaded = loads.pressure.is_some() || loads.body.is_some() || loads.gravity.is_some();
+    // The norm is folded into the node loops only when it is wanted and no load follows.
+    let fold_inline = !loaded && want != Want::Forces;
     // Flux of each cell and, in the same pass, the residual of the node it closes.
     let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
     let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
@@ -203,7 +208,7 @@ fn evaluate_law(
             v_prev = v_next;
             flux[j] = f;
             res[j] = node(j, f_prev, f);
-            if !loaded {
+            if fold_inline {
                 fold(&res[j]);
             }
             f_prev = f;
@@ -214,7 +219,7 @@ fn evaluate_law(
             let f = (w[j + 1] - w[j]) * (d.inv_ds * tov[j]);
             flux[j] = f;
             res[j] = node(j, f_prev, f);
-            if !loaded {
+            if fold_inline {
                 fold(&res[j]);
             }
             f_prev = f;
@@ -238,8 +243,10 @@ fn evaluate_law(
                 *r -= g;
             }
         }
-        for r in &res[1..n] {
-            fold(r);
+        if want != Want::Forces {
+            for r in &res[1..n] {
+                fold(r);
+            }
         }
     }
     // A free end carries half a cell's mass and no tension from outside (the natural

@@ -646,6 +646,15 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     for l in &logs {
         let _ = writeln!(out, "outcome: {l}");
     }
+    if !iters.is_empty() && iters.iter().all(|x| x.2 == 0) {
+        // An explicit scheme: no inner solve, nothing converged.
+        let _ = writeln!(
+            out,
+            "residual convergence: none ({} steps, an explicit scheme: no inner solver)",
+            iters.len()
+        );
+        return Ok(Inspection { text: out, recovery });
+    }
     let _ = writeln!(out, "residual convergence:");
     if !iters.is_empty() {
         let n = iters.len() as f64;

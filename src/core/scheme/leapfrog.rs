@@ -206,7 +206,7 @@ impl LeapfrogState {
                 self.vp[i] = v;
             }
         }
-        let want = if self.c2_bound.is_some() { Want::Residual } else { Want::WaveSpeeds };
+        let want = if self.c2_bound.is_some() { Want::Forces } else { Want::WaveSpeeds };
         // Without viscosity the velocities do not enter the forces.
         let v_forces: &[V2] = if viscous { &self.vp } else { vel };
         sys.forces(w, v_forces, want);
