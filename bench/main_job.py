@@ -4,7 +4,8 @@ WHAT IT MEASURES
     The paper's full pressure-impact run (`cablesim run pressure-impact`: 500 cells, 100,000
     steps, loop detection on) with the paper's scheme and with `--scheme leapfrog`, each with
     the default logging (.rrd + .mcap, shapes every 50 steps) and with logging off
-    (`--no-rrd --no-mcap`).  The four configurations run in a seeded shuffled order in
+    (`--no-rrd --no-mcap`); and, logging off, the paper's scheme at Newton tolerance 1e-7 and
+    both schemes without loop detection (the step alone).  The four configurations run in a seeded shuffled order in
     every round (interleaved), so slow phases of this shared VM hit all of them alike.  For
     each: the whole process's wall time (perf_counter around the subprocess), the run's own
     step-loop timer (summary `wall_seconds`), median, min, max and quartiles; and the
@@ -58,6 +59,11 @@ def main():
         "paper logging off": ["--scheme", "paper", "--no-rrd", "--no-mcap"],
         "leapfrog default logging": ["--scheme", "leapfrog"],
         "leapfrog logging off": ["--scheme", "leapfrog", "--no-rrd", "--no-mcap"],
+        # The Newton step at tolerance 1e-7 (issue 14's figure), with and without loop detection.
+        "paper tol 1e-7 logging off": ["--scheme", "paper", "--tol", "1e-7", "--no-rrd", "--no-mcap"],
+        "paper tol 1e-7 logging off, no loops": ["--scheme", "paper", "--tol", "1e-7", "--no-rrd", "--no-mcap",
+                                                 "--no-loops"],
+        "leapfrog logging off, no loops": ["--scheme", "leapfrog", "--no-rrd", "--no-mcap", "--no-loops"],
     }
     rng = random.Random(14)
     walls = {k: [] for k in configs}
@@ -116,8 +122,9 @@ def main():
         json.dump(out, f, indent=1)
     for k in configs:
         w = out["whole_process_seconds"][k]
-        print(f"{k:28s} whole process {w['median']:.3f} s ({w['min']:.3f} .. {w['max']:.3f}), "
-              f"step loop {out['step_loop_seconds'][k]['median']:.3f} s")
+        loop = out["step_loop_seconds"][k]["median"]
+        print(f"{k:38s} whole process {w['median']:.3f} s ({w['min']:.3f} .. {w['max']:.3f}), "
+              f"step loop {loop:.3f} s = {loop * 1e9 / 5e7:.1f} ns per node-step")
     for k, v in out["logged_over_unlogged_per_round"].items():
         print(f"{k}: logged / unlogged {v['median']:.3f} ({v['min']:.3f} .. {v['max']:.3f})")
     if kernel_medians:

@@ -298,7 +298,8 @@ pub fn pressure_work_precision(profile: Profile, repeats: usize) -> Vec<Sample> 
     for m in methods() {
         for &dt in dts {
             let cfg = pressure_scene(dt, m);
-            let mut s = measure(case, format!("{} dt {dt:e}", m.label()), &cfg, repeats);
+            // One line per method in the charts: the step is the sample's `dt`.
+            let mut s = measure(case, m.label(), &cfg, repeats);
             if s.failure.is_none() {
                 // `measure` leaves the last run's state; rerun once for the positions (the
                 // reference error is not part of the timing).
@@ -404,15 +405,17 @@ pub fn fastest(samples: &[Sample]) -> String {
                 .filter(|s| s.error <= bound && family(&s.method) != family(&b.method))
                 .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds));
             out += &format!(
-                "  error <= {bound:.0e}: {} N {} ({:.3e}, {:.4} s){}\n",
+                "  error <= {bound:.0e}: {} N {} dt {:.3e} ({:.3e}, {:.3e} s){}\n",
                 b.method,
                 b.cells,
+                b.dt,
                 b.error,
                 b.wall_seconds,
                 second.map_or(String::new(), |s| format!(
-                    "; next other method {} N {} {:.4} s ({:.1}x)",
+                    "; next other method {} N {} dt {:.3e} {:.3e} s ({:.1}x)",
                     s.method,
                     s.cells,
+                    s.dt,
                     s.wall_seconds,
                     s.wall_seconds / b.wall_seconds
                 ))
@@ -431,8 +434,12 @@ pub fn plots(
     cases.dedup();
     let mut files = Vec::new();
     for (k, case) in cases.iter().enumerate() {
-        let mut methods: Vec<&str> =
-            samples.iter().filter(|s| s.case == *case).map(|s| s.method.as_str()).collect();
+        // The reference check is one point of another kind, not a method's line.
+        let mut methods: Vec<&str> = samples
+            .iter()
+            .filter(|s| s.case == *case && !s.method.starts_with("reference"))
+            .map(|s| s.method.as_str())
+            .collect();
         methods.dedup();
         let series: Vec<crate::output::plot::Series> = methods
             .iter()
