@@ -116,11 +116,37 @@ fn scenes_lists_every_scene_with_its_defaults() {
 
 /// A fresh folder under the target directory's tmp (cleaned by `cargo clean`).
 pub fn tempdir(tag: &str) -> std::path::PathBuf {
+    static SWEEP: std::sync::Once = std::sync::Once::new();
+    SWEEP.call_once(remove_stale_tempdirs);
     let d =
         std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Removes the folders earlier test processes left in `CARGO_TARGET_TMPDIR` (named
+/// `cli-<tag>-<pid>`; the build cache lives outside the clone, so without this every run
+/// of the suite would leave its ~1 GB of test files there for good).  Only folders of
+/// processes that are no longer running are removed: a suite running beside this one on
+/// the same cache keeps its own.
+fn remove_stale_tempdirs() {
+    // Liveness is read from /proc: without it (not Linux), nothing is removed.
+    if !std::path::Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(env!("CARGO_TARGET_TMPDIR")) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix("cli-").and_then(|r| r.rsplit('-').next()?.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let alive = std::path::Path::new(&format!("/proc/{pid}")).exists();
+        if pid != std::process::id() && !alive {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// A disk that fills up (the archive's path is a link to `/dev/full`) is an output error:
