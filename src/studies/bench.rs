@@ -63,6 +63,18 @@ pub struct Method {
 }
 
 impl Method {
+    /// The inner solver at the studies' tolerance 1e-10 (RK4 with room for 2000 cycles).
+    fn inner_options(&self) -> InnerOptions {
+        InnerOptions {
+            solver: self.inner,
+            tol: 1e-10,
+            max_iter: match self.inner {
+                InnerSolver::Rk4 { .. } => 2000,
+                InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
+            },
+        }
+    }
+
     /// Label.
     pub fn label(&self) -> String {
         let s = match self.scheme {
@@ -104,6 +116,20 @@ fn error_against(cfg: &Scene, reference: &dyn Reference, s: &Stepper) -> f64 {
 
 /// Runs `cfg` `repeats` times; the error is that of the last state against the reference.
 fn measure(case: &str, method: String, cfg: &Scene, repeats: usize) -> Sample {
+    measure_with(case, method, cfg, repeats, |s, reference| {
+        reference.map_or(f64::NAN, |r| error_against(cfg, r, s))
+    })
+}
+
+/// [`measure`] with the error of the last state given by `error` (the stepper and the
+/// scene's reference, if any).
+fn measure_with(
+    case: &str,
+    method: String,
+    cfg: &Scene,
+    repeats: usize,
+    error: impl Fn(&Stepper, Option<&dyn Reference>) -> f64,
+) -> Sample {
     let mut walls = Vec::new();
     let mut out = Sample {
         case: case.to_string(),
@@ -135,7 +161,7 @@ fn measure(case: &str, method: String, cfg: &Scene, repeats: usize) -> Sample {
         // The runner's own timer: the step loop alone (the scene's set-up excluded).
         walls.push(f.outcome.wall_seconds);
         let s = f.stepper;
-        out.error = f.reference.as_deref().map_or(f64::NAN, |r| error_against(cfg, r, &s));
+        out.error = error(&s, f.reference.as_deref());
         out.residual_evals = s.total_residual_evals();
         out.inner_iterations = s.total_inner_iterations();
     }
@@ -160,14 +186,7 @@ pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f6
         TimeScheme::Paper => 0.125 / cells as f64,
         TimeScheme::GeneralizedAlpha { .. } | TimeScheme::Leapfrog => 0.0,
     };
-    c.numerics.inner = InnerOptions {
-        solver: m.inner,
-        tol: 1e-10,
-        max_iter: match m.inner {
-            InnerSolver::Rk4 { .. } => 2000,
-            InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
-        },
-    };
+    c.numerics.inner = m.inner_options();
     c.outputs.loops = false;
     c
 }
@@ -241,14 +260,7 @@ pub fn pressure_scene(dt: f64, m: Method) -> Scene {
     c.numerics.dt = dt;
     c.numerics.steps = (T_PRESSURE / dt).round() as u64;
     c.numerics.scheme = m.scheme;
-    c.numerics.inner = InnerOptions {
-        solver: m.inner,
-        tol: 1e-10,
-        max_iter: match m.inner {
-            InnerSolver::Rk4 { .. } => 2000,
-            InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
-        },
-    };
+    c.numerics.inner = m.inner_options();
     // Every level in (0, 5e-3] loaded; the end 1e-9 relatively above 5e-3 so that rounding
     // of k dt never drops the last one.
     let p = &mut c.loads.pressure[0];
@@ -285,29 +297,16 @@ pub fn pressure_work_precision(profile: Profile, repeats: usize) -> Vec<Sample> 
         scheme: TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF },
         inner: InnerSolver::Newton,
     };
-    if let Some(p) = reference(5e-4 / 64.0, ga) {
-        let mut s =
-            measure(case, "reference_check g-alpha 0.8 + newton".into(), &pressure_scene(5e-4 / 64.0, ga), 1);
-        s.error = max_diff(&p);
-        out.push(s);
-    }
+    let against_reference = |s: &Stepper, _: Option<&dyn Reference>| max_diff(s.positions());
+    let check = pressure_scene(5e-4 / 64.0, ga);
+    out.push(measure_with(case, "reference_check g-alpha 0.8 + newton".into(), &check, 1, against_reference));
     let dts: &[f64] = match profile {
         Profile::Short => &[1e-3, 5e-4],
         Profile::Full => &[1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5],
     };
     for m in methods() {
         for &dt in dts {
-            let cfg = pressure_scene(dt, m);
-            // One line per method in the charts: the step is the sample's `dt`.
-            let mut s = measure(case, m.label(), &cfg, repeats);
-            if s.failure.is_none() {
-                // `measure` leaves the last run's state; rerun once for the positions (the
-                // reference error is not part of the timing).
-                if let Some(p) = reference(dt, m) {
-                    s.error = max_diff(&p);
-                }
-            }
-            out.push(s);
+            out.push(measure_with(case, m.label(), &pressure_scene(dt, m), repeats, against_reference));
         }
     }
     out
