@@ -234,7 +234,7 @@ impl RerunLogger {
                 "loops/count" => layout.loops,
                 "energy/W_b" => layout.end_work,
                 "reference/l1_error" => layout.reference,
-                "solver/log10_residual" => layout.residuals && layout.solver,
+                "solver/log10_residual" => layout.residuals,
                 "solver/iterations" | "solver/log10_final_residual" => layout.solver,
                 _ => true,
             };
@@ -593,10 +593,12 @@ impl Sink for RerunSink {
         use crate::scenes::spec::EndKind;
         let moves = |k: EndKind| matches!(k, EndKind::Velocity | EndKind::Path | EndKind::Sinusoid);
         let ends = &ctx.config.ends;
+        let solver = !ctx.config.numerics.scheme.is_explicit();
         let layout = Layout {
             end_work: moves(ends.left.kind) || moves(ends.right.kind),
-            solver: !ctx.config.numerics.scheme.is_explicit(),
-            ..Layout::new(ctx.reference.is_some(), o.loops, o.residuals, ctx.config.numerics.dt)
+            solver,
+            // An explicit scheme has no inner iterations to log.
+            ..Layout::new(ctx.reference.is_some(), o.loops, o.residuals && solver, ctx.config.numerics.dt)
         };
         let live = self.targets.spawn || self.targets.connect.is_some();
         self.logger = Some(RerunLogger::open(

@@ -95,3 +95,22 @@ fn a_scene_without_reference_loops_or_residuals_has_no_views_for_them() {
     assert_eq!(v, expected_views(&layout));
     assert!(!v.iter().any(|x| x.contains("reference") || x.contains("Loop")), "{v:?}");
 }
+
+/// The leapfrog has no inner solver: its recording has no solver entities and its layout no
+/// solver views, not even the per-iteration tab (the scene asks for residuals; there are none).
+#[test]
+fn an_explicit_run_has_no_solver_views_or_entities() {
+    let l =
+        layout_of("viewer-lf", &["pressure-impact", "--steps", "120", "--no-loops", "--scheme", "leapfrog"]);
+    let e = entities(&l);
+    for p in [
+        "/solver/iterations",
+        "/solver/log10_final_residual",
+        "/solver/convergence",
+        "/solver/log10_residual",
+    ] {
+        assert!(!e.iter().any(|x| x == p), "{p} logged: {e:?}");
+    }
+    let layout = Layout { end_work: false, solver: false, ..Layout::new(false, false, false, 1e-3) };
+    assert_eq!(views(&l), expected_views(&layout));
+}
