@@ -28,7 +28,7 @@ use std::sync::mpsc::{sync_channel, SyncSender};
 use std::thread::JoinHandle;
 
 use crate::core::loops::LoopEvent;
-use crate::output::style::{loop_event_text, run_properties, stretch_color};
+use crate::output::style::{loop_event_text, run_properties, stretch_rgb8};
 use crate::output::topics::{self, key, schema, MCAP_CRATE_VERSION};
 use crate::run::{Outcome, RunContext, Sink, SinkError, StateView, Status, StepRecord};
 
@@ -351,7 +351,7 @@ impl McapSink {
                 } else {
                     0.5 * (lam[i - 1] + lam[i])
                 };
-                let [r, g, b] = stretch_color(l);
+                let [r, g, b] = stretch_rgb8(l).map(|c| f64::from(c) / 255.0);
                 proto::Color { r, g, b, a: 1.0 }
             })
             .collect();
@@ -366,7 +366,13 @@ impl McapSink {
                     r#type: 0,
                     thickness: 4.0,
                     scale_invariant: true,
-                    points: p.iter().map(|q| proto::Point3 { x: q.x, y: q.y, z: 0.0 }).collect(),
+                    // The viewers draw in f32 (Rerun's points are f32 too): the scene's points
+                    // carry that precision, whose zero low mantissa bytes compress; the full
+                    // positions are in `/cable/state`.
+                    points: p
+                        .iter()
+                        .map(|q| proto::Point3 { x: f64::from(q.x as f32), y: f64::from(q.y as f32), z: 0.0 })
+                        .collect(),
                     color: Some(proto::Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 }),
                     colors,
                 }],

@@ -31,7 +31,7 @@ use crate::core::loops::LoopEvent;
 use crate::core::model::V2;
 use crate::core::stepper::StepStats;
 use crate::output::blueprint::{self, Layout};
-use crate::output::style::{loop_event_text, run_properties, stretch_color};
+use crate::output::style::{loop_event_text, run_properties, stretch_rgb8};
 use crate::output::topics::APPLICATION_ID;
 use crate::run::watchdog::ENERGY_SCALE_FLOOR;
 use crate::run::{Outcome, RunContext, Sink, SinkError, StepRecord};
@@ -434,8 +434,8 @@ impl RerunLogger {
         let colors: Vec<rerun::Color> = stretch
             .iter()
             .map(|&l| {
-                let [r, g, b] = stretch_color(l);
-                rerun::Color::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8)
+                let [r, g, b] = stretch_rgb8(l);
+                rerun::Color::from_rgb(r, g, b)
             })
             .collect();
         self.rec

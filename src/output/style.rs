@@ -18,6 +18,14 @@ pub fn stretch_color(lam: f64) -> [f64; 3] {
     }
 }
 
+/// [`stretch_color`] in 8 bits per channel, what both viewers draw: Rerun's colours are 8-bit,
+/// and the Foxglove archive stores these same values (as `c / 255`), so the two views agree
+/// exactly and the archive's colours repeat from node to node (neighbouring cells mostly
+/// round to the same colour), which its compression removes almost for free.
+pub fn stretch_rgb8(lam: f64) -> [u8; 3] {
+    stretch_color(lam).map(|c| (c * 255.0) as u8)
+}
+
 /// The text of a loop event, as both viewers show it.
 pub fn loop_event_text(e: &LoopEvent) -> String {
     let what = match e.kind {
