@@ -142,10 +142,50 @@ fn sum4(len: usize, f: impl Fn(usize) -> f64) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3])
 }
 
+/// The sum of `energy(lam_j)` (as [`sum4`] adds it: the same partial sums, the same result)
+/// and the smallest and largest stretch, in one pass over the cells.  The extremes are kept
+/// in four lanes too (one compare-select chain per lane instead of one for all cells: the
+/// single chain was latency-bound, a third of this function's time), each by
+/// `if l < lo { l } else { lo }`, so a NaN stretch is skipped, as `f64::min` would, and the
+/// extremes are exact whatever the lane order.
+#[inline(always)]
+fn elastic_and_range(lam: &[f64], energy: impl Fn(f64) -> f64) -> (f64, f64, f64) {
+    let (mut s, mut lo, mut hi) = ([0.0f64; 4], [f64::INFINITY; 4], [f64::NEG_INFINITY; 4]);
+    let mut chunks = lam.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            let l = c[k];
+            s[k] += energy(l);
+            lo[k] = if l < lo[k] { l } else { lo[k] };
+            hi[k] = if l > hi[k] { l } else { hi[k] };
+        }
+    }
+    for (k, &l) in chunks.remainder().iter().enumerate() {
+        s[k] += energy(l);
+        lo[k] = if l < lo[k] { l } else { lo[k] };
+        hi[k] = if l > hi[k] { l } else { hi[k] };
+    }
+    let min2 = |a: f64, b: f64| if b < a { b } else { a };
+    let max2 = |a: f64, b: f64| if b > a { b } else { a };
+    (
+        (s[0] + s[1]) + (s[2] + s[3]),
+        min2(min2(lo[0], lo[1]), min2(lo[2], lo[3])),
+        max2(max2(hi[0], hi[1]), max2(hi[2], hi[3])),
+    )
+}
+
 /// Energies and powers of the level `w` with velocities `vel`, whose evaluation has just
 /// filled the stretches and the end fluxes of `sys` (loads of the level in `sys.loads`); also
 /// the smallest stretch, its cell and the largest stretch.
 pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64, usize, f64)) {
+    crate::core::simd::dispatch(
+        #[inline(always)]
+        || level_powers_any(sys, w, vel),
+    )
+}
+
+#[inline(always)]
+fn level_powers_any(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64, usize, f64)) {
     let d = sys.disc;
     let n = d.n;
     let lam = &sys.eval.lam[..n];
@@ -153,15 +193,11 @@ pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Power
     // Sums over the cells and nodes in four interleaved partial sums (a strict left-to-right
     // sum is one dependency chain, latency-bound: four chains let the additions overlap and
     // vectorise), each folded in a fixed order, so the result is the same on every run.
-    let elastic = match d.law {
-        Law::Hooke => sum4(n, |j| Law::Hooke.strain_energy(lam[j])),
-        law @ Law::MooneyRivlin { .. } => sum4(n, |j| law.strain_energy(lam[j])),
-    } * d.ds;
-    // Compare-and-select (one minsd/maxsd each; a NaN stretch is skipped, as f64::min would,
-    // without its extra NaN test).
-    let (lmin, lmax) = lam.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &l| {
-        (if l < lo { l } else { lo }, if l > hi { l } else { hi })
-    });
+    let (elastic, lmin, lmax) = match d.law {
+        Law::Hooke => elastic_and_range(lam, |l| Law::Hooke.strain_energy(l)),
+        law @ Law::MooneyRivlin { .. } => elastic_and_range(lam, |l| law.strain_energy(l)),
+    };
+    let elastic = elastic * d.ds;
     // The first cell at the minimum (a NaN stretch compares false everywhere: cell 0).
     let at = lam.iter().position(|&l| l == lmin).unwrap_or(0);
     // The kinetic energy of the interior nodes.

@@ -9,5 +9,6 @@ pub mod inner;
 pub mod loops;
 pub mod model;
 pub mod scheme;
+pub mod simd;
 pub mod stepper;
 pub mod system;

@@ -12,6 +12,7 @@ mod leapfrog;
 mod orders;
 mod resume;
 mod scene_files;
+mod simd;
 mod solvers;
 mod study;
 mod symmetry;

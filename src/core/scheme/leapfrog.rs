@@ -171,10 +171,30 @@ impl LeapfrogState {
         sys: &mut ImplicitSystem,
         w: &mut [V2],
     ) -> Result<(), Exceeded> {
-        let n = sys.disc.n;
         let t1 = level as f64 * dt;
         sys.set_loads(model, level, t1);
         self.check(dt, model.mu, sys)?;
+        crate::core::simd::dispatch(
+            #[inline(always)]
+            || self.advance(dt, t1, model, x, vel, sys, w),
+        );
+        Ok(())
+    }
+
+    /// The step proper (after the check), for [`crate::core::simd::dispatch`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn advance(
+        &mut self,
+        dt: f64,
+        t1: f64,
+        model: &CableModel,
+        x: &[V2],
+        vel: &mut [V2],
+        sys: &mut ImplicitSystem,
+        w: &mut [V2],
+    ) {
+        let n = sys.disc.n;
         let h = 0.5 * dt;
         let (lo, hi) = unknown_range(model, n);
         let viscous = sys.disc.mu != 0.0;
@@ -222,7 +242,6 @@ impl LeapfrogState {
         if viscous {
             sys.end_fluxes(w, vel);
         }
-        Ok(())
     }
 
     /// Turns the guard off (to measure the limit) or on.
