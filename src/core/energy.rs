@@ -177,15 +177,89 @@ fn elastic_and_range(lam: &[f64], energy: impl Fn(f64) -> f64) -> (f64, f64, f64
 /// Energies and powers of the level `w` with velocities `vel`, whose evaluation has just
 /// filled the stretches and the end fluxes of `sys` (loads of the level in `sys.loads`); also
 /// the smallest stretch, its cell and the largest stretch.
-pub(crate) fn level_powers(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64, usize, f64)) {
+///
+/// `velocity_sums`, when the step that made the level has them, are the two sums over the
+/// velocities ([`VelocitySums`]): they are then not computed again here.
+pub(crate) fn level_powers(
+    sys: &ImplicitSystem,
+    w: &[V2],
+    vel: &[V2],
+    velocity_sums: Option<VelocitySums>,
+) -> (Powers, (f64, usize, f64)) {
     crate::core::simd::dispatch(
         #[inline(always)]
-        || level_powers_any(sys, w, vel),
+        || level_powers_any(sys, w, vel, velocity_sums),
     )
 }
 
+/// The level's two sums over its velocities, as [`level_powers`] adds them (four partial sums,
+/// term `k` to sum `k mod 4`, folded `(s0 + s1) + (s2 + s3)`): `sum_{i=1}^{N-1} |v_i|^2` and
+/// `sum_{j=0}^{N-1} |v_{j+1} - v_j|^2`.  The leapfrog adds them in its last kick, where it
+/// writes the velocities (one pass over them instead of three); the result is the same to
+/// the bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct VelocitySums {
+    /// `sum |v_i|^2` over the interior nodes.
+    pub(crate) speed_sq: f64,
+    /// `sum |v_{j+1} - v_j|^2` over the cells.
+    pub(crate) strain_rate_sq: f64,
+}
+
+impl VelocitySums {
+    /// The sums of the velocities `vel` (nodes 0..=N); the second only when `viscous` (it
+    /// is 0 otherwise: only the dissipation needs it).
+    #[inline(always)]
+    pub(crate) fn of(vel: &[V2], viscous: bool) -> Self {
+        let n = vel.len() - 1;
+        let inner = &vel[1..n];
+        let speed_sq = sum4(n - 1, |i| inner[i].norm_squared());
+        let strain_rate_sq = if viscous {
+            let (left, right) = (&vel[..n], &vel[1..=n]);
+            sum4(n, |j| (right[j] - left[j]).norm_squared())
+        } else {
+            0.0
+        };
+        VelocitySums { speed_sq, strain_rate_sq }
+    }
+}
+
+/// The partial sums of [`VelocitySums`], filled term by term.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct VelocitySumsAcc {
+    speed: [f64; 4],
+    rate: [f64; 4],
+}
+
+impl VelocitySumsAcc {
+    /// Adds interior node `i` (`1 <= i <= N-1`) with velocity `v` and the cell to its left,
+    /// whose left node has velocity `v_left`.
+    #[inline(always)]
+    pub(crate) fn add_node(&mut self, i: usize, v: V2, v_left: V2) {
+        let k = (i - 1) % 4;
+        self.speed[k] += v.norm_squared();
+        self.rate[k] += (v - v_left).norm_squared();
+    }
+
+    /// Adds the last cell (`N-1`, between nodes `N-1` and `N`).
+    #[inline(always)]
+    pub(crate) fn add_last_cell(&mut self, n: usize, v_left: V2, v_right: V2) {
+        self.rate[(n - 1) % 4] += (v_right - v_left).norm_squared();
+    }
+
+    /// The two sums.
+    pub(crate) fn sums(&self) -> VelocitySums {
+        let fold = |s: &[f64; 4]| (s[0] + s[1]) + (s[2] + s[3]);
+        VelocitySums { speed_sq: fold(&self.speed), strain_rate_sq: fold(&self.rate) }
+    }
+}
+
 #[inline(always)]
-fn level_powers_any(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64, usize, f64)) {
+fn level_powers_any(
+    sys: &ImplicitSystem,
+    w: &[V2],
+    vel: &[V2],
+    velocity_sums: Option<VelocitySums>,
+) -> (Powers, (f64, usize, f64)) {
     let d = sys.disc;
     let n = d.n;
     let lam = &sys.eval.lam[..n];
@@ -201,8 +275,8 @@ fn level_powers_any(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64
     // The first cell at the minimum (a NaN stretch compares false everywhere: cell 0).
     let at = lam.iter().position(|&l| l == lmin).unwrap_or(0);
     // The kinetic energy of the interior nodes.
-    let inner = &vel[1..n];
-    let mut kinetic = sum4(n - 1, |i| inner[i].norm_squared()) * (0.5 * d.ds);
+    let sums = velocity_sums.unwrap_or_else(|| VelocitySums::of(vel, d.mu != 0.0));
+    let mut kinetic = sums.speed_sq * (0.5 * d.ds);
     if d.lo == 0 || d.hi == n {
         // A free end node carries half a cell's mass: (dS/2) |v|^2 / 2.
         for (i, free) in [(0, d.lo == 0), (n, d.hi == n)] {
@@ -211,12 +285,7 @@ fn level_powers_any(sys: &ImplicitSystem, w: &[V2], vel: &[V2]) -> (Powers, (f64
             }
         }
     }
-    let dissipation = if d.mu != 0.0 {
-        let (left, right) = (&vel[..n], &vel[1..=n]);
-        sum4(n, |j| (right[j] - left[j]).norm_squared()) * (d.mu * d.inv_ds)
-    } else {
-        0.0
-    };
+    let dissipation = if d.mu != 0.0 { sums.strain_rate_sq * (d.mu * d.inv_ds) } else { 0.0 };
     let loads = &sys.loads;
     let mut pressure = 0.0;
     if let Some((p0, p1)) = loads.pressure {

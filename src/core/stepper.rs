@@ -310,7 +310,7 @@ impl Stepper {
             }
         }
         s.w = w0;
-        let (powers, range) = level_powers(&s.sys, &s.w, &s.vel);
+        let (powers, range) = level_powers(&s.sys, &s.w, &s.vel, None);
         s.stretch_range = range;
         s.budget.start(powers);
         s.initial_energy = s.budget.snapshot();
@@ -428,7 +428,11 @@ impl Stepper {
         self.total_residual_evals += st.residual_evals as u64;
         self.total_inner_iterations += st.iterations as u64;
 
-        let (powers, (lmin, at, lmax)) = level_powers(&self.sys, &self.w, &self.vel);
+        let sums = match &self.scheme {
+            SchemeState::Leapfrog(lf) => lf.velocity_sums(),
+            _ => None,
+        };
+        let (powers, (lmin, at, lmax)) = level_powers(&self.sys, &self.w, &self.vel, sums);
         self.stretch_range = (lmin, at, lmax);
         let energy = self.budget.advance(self.dt, powers);
         // Accept: rotate the history so hist[0] = W^{n+1}; `w` takes the oldest buffer.
@@ -773,5 +777,32 @@ fn rk_hint(sp: &RkSpectrum) -> String {
              squared wave speed {c2_min:.3}, pressure part {im:.3e}: compression or a large Courant \
              number); use --inner newton"
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::energy::VelocitySums;
+    use crate::core::inner::InnerSolver;
+    use crate::core::model::Law;
+    use crate::scenes::mms::{scenario_with, Manufactured};
+
+    /// The leapfrog's last kick adds up the level's velocity sums in the same partial sums as
+    /// `level_powers` would from the stored velocities: equal to the bit (every term of the
+    /// model active, viscous, fixed and moving ends), so its energies are those of the other
+    /// path exactly.
+    #[test]
+    fn the_leapfrogs_fused_velocity_sums_equal_the_separate_ones() {
+        let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
+        let sc = scenario_with(m, 101, 1.0 / 800.0, 40, TimeScheme::Leapfrog);
+        let opts = InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 };
+        let mut s = Stepper::new(sc.problem, opts, false);
+        for _ in 0..40 {
+            s.step().unwrap();
+            let SchemeState::Leapfrog(lf) = &s.scheme else { panic!("not the leapfrog") };
+            let fused = lf.velocity_sums().expect("the step computed them");
+            assert_eq!(fused, VelocitySums::of(&s.vel, true));
+        }
     }
 }

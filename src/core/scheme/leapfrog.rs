@@ -43,6 +43,7 @@
 
 use nalgebra::Matrix3;
 
+use crate::core::energy::{VelocitySums, VelocitySumsAcc};
 use crate::core::model::{CableModel, Law, V2};
 use crate::core::system::{ImplicitSystem, Want};
 
@@ -95,6 +96,8 @@ pub(crate) struct LeapfrogState {
     pub(crate) c2_max: f64,
     /// Whether the guard stops a step above the limit (off only to measure the limit).
     pub(crate) guard: bool,
+    /// The velocity sums of the newest level, when this step computed them.
+    sums: Option<VelocitySums>,
 }
 
 impl LeapfrogState {
@@ -110,7 +113,15 @@ impl LeapfrogState {
         }
         let c2_bound = law_wave_speed_bound(model.law);
         let c2_max = c2_bound.unwrap_or_else(|| max_wave_speed_sq(model.law, lam));
-        LeapfrogState { a_prev: a.clone(), a, vp: vec![V2::zeros(); n + 1], c2_bound, c2_max, guard: true }
+        LeapfrogState {
+            a_prev: a.clone(),
+            a,
+            vp: vec![V2::zeros(); n + 1],
+            c2_bound,
+            c2_max,
+            guard: true,
+            sums: None,
+        }
     }
 
     /// The accelerations of the newest level and of the level before (a restart point).
@@ -122,6 +133,7 @@ impl LeapfrogState {
     pub(crate) fn restore(&mut self, a: Vec<V2>, a_prev: Vec<V2>, law: Law, lam: &[f64]) {
         self.a = a;
         self.a_prev = a_prev;
+        self.sums = None;
         self.c2_max = self.c2_bound.unwrap_or_else(|| max_wave_speed_sq(law, lam));
     }
 
@@ -234,14 +246,39 @@ impl LeapfrogState {
             self.c2_max = sys.eval.c2_max;
         }
         std::mem::swap(&mut self.a, &mut self.a_prev);
-        let (res, a, vu) = (&sys.eval.res[lo..=hi], &mut self.a[lo..=hi], &mut vel[lo..=hi]);
-        for ((a, v), &r) in a.iter_mut().zip(vu.iter_mut()).zip(res) {
+        // The last kick, which also adds up the level's velocity sums for its energies (one
+        // pass over the new velocities instead of three).  A free end (lo = 0, hi = n) is
+        // kicked on its own: its half mass enters the kinetic energy apart.
+        let res = &sys.eval.res;
+        let mut acc = VelocitySumsAcc::default();
+        let kick = |a: &mut V2, v: &mut V2, r: V2| {
             *a = -r;
             *v += *a * h;
+        };
+        if lo == 0 {
+            kick(&mut self.a[0], &mut vel[0], res[0]);
         }
+        let mut v_left = vel[0];
+        let (res_i, a_i, v_i) = (&res[1..n], &mut self.a[1..n], &mut vel[1..n]);
+        for (k, ((a, v), &r)) in a_i.iter_mut().zip(v_i.iter_mut()).zip(res_i).enumerate() {
+            kick(a, v, r);
+            acc.add_node(k + 1, *v, v_left);
+            v_left = *v;
+        }
+        if hi == n {
+            kick(&mut self.a[n], &mut vel[n], res[n]);
+        }
+        acc.add_last_cell(n, vel[n - 1], vel[n]);
+        self.sums = Some(acc.sums());
         if viscous {
             sys.end_fluxes(w, vel);
         }
+    }
+
+    /// The velocity sums of the level the last step made (none before the first step or
+    /// after a restore).
+    pub(crate) fn velocity_sums(&self) -> Option<VelocitySums> {
+        self.sums
     }
 
     /// Turns the guard off (to measure the limit) or on.
