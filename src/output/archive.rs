@@ -110,7 +110,7 @@ pub struct ChannelInfo {
     pub encoding: String,
     /// Messages.
     pub count: u64,
-    /// First log time, ns.
+    /// First log time, ns (see [`Streamed::simulated`] for its simulated time).
     pub first_ns: u64,
     /// Last log time, ns.
     pub last_ns: u64,
@@ -133,9 +133,17 @@ pub struct Streamed {
     pub last: Option<(u64, f64)>,
     /// Steps the run planned (from its metadata).
     pub planned: Option<u64>,
+    /// What the archive's log times are offset by (see [`log_time_base`]).
+    pub log_time_base: u64,
 }
 
 impl Streamed {
+    /// The simulated time, s, of a log time of this archive (negative for a log time before
+    /// the base, which cablesim does not write).
+    pub fn simulated(&self, log_time: u64) -> f64 {
+        (i128::from(log_time) - i128::from(self.log_time_base)) as f64 * 1e-9
+    }
+
     /// What was recovered from an unfinished archive (`None` when it is complete).
     pub fn recovery(&self) -> Option<String> {
         let why = self.ending.describe(self.size)?;
@@ -167,6 +175,14 @@ pub fn config_of(md: &BTreeMap<String, String>) -> Result<Scene, ArchiveError> {
     let cfg: Scene = serde_json::from_str(text).map_err(|e| ArchiveError::Config(e.to_string()))?;
     cfg.validate().map_err(|e| ArchiveError::Config(e.to_string()))?;
     Ok(cfg)
+}
+
+/// What the log times of an archive with this run metadata are offset by, ns since the Unix
+/// epoch: its `log_time_base_ns` (the run's start; log time = base + simulated ns), or 0 for
+/// an archive written before log times were dated (log time = simulated ns) or whose value
+/// does not parse.
+pub fn log_time_base(md: &BTreeMap<String, String>) -> u64 {
+    md.get(key::LOG_TIME_BASE).and_then(|v| v.parse().ok()).unwrap_or(0)
 }
 
 /// Checks an archived state against the configuration's node count and against itself:
@@ -230,6 +246,7 @@ pub fn stream(
     let mut info: BTreeMap<String, ChannelInfo> = BTreeMap::new();
     let mut cfg: Option<Scene> = None;
     let mut planned = None;
+    let mut log_time_base = 0;
     let mut steps = 0u64;
     let mut last = None;
     let ending = mcap_read::scan(&buf, &LIMITS, |rec| {
@@ -250,6 +267,7 @@ pub fn stream(
                 if m.name == topics::RUN_METADATA && cfg.is_none() {
                     cfg = Some(config_of(&m.metadata)?);
                     planned = m.metadata.get(key::STEPS_PLANNED).and_then(|v| v.parse().ok());
+                    log_time_base = self::log_time_base(&m.metadata);
                 }
                 on_meta(&m.name, &m.metadata);
             }
@@ -312,7 +330,7 @@ pub fn stream(
             _ => ArchiveError::NoRunMetadata,
         });
     }
-    Ok(Streamed { channels: info, ending, size: buf.len() as u64, steps, last, planned })
+    Ok(Streamed { channels: info, ending, size: buf.len() as u64, steps, last, planned, log_time_base })
 }
 
 /// The run metadata record of an archive (read up to the first message).
@@ -617,7 +635,12 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
             let _ = writeln!(out, "  {k} = {v}");
         }
     }
-    let _ = writeln!(out, "channels:");
+    let clock = if read.log_time_base > 0 {
+        "log time = log_time_base_ns + simulated time"
+    } else {
+        "log time = simulated time"
+    };
+    let _ = writeln!(out, "channels ({clock}; first t, last t: simulated s):");
     let _ = writeln!(
         out,
         "  {:<18} {:<26} {:>9} {:>12} {:>12}  increasing",
@@ -629,8 +652,8 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
             "  {topic:<18} {:<26} {:>9} {:>12.6} {:>12.6}  {}",
             c.schema,
             c.count,
-            c.first_ns as f64 * 1e-9,
-            c.last_ns as f64 * 1e-9,
+            read.simulated(c.first_ns),
+            read.simulated(c.last_ns),
             if c.monotonic { "yes" } else { "NO" }
         );
     }

@@ -1,15 +1,33 @@
 //! The MCAP archive: chunked, zstd, indexed, with summary and statistics; protobuf messages
-//! with their schemas embedded.  Channels (log time = simulation time in ns, increasing):
+//! with their schemas embedded.  Channels (times below; increasing on every channel):
 //!
-//! | topic | message | when |
-//! |---|---|---|
-//! | `/cable/state` | `cablesim.CableState` | every logged step, the initial and the final level |
-//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels and the restart state | initial, every `--checkpoint-every` steps (10,000), every flushed step, final |
-//! | `/cable/scene` | `foxglove.SceneUpdate` | every logged step (Foxglove 3D panel) |
-//! | `/diagnostics` | `cablesim.StepDiagnostics` | every step |
-//! | `/solver/residual` | `cablesim.InnerResidual` | every inner iteration (log time + iteration ns) |
-//! | `/loops/events` | `cablesim.LoopEvent` | each loop formed or closed |
-//! | `/events` | `foxglove.Log` | each loop event (WARN), and the run's end |
+//! | topic | message | when | simulated time in the message |
+//! |---|---|---|---|
+//! | `/cable/state` | `cablesim.CableState` | every logged step, the initial and the final level | `time` |
+//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels and the restart state | initial, every `--checkpoint-every` steps (10,000), every flushed step, final | `time` |
+//! | `/cable/scene` | `foxglove.SceneUpdate` | every logged step (Foxglove 3D panel) | – (entity `timestamp` = log time) |
+//! | `/diagnostics` | `cablesim.StepDiagnostics` | every step | `time` |
+//! | `/solver/residual` | `cablesim.InnerResidual` | every inner iteration (log time + iteration ns) | `time` |
+//! | `/loops/events` | `cablesim.LoopEvent` | each loop formed or closed | `time` |
+//! | `/events` | `foxglove.Log` | each loop event (WARN), and the run's end (1 ms after its last step) | – (`timestamp` = log time) |
+//!
+//! Times.  Every message's `log_time` (and `publish_time`, the same value) is
+//! `started_unix_ns + simulated time in ns`: the run's wall-clock start (the metadata's
+//! `started_unix_ns`, also archived as `log_time_base_ns`) plus the simulated time of the
+//! record.  Viewers read log times as Unix time (Rerun's `message_log_time` and
+//! `message_publish_time` timelines, Foxglove's playback clock), so they show the real date of
+//! the run, and the spacing between messages is the simulated time (a run of 50 simulated
+//! seconds spans 50 s from its start, whatever its wall time).  It is not the wall-clock time
+//! at which each record was produced, on purpose: that would make two runs of one scene, a
+//! replay, and a resumed run (which rewrites the archive from its records, then recomputes
+//! the rest) write different bytes; with the start as the only wall-clock input (fixed by
+//! `SOURCE_DATE_EPOCH`, and kept by `resume`) the archive stays a deterministic function of
+//! the run.  `publish_time` is not the simulated time: Rerun turns it into a timestamp
+//! timeline of its own, which would show 1970 again; the simulated time is in the payloads
+//! (the table's last column) and is `log_time - log_time_base_ns` for every message.  The
+//! `timestamp` of `foxglove.Log` and `foxglove.SceneUpdate` (Rerun's `timestamp` timeline,
+//! Foxglove's log panel) is the log time too.  Archives written before this convention have
+//! log time = simulated time and no `log_time_base_ns`; the readers take them as base 0.
 //!
 //! A metadata record `cablesim.run` holds the full configuration (JSON) and versions.
 //!
@@ -155,6 +173,8 @@ pub struct McapSink {
     ch: Option<Channels>,
     /// Time step of the run (archived with every state).
     dt: f64,
+    /// What the log times are offset by: the run's start, ns since the Unix epoch.
+    base: u64,
     seq: u32,
     /// Metadata added to the run's record besides the run properties.
     extra: BTreeMap<String, String>,
@@ -174,14 +194,23 @@ fn err(e: mcap::McapError) -> SinkError {
     SinkError::Backend { sink: "mcap", source: Box::new(e) }
 }
 
-/// Simulation time in nanoseconds (MCAP log time).
+/// Simulation time in nanoseconds.
 fn ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
-fn stamp(t: f64) -> prost_types::Timestamp {
-    let n = ns(t);
-    prost_types::Timestamp { seconds: (n / 1_000_000_000) as i64, nanos: (n % 1_000_000_000) as i32 }
+/// The log-time base of a run that started at `started_unix_ns` (a start before the epoch,
+/// only possible through `SOURCE_DATE_EPOCH`, counts as the epoch).
+fn base_of(started_unix_ns: i64) -> u64 {
+    started_unix_ns.max(0) as u64
+}
+
+/// A protobuf timestamp of a log time (ns since the Unix epoch).
+pub(crate) fn stamp(unix_ns: u64) -> prost_types::Timestamp {
+    prost_types::Timestamp {
+        seconds: (unix_ns / 1_000_000_000) as i64,
+        nanos: (unix_ns % 1_000_000_000) as i32,
+    }
 }
 
 impl McapSink {
@@ -192,6 +221,7 @@ impl McapSink {
             writer: None,
             ch: None,
             dt: 0.0,
+            base: 0,
             seq: 0,
             extra: BTreeMap::new(),
             counts: BTreeMap::new(),
@@ -226,6 +256,14 @@ impl McapSink {
         })
     }
 
+    /// The log time of a record at simulated time `t`: the run's start + `t`, in ns (see the
+    /// module's Times).
+    fn at(&self, t: f64) -> u64 {
+        self.base.saturating_add(ns(t))
+    }
+
+    /// Archives `msg` on `channel` at `log_time` (also its publish time: see the module's
+    /// Times).
     fn write(
         &mut self,
         topic: &'static str,
@@ -286,6 +324,8 @@ impl McapSink {
         md.insert(key::MCAP_CRATE.to_string(), MCAP_CRATE_VERSION.to_string());
         md.insert(key::STEPS_PLANNED.to_string(), ctx.steps.to_string());
         md.insert(key::CHECKPOINT_EVERY.to_string(), ctx.checkpoint_every.to_string());
+        let base = base_of(ctx.started_unix_ns);
+        md.insert(key::LOG_TIME_BASE.to_string(), base.to_string());
         md.extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
         if let Some(r) = &ctx.reference {
             md.insert(key::REFERENCE.to_string(), r.describe());
@@ -294,8 +334,8 @@ impl McapSink {
             .map_err(err)?;
         // The resolved scene as a file of its own: the archive alone says what was run.
         w.attach(&mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
+            log_time: base,
+            create_time: base,
             name: format!("{}.scene.toml", ctx.name),
             media_type: "application/toml".into(),
             data: std::borrow::Cow::Owned(crate::scenes::load::to_toml(ctx.config).into_bytes()),
@@ -337,9 +377,9 @@ impl McapSink {
             restart: if checkpoint { restart.map(proto::RestartState::from) } else { None },
         };
         if checkpoint {
-            return self.write(topics::CHECKPOINT, ch.checkpoint, ns(t), &state);
+            return self.write(topics::CHECKPOINT, ch.checkpoint, self.at(t), &state);
         }
-        self.write(topics::STATE, ch.state, ns(t), &state)?;
+        self.write(topics::STATE, ch.state, self.at(t), &state)?;
         // Foxglove line strip coloured per node by the stretch of the adjacent cells.
         let n = lam.len();
         let colors = (0..=n)
@@ -357,7 +397,7 @@ impl McapSink {
             .collect();
         let scene = proto::SceneUpdate {
             entities: vec![proto::SceneEntity {
-                timestamp: Some(stamp(t)),
+                timestamp: Some(stamp(self.at(t))),
                 frame_id: "cable".into(),
                 id: "cable".into(),
                 lifetime: None,
@@ -372,21 +412,22 @@ impl McapSink {
                 }],
             }],
         };
-        self.write(topics::SCENE, ch.scene, ns(t), &scene)
+        self.write(topics::SCENE, ch.scene, self.at(t), &scene)
     }
 
     fn write_loop_event(&mut self, e: &LoopEvent) -> Result<(), SinkError> {
         let ch = self.ch.expect("started");
-        self.write(topics::LOOP_EVENTS, ch.loop_events, ns(e.time), &proto::LoopEvent::from(e))?;
+        let at = self.at(e.time);
+        self.write(topics::LOOP_EVENTS, ch.loop_events, at, &proto::LoopEvent::from(e))?;
         let log = proto::Log {
-            timestamp: Some(stamp(e.time)),
+            timestamp: Some(stamp(at)),
             level: 3,
             message: loop_event_text(e),
             name: topics::LOOPS_LOG_NAME.into(),
             file: String::new(),
             line: 0,
         };
-        self.write(topics::EVENTS, ch.log, ns(e.time), &log)
+        self.write(topics::EVENTS, ch.log, at, &log)
     }
 }
 
@@ -405,6 +446,7 @@ impl Sink for McapSink {
         self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
         self.ch = Some(ch);
         self.dt = ctx.config.numerics.dt;
+        self.base = base_of(ctx.started_unix_ns);
         self.write_shape(initial, true)?;
         self.write_shape(initial, false)
     }
@@ -413,10 +455,10 @@ impl Sink for McapSink {
         let ch = self.ch.expect("started");
         let t = r.time();
         let diag = proto::StepDiagnostics { flushed: r.flush, ..proto::StepDiagnostics::from(&r.stats) };
-        self.write(topics::DIAGNOSTICS, ch.diag, ns(t), &diag)?;
+        self.write(topics::DIAGNOSTICS, ch.diag, self.at(t), &diag)?;
         for (k, &res) in r.residuals.iter().enumerate() {
             let m = proto::InnerResidual { step: r.step(), time: t, iteration: k as u32, residual: res };
-            self.write(topics::RESIDUAL, ch.residual, ns(t) + k as u64, &m)?;
+            self.write(topics::RESIDUAL, ch.residual, self.at(t) + k as u64, &m)?;
         }
         for e in r.loop_events {
             self.write_loop_event(e)?;
@@ -452,15 +494,17 @@ impl Sink for McapSink {
             Status::Diverged | Status::OutputFailed => 4,
         };
         debug_assert_eq!(failed, level > 2);
+        // One millisecond after the last step's records.
+        let at = self.at(o.time) + 1_000_000;
         let log = proto::Log {
-            timestamp: Some(stamp(o.time)),
+            timestamp: Some(stamp(at)),
             level,
             message,
             name: topics::OUTCOME_LOG_NAME.into(),
             file: String::new(),
             line: 0,
         };
-        self.write(topics::EVENTS, ch.log, ns(o.time) + 1_000_000, &log)?;
+        self.write(topics::EVENTS, ch.log, at, &log)?;
         let done = self.writer.take().expect("checked").join();
         if done.is_err() {
             self.counts.clear();

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 use crate::output::archive::{self, ArchiveError, Record};
 use crate::output::mcap_read::{self, LIMITS};
-use crate::output::mcap_sink::write_options;
+use crate::output::mcap_sink::{stamp, write_options};
 use crate::output::proto;
 use crate::output::topics::{self, schema};
 
@@ -102,7 +102,8 @@ fn copy(
     let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
     let mut events: Option<u16> = None;
     let mut messages = 0u64;
-    let mut last_ns = 0u64;
+    // An archive cut before its first message: the outcome entry is at its start.
+    let mut last_ns = read.log_time_base;
     let mut seq = 0u32;
     // The same reader as the first pass, over the same bytes: it stops at the same record.
     mcap_read::scan(&buf, &LIMITS, |rec| -> Result<(), ArchiveError> {
@@ -144,21 +145,18 @@ fn copy(
         Some((level, m)) => (level, format!("{m} [{note}]")),
         None => (3, format!("run interrupted: {note}")),
     };
-    let t = read.last.map_or(0.0, |l| l.1);
-    let ns = (t.max(0.0) * 1e9).round() as u64;
+    // One millisecond after the last message, as a run's own outcome entry, in the archive's
+    // own clock (the run's start + simulated time, or simulated time in an older archive);
+    // its timestamp is its log time, as the run's.
+    let log_time = last_ns.saturating_add(1_000_000);
     let log = proto::Log {
-        timestamp: Some(prost_types::Timestamp {
-            seconds: (ns / 1_000_000_000) as i64,
-            nanos: (ns % 1_000_000_000) as i32,
-        }),
+        timestamp: Some(stamp(log_time)),
         level,
         message,
         name: topics::OUTCOME_LOG_NAME.into(),
         file: String::new(),
         line: 0,
     };
-    // One millisecond after the last message, as a run's own outcome entry.
-    let log_time = last_ns.saturating_add(1_000_000);
     let header = mcap::records::MessageHeader {
         channel_id: events,
         sequence: seq.wrapping_add(1),

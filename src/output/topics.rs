@@ -69,6 +69,10 @@ pub mod key {
     /// MCAP only: a resumed run's archive: the checkpoint step it continued from, and the
     /// archive it was read from.
     pub const RESUMED_FROM: &str = "resumed_from_step";
+    /// MCAP only: what every message's log time is offset by, ns since the Unix epoch (the
+    /// run's [`STARTED`]): log time = this + simulated time in ns.  Archives written before
+    /// it was archived have log time = simulated time (read as a base of 0).
+    pub const LOG_TIME_BASE: &str = "log_time_base_ns";
     /// MCAP only: the reference solution, where the scene has one.
     pub const REFERENCE: &str = "reference";
     /// The keys both files carry, in order.

@@ -119,6 +119,120 @@ fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
     );
 }
 
+/// The channel rows of an `inspect` report: topic, schema, messages, first t, last t,
+/// increasing.
+fn channel_rows(report: &str) -> Vec<Vec<String>> {
+    report
+        .lines()
+        .skip_while(|l| !l.starts_with("channels"))
+        .skip(2)
+        .take_while(|l| l.starts_with("  /"))
+        .map(|l| l.split_whitespace().map(str::to_string).collect())
+        .collect()
+}
+
+/// Issue 15: viewers read MCAP log times as Unix time, and showed a run at 1970-01-01 (log
+/// times were the simulated ns).  Every message's log time (and publish time) is now the
+/// run's start plus its simulated time, as are the timestamps of `foxglove.Log` and
+/// `foxglove.SceneUpdate`; `inspect` still shows simulated seconds, and an archive written
+/// the old way (log time = simulated ns, no `log_time_base_ns`) still reads the same.
+#[test]
+fn mcap_log_times_are_the_runs_start_plus_the_simulated_time() {
+    use prost::Message as _;
+    let dir = tempdir("log-time");
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 200);
+    let t_end = 200.0 * cfg.numerics.dt;
+    let ns = |t: f64| (t * 1e9).round() as u64;
+    let scenario = cablesim::scenes::build(&cfg).unwrap();
+    let mcap = dir.join("dated.mcap");
+    let mut mc = McapSink::new(&mcap);
+    let finished = {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut mc];
+        runner::run(&cfg, "dated", scenario, &RunOptions::default(), &mut sinks, &AtomicBool::new(false))
+    };
+    assert_eq!(finished.outcome.status, Status::Completed);
+    let md = cablesim::output::archive::run_metadata(&mcap).unwrap();
+    let started: u64 = md["started_unix_ns"].parse().unwrap();
+    assert!(started > 1_000_000_000_000_000_000, "a real start date: {started}");
+
+    // Read with the mcap crate itself, as a viewer sees the file.
+    let buf = std::fs::read(&mcap).unwrap();
+    let mut last: std::collections::BTreeMap<String, u64> = Default::default();
+    let mut seen = [0u32; 3];
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let topic = m.channel.topic.clone();
+        let t = m.log_time;
+        assert!(t >= started && t <= started + ns(t_end + 1.0), "{topic}: log time {t}, start {started}");
+        assert_eq!(m.publish_time, t, "{topic}");
+        assert!(t >= last.get(&topic).copied().unwrap_or(0), "{topic}: log time decreases at {t}");
+        last.insert(topic.clone(), t);
+        let unix = |s: &Option<prost_types::Timestamp>| {
+            let s = s.as_ref().unwrap();
+            s.seconds as u64 * 1_000_000_000 + s.nanos as u64
+        };
+        match topic.as_str() {
+            "/diagnostics" => {
+                let d = cablesim::output::proto::StepDiagnostics::decode(&m.data[..]).unwrap();
+                assert_eq!(t - started, ns(d.time), "step {}", d.step);
+                seen[0] += 1;
+            }
+            "/events" => {
+                let l = cablesim::output::proto::Log::decode(&m.data[..]).unwrap();
+                assert_eq!(unix(&l.timestamp), t, "{}", l.message);
+                seen[1] += 1;
+            }
+            "/cable/scene" => {
+                let s = cablesim::output::proto::SceneUpdate::decode(&m.data[..]).unwrap();
+                assert_eq!(unix(&s.entities[0].timestamp), t);
+                seen[2] += 1;
+            }
+            _ => {}
+        }
+    }
+    assert!(seen[0] == 200 && seen[1] > 1 && seen[2] > 1, "{seen:?}");
+    assert_eq!(last["/diagnostics"], started + ns(t_end));
+    assert_eq!(md.get("log_time_base_ns"), Some(&md["started_unix_ns"]), "the base is archived");
+
+    // `inspect` shows the simulated times.
+    let report = cablesim::output::archive::inspect(&mcap).unwrap();
+    let rows = channel_rows(&report);
+    let row = |topic: &str| rows.iter().find(|r| r[0] == topic).unwrap_or_else(|| panic!("{report}"));
+    assert_eq!(row("/diagnostics")[3..], ["0.000500", "0.100000", "yes"], "{report}");
+    assert_eq!(row("/cable/state")[3..], ["0.000000", "0.100000", "yes"], "{report}");
+    assert_eq!(row("/events")[4], "0.101000", "{report}");
+
+    // The same archive as the previous version wrote it: log time = simulated ns, no base.
+    let old = dir.join("old.mcap");
+    let mut w = mcap::WriteOptions::new()
+        .create(std::io::BufWriter::new(std::fs::File::create(&old).unwrap()))
+        .unwrap();
+    let mut md_old = md.clone();
+    md_old.remove("log_time_base_ns");
+    w.write_metadata(&mcap::records::Metadata { name: "cablesim.run".into(), metadata: md_old }).unwrap();
+    let mut ids = std::collections::BTreeMap::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let ch = *ids.entry(m.channel.id).or_insert_with(|| {
+            let s = m.channel.schema.as_ref().unwrap();
+            let sid = w.add_schema(&s.name, &s.encoding, &s.data).unwrap();
+            w.add_channel(sid, &m.channel.topic, &m.channel.message_encoding, &m.channel.metadata).unwrap()
+        });
+        let t = m.log_time - started;
+        let h = mcap::records::MessageHeader {
+            channel_id: ch,
+            sequence: m.sequence,
+            log_time: t,
+            publish_time: t,
+        };
+        w.write_to_known_channel(&h, &m.data).unwrap();
+    }
+    w.finish().unwrap();
+    let old_report = cablesim::output::archive::inspect(&old).unwrap();
+    assert!(old_report.contains("channels (log time = simulated time;"), "{old_report}");
+    assert_eq!(channel_rows(&old_report), rows, "{old_report}");
+}
+
 #[test]
 fn an_interrupted_run_leaves_both_files_finished_and_readable() {
     let dir = tempdir("sigint");
