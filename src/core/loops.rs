@@ -48,6 +48,61 @@ struct Chain {
     ymax: f64,
 }
 
+impl Chain {
+    /// Segments `first..=last` of `pts` going the way of `dir`, with the x range of their
+    /// points: those at the two ends, x being monotone along the chain.  The y range is
+    /// unknown (the whole line) until [`CrossingFinder::fill_y_ranges`].
+    fn new(pts: &[V2], first: usize, last: usize, dir: i8) -> Self {
+        let (x0, x1) = (pts[first].x, pts[last + 1].x);
+        let (xmin, xmax) = if dir >= 0 { (x0, x1) } else { (x1, x0) };
+        Chain { first, last, increasing: dir >= 0, xmin, xmax, ymin: f64::NEG_INFINITY, ymax: f64::INFINITY }
+    }
+}
+
+/// Segments the chain split checks at once: a fixed length the compiler unrolls into
+/// branch-free vector compares; short against the chains of hundreds of segments of a
+/// smooth cable, long enough to make the per-block branch cheap.
+const SPLIT_BLOCK: usize = 16;
+
+/// Whether the block `p` (`SPLIT_BLOCK + 1` points) may turn against `dir` or hold a
+/// coordinate that is not finite: false proves that it does neither, except that an x may
+/// be infinite (see [`CrossingFinder::build_chains`]).
+///
+/// Each point is scaled by `(dir, 0)`: x becomes `dir * x` (exact), y becomes `y * 0`,
+/// a signed zero, or NaN exactly when y is not finite.  A segment turns against `dir`
+/// when the scaled x decreases along it, and `!(a <= b)` is true for a decrease as well as
+/// for a NaN on either side, in both lanes at once.
+// The negated compare is the point: it is true where either side is NaN.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+#[inline]
+fn suspect(p: &[V2], dir: i8) -> bool {
+    let p: &[V2; SPLIT_BLOCK + 1] = p.try_into().expect("a whole block");
+    let w = V2::new(f64::from(dir), 0.0);
+    let c: [V2; SPLIT_BLOCK + 1] = std::array::from_fn(|i| p[i].component_mul(&w));
+    let mut any = [false; 2];
+    for k in 0..SPLIT_BLOCK {
+        for l in 0..2 {
+            any[l] |= !(c[k][l] <= c[k + 1][l]);
+        }
+    }
+    any[0] | any[1]
+}
+
+/// The first `i` in `0..n` for which `below(i)` is false, `below` being true on a prefix.
+#[inline]
+fn first_not(n: usize, below: impl Fn(usize) -> bool) -> usize {
+    let (mut lo, mut hi) = (0, n);
+    while lo < hi {
+        let m = lo + (hi - lo) / 2;
+        if below(m) {
+            lo = m + 1;
+        } else {
+            hi = m;
+        }
+    }
+    lo
+}
+
 /// Above this many x-monotone chains the grid search is used.
 pub const MAX_CHAINS: usize = 48;
 
@@ -113,16 +168,15 @@ impl CrossingFinder {
         self.crossings.clear();
         self.pairs_tested = 0;
         let nseg = pts.len().saturating_sub(1);
-        if nseg < 3 || !pts.iter().all(|p| p.x.is_finite() && p.y.is_finite()) {
+        // The chains are split for every strategy: the split is also the check that every
+        // point is finite.
+        if nseg < 3 || !self.build_chains(pts) {
             return &self.crossings;
         }
         let use_chains = match strategy {
-            Strategy::Chains => {
-                self.build_chains(pts, usize::MAX);
-                true
-            }
+            Strategy::Chains => true,
             Strategy::Grid => false,
-            Strategy::Auto => self.build_chains(pts, MAX_CHAINS),
+            Strategy::Auto => self.chains.len() <= MAX_CHAINS,
         };
         if use_chains {
             self.chain_pairs(pts, ds);
@@ -133,20 +187,36 @@ impl CrossingFinder {
         &self.crossings
     }
 
-    /// Splits the polyline into x-monotone chains; false if there are more than `limit`.
-    fn build_chains(&mut self, pts: &[V2], limit: usize) -> bool {
+    /// Splits the polyline into maximal x-monotone chains with their x ranges; false if a
+    /// point is not finite (the chains are then meaningless).
+    ///
+    /// A chain takes its direction from its first segment with `dx != 0` (a vertical start
+    /// joins either direction) and ends before the first segment going the other way.  The
+    /// split skips whole blocks that [`suspect`] clears, and goes segment by segment through
+    /// the others, checking their points for finiteness there.  A cleared block can still
+    /// hold an infinite x, but x is ordered along its chain (no NaN, no turn), so an
+    /// infinite x makes the x at one end of the chain infinite: checking the chains' end
+    /// points completes the check of every point.
+    fn build_chains(&mut self, pts: &[V2]) -> bool {
         self.chains.clear();
+        let finite = |p: &V2| p.x.is_finite() && p.y.is_finite();
         let nseg = pts.len() - 1;
+        if !finite(&pts[0]) {
+            return false;
+        }
+        let (mut first, mut dir) = (0usize, 0i8);
         let mut k = 0;
         while k < nseg {
-            let first = k;
-            // Direction of the chain: the first segment with dx != 0 (a vertical start
-            // joins either direction).
-            let mut dir = 0i8;
-            let (mut xmin, mut xmax) = (pts[k].x, pts[k].x);
-            let (mut ymin, mut ymax) = (pts[k].y, pts[k].y);
-            while k < nseg {
-                let dx = pts[k + 1].x - pts[k].x;
+            let end = (k + SPLIT_BLOCK).min(nseg);
+            if dir != 0 && end - k == SPLIT_BLOCK && !suspect(&pts[k..=end], dir) {
+                k = end;
+                continue;
+            }
+            for j in k..end {
+                if !finite(&pts[j + 1]) {
+                    return false;
+                }
+                let dx = pts[j + 1].x - pts[j].x;
                 let d = if dx > 0.0 {
                     1
                 } else if dx < 0.0 {
@@ -157,44 +227,84 @@ impl CrossingFinder {
                 if dir == 0 {
                     dir = d;
                 } else if d != 0 && d != dir {
-                    break;
+                    self.chains.push(Chain::new(pts, first, j - 1, dir));
+                    (first, dir) = (j, d);
                 }
-                let q = pts[k + 1];
-                xmin = xmin.min(q.x);
-                xmax = xmax.max(q.x);
-                ymin = ymin.min(q.y);
-                ymax = ymax.max(q.y);
-                k += 1;
             }
-            self.chains.push(Chain { first, last: k - 1, increasing: dir >= 0, xmin, xmax, ymin, ymax });
-            if self.chains.len() > limit {
-                return false;
-            }
+            k = end;
         }
-        true
+        self.chains.push(Chain::new(pts, first, nseg - 1, dir));
+        self.chains.iter().all(|c| c.xmin.is_finite() && c.xmax.is_finite())
+    }
+
+    /// The y range of every chain: a fold over its points by compare-select (equal in
+    /// value to `f64::min`/`max` on the finite points there are by now, without their NaN
+    /// handling), two points at a time so that no compare waits on the previous one.
+    fn fill_y_ranges(&mut self, pts: &[V2]) {
+        let min =
+            |a: V2, b: V2| V2::new(if b.x < a.x { b.x } else { a.x }, if b.y < a.y { b.y } else { a.y });
+        let max =
+            |a: V2, b: V2| V2::new(if b.x > a.x { b.x } else { a.x }, if b.y > a.y { b.y } else { a.y });
+        for c in &mut self.chains {
+            let p = &pts[c.first..=c.last + 1];
+            let (mut lo, mut hi) = ([p[0]; 2], [p[0]; 2]);
+            let pairs = p.chunks_exact(2);
+            let rest = pairs.remainder();
+            for q in pairs {
+                (lo[0], lo[1]) = (min(lo[0], q[0]), min(lo[1], q[1]));
+                (hi[0], hi[1]) = (max(hi[0], q[0]), max(hi[1], q[1]));
+            }
+            for q in rest {
+                (lo[0], hi[0]) = (min(lo[0], *q), max(hi[0], *q));
+            }
+            (c.ymin, c.ymax) = (min(lo[0], lo[1]).y, max(hi[0], hi[1]).y);
+        }
     }
 
     /// Tests every pair of chains whose boxes overlap by a merge walk along x.
     fn chain_pairs(&mut self, pts: &[V2], ds: f64) {
         let nc = self.chains.len();
+        // Neighbouring chains share a node, so their boxes always overlap: the y ranges
+        // only serve pairs further apart, which a cable of one or two chains (the common
+        // case) does not have.
+        if nc > 2 {
+            self.fill_y_ranges(pts);
+        }
         for c1 in 0..nc {
             for c2 in c1 + 1..nc {
                 let (a, b) = (self.chains[c1], self.chains[c2]);
-                if a.xmax < b.xmin || b.xmax < a.xmin || a.ymax < b.ymin || b.ymax < a.ymin {
+                if c2 > c1 + 1 && (a.xmax < b.xmin || b.xmax < a.xmin || a.ymax < b.ymin || b.ymax < a.ymin) {
                     continue;
                 }
                 // Segment indices of each chain in increasing x.
                 let seg = |c: &Chain, i: usize| if c.increasing { c.first + i } else { c.last - i };
                 let (na, nb) = (a.last - a.first + 1, b.last - b.first + 1);
-                let xr = |k: usize| {
+                // x range of segment k of chain c: x is monotone along the chain.
+                let xr = |c: &Chain, k: usize| {
                     let (p, q) = (pts[k].x, pts[k + 1].x);
-                    (p.min(q), p.max(q))
+                    if c.increasing {
+                        (p, q)
+                    } else {
+                        (q, p)
+                    }
                 };
-                let (mut i, mut j) = (0usize, 0usize);
+                // A segment ending left of the other chain's box overlaps none of its
+                // segments, and the walk steps over it without a test (its right end is
+                // below every right end of the other chain).  Right ends are sorted along
+                // the walk, so these segments are a prefix of each chain: start past them.
+                // (Adjacent chains share a node, so their boxes always overlap, but their
+                // segments overlap in x only near the turn between them.)
+                let skip = |c: &Chain, n: usize, left: f64| first_not(n, |i| xr(c, seg(c, i)).1 < left);
+                let (mut i, mut j) = (skip(&a, na, b.xmin), skip(&b, nb, a.xmin));
                 while i < na && j < nb {
                     let (sa, sb) = (seg(&a, i), seg(&b, j));
-                    let (a0, a1) = xr(sa);
-                    let (b0, b1) = xr(sb);
+                    let (a0, a1) = xr(&a, sa);
+                    let (b0, b1) = xr(&b, sb);
+                    // Past the other chain's box: every later segment starts right of all of
+                    // that chain's segments, so no later pair overlaps (nor ties) in x.
+                    if a0 > b.xmax || b0 > a.xmax {
+                        break;
+                    }
                     if a0 <= b1 && b0 <= a1 {
                         self.test_pair(pts, ds, sa.min(sb), sa.max(sb));
                     }
@@ -208,14 +318,14 @@ impl CrossingFinder {
                         // both after testing the two cross pairs.
                         if i + 1 < na {
                             let n = seg(&a, i + 1);
-                            let (n0, _) = xr(n);
+                            let (n0, _) = xr(&a, n);
                             if n0 <= b1 {
                                 self.test_pair(pts, ds, n.min(sb), n.max(sb));
                             }
                         }
                         if j + 1 < nb {
                             let n = seg(&b, j + 1);
-                            let (n0, _) = xr(n);
+                            let (n0, _) = xr(&b, n);
                             if n0 <= a1 {
                                 self.test_pair(pts, ds, n.min(sa), n.max(sa));
                             }
@@ -229,16 +339,35 @@ impl CrossingFinder {
     }
 
     /// Exact test of segments a < b (skipping neighbours), recording a crossing.
-    #[inline]
+    ///
+    /// Inlined into the walks, which call it for every pair overlapping in x, most of them
+    /// apart in y; the exact test behind the y check is rare and kept out of line.
+    #[inline(always)]
     fn test_pair(&mut self, pts: &[V2], ds: f64, a: usize, b: usize) {
         if b <= a + 1 {
             return;
         }
-        let (p0, p1, q0, q1) = (pts[a], pts[a + 1], pts[b], pts[b + 1]);
-        if p0.y.max(p1.y) < q0.y.min(q1.y) || q0.y.max(q1.y) < p0.y.min(p1.y) {
+        // y ranges by compare-select (the points are finite: checked by the split).
+        let yr = |k: usize| {
+            let (p, q) = (pts[k].y, pts[k + 1].y);
+            if q < p {
+                (q, p)
+            } else {
+                (p, q)
+            }
+        };
+        let ((p0, p1), (q0, q1)) = (yr(a), yr(b));
+        if p1 < q0 || q1 < p0 {
             return;
         }
         self.pairs_tested += 1;
+        self.intersect(pts, ds, a, b);
+    }
+
+    /// The exact test of [`Self::test_pair`].
+    #[inline(never)]
+    fn intersect(&mut self, pts: &[V2], ds: f64, a: usize, b: usize) {
+        let (p0, p1, q0, q1) = (pts[a], pts[a + 1], pts[b], pts[b + 1]);
         if let Some((u, v)) = segment_intersection(p0, p1, q0, q1) {
             let x = p0 + (p1 - p0) * u;
             self.crossings.push(Crossing {
@@ -656,6 +785,149 @@ mod tests {
         let pts = cycloid(400, 1.5);
         assert_eq!(finder.find(&pts, 1.0 / 400.0).len(), 1);
         assert_eq!(brute_force(&pts).len(), 1);
+    }
+
+    /// Random numbers for the tests: a 64-bit linear congruential generator (Knuth's MMIX
+    /// constants), reproducible from its seed.
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0
+        }
+
+        /// Uniform in [-0.5, 0.5) (the top 53 bits).
+        fn centred(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+
+        /// Uniform in `0..m` (the top 31 bits; m small).
+        fn below(&mut self, m: u64) -> u64 {
+            (self.next() >> 33) % m
+        }
+    }
+
+    /// Pairs of non-adjacent segments whose closed bounding boxes overlap: what both
+    /// searches test exactly (for points in general position, where no two segments of one
+    /// x-monotone chain overlap in x unless they are neighbours).
+    fn overlapping_pairs(pts: &[V2]) -> usize {
+        let bx = |k: usize| {
+            let (p, q) = (pts[k], pts[k + 1]);
+            (p.x.min(q.x), p.x.max(q.x), p.y.min(q.y), p.y.max(q.y))
+        };
+        let mut n = 0;
+        for a in 0..pts.len() - 1 {
+            for b in a + 2..pts.len() - 1 {
+                let (p, q) = (bx(a), bx(b));
+                n += usize::from(p.0 <= q.1 && q.0 <= p.1 && p.2 <= q.3 && q.2 <= p.3);
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn chains_and_grid_find_the_same_crossings_with_the_same_tests_as_brute_force() {
+        // Random walks: up to ~150 chains, so the forced chain search walks many pairs of
+        // chains that meet only over part of their x range.  Their crossings (order and
+        // values) must agree exactly; the exact tests must be the box-overlapping pairs,
+        // none skipped.
+        let mut r = Lcg(5);
+        let (mut chains, mut grid) = (CrossingFinder::default(), CrossingFinder::default());
+        for n in [5usize, 17, 60, 300] {
+            for _ in 0..6 {
+                let mut p = V2::zeros();
+                let mut pts = vec![p];
+                for _ in 0..n {
+                    // A drift in x makes long chains as well as short ones.
+                    p += V2::new(r.centred() + 0.3, r.centred());
+                    pts.push(p);
+                }
+                let c = chains.find_with(&pts, 0.1, Strategy::Chains).to_vec();
+                let g = grid.find_with(&pts, 0.1, Strategy::Grid).to_vec();
+                assert_eq!(c, g, "n = {n}");
+                let mut pairs: Vec<_> = c.iter().map(|c| (c.seg_a, c.seg_b)).collect();
+                pairs.sort();
+                assert_eq!(pairs, brute_force(&pts), "n = {n}");
+                assert_eq!(
+                    (chains.pairs_tested, grid.pairs_tested),
+                    (overlapping_pairs(&pts), overlapping_pairs(&pts)),
+                    "n = {n}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn chain_split_matches_its_definition_on_wrinkled_polylines() {
+        // Integer coordinates on a small lattice: many vertical segments (dx == 0), also at
+        // the start, repeated points, runs of every length around the split's block and
+        // much longer.
+        let mut r = Lcg(7);
+        let mut f = CrossingFinder::default();
+        for case in 0..400 {
+            let n = 3 + r.below(if case % 2 == 0 { 40 } else { 400 }) as usize;
+            let mut dir = 1.0;
+            let mut p = V2::new(0.0, 0.0);
+            let mut pts = vec![p];
+            // Turns every ~20 segments, or every ~200 (long runs the split skips).
+            let turn_every = if case % 3 == 0 { 200 } else { 20 };
+            for _ in 0..n {
+                match r.below(turn_every) {
+                    0 => dir = -dir,
+                    1..=3 => {}
+                    _ => p.x += dir * r.below(3) as f64,
+                }
+                p.y = r.below(5) as f64 - 2.0;
+                pts.push(p);
+            }
+            assert!(f.build_chains(&pts));
+            // Definition: a chain ends before a segment whose direction (sign of dx) is
+            // opposite to the last nonzero direction before it; boxes over its points.
+            let sign = |k: usize| (pts[k + 1].x - pts[k].x).partial_cmp(&0.0).unwrap() as i8;
+            let mut want = Vec::new();
+            let (mut first, mut last_dir) = (0, 0);
+            for k in 0..n {
+                let d = sign(k);
+                if d != 0 && last_dir != 0 && d != last_dir {
+                    want.push((first, k - 1));
+                    first = k;
+                }
+                if d != 0 {
+                    last_dir = d;
+                }
+            }
+            want.push((first, n - 1));
+            f.fill_y_ranges(&pts);
+            let got: Vec<_> = f.chains.iter().map(|c| (c.first, c.last)).collect();
+            assert_eq!(got, want, "case {case}");
+            for c in &f.chains {
+                let q = &pts[c.first..=c.last + 1];
+                let fold = |g: fn(&V2) -> f64, h: fn(f64, f64) -> f64| q.iter().map(g).reduce(h).unwrap();
+                let want_box = (
+                    fold(|p| p.x, f64::min),
+                    fold(|p| p.x, f64::max),
+                    fold(|p| p.y, f64::min),
+                    fold(|p| p.y, f64::max),
+                );
+                assert_eq!((c.xmin, c.xmax, c.ymin, c.ymax), want_box, "case {case}");
+                assert_eq!(c.increasing, (c.first..=c.last).all(|k| sign(k) >= 0), "case {case}");
+            }
+            // One coordinate that is not finite, anywhere (at the ends, inside blocks the
+            // split skips and inside those it walks), is found by the split.
+            for k in
+                [0, n, r.below(n as u64) as usize, r.below(n as u64) as usize, r.below(n as u64) as usize]
+            {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    for lane in 0..2 {
+                        let mut q = pts.clone();
+                        q[k][lane] = bad;
+                        assert!(!f.build_chains(&q), "case {case}, point {k}, lane {lane}, {bad}");
+                        assert!(f.find(&q, 1.0).is_empty());
+                    }
+                }
+            }
+        }
     }
 
     #[test]
