@@ -174,24 +174,6 @@ fn elastic_and_range(lam: &[f64], energy: impl Fn(f64) -> f64) -> (f64, f64, f64
     )
 }
 
-/// Energies and powers of the level `w` with velocities `vel`, whose evaluation has just
-/// filled the stretches and the end fluxes of `sys` (loads of the level in `sys.loads`); also
-/// the smallest stretch, its cell and the largest stretch.
-///
-/// `velocity_sums`, when the step that made the level has them, are the two sums over the
-/// velocities ([`VelocitySums`]): they are then not computed again here.
-pub(crate) fn level_powers(
-    sys: &ImplicitSystem,
-    w: &[V2],
-    vel: &[V2],
-    velocity_sums: Option<VelocitySums>,
-) -> (Powers, (f64, usize, f64)) {
-    crate::core::simd::dispatch(
-        #[inline(always)]
-        || level_powers_any(sys, w, vel, velocity_sums),
-    )
-}
-
 /// The level's two sums over its velocities, as [`level_powers`] adds them (four partial sums,
 /// term `k` to sum `k mod 4`, folded `(s0 + s1) + (s2 + s3)`): `sum_{i=1}^{N-1} |v_i|^2` and
 /// `sum_{j=0}^{N-1} |v_{j+1} - v_j|^2`.  The leapfrog adds them in its last kick, where it
@@ -253,8 +235,13 @@ impl VelocitySumsAcc {
     }
 }
 
-#[inline(always)]
-fn level_powers_any(
+/// Energies and powers of the level `w` with velocities `vel`, whose evaluation has just
+/// filled the stretches and the end fluxes of `sys` (loads of the level in `sys.loads`); also
+/// the smallest stretch, its cell and the largest stretch.
+///
+/// `velocity_sums`, when the step that made the level has them, are the two sums over the
+/// velocities ([`VelocitySums`]): they are then not computed again here.
+pub(crate) fn level_powers(
     sys: &ImplicitSystem,
     w: &[V2],
     vel: &[V2],

@@ -9,6 +9,5 @@ pub mod inner;
 pub mod loops;
 pub mod model;
 pub mod scheme;
-pub mod simd;
 pub mod stepper;
 pub mod system;

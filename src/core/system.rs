@@ -123,19 +123,15 @@ pub(crate) fn evaluate(
     e: &mut Eval,
     want: Want,
 ) -> f64 {
-    // One copy of the kernel per law, so the constitutive law is inlined into the loop; each
-    // for both instruction sets (`simd`).
-    crate::core::simd::dispatch(
-        #[inline(always)]
-        || match d.law {
-            Law::Hooke => {
-                evaluate_law(d, w, cin, vh, loads, e, want, |l| Law::Hooke.tension_over_stretch_and_slope(l))
-            }
-            law @ Law::MooneyRivlin { .. } => {
-                evaluate_law(d, w, cin, vh, loads, e, want, move |l| law.tension_over_stretch_and_slope(l))
-            }
-        },
-    )
+    // One copy of the kernel per law, so the constitutive law is inlined into the loop.
+    match d.law {
+        Law::Hooke => {
+            evaluate_law(d, w, cin, vh, loads, e, want, |l| Law::Hooke.tension_over_stretch_and_slope(l))
+        }
+        law @ Law::MooneyRivlin { .. } => {
+            evaluate_law(d, w, cin, vh, loads, e, want, move |l| law.tension_over_stretch_and_slope(l))
+        }
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -284,15 +280,12 @@ fn evaluate_law(
 /// (`t = a_j/lam_j`) and `P_i = p_i/(2 dS) [[0,-1],[1,0]]` from the follower pressure
 /// (central r_S).
 pub(crate) fn assemble_jacobian(d: &Disc, w: &[V2], lam: &[f64], loads: &Loads, m: &mut JacobianBlocks) {
-    crate::core::simd::dispatch(
-        #[inline(always)]
-        || match d.law {
-            Law::Hooke => assemble_law(d, w, lam, loads, m, |l| Law::Hooke.tension_over_stretch_and_slope(l)),
-            law @ Law::MooneyRivlin { .. } => {
-                assemble_law(d, w, lam, loads, m, move |l| law.tension_over_stretch_and_slope(l))
-            }
-        },
-    )
+    match d.law {
+        Law::Hooke => assemble_law(d, w, lam, loads, m, |l| Law::Hooke.tension_over_stretch_and_slope(l)),
+        law @ Law::MooneyRivlin { .. } => {
+            assemble_law(d, w, lam, loads, m, move |l| law.tension_over_stretch_and_slope(l))
+        }
+    }
 }
 
 #[inline(always)]

@@ -573,16 +573,10 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     });
     let squared: Vec<f64> = lf.stretch().iter().map(|l| l * l).collect();
     let mut out = vec![0.0; squared.len()];
-    // The floor compiled as the kernels are (AVX2 where the CPU has it: `core::simd`).
     let floor_ns = time_kernel(b, r, || {
-        crate::core::simd::dispatch(
-            #[inline(always)]
-            || {
-                for (o, &l2) in out.iter_mut().zip(std::hint::black_box(&squared)) {
-                    *o = 1.0 - 1.0 / l2.sqrt();
-                }
-            },
-        );
+        for (o, &l2) in out.iter_mut().zip(std::hint::black_box(&squared)) {
+            *o = 1.0 - 1.0 / l2.sqrt();
+        }
         std::hint::black_box(&mut out);
     });
     let lf_clone = lf.clone();

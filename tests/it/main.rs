@@ -12,7 +12,6 @@ mod leapfrog;
 mod orders;
 mod resume;
 mod scene_files;
-mod simd;
 mod solvers;
 mod study;
 mod symmetry;

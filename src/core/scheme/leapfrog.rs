@@ -186,14 +186,11 @@ impl LeapfrogState {
         let t1 = level as f64 * dt;
         sys.set_loads(model, level, t1);
         self.check(dt, model.mu, sys)?;
-        crate::core::simd::dispatch(
-            #[inline(always)]
-            || self.advance(dt, t1, model, x, vel, sys, w),
-        );
+        self.advance(dt, t1, model, x, vel, sys, w);
         Ok(())
     }
 
-    /// The step proper (after the check), for [`crate::core::simd::dispatch`].
+    /// The step proper, after the check.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn advance(

@@ -17,14 +17,6 @@ pub const BDF3: [f64; 4] = [11.0 / 6.0, -18.0 / 6.0, 9.0 / 6.0, -2.0 / 6.0];
 /// the predictor (cubic extrapolation, exact for a cubic path) in `w`; the ends of `w` are
 /// set by the caller.
 pub(crate) fn prepare(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2], dt: f64) {
-    crate::core::simd::dispatch(
-        #[inline(always)]
-        || prepare_any(sys, hist, w, dt),
-    )
-}
-
-#[inline(always)]
-fn prepare_any(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2], dt: f64) {
     let inv_dt2 = 1.0 / (dt * dt);
     let inv_dt = 1.0 / dt;
     let m = sys.disc.n + 1;
@@ -44,14 +36,9 @@ fn prepare_any(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2], dt: 
 pub(crate) fn finish(sys: &ImplicitSystem, w: &[V2], vel: &mut [V2]) {
     let m = sys.disc.n + 1;
     let kb = sys.disc.kb;
-    crate::core::simd::dispatch(
-        #[inline(always)]
-        || {
-            for ((v, &w), &vh) in vel[..m].iter_mut().zip(&w[..m]).zip(&sys.vh[..m]) {
-                *v = w * kb + vh;
-            }
-        },
-    )
+    for ((v, &w), &vh) in vel[..m].iter_mut().zip(&w[..m]).zip(&sys.vh[..m]) {
+        *v = w * kb + vh;
+    }
 }
 
 /// The BDF3 velocity of the newest of four levels (exact from rest).
