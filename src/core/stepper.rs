@@ -411,27 +411,24 @@ impl Stepper {
         let level = self.step + 1;
         let t1 = level as f64 * self.dt;
         self.residuals.clear();
-        let st = if let SchemeState::Leapfrog(lf) = &mut self.scheme {
+        // The leapfrog's step also returns the new level's velocity sums (`level_powers`).
+        let (st, sums) = if let SchemeState::Leapfrog(lf) = &mut self.scheme {
             // One force evaluation, no inner solve: no iterations, no residual history.
             let x = &self.hist[0];
             let stepped = lf.step(level, self.dt, &self.model, x, &mut self.vel, &mut self.sys, &mut self.w);
-            stepped.map_err(|e| self.unstable(e, level, t1))?;
-            inner::InnerStats { iterations: 0, residual_evals: 1, residual: 0.0, dt_star: None }
+            let sums = stepped.map_err(|e| self.unstable(e, level, t1))?;
+            (inner::InnerStats { iterations: 0, residual_evals: 1, residual: 0.0, dt_star: None }, Some(sums))
         } else {
             self.prepare_step(level);
             let solved =
                 inner::solve(&self.opts, &mut self.sys, &mut self.w, &mut self.work, &mut self.residuals);
             let st = solved.map_err(|f| self.step_error(f, level, t1))?;
             self.finish_level(level, t1);
-            st
+            (st, None)
         };
         self.total_residual_evals += st.residual_evals as u64;
         self.total_inner_iterations += st.iterations as u64;
 
-        let sums = match &self.scheme {
-            SchemeState::Leapfrog(lf) => lf.velocity_sums(),
-            _ => None,
-        };
         let (powers, (lmin, at, lmax)) = level_powers(&self.sys, &self.w, &self.vel, sums);
         self.stretch_range = (lmin, at, lmax);
         let energy = self.budget.advance(self.dt, powers);
@@ -798,11 +795,14 @@ mod tests {
         let sc = scenario_with(m, 101, 1.0 / 800.0, 40, TimeScheme::Leapfrog);
         let opts = InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 };
         let mut s = Stepper::new(sc.problem, opts, false);
-        for _ in 0..40 {
+        for level in 1..=40 {
+            // The scheme's step on a copy (the stepper's own keeps the sums to itself).
+            let mut c = s.clone();
+            let SchemeState::Leapfrog(lf) = &mut c.scheme else { panic!("not the leapfrog") };
+            let fused = lf.step(level, c.dt, &c.model, &c.hist[0], &mut c.vel, &mut c.sys, &mut c.w).unwrap();
+            assert_eq!(fused, VelocitySums::of(&c.vel, true));
             s.step().unwrap();
-            let SchemeState::Leapfrog(lf) = &s.scheme else { panic!("not the leapfrog") };
-            let fused = lf.velocity_sums().expect("the step computed them");
-            assert_eq!(fused, VelocitySums::of(&s.vel, true));
+            assert_eq!(s.velocities(), &c.vel[..], "the copy's step is the stepper's");
         }
     }
 }

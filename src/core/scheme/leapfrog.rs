@@ -96,8 +96,6 @@ pub(crate) struct LeapfrogState {
     pub(crate) c2_max: f64,
     /// Whether the guard stops a step above the limit (off only to measure the limit).
     pub(crate) guard: bool,
-    /// The velocity sums of the newest level, when this step computed them.
-    sums: Option<VelocitySums>,
 }
 
 impl LeapfrogState {
@@ -113,15 +111,7 @@ impl LeapfrogState {
         }
         let c2_bound = law_wave_speed_bound(model.law);
         let c2_max = c2_bound.unwrap_or_else(|| max_wave_speed_sq(model.law, lam));
-        LeapfrogState {
-            a_prev: a.clone(),
-            a,
-            vp: vec![V2::zeros(); n + 1],
-            c2_bound,
-            c2_max,
-            guard: true,
-            sums: None,
-        }
+        LeapfrogState { a_prev: a.clone(), a, vp: vec![V2::zeros(); n + 1], c2_bound, c2_max, guard: true }
     }
 
     /// The accelerations of the newest level and of the level before (a restart point).
@@ -133,7 +123,6 @@ impl LeapfrogState {
     pub(crate) fn restore(&mut self, a: Vec<V2>, a_prev: Vec<V2>, law: Law, lam: &[f64]) {
         self.a = a;
         self.a_prev = a_prev;
-        self.sums = None;
         self.c2_max = self.c2_bound.unwrap_or_else(|| max_wave_speed_sq(law, lam));
     }
 
@@ -171,7 +160,7 @@ impl LeapfrogState {
     /// forces of the new level are left in `sys.eval` (stretches, fluxes: the end cells'
     /// with the new velocities, as the energy budget needs them).  Checks the stability
     /// limit first (with the loads of the new level): above it nothing but the loads is
-    /// touched.
+    /// touched.  Returns the new level's velocity sums for its energies.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn step(
         &mut self,
@@ -182,27 +171,10 @@ impl LeapfrogState {
         vel: &mut [V2],
         sys: &mut ImplicitSystem,
         w: &mut [V2],
-    ) -> Result<(), Exceeded> {
+    ) -> Result<VelocitySums, Exceeded> {
         let t1 = level as f64 * dt;
         sys.set_loads(model, level, t1);
         self.check(dt, model.mu, sys)?;
-        self.advance(dt, t1, model, x, vel, sys, w);
-        Ok(())
-    }
-
-    /// The step proper, after the check.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn advance(
-        &mut self,
-        dt: f64,
-        t1: f64,
-        model: &CableModel,
-        x: &[V2],
-        vel: &mut [V2],
-        sys: &mut ImplicitSystem,
-        w: &mut [V2],
-    ) {
         let n = sys.disc.n;
         let h = 0.5 * dt;
         let (lo, hi) = unknown_range(model, n);
@@ -266,16 +238,10 @@ impl LeapfrogState {
             kick(&mut self.a[n], &mut vel[n], res[n]);
         }
         acc.add_last_cell(n, vel[n - 1], vel[n]);
-        self.sums = Some(acc.sums());
         if viscous {
             sys.end_fluxes(w, vel);
         }
-    }
-
-    /// The velocity sums of the level the last step made (none before the first step or
-    /// after a restore).
-    pub(crate) fn velocity_sums(&self) -> Option<VelocitySums> {
-        self.sums
+        Ok(acc.sums())
     }
 
     /// Turns the guard off (to measure the limit) or on.
