@@ -12,7 +12,7 @@ WHAT IT MEASURES
 
 HOW TO RUN (from the repository root, on a quiet machine)
     python3 bench/ab_pairs.py OLD_BINARY OLD_COMMIT NEW_BINARY NEW_COMMIT [--pairs 11]
-        [--out bench/results/ab_pairs.json]
+        [--out bench/results/ab_pairs.json] [--only SUBSTRING]
 """
 
 import argparse
@@ -52,6 +52,7 @@ def main():
     ap.add_argument("new_commit")
     ap.add_argument("--pairs", type=int, default=11)
     ap.add_argument("--out", default="bench/results/ab_pairs.json")
+    ap.add_argument("--only", default=None, help="run only the configurations whose name contains this")
     a = ap.parse_args()
     if a.pairs < 1:
         sys.exit("error: --pairs must be >= 1")
@@ -62,6 +63,8 @@ def main():
     with tempfile.TemporaryDirectory() as d:
         summary = os.path.join(d, "s.json")
         for name, args in CONFIGS.items():
+            if a.only is not None and a.only not in name:
+                continue
             t = {"old": [], "new": []}
             ratios = []
             for _ in range(a.pairs):

@@ -35,6 +35,13 @@ pub(crate) struct Loads {
     pub(crate) gravity: Option<V2>,
 }
 
+impl Loads {
+    /// Whether any load acts.
+    pub(crate) fn any(&self) -> bool {
+        self.pressure.is_some() || self.body.is_some() || self.gravity.is_some()
+    }
+}
+
 /// The residual kernel's constants.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Disc {
@@ -148,19 +155,8 @@ fn evaluate_law(
 ) -> f64 {
     let n = d.n;
     let speeds = want == Want::WaveSpeeds;
-    let mut c2_min = f64::INFINITY;
-    let mut c2_max = f64::NEG_INFINITY;
     let (w, flux, lam_out, tov) = (&w[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
-    // Separate passes over the cells (squared stretch, its root, the law, the flux) so the
-    // square roots and the divisions of the law run two cells per instruction: these
-    // throughput-bound operations are most of a residual's cost.
-    for j in 0..n {
-        let a = (w[j + 1] - w[j]) * d.inv_ds;
-        lam_out[j] = a.norm_squared();
-    }
-    for l in lam_out.iter_mut() {
-        *l = l.sqrt();
-    }
+    stretches(d, w, lam_out);
     let vis = d.mu * d.inv_ds;
     let vel = |i: usize| w[i] * d.kb + vh[i];
     if want == Want::Stretch {
@@ -171,17 +167,8 @@ fn evaluate_law(
         }
         return 0.0;
     }
-    for (t, &l) in tov.iter_mut().zip(lam_out.iter()) {
-        *t = law(l).0;
-    }
-    if speeds {
-        for &l in lam_out.iter() {
-            let (to, sl) = law(l);
-            c2_min = c2_min.min(to).min(sl);
-            c2_max = c2_max.max(to).max(sl);
-        }
-        e.c2_min = c2_min;
-        e.c2_max = c2_max;
+    if let Some(range) = tensions(lam_out, tov, speeds, &law) {
+        (e.c2_min, e.c2_max) = range;
     }
     let res = &mut e.res[..=n];
     let mut worst = 0.0f64;
@@ -192,7 +179,7 @@ fn evaluate_law(
         nan |= r.x.is_nan() | r.y.is_nan();
         worst = worst.max(r.x.abs().max(r.y.abs()));
     };
-    let loaded = loads.pressure.is_some() || loads.body.is_some() || loads.gravity.is_some();
+    let loaded = loads.any();
     // The norm is folded into the node loops only when it is wanted and no load follows.
     let fold_inline = !loaded && want != Want::Forces;
     // Flux of each cell and, in the same pass, the residual of the node it closes.
@@ -271,6 +258,44 @@ fn evaluate_law(
         return f64::NAN;
     }
     worst * d.rho_scale
+}
+
+/// The stretches of the cells of `w` into `lam`.  Separate passes over the cells (squared
+/// stretch, its root; then the law, then the flux) so that the square roots and the divisions
+/// of the law run two cells per instruction: these throughput-bound operations are most of
+/// an evaluation's cost.
+#[inline(always)]
+pub(crate) fn stretches(d: &Disc, w: &[V2], lam: &mut [f64]) {
+    for j in 0..lam.len() {
+        let a = (w[j + 1] - w[j]) * d.inv_ds;
+        lam[j] = a.norm_squared();
+    }
+    for l in lam.iter_mut() {
+        *l = l.sqrt();
+    }
+}
+
+/// `T/lam` of every cell into `tov`; with `speeds` also the range of the squared wave speeds
+/// `T/lam` and `T'` over the cells.
+#[inline(always)]
+pub(crate) fn tensions(
+    lam: &[f64],
+    tov: &mut [f64],
+    speeds: bool,
+    law: &impl Fn(f64) -> (f64, f64),
+) -> Option<(f64, f64)> {
+    for (t, &l) in tov.iter_mut().zip(lam) {
+        *t = law(l).0;
+    }
+    speeds.then(|| {
+        let (mut c2_min, mut c2_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &l in lam {
+            let (to, sl) = law(l);
+            c2_min = c2_min.min(to).min(sl);
+            c2_max = c2_max.max(to).max(sl);
+        }
+        (c2_min, c2_max)
+    })
 }
 
 /// Block-tridiagonal Jacobian of the residual on the interior nodes (row u = node u+1) at

@@ -486,6 +486,26 @@ pub fn time_kernel(batches: usize, reps: usize, mut f: impl FnMut()) -> f64 {
     median(v)
 }
 
+/// The median over `batches` of the time per step of `reps` consecutive steps, each batch
+/// from its own copy of `stepper` (made outside the timed region), ns.  A failed step ends
+/// the timing of its batch (none fails on the states this is used on).
+fn time_steps(batches: usize, reps: usize, stepper: &crate::core::stepper::Stepper) -> f64 {
+    let mut v = Vec::with_capacity(batches);
+    for _ in 0..batches {
+        let mut c = stepper.clone();
+        let t0 = Instant::now();
+        let mut done = 0;
+        for _ in 0..reps {
+            if std::hint::black_box(c.step()).is_err() {
+                break;
+            }
+            done += 1;
+        }
+        v.push(t0.elapsed().as_nanos() as f64 / done.max(1) as f64);
+    }
+    median(v)
+}
+
 /// Kernel timings on a state of the paper's run (500 cells, after `steps_before` steps).
 #[derive(Debug, Clone, Serialize)]
 pub struct KernelTimes {
@@ -550,15 +570,9 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     let loop_search_grid_ns = time_kernel(b, r, || {
         std::hint::black_box(f.find_with(&pts, ds, crate::core::loops::Strategy::Grid).len());
     });
-    let clone = s.clone();
-    // A whole step from the same state each time (cloning it costs a few copies of 500
-    // nodes, subtracted).
-    let step_ns = time_kernel(b, 20, || {
-        let mut c = clone.clone();
-        std::hint::black_box(c.step().is_ok());
-    }) - time_kernel(b, 20, || {
-        std::hint::black_box(clone.clone());
-    });
+    // A whole step: `reps` consecutive steps from a copy of the same state per batch (the
+    // copy is made outside the timed region).
+    let step_ns = time_steps(b, 20, &s);
     // The leapfrog on the same scene and step.
     let mut lf_cfg = cfg.clone();
     lf_cfg.numerics.scheme = TimeScheme::Leapfrog;
@@ -579,13 +593,7 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
         }
         std::hint::black_box(&mut out);
     });
-    let lf_clone = lf.clone();
-    let leapfrog_step_ns = time_kernel(b, 50, || {
-        let mut c = lf_clone.clone();
-        std::hint::black_box(c.step().is_ok());
-    }) - time_kernel(b, 50, || {
-        std::hint::black_box(lf_clone.clone());
-    });
+    let leapfrog_step_ns = time_steps(b, r, &lf);
     Ok(KernelTimes {
         floor_ns,
         forces_ns,

@@ -45,7 +45,7 @@ use nalgebra::Matrix3;
 
 use crate::core::energy::{VelocitySums, VelocitySumsAcc};
 use crate::core::model::{CableModel, Law, V2};
-use crate::core::system::{ImplicitSystem, Want};
+use crate::core::system::{stretches, tensions, Disc, Eval, ImplicitSystem, Want};
 
 /// The largest stable step of the leapfrog for a largest squared wave speed `c2_max`,
 /// viscosity `mu`, cell length `1/inv_ds` and largest pressure magnitude `p_max` (0 when no
@@ -207,41 +207,24 @@ impl LeapfrogState {
                 self.vp[i] = v;
             }
         }
-        let want = if self.c2_bound.is_some() { Want::Forces } else { Want::WaveSpeeds };
-        // Without viscosity the velocities do not enter the forces.
-        let v_forces: &[V2] = if viscous { &self.vp } else { vel };
-        sys.forces(w, v_forces, want);
-        if want == Want::WaveSpeeds {
+        let speeds = self.c2_bound.is_none();
+        std::mem::swap(&mut self.a, &mut self.a_prev);
+        // Without viscosity the velocities do not enter the forces (`vp` is then not read).
+        let sums = if sys.loads.any() {
+            // A loaded level: the evaluation, then the last kick with the level's sums.
+            sys.forces(w, &self.vp, if speeds { Want::WaveSpeeds } else { Want::Forces });
+            last_kick(h, &sys.eval.res, &mut self.a, vel, lo, hi)
+        } else {
+            // Without loads, the evaluation and the kick in one pass over the nodes.
+            accelerate(sys, w, &self.vp, h, &mut self.a, vel, speeds)
+        };
+        if speeds {
             self.c2_max = sys.eval.c2_max;
         }
-        std::mem::swap(&mut self.a, &mut self.a_prev);
-        // The last kick, which also adds up the level's velocity sums for its energies (one
-        // pass over the new velocities instead of three).  A free end (lo = 0, hi = n) is
-        // kicked on its own: its half mass enters the kinetic energy apart.
-        let res = &sys.eval.res;
-        let mut acc = VelocitySumsAcc::default();
-        let kick = |a: &mut V2, v: &mut V2, r: V2| {
-            *a = -r;
-            *v += *a * h;
-        };
-        if lo == 0 {
-            kick(&mut self.a[0], &mut vel[0], res[0]);
-        }
-        let mut v_left = vel[0];
-        let (res_i, a_i, v_i) = (&res[1..n], &mut self.a[1..n], &mut vel[1..n]);
-        for (k, ((a, v), &r)) in a_i.iter_mut().zip(v_i.iter_mut()).zip(res_i).enumerate() {
-            kick(a, v, r);
-            acc.add_node(k + 1, *v, v_left);
-            v_left = *v;
-        }
-        if hi == n {
-            kick(&mut self.a[n], &mut vel[n], res[n]);
-        }
-        acc.add_last_cell(n, vel[n - 1], vel[n]);
         if viscous {
             sys.end_fluxes(w, vel);
         }
-        Ok(acc.sums())
+        Ok(sums)
     }
 
     /// Turns the guard off (to measure the limit) or on.
@@ -272,6 +255,138 @@ pub fn amplification(dt: f64, k: f64, g: f64) -> Matrix3<f64> {
 /// The unknown (not prescribed) nodes: the interior, and the free ends.
 fn unknown_range(model: &CableModel, n: usize) -> (usize, usize) {
     (usize::from(!model.left.is_free()), if model.right.is_free() { n } else { n - 1 })
+}
+
+/// The leapfrog's fused force evaluation and last kick of a level without loads
+/// ([`accelerate_law`]): accelerations into `a`, `vel += h a` at the unknown nodes, the
+/// level's velocity sums returned.
+fn accelerate(
+    sys: &mut ImplicitSystem,
+    w: &[V2],
+    vp: &[V2],
+    h: f64,
+    a: &mut [V2],
+    vel: &mut [V2],
+    speeds: bool,
+) -> VelocitySums {
+    debug_assert!(!sys.loads.any(), "the fused explicit kernel takes no loads");
+    let d = sys.disc;
+    match d.law {
+        Law::Hooke => accelerate_law(&d, w, vp, h, a, vel, &mut sys.eval, speeds, |l| {
+            Law::Hooke.tension_over_stretch_and_slope(l)
+        }),
+        law @ Law::MooneyRivlin { .. } => {
+            accelerate_law(&d, w, vp, h, a, vel, &mut sys.eval, speeds, move |l| {
+                law.tension_over_stretch_and_slope(l)
+            })
+        }
+    }
+}
+
+/// The accelerations of the level `w` at the unknown nodes into `a` and, in the same pass,
+/// the leapfrog's last kick `vel += h a` with the level's velocity sums
+/// ([`VelocitySums`], added in the order [`VelocitySums::of`] adds them): the explicit
+/// step's force evaluation, for a level without loads (pressure, body force, gravity).  The
+/// Voigt term takes the velocities `vp` (the step's prediction).  Leaves the stretches in
+/// `e.lam`, the fluxes of the two end cells (with `vp`) in `e.flux`, and with `speeds` the
+/// range of the wave speeds.  The same operations as [`evaluate`](crate::core::system::evaluate) with `mass = kb = 0` and
+/// `cin = 0` followed by `a = -R`: bit-identical for finite positions (test
+/// `the_fused_explicit_kernel_equals_the_evaluation_and_kick`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn accelerate_law(
+    d: &Disc,
+    w: &[V2],
+    vp: &[V2],
+    h: f64,
+    a: &mut [V2],
+    vel: &mut [V2],
+    e: &mut Eval,
+    speeds: bool,
+    law: impl Fn(f64) -> (f64, f64),
+) -> VelocitySums {
+    let n = d.n;
+    let (w, vp, flux, lam, tov) = (&w[..=n], &vp[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
+    let (a, vel) = (&mut a[..=n], &mut vel[..=n]);
+    stretches(d, w, lam);
+    if let Some(range) = tensions(lam, tov, speeds, &law) {
+        (e.c2_min, e.c2_max) = range;
+    }
+    let vis = d.mu * d.inv_ds;
+    let viscous = d.mu != 0.0;
+    let elastic = |j: usize| (w[j + 1] - w[j]) * (d.inv_ds * tov[j]);
+    let mut f_prev = elastic(0);
+    if viscous {
+        f_prev += (vp[1] - vp[0]) * vis;
+    }
+    flux[0] = f_prev;
+    // A free end: half a cell's mass, R = -2 F / dS.
+    if d.lo == 0 {
+        a[0] = f_prev * (2.0 * d.inv_ds);
+        vel[0] += a[0] * h;
+    }
+    let mut acc = VelocitySumsAcc::default();
+    let mut v_left = vel[0];
+    // Node j closes cell j - 1 and opens cell j; its acceleration is (F_j - F_{j-1}) / dS,
+    // then the kick, then the sums over its velocity and the cell to its left.  (Unrolling
+    // by four with a constant partial sum per node, to keep the sums in registers, ran
+    // 1.35x slower: 11 interleaved pairs of the main job's leapfrog.)
+    let mut node = |j: usize, f: V2, f_prev: V2| {
+        let x = (f - f_prev) * d.inv_ds;
+        a[j] = x;
+        let v = vel[j] + x * h;
+        vel[j] = v;
+        acc.add_node(j, v, v_left);
+        v_left = v;
+    };
+    if viscous {
+        for j in 1..n {
+            let f = elastic(j) + (vp[j + 1] - vp[j]) * vis;
+            node(j, f, f_prev);
+            f_prev = f;
+        }
+    } else {
+        for j in 1..n {
+            let f = elastic(j);
+            node(j, f, f_prev);
+            f_prev = f;
+        }
+    }
+    flux[n - 1] = f_prev;
+    if d.hi == n {
+        a[n] = -f_prev * (2.0 * d.inv_ds);
+        vel[n] += a[n] * h;
+    }
+    acc.add_last_cell(n, vel[n - 1], vel[n]);
+    acc.sums()
+}
+
+/// The last kick of a loaded level, `a = -R`, `v += h a` at the unknown nodes `lo..=hi` from
+/// the residual rows `res` of the operator alone, adding up the level's velocity sums in the
+/// same pass (one pass over the new velocities instead of three).  A free end is kicked on
+/// its own: its half mass enters the kinetic energy apart.
+fn last_kick(h: f64, res: &[V2], a: &mut [V2], vel: &mut [V2], lo: usize, hi: usize) -> VelocitySums {
+    let n = res.len() - 1;
+    let mut acc = VelocitySumsAcc::default();
+    let kick = |a: &mut V2, v: &mut V2, r: V2| {
+        *a = -r;
+        *v += *a * h;
+    };
+    if lo == 0 {
+        kick(&mut a[0], &mut vel[0], res[0]);
+    }
+    let mut v_left = vel[0];
+    let (res_i, a_i, v_i) = (&res[1..n], &mut a[1..n], &mut vel[1..n]);
+    for (k, ((a, v), &r)) in a_i.iter_mut().zip(v_i.iter_mut()).zip(res_i).enumerate() {
+        kick(a, v, r);
+        acc.add_node(k + 1, *v, v_left);
+        v_left = *v;
+    }
+    if hi == n {
+        kick(&mut a[n], &mut vel[n], res[n]);
+    }
+    acc.add_last_cell(n, vel[n - 1], vel[n]);
+    acc.sums()
 }
 
 /// The largest of `c_L^2 = T'` and `c_T^2 = T/lam` over the stretches `lam`.
@@ -348,6 +463,66 @@ mod tests {
         };
         let ratio = run(0.01) / run(0.005);
         assert!((ratio - 4.0).abs() < 0.08, "ratio {ratio}");
+    }
+
+    #[test]
+    fn the_fused_explicit_kernel_equals_the_evaluation_and_kick() {
+        // The fused pass (`accelerate`) against the operator's evaluation
+        // followed by the separate kick, on a wavy, stretched and compressed state with
+        // random velocities: the accelerations, velocities, stretches, end fluxes, wave-speed
+        // range and velocity sums agree to the bit, for both laws, with and without
+        // viscosity, with fixed and free ends.
+        let n = 37;
+        let ds = 1.0 / n as f64;
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let w: Vec<V2> = (0..=n)
+            .map(|i| {
+                let s = i as f64 * ds;
+                V2::new(s * (1.0 + 0.6 * (7.0 * s).sin()), 0.2 * (5.0 * s).cos())
+                    + V2::new(rnd(), rnd()) * 1e-3
+            })
+            .collect();
+        let vp: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
+        let v0: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
+        let h = 0.37 * ds;
+        for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
+            for mu in [0.0, 2.5e-4] {
+                for (lo, hi) in [(1, n - 1), (0, n - 1), (1, n), (0, n)] {
+                    let disc =
+                        Disc { n, ds, inv_ds: 1.0 / ds, mass: 0.0, kb: 0.0, rho_scale: 1.0, mu, law, lo, hi };
+                    let speeds = matches!(law, Law::MooneyRivlin { .. });
+                    let want = if speeds { Want::WaveSpeeds } else { Want::Forces };
+                    let mut sys = ImplicitSystem::new(disc, false);
+                    sys.forces(&w, &vp, want);
+                    let (mut a1, mut v1) = (vec![V2::zeros(); n + 1], v0.clone());
+                    let s1 = last_kick(h, &sys.eval.res, &mut a1, &mut v1, lo, hi);
+                    let (lam1, f1, c1) =
+                        (sys.eval.lam.clone(), sys.eval.flux.clone(), (sys.eval.c2_min, sys.eval.c2_max));
+                    let mut sys2 = ImplicitSystem::new(disc, false);
+                    let (mut a2, mut v2) = (vec![V2::zeros(); n + 1], v0.clone());
+                    let s2 = accelerate(&mut sys2, &w, &vp, h, &mut a2, &mut v2, speeds);
+                    let what = format!("{law:?} mu {mu} unknowns {lo}..={hi}");
+                    assert_eq!(a1, a2, "{what}: accelerations");
+                    assert_eq!(v1, v2, "{what}: velocities");
+                    assert_eq!(s1, s2, "{what}: velocity sums");
+                    assert_eq!(lam1, sys2.eval.lam, "{what}: stretches");
+                    assert_eq!(
+                        (f1[0], f1[n - 1]),
+                        (sys2.eval.flux[0], sys2.eval.flux[n - 1]),
+                        "{what}: end fluxes"
+                    );
+                    if speeds {
+                        assert_eq!(c1, (sys2.eval.c2_min, sys2.eval.c2_max), "{what}: wave speeds");
+                    }
+                    // The state is not trivial: every node moved and the free ends too.
+                    assert!(a1[lo..=hi].iter().all(|x| x.norm() > 0.0), "{what}");
+                }
+            }
+        }
     }
 
     #[test]
