@@ -101,7 +101,12 @@ def main():
     if kernels:
         for key in kernels[0]:
             vals = [k[key] for k in kernels]
-            kernel_medians[key] = statistics.median(vals) if isinstance(vals[0], (int, float)) else vals[0]
+            if isinstance(vals[0], (int, float)):
+                kernel_medians[key] = statistics.median(vals)
+            elif isinstance(vals[0], list):  # quartiles within a run: the median of each over runs
+                kernel_medians[key] = [statistics.median(v[i] for v in vals) for i in range(len(vals[0]))]
+            else:
+                kernel_medians[key] = vals[0]
         cells = kernel_medians["cells"]
         kernel_medians["ns_per_node"] = {
             key: kernel_medians[key] / cells for key in kernel_medians if key.endswith("_ns")}

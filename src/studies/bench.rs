@@ -99,6 +99,13 @@ pub fn methods() -> Vec<Method> {
     v
 }
 
+/// First quartile, median and third quartile of `v` (not empty).
+fn quartiles(mut v: Vec<f64>) -> [f64; 3] {
+    v.sort_by(f64::total_cmp);
+    let q = |k: usize| v[(k * (v.len() - 1) + 2) / 4];
+    [q(1), q(2), q(3)]
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -535,6 +542,9 @@ pub struct KernelTimes {
     /// One whole leapfrog step (kicks, drift, the force evaluation, the energy budget; loop
     /// detection off), ns.
     pub leapfrog_step_ns: f64,
+    /// The leapfrog step over the force evaluation, measured in adjacent batches: first
+    /// quartile, median, third quartile over the rounds.
+    pub leapfrog_step_over_forces: [f64; 3],
 }
 
 /// Times the kernels.
@@ -594,10 +604,22 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
         std::hint::black_box(&mut out);
     });
     let leapfrog_step_ns = time_steps(b, r, &lf);
+    // The ratio side by side: each round one batch of force evaluations and right after it
+    // one batch of steps, so that a slow phase of the machine (this VM's speed moves by 1.5x
+    // between processes) hits both alike.
+    let ratios: Vec<f64> = (0..b)
+        .map(|_| {
+            let f = time_kernel(1, r, || {
+                std::hint::black_box(lf.bench_forces());
+            });
+            time_steps(1, r, &lf) / f
+        })
+        .collect();
     Ok(KernelTimes {
         floor_ns,
         forces_ns,
         leapfrog_step_ns,
+        leapfrog_step_over_forces: quartiles(ratios),
         cells: cfg.cable.cells,
         residual_ns,
         jacobian_ns,

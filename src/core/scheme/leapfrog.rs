@@ -309,6 +309,9 @@ fn accelerate_law(
     let (w, vp, flux, lam, tov) = (&w[..=n], &vp[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
     let (a, vel) = (&mut a[..=n], &mut vel[..=n]);
     stretches(d, w, lam);
+    // (Computing the tensions in the pass that adds up the strain energy and the stretch
+    // range for `level_powers`, saving it a pass over the cells, ran 1.05x slower: 11
+    // interleaved pairs of the main job's leapfrog.)
     if let Some(range) = tensions(lam, tov, speeds, &law) {
         (e.c2_min, e.c2_max) = range;
     }
