@@ -273,11 +273,24 @@ fn resume(
     if let Some(w) = &point.recovery {
         eprintln!("warning: {}: {w}", a.file.display());
     }
+    let dir = a.file.parent().map(std::path::Path::to_path_buf).unwrap_or_default();
+    let stem = a.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let json = dir.join(format!("{stem}.summary.json"));
     match &point.ended {
-        Ended::Completed(m) => {
+        // The summary is the run's last file (it takes the archive's message counts): a run
+        // killed after its archive was complete but before the summary was written is
+        // finished again from its last checkpoint, which rewrites every file as the
+        // uninterrupted run would have.
+        Ended::Completed(m) if json.exists() => {
             println!("{}: nothing to resume ({m}); nothing written", a.file.display());
             return Ok(ExitCode::SUCCESS);
         }
+        Ended::Completed(_) => eprintln!(
+            "note: {}: the run completed, but {} is missing (killed while it finished): rewriting its files from \
+             the last checkpoint",
+            a.file.display(),
+            json.display()
+        ),
         Ended::Diverged(m) => {
             return Ok(refused(format!(
                 "{}: the run stopped on its own ({m}); a resume would take the same steps and stop the same \
@@ -291,8 +304,6 @@ fn resume(
     let scenario = cablesim::scenes::build(&cfg)?;
     let stepper = point.stepper(&scenario).with_context(|| format!("restoring {}", a.file.display()))?;
     let k = point.step();
-    let dir = a.file.parent().map(std::path::Path::to_path_buf).unwrap_or_default();
-    let stem = a.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let rrd = dir.join(format!("{stem}.rrd"));
     let tmp = |p: &std::path::Path| {
         let mut s = p.as_os_str().to_owned();
@@ -343,7 +354,6 @@ fn resume(
         std::fs::rename(&rrd_tmp, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
     }
     let finished = run::resume(&cfg, stepper, scenario, &opts, &mut outputs.sinks(a.quiet), &stop);
-    let json = dir.join(format!("{stem}.summary.json"));
     let file = a.file.clone();
     conclude(
         finished,

@@ -301,6 +301,47 @@ fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupte
 }
 
 /// How much of an archive a reader gets (for the report): steps read.
+/// A run killed after its archive was complete but before its summary was written (the
+/// summary is the last file: it takes the archive's message counts): `resume` finishes it
+/// again from the last checkpoint, and every file equals the uninterrupted run's.  (The
+/// SIGKILL test above met this window once the leapfrog got faster; here it is made
+/// deterministic by removing the summary.)
+#[test]
+fn a_run_killed_after_its_archive_but_before_its_summary_is_finished_again_from_its_last_checkpoint() {
+    let dir = tempdir("resume-no-summary");
+    for scheme in ["leapfrog", "paper"] {
+        let name = format!("done-{scheme}");
+        let (whole, at) = (dir.join(format!("whole-{scheme}")), dir.join(format!("cut-{scheme}")));
+        for d in [&whole, &at] {
+            assert!(run(d, &name, scheme, "newton", 600).wait().unwrap().success(), "{scheme}");
+        }
+        let json = at.join(format!("{name}.summary.json"));
+        std::fs::remove_file(&json).unwrap();
+        let file = at.join(format!("{name}.mcap"));
+        let (code, err) = resume(&file);
+        assert_eq!(code, 0, "{scheme}: {err}");
+        assert!(err.contains("is missing"), "{scheme}: says why it rewrites: {err}");
+        assert!(messages(&file) == messages(&whole.join(format!("{name}.mcap"))), "{scheme}: archive");
+        let (got, want) = (summary(&json), summary(&whole.join(format!("{name}.summary.json"))));
+        assert!(got == want, "{scheme}: the summaries differ in {:?}", differing(&got, &want));
+        let cmp = Command::new(venv_bin().join("rerun"))
+            .args(["rrd", "compare", "--unordered"])
+            .arg(whole.join(format!("{name}.rrd")))
+            .arg(at.join(format!("{name}.rrd")))
+            .output()
+            .unwrap();
+        assert!(
+            cmp.status.success(),
+            "{scheme}: the recordings differ: {}",
+            String::from_utf8_lossy(&cmp.stderr)
+        );
+        // With its summary back, the run is complete: a second resume leaves it alone.
+        let before = std::fs::read(&file).unwrap();
+        assert_eq!(resume(&file).0, 0);
+        assert_eq!(std::fs::read(&file).unwrap(), before, "{scheme}: a completed run is left alone");
+    }
+}
+
 fn messages_or_cut(path: &Path) -> String {
     match cablesim::output::resume::resume_point(path) {
         Ok(p) => format!("{} steps, checkpoint {}", p.last_step, p.step()),
