@@ -285,13 +285,7 @@ fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupte
                 "{what}: the summaries differ in {:?}",
                 differing(&got, &reference_summary)
             );
-            let cmp = Command::new(venv_bin().join("rerun"))
-                .args(["rrd", "compare", "--unordered"])
-                .arg(whole.join(format!("{name}.rrd")))
-                .arg(at.join(format!("{name}.rrd")))
-                .output()
-                .unwrap();
-            assert!(cmp.status.success(), "{what}: the recordings differ");
+            assert_same_recording(&whole.join(format!("{name}.rrd")), &at.join(format!("{name}.rrd")), &what);
             let md = archive::run_metadata(&file).unwrap();
             assert!(md.contains_key("resumed_from_step"), "{what}: the archive says it was resumed");
             report.push(format!("{what}: resumed, equal"));
@@ -324,22 +318,20 @@ fn a_run_killed_after_its_archive_but_before_its_summary_is_finished_again_from_
         assert!(messages(&file) == messages(&whole.join(format!("{name}.mcap"))), "{scheme}: archive");
         let (got, want) = (summary(&json), summary(&whole.join(format!("{name}.summary.json"))));
         assert!(got == want, "{scheme}: the summaries differ in {:?}", differing(&got, &want));
-        let cmp = Command::new(venv_bin().join("rerun"))
-            .args(["rrd", "compare", "--unordered"])
-            .arg(whole.join(format!("{name}.rrd")))
-            .arg(at.join(format!("{name}.rrd")))
-            .output()
-            .unwrap();
-        assert!(
-            cmp.status.success(),
-            "{scheme}: the recordings differ: {}",
-            String::from_utf8_lossy(&cmp.stderr)
-        );
+        assert_same_recording(&whole.join(format!("{name}.rrd")), &at.join(format!("{name}.rrd")), scheme);
         // With its summary back, the run is complete: a second resume leaves it alone.
         let before = std::fs::read(&file).unwrap();
         assert_eq!(resume(&file).0, 0);
         assert_eq!(std::fs::read(&file).unwrap(), before, "{scheme}: a completed run is left alone");
     }
+}
+
+/// `rerun rrd compare --unordered` finds the two recordings equal.
+fn assert_same_recording(a: &Path, b: &Path, what: &str) {
+    let cmp =
+        Command::new(venv_bin().join("rerun")).args(["rrd", "compare", "--unordered"]).arg(a).arg(b).output();
+    let cmp = cmp.unwrap();
+    assert!(cmp.status.success(), "{what}: the recordings differ: {}", String::from_utf8_lossy(&cmp.stderr));
 }
 
 fn messages_or_cut(path: &Path) -> String {
