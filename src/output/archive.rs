@@ -436,48 +436,58 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     let mut started = false;
     let mut pending = Gathered::default();
     let mut outcome: Option<(String, i32)> = None;
-    let emit =
-        |sink: &mut RerunSink, g: &mut Gathered, report: &mut ReplayReport| -> Result<(), ArchiveError> {
-            let g = std::mem::take(g);
-            let Some(d) = g.diag else { return Ok(()) };
-            let pv = g.state.as_ref().map(positions).transpose()?;
-            let state = match (&g.state, &pv) {
-                (Some(s), Some((p, v))) => Some(StateView {
-                    positions: p,
-                    velocities: v,
-                    stretch: &s.stretch,
-                    loop_ranges: &s.loop_ranges,
-                    history: None,
-                    restart: None,
-                }),
-                _ => None,
-            };
-            let rec = StepRecord {
-                stats: d.to_stats(),
-                residuals: &g.residuals,
-                loop_events: &g.events,
-                state,
-                log_shape: state.is_some(),
-                checkpoint: false,
-                flush: d.flushed,
-                reference_error: match (&g.state, has_reference) {
-                    (Some(s), true) => Some(s.reference_l1),
-                    _ => None,
-                },
-            };
-            report.steps += 1;
-            report.loop_events += g.events.len() as u64;
-            report.shapes += u64::from(state.is_some());
-            sink.step(&rec)?;
-            Ok(())
+    // The last shape of a run that ended on a step without a logged shape was logged by the
+    // run's finish, after that step's flush: it is replayed by the finish too, so that the
+    // chunks are cut where the run cut them.
+    let mut deferred: Option<proto::CableState> = None;
+    let emit = |sink: &mut RerunSink,
+                g: &mut Gathered,
+                report: &mut ReplayReport,
+                deferred: &mut Option<proto::CableState>|
+     -> Result<(), ArchiveError> {
+        let mut g = std::mem::take(g);
+        let Some(d) = g.diag else { return Ok(()) };
+        if d.flushed && g.state.is_some() && !d.step.is_multiple_of(log_every) {
+            *deferred = g.state.take();
+        }
+        let pv = g.state.as_ref().map(positions).transpose()?;
+        let state = match (&g.state, &pv) {
+            (Some(s), Some((p, v))) => Some(StateView {
+                positions: p,
+                velocities: v,
+                stretch: &s.stretch,
+                loop_ranges: &s.loop_ranges,
+                history: None,
+                restart: None,
+            }),
+            _ => None,
         };
+        let rec = StepRecord {
+            stats: d.to_stats(),
+            residuals: &g.residuals,
+            loop_events: &g.events,
+            state,
+            log_shape: state.is_some(),
+            checkpoint: false,
+            flush: d.flushed,
+            reference_error: match (&g.state, has_reference) {
+                (Some(s), true) => Some(s.reference_l1),
+                _ => None,
+            },
+        };
+        report.steps += 1;
+        report.loop_events += g.events.len() as u64;
+        report.shapes += u64::from(state.is_some());
+        sink.step(&rec)?;
+        Ok(())
+    };
     let read = stream(
         path,
         |_, _| {},
         |_, _, rec| {
             match rec {
                 Record::Diagnostics(d) => {
-                    emit(&mut sink, &mut pending, &mut report)?;
+                    emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
                     pending.diag = Some(d);
                 }
                 Record::Residual(r) => pending.residuals.push(r.residual),
@@ -511,7 +521,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                     pending.state = Some(s);
                 }
                 Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
-                    emit(&mut sink, &mut pending, &mut report)?;
+                    emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
                     outcome = Some((l.message, l.level));
                 }
                 Record::Checkpoint(c) => report.final_checkpoint = Some(c),
@@ -520,7 +530,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             Ok(())
         },
     )?;
-    emit(&mut sink, &mut pending, &mut report)?;
+    emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
     if !started {
         return Err(match read.ending.describe(read.size) {
             Some(why) if !read.ending.data_complete() => {
@@ -552,17 +562,30 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         energy: Default::default(),
         loops: Vec::new(),
     };
-    let idle = StepRecord {
+    let pv = deferred.as_ref().map(positions).transpose()?;
+    let last_shape = match (&deferred, &pv) {
+        (Some(s), Some((p, v))) => Some(StateView {
+            positions: p,
+            velocities: v,
+            stretch: &s.stretch,
+            loop_ranges: &s.loop_ranges,
+            history: None,
+            restart: None,
+        }),
+        _ => None,
+    };
+    report.shapes += u64::from(last_shape.is_some());
+    let last = StepRecord {
         stats: initial_stats(report.final_state.as_ref().expect("started")),
         residuals: &[],
         loop_events: &[],
-        state: None,
-        log_shape: false,
+        state: last_shape,
+        log_shape: last_shape.is_some(),
         checkpoint: false,
         flush: false,
-        reference_error: None,
+        reference_error: deferred.as_ref().filter(|_| has_reference).map(|s| s.reference_l1),
     };
-    sink.finish(&o, &idle)?;
+    sink.finish(&o, &last)?;
     Ok(report)
 }
 
