@@ -399,6 +399,23 @@ pub(crate) fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), Arc
     Ok((p, v))
 }
 
+/// The view of an archived shape (a state with its positions and velocities decoded), for
+/// a replayed record.
+fn shape_view<'a>(
+    s: Option<&'a proto::CableState>,
+    pv: Option<&'a (Vec<V2>, Vec<V2>)>,
+) -> Option<StateView<'a>> {
+    let (s, (p, v)) = (s?, pv?);
+    Some(StateView {
+        positions: p,
+        velocities: v,
+        stretch: &s.stretch,
+        loop_ranges: &s.loop_ranges,
+        history: None,
+        restart: None,
+    })
+}
+
 /// The figures of an archived initial state (it has no diagnostics of its own; its
 /// energies are not archived in a plain state).
 pub(crate) fn initial_stats(s: &proto::CableState) -> StepStats {
@@ -451,17 +468,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             *deferred = g.state.take();
         }
         let pv = g.state.as_ref().map(positions).transpose()?;
-        let state = match (&g.state, &pv) {
-            (Some(s), Some((p, v))) => Some(StateView {
-                positions: p,
-                velocities: v,
-                stretch: &s.stretch,
-                loop_ranges: &s.loop_ranges,
-                history: None,
-                restart: None,
-            }),
-            _ => None,
-        };
+        let state = shape_view(g.state.as_ref(), pv.as_ref());
         let rec = StepRecord {
             stats: d.to_stats(),
             residuals: &g.residuals,
@@ -563,17 +570,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         loops: Vec::new(),
     };
     let pv = deferred.as_ref().map(positions).transpose()?;
-    let last_shape = match (&deferred, &pv) {
-        (Some(s), Some((p, v))) => Some(StateView {
-            positions: p,
-            velocities: v,
-            stretch: &s.stretch,
-            loop_ranges: &s.loop_ranges,
-            history: None,
-            restart: None,
-        }),
-        _ => None,
-    };
+    let last_shape = shape_view(deferred.as_ref(), pv.as_ref());
     report.shapes += u64::from(last_shape.is_some());
     let last = StepRecord {
         stats: initial_stats(report.final_state.as_ref().expect("started")),
