@@ -4,11 +4,10 @@
 pub mod args;
 pub mod convert;
 pub mod report;
+mod signals;
 pub mod study;
 
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 use anyhow::Context;
 
@@ -143,14 +142,6 @@ fn recover(a: &args::RecoverArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The Ctrl-C / SIGTERM flag of a run.
-fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
-    Ok(stop)
-}
-
 /// The outputs of a run: the summary and the progress bar on the solver's thread (they
 /// cost it nothing), the files on an output thread of their own.
 struct Outputs {
@@ -243,10 +234,10 @@ fn run_scene(
     std::fs::create_dir_all(&req.out)
         .with_context(|| format!("creating output folder {}", req.out.display()))?;
     let scenario = cablesim::scenes::build(&req.cfg)?;
-    let stop = stop_flag()?;
+    let stop = signals::stop_flag()?;
     let mut outputs = Outputs::new(&req.rerun, req.mcap.as_deref().map(McapSink::new));
     let opts = RunOptions { log_every: req.log_every, checkpoint_every, flush_every: Some(flush_every) };
-    let finished = run::run(&req.cfg, &req.name, scenario, &opts, &mut outputs.sinks(req.quiet), &stop);
+    let finished = run::run(&req.cfg, &req.name, scenario, &opts, &mut outputs.sinks(req.quiet), stop);
     let json = req.out.join(format!("{}.summary.json", req.name));
     conclude(
         finished,
@@ -324,7 +315,7 @@ fn resume(
         checkpoint_every: checkpoint_every.unwrap_or(point.checkpoint_every),
         flush_every: Some(flush_every),
     };
-    let stop = stop_flag()?;
+    let stop = signals::stop_flag()?;
     if !a.quiet {
         eprintln!(
             "resuming {} at step {k} of {} (t = {:.6} s; the archive holds {} steps)",
@@ -353,7 +344,7 @@ fn resume(
     if !a.no_rrd {
         std::fs::rename(&rrd_tmp, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
     }
-    let finished = run::resume(&cfg, stepper, scenario, &opts, &mut outputs.sinks(a.quiet), &stop);
+    let finished = run::resume(&cfg, stepper, scenario, &opts, &mut outputs.sinks(a.quiet), stop);
     let file = a.file.clone();
     conclude(
         finished,

@@ -4,8 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -128,12 +127,7 @@ fn run_cmd(
     jobs: usize,
     quiet: bool,
 ) -> anyhow::Result<ExitCode> {
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        // A second study run in one process (the sweep's) finds the handler installed.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-    }
+    let stop = super::signals::stop_flag()?;
     let n = runs.iter().filter(|r| sel.takes(r.index)).count();
     let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
     if quiet {
@@ -178,7 +172,7 @@ fn run_cmd(
         bar.inc(1);
         lines.lock().expect("no panic while locked").push(line);
     };
-    let reports = exec::run_many(dir, file, runs, sel, jobs, &stop, &each);
+    let reports = exec::run_many(dir, file, runs, sel, jobs, stop, &each);
     bar.finish_and_clear();
     let mut count = std::collections::BTreeMap::<&str, usize>::new();
     let mut code = ExitCode::SUCCESS;

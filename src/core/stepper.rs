@@ -243,6 +243,46 @@ impl std::fmt::Debug for Stepper {
     }
 }
 
+/// The grid and residual constants of `problem`.
+fn disc(problem: &Problem) -> Disc {
+    let n = problem.cells;
+    // Residual `mass w + cin - L(w, kb w + vh)`: the paper's scheme solves for W^{n+1};
+    // generalized-alpha for the intermediate configuration y = x_{n+1-alpha_f}, whose
+    // acceleration and velocity are linear in y with these slopes.
+    let (mass, kb) = problem.scheme.residual_slopes(problem.dt);
+    Disc {
+        n,
+        ds: 1.0 / n as f64,
+        inv_ds: n as f64,
+        mass,
+        kb,
+        rho_scale: 1.0 / mass,
+        mu: problem.model.mu,
+        law: problem.model.law,
+        lo: if problem.model.left.is_free() { 0 } else { 1 },
+        hi: if problem.model.right.is_free() { n } else { n - 1 },
+    }
+}
+
+/// The leapfrog's stability limit for the first step of `problem` (from its initial
+/// positions' stretches and the loads of step 1 at its `dt`), what a stepper's
+/// [`Stepper::stable_dt`] gives before its first step, without building one (`--courant`
+/// asks for it before the run's stepper exists).
+pub fn first_step_limit(problem: &Problem) -> f64 {
+    let d = disc(problem);
+    let x0 = match &problem.initial {
+        InitialHistory::Rest(p) => p,
+        InitialHistory::Levels(l) => &l[0],
+    };
+    let mut lam = vec![1.0; d.n];
+    crate::core::system::stretches(&d, x0, &mut lam);
+    let c2_max =
+        leapfrog::law_wave_speed_bound(d.law).unwrap_or_else(|| leapfrog::max_wave_speed_sq(d.law, &lam));
+    let mut sys = ImplicitSystem::new(d, problem.model.forcing.is_some());
+    sys.set_loads(&problem.model, 1, problem.dt);
+    leapfrog::limit(c2_max, problem.model.mu, &sys).0
+}
+
 impl Stepper {
     /// Builds the stepper.  The problem is assumed validated (see
     /// [`crate::scenes::config`]); this only checks array sizes.
@@ -250,22 +290,7 @@ impl Stepper {
         let n = problem.cells;
         let dt = problem.dt;
         let ds = 1.0 / n as f64;
-        // Residual `mass w + cin - L(w, kb w + vh)`: the paper's scheme solves for W^{n+1};
-        // generalized-alpha for the intermediate configuration y = x_{n+1-alpha_f}, whose
-        // acceleration and velocity are linear in y with these slopes.
-        let (mass, kb) = problem.scheme.residual_slopes(dt);
-        let disc = Disc {
-            n,
-            ds,
-            inv_ds: n as f64,
-            mass,
-            kb,
-            rho_scale: 1.0 / mass,
-            mu: problem.model.mu,
-            law: problem.model.law,
-            lo: if problem.model.left.is_free() { 0 } else { 1 },
-            hi: if problem.model.right.is_free() { n } else { n - 1 },
-        };
+        let disc = disc(&problem);
         let hist = match problem.initial {
             InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
             InitialHistory::Levels(l) => l,
@@ -281,7 +306,11 @@ impl Stepper {
             w: hist[0].clone(),
             hist,
             vel: vec![V2::zeros(); n + 1],
-            work: Workspace::new(n, disc.unknowns()),
+            work: if problem.scheme == TimeScheme::Leapfrog {
+                Workspace::empty()
+            } else {
+                Workspace::new(n, disc.unknowns())
+            },
             residuals: Vec::with_capacity(64),
             budget: EnergyBudget::default(),
             scheme: SchemeState::Paper,
@@ -717,6 +746,7 @@ impl Stepper {
     /// Micro-benchmark hook: the forward and back substitutions with the last factorisation,
     /// on the last residual.
     pub fn bench_substitute(&mut self) -> f64 {
+        self.work.fit(&self.sys);
         let (lo, hi) = (self.sys.disc.lo, self.sys.disc.hi);
         for i in lo..hi + 1 {
             self.work.newton.delta[i - lo] = self.sys.eval.res[i];

@@ -397,7 +397,6 @@ impl ImplicitSystem {
     pub(crate) fn new(disc: Disc, body_force: bool) -> Self {
         let n = disc.n;
         let z = vec![V2::zeros(); n + 1];
-        let m = disc.unknowns();
         ImplicitSystem {
             disc,
             cin: z.clone(),
@@ -415,11 +414,8 @@ impl ImplicitSystem {
                 tov: vec![0.0; n],
                 ..Default::default()
             },
-            jac: JacobianBlocks {
-                diag: vec![Matrix2::zeros(); m],
-                lower: vec![Matrix2::zeros(); m],
-                upper: vec![Matrix2::zeros(); m],
-            },
+            // Allocated by the first assembly: an explicit step never assembles.
+            jac: JacobianBlocks::default(),
         }
     }
 
@@ -455,6 +451,11 @@ impl ImplicitSystem {
     /// The Newton matrix at the iterate `w` of the last evaluation.
     #[inline]
     pub(crate) fn assemble(&mut self, w: &[V2]) {
+        let m = self.disc.unknowns();
+        if self.jac.diag.len() != m {
+            let z = vec![Matrix2::zeros(); m];
+            self.jac = JacobianBlocks { diag: z.clone(), lower: z.clone(), upper: z };
+        }
         assemble_jacobian(&self.disc, w, &self.eval.lam, &self.loads, &mut self.jac)
     }
 

@@ -50,6 +50,11 @@ impl Sink for ProgressSink {
         Ok(())
     }
 
+    /// The bar shows the step, the time and the loop count alone.
+    fn reads_states(&self) -> bool {
+        false
+    }
+
     fn finish(&mut self, _o: &Outcome, _last: &StepRecord) -> Result<(), SinkError> {
         if let Some(b) = self.bar.take() {
             b.finish_and_clear();

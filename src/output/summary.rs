@@ -130,6 +130,11 @@ impl Sink for SummarySink {
         Ok(())
     }
 
+    /// The summary takes the step statistics alone.
+    fn reads_states(&self) -> bool {
+        false
+    }
+
     fn finish(&mut self, o: &Outcome, _last: &StepRecord) -> Result<(), SinkError> {
         let e = o.energy;
         let scale = self

@@ -221,6 +221,9 @@ fn drive(
     let log_every = opts.log_every.max(1);
     let checkpoint_every = opts.checkpoint_every.max(1);
     let reference = scenario.reference.as_deref();
+    // Shapes, checkpoints and reference errors only for a sink that reads them (a run with
+    // the summary alone, as the peer benchmark times it, computes none).
+    let states = sinks.iter().any(|s| s.reads_states());
     let start = Instant::now();
     let e0 = stepper.initial_energy().total;
     let mut ranges = Vec::new();
@@ -248,8 +251,8 @@ fn drive(
                         &stepper,
                         stats,
                         true,
-                        k.is_multiple_of(log_every),
-                        flush || k.is_multiple_of(checkpoint_every),
+                        states && k.is_multiple_of(log_every),
+                        states && (flush || k.is_multiple_of(checkpoint_every)),
                         cfg.outputs.residuals,
                         flush,
                         &mut ranges,
@@ -296,8 +299,8 @@ fn drive(
             &stepper,
             level_stats(&stepper),
             false,
-            !k.is_multiple_of(log_every),
-            !k.is_multiple_of(checkpoint_every),
+            states && !k.is_multiple_of(log_every),
+            states && !k.is_multiple_of(checkpoint_every),
             false,
             false,
             &mut ranges,

@@ -50,6 +50,12 @@ pub trait Sink {
     fn step(&mut self, _record: &StepRecord) -> Result<(), SinkError> {
         Ok(())
     }
+    /// Whether the sink reads the levels' logged states: shapes, restart checkpoints and the
+    /// reference errors of logged shapes.  When no sink does, the runner does not build them
+    /// (a scene pays for no logging it does not use).  Default: it does.
+    fn reads_states(&self) -> bool {
+        true
+    }
     /// Once at the end, whatever the outcome, with the last accepted level (its shape and
     /// checkpoint flags set where the last step's record did not already log them).
     fn finish(&mut self, _outcome: &Outcome, _last: &StepRecord) -> Result<(), SinkError> {
@@ -58,4 +64,8 @@ pub trait Sink {
 }
 
 /// A sink that does nothing.
-impl Sink for () {}
+impl Sink for () {
+    fn reads_states(&self) -> bool {
+        false
+    }
+}

@@ -118,9 +118,7 @@ impl Scene {
     pub fn explicit_step_limit(&self) -> Result<f64, ConfigError> {
         let mut s = self.clone();
         s.numerics.scheme = crate::core::scheme::TimeScheme::Leapfrog;
-        let sc = build(&s)?;
-        let mut stepper = crate::core::stepper::Stepper::new(sc.problem, s.numerics.inner, false);
-        Ok(stepper.stable_dt().unwrap_or(f64::NAN))
+        Ok(crate::core::stepper::first_step_limit(&build(&s)?.problem))
     }
 
     /// Sets `dt` to `courant` times [`Scene::explicit_step_limit`], keeping the horizon (the
@@ -164,6 +162,29 @@ mod tests {
                 load::parse(&printed, "printed", None, &[]).unwrap_or_else(|e| panic!("{e}\n{printed}"));
             assert_eq!(again, s, "{printed}");
             build(&s).unwrap();
+        }
+    }
+
+    /// `--courant` scales the first step's limit computed without a stepper
+    /// (`first_step_limit`); it must be the limit the run's own stepper checks its first step
+    /// against, to the bit: every built-in scene (Hooke and Mooney–Rivlin, pressure from step
+    /// 1, body forces, gravity, free and moving ends), and each with viscosity.
+    #[test]
+    fn the_courant_limit_is_the_first_steps_own_limit() {
+        for b in CATALOGUE {
+            for mu in [None, Some(1e-3)] {
+                let mut s = Scene::builtin(b.name).unwrap();
+                s.numerics.scheme = crate::core::scheme::TimeScheme::Leapfrog;
+                if let Some(mu) = mu {
+                    s.cable.mu = mu;
+                }
+                let problem = build(&s).unwrap().problem;
+                let direct = crate::core::stepper::first_step_limit(&problem);
+                let mut stepper = crate::core::stepper::Stepper::new(problem, s.numerics.inner, false);
+                let own = stepper.stable_dt().unwrap();
+                assert!(direct.is_finite() && direct > 0.0, "{}: {direct}", b.name);
+                assert_eq!(direct.to_bits(), own.to_bits(), "{} mu {mu:?}: {direct} vs {own}", b.name);
+            }
         }
     }
 }

@@ -235,7 +235,14 @@ fn mcap_log_times_are_the_runs_start_plus_the_simulated_time() {
 
 #[test]
 fn an_interrupted_run_leaves_both_files_finished_and_readable() {
-    let dir = tempdir("sigint");
+    // Ctrl-C (SIGINT), a scheduler's cancel or `timeout` (SIGTERM), a closed terminal (SIGHUP).
+    for signal in ["INT", "TERM", "HUP"] {
+        interrupted_by(signal);
+    }
+}
+
+fn interrupted_by(signal: &str) {
+    let dir = tempdir(&format!("sig{signal}"));
     // The full horizon takes several seconds: interrupt it after the files are being written.
     let mut child = cablesim()
         .args(["run", "pressure-impact", "--quiet", "--name", "int", "--out"])
@@ -248,10 +255,10 @@ fn an_interrupted_run_leaves_both_files_finished_and_readable() {
         assert!(t0.elapsed().as_secs() < 60, "the run never started writing");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let kill = Command::new("kill").args([format!("-{signal}"), child.id().to_string()]).status().unwrap();
     assert!(kill.success());
     let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130), "exit code of an interrupted run");
+    assert_eq!(status.code(), Some(130), "exit code of a run interrupted by SIG{signal}");
 
     // The archive is complete: summary and statistics, and the end-of-run log entry.
     let buf = std::fs::read(&mcap).unwrap();

@@ -30,6 +30,23 @@ impl Workspace {
             newton: newton::NewtonWork { delta: vec![V2::zeros(); unknowns], bt: Default::default() },
         }
     }
+
+    /// No arrays: a stepper without an inner solve (the explicit leapfrog); [`solve`] sizes
+    /// them at its first call.
+    pub(crate) fn empty() -> Self {
+        Workspace {
+            rk_base: Vec::new(),
+            newton: newton::NewtonWork { delta: Vec::new(), bt: Default::default() },
+        }
+    }
+
+    /// Sizes the arrays for `sys` where they are not (an [`Workspace::empty`] one).
+    pub(crate) fn fit(&mut self, sys: &ImplicitSystem) {
+        let (n, m) = (sys.disc.n, sys.disc.unknowns());
+        if self.rk_base.len() != n + 1 || self.newton.delta.len() != m {
+            *self = Workspace::new(n, m);
+        }
+    }
 }
 
 /// Converges the system `sys` from the predictor in `w` with the solver of `opts`, pushing
@@ -41,6 +58,7 @@ pub(crate) fn solve(
     ws: &mut Workspace,
     residuals: &mut Vec<f64>,
 ) -> Result<InnerStats, InnerFailure> {
+    ws.fit(sys);
     match opts.solver {
         InnerSolver::Rk4 { alpha, dt_star } => {
             rk::solve(opts, alpha, dt_star, sys, w, &mut ws.rk_base, residuals)

@@ -57,6 +57,16 @@ pub fn stable_dt(c2_max: f64, mu: f64, inv_ds: f64, p_max: f64) -> f64 {
     2.0 / (g + (g * g + w2).sqrt())
 }
 
+/// The stability limit of a step from a level whose largest squared wave speed is `c2_max`,
+/// with the step's loads in `sys`, and their largest pressure.
+pub(crate) fn limit(c2_max: f64, mu: f64, sys: &ImplicitSystem) -> (f64, f64) {
+    let p_max = match sys.loads.pressure {
+        Some((p0, p1)) => sys.loads.p[p0..=p1].iter().fold(0.0f64, |m, p| m.max(p.abs())),
+        None => 0.0,
+    };
+    (stable_dt(c2_max, mu, sys.disc.inv_ds, p_max), p_max)
+}
+
 /// The largest squared wave speed of a law over every stretch, when one exists: Hooke's
 /// `c_L^2 = 1` and `c_T^2 = 1 - 1/lam < 1`, so 1; Mooney–Rivlin's `c_L` grows without
 /// bound in compression (`None`: the stepper takes it from the stretches each step).
@@ -128,11 +138,7 @@ impl LeapfrogState {
 
     /// The stability limit of the step whose loads are in `sys`, and their largest pressure.
     pub(crate) fn limit(&self, mu: f64, sys: &ImplicitSystem) -> (f64, f64) {
-        let p_max = match sys.loads.pressure {
-            Some((p0, p1)) => sys.loads.p[p0..=p1].iter().fold(0.0f64, |m, p| m.max(p.abs())),
-            None => 0.0,
-        };
-        (stable_dt(self.c2_max, mu, sys.disc.inv_ds, p_max), p_max)
+        limit(self.c2_max, mu, sys)
     }
 
     /// The stability check of step `level` (loads of that level already in `sys`): `Err`
