@@ -16,8 +16,11 @@ What it measures, from a requestAnimationFrame probe injected before the viewer 
 viewer is a single-threaded wasm app: while it ingests data or draws a heavy frame, the page's
 frames stall, so the probe's frame gaps are the viewer's frame times):
 * `load_s`: from navigation to the end of the last stall longer than 1 s before an 8 s window
-  without one (a rough figure: `PREFIX_frames.json` lists every frame longer than 0.1 s, the
-  README reads the load off it as the end of the last stall of 2 s or more);
+  without one (a rough figure: `PREFIX_frames.json` lists every frame longer than 0.1 s);
+  it ends too early when the viewer ingests in frames shorter than 1 s;
+* `data_in_s`: from navigation to the last change of the time panel (cursor and time field)
+  before `--settle` seconds without one: while a file streams in, the viewer's cursor follows
+  the newest data, so this is when the last step has arrived (the load a user waits for);
 * `switch_s`: from the click that selects the `time` timeline to the first 2 s window whose
   frames are all shorter than 0.5 s (with the longest stall, `switch_max_gap_s`);
 * `playback_fps`: frames per second while playing `step` (Space toggles playback; the time
@@ -115,6 +118,8 @@ def main():
     ap.add_argument("--time-menu-item", default="143,960", help="x,y of the `time` entry of the menu")
     ap.add_argument("--time-field", default="1532,986", help="x,y of the time field")
     ap.add_argument("--extra-wait", type=float, default=3)
+    ap.add_argument("--settle", type=float, default=10,
+                    help="seconds without a change of the time panel that end the load (data_in_s)")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
@@ -150,9 +155,21 @@ def main():
             timing["load_s"] = None if end is None else round(end / 1000, 2)
             timing["load_max_gap_s"] = None if gap is None else round(gap / 1000, 2)
             save()
+            field = dict(x=0, y=xy(a.time_field)[1] - 15, width=a.width, height=30)
+            # While a file streams in, the viewer's time cursor follows the newest data: the
+            # time panel (cursor, field) stops changing once the last step has arrived.  The
+            # frame-stall figure above ends earlier when the viewer ingests in short frames.
+            t_nav = time.time() - now_ms(pg) / 1000
+            last, last_change = pg.screenshot(clip=field), time.time()
+            while time.time() - last_change < a.settle and time.time() - t_nav < a.load_timeout:
+                time.sleep(1.0)
+                cur = pg.screenshot(clip=field)
+                if cur != last:
+                    last, last_change = cur, time.time()
+            timing["data_in_s"] = round(last_change - t_nav, 2)
+            save()
             time.sleep(a.extra_wait)
             pg.screenshot(path=prefix + "_default.png", timeout=120000)
-            field = dict(x=0, y=xy(a.time_field)[1] - 15, width=a.width, height=30)
 
             def playing():
                 one = pg.screenshot(clip=field)

@@ -72,6 +72,9 @@ const SERIES: [&str; 10] = [
     "loops/count",
 ];
 
+/// Steps per batch of the scalar series (see `scalars`).
+const SERIES_BATCH: usize = 4096;
+
 /// Index of `loops/count` in [`SERIES`] (not logged without loop detection).
 const LOOPS_COUNT: usize = 9;
 /// Indices of the inner solver's series in [`SERIES`] (not logged for the explicit scheme).
@@ -316,7 +319,12 @@ impl RerunLogger {
                 self.inner_counter += 1;
             }
         }
-        if self.steps.len() >= 1000 {
+        // 4096 steps per `send_columns` batch (the row count `rerun rrd optimize` compacts
+        // to): the web viewer's load time follows the recording's chunk count, not its bytes
+        // (README, viewer: the main job's recording with batches of 1,000 steps, 1,245
+        // chunks, had its last step in the viewer 38-44 s after opening it; compacted to 76
+        // chunks, 20 s).  A flush (`--flush-every`) still cuts a batch short.
+        if self.steps.len() >= SERIES_BATCH {
             self.flush_series()?;
         }
         Ok(())
