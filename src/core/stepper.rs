@@ -276,8 +276,7 @@ pub fn first_step_limit(problem: &Problem) -> f64 {
     };
     let mut lam = vec![1.0; d.n];
     crate::core::system::stretches(&d, x0, &mut lam);
-    let c2_max =
-        leapfrog::law_wave_speed_bound(d.law).unwrap_or_else(|| leapfrog::max_wave_speed_sq(d.law, &lam));
+    let c2_max = leapfrog::level_wave_speed_sq(d.law, &lam);
     let mut sys = ImplicitSystem::new(d, problem.model.forcing.is_some());
     sys.set_loads(&problem.model, 1, problem.dt);
     leapfrog::limit(c2_max, problem.model.mu, &sys).0
@@ -306,11 +305,8 @@ impl Stepper {
             w: hist[0].clone(),
             hist,
             vel: vec![V2::zeros(); n + 1],
-            work: if problem.scheme == TimeScheme::Leapfrog {
-                Workspace::empty()
-            } else {
-                Workspace::new(n, disc.unknowns())
-            },
+            // Sized by the first inner solve: the explicit leapfrog has none.
+            work: Workspace::empty(),
             residuals: Vec::with_capacity(64),
             budget: EnergyBudget::default(),
             scheme: SchemeState::Paper,

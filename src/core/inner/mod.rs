@@ -31,8 +31,8 @@ impl Workspace {
         }
     }
 
-    /// No arrays: a stepper without an inner solve (the explicit leapfrog); [`solve`] sizes
-    /// them at its first call.
+    /// No arrays yet: [`solve`] sizes them at its first call (a stepper without an inner
+    /// solve, the explicit leapfrog, never allocates them).
     pub(crate) fn empty() -> Self {
         Workspace {
             rk_base: Vec::new(),

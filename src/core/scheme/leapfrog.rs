@@ -67,6 +67,12 @@ pub(crate) fn limit(c2_max: f64, mu: f64, sys: &ImplicitSystem) -> (f64, f64) {
     (stable_dt(c2_max, mu, sys.disc.inv_ds, p_max), p_max)
 }
 
+/// The largest squared wave speed of a level with stretches `lam`: the law's bound where it
+/// has one ([`law_wave_speed_bound`]), else the largest over the stretches.
+pub(crate) fn level_wave_speed_sq(law: Law, lam: &[f64]) -> f64 {
+    law_wave_speed_bound(law).unwrap_or_else(|| max_wave_speed_sq(law, lam))
+}
+
 /// The largest squared wave speed of a law over every stretch, when one exists: Hooke's
 /// `c_L^2 = 1` and `c_T^2 = 1 - 1/lam < 1`, so 1; Mooney–Rivlin's `c_L` grows without
 /// bound in compression (`None`: the stepper takes it from the stretches each step).
@@ -120,7 +126,7 @@ impl LeapfrogState {
             a[i] = -forces_res[i];
         }
         let c2_bound = law_wave_speed_bound(model.law);
-        let c2_max = c2_bound.unwrap_or_else(|| max_wave_speed_sq(model.law, lam));
+        let c2_max = level_wave_speed_sq(model.law, lam);
         LeapfrogState { a_prev: a.clone(), a, vp: vec![V2::zeros(); n + 1], c2_bound, c2_max, guard: true }
     }
 
