@@ -64,6 +64,12 @@ def main():
         "paper tol 1e-7 logging off, no loops": ["--scheme", "paper", "--tol", "1e-7", "--no-rrd", "--no-mcap",
                                                  "--no-loops"],
         "leapfrog logging off, no loops": ["--scheme", "leapfrog", "--no-rrd", "--no-mcap", "--no-loops"],
+        # Newton's method proper (the exact Jacobian every update, the default before the
+        # lagged matrix), side by side with the default lagged one.
+        "paper exact Jacobian, default logging": ["--scheme", "paper", "--jacobian-age", "0"],
+        "paper exact Jacobian, logging off": ["--scheme", "paper", "--jacobian-age", "0", "--no-rrd", "--no-mcap"],
+        "paper exact Jacobian, tol 1e-7 logging off, no loops": ["--scheme", "paper", "--jacobian-age", "0", "--tol",
+                                                                "1e-7", "--no-rrd", "--no-mcap", "--no-loops"],
     }
     rng = random.Random(14)
     walls = {k: [] for k in configs}

@@ -33,7 +33,7 @@ fn error(m: Manufactured, inner: InnerOptions, cells: usize, dt: f64, t_end: f64
 }
 
 fn main() {
-    let newton = InnerOptions { solver: InnerSolver::Newton, tol: 1e-14, max_iter: 50 };
+    let newton = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-14, max_iter: 50 };
     let rk = InnerOptions {
         solver: InnerSolver::Rk4 { alpha: JAMESON_RK4, dt_star: PseudoStep::Auto },
         tol: 1e-14,

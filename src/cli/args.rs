@@ -308,6 +308,10 @@ pub struct RunArgs {
     /// Inner iteration cap.
     #[arg(long)]
     pub max_inner: Option<u32>,
+    /// Newton only: steps a factorised Newton matrix is reused for (default 20; 0: the
+    /// exact Jacobian at every iterate, Newton's method proper).
+    #[arg(long)]
+    pub jacobian_age: Option<u32>,
     /// Pin the pseudo-time step of the RK inner solver (paper: 1.25e-7).
     #[arg(long)]
     pub dt_star: Option<f64>,

@@ -129,8 +129,8 @@ fn default_name(base: &Scene, c: &Scene, sets: &[String]) -> String {
     if p(c) != p(base) {
         s += &format!("_p{}", p(c).unwrap_or(0.0));
     }
-    if c.numerics.inner.solver.name() != base.numerics.inner.solver.name() {
-        s += &format!("_{}", c.numerics.inner.solver.name());
+    if c.numerics.inner.solver.label() != base.numerics.inner.solver.label() {
+        s += &format!("_{}", c.numerics.inner.solver.label());
     }
     if let TimeScheme::GeneralizedAlpha { rho_inf } = c.numerics.scheme {
         s += &format!("_ga{rho_inf}");
@@ -231,8 +231,8 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
         p.last_step = Some(v);
     }
     match a.inner {
-        Some(InnerArg::Newton) if !matches!(c.numerics.inner.solver, InnerSolver::Newton) => {
-            c.numerics.inner.solver = InnerSolver::Newton;
+        Some(InnerArg::Newton) if !matches!(c.numerics.inner.solver, InnerSolver::Newton { .. }) => {
+            c.numerics.inner.solver = InnerSolver::NEWTON;
             if a.max_inner.is_none() {
                 c.numerics.inner.max_iter = NEWTON_DEFAULT_MAX_ITER;
             }
@@ -252,11 +252,19 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
     if let Some(v) = a.max_inner {
         c.numerics.inner.max_iter = v;
     }
+    if let Some(v) = a.jacobian_age {
+        match &mut c.numerics.inner.solver {
+            InnerSolver::Newton { jacobian_age } => *jacobian_age = v,
+            InnerSolver::Rk4 { .. } => {
+                return Err(bad("jacobian-age", v, "applies only to --inner newton").into())
+            }
+        }
+    }
     let rk_only = |flag: &'static str, v: String| bad(flag, v, "applies only to --inner rk4");
     if let Some(v) = a.dt_star {
         match &mut c.numerics.inner.solver {
             InnerSolver::Rk4 { dt_star, .. } => *dt_star = PseudoStep::Fixed(v),
-            InnerSolver::Newton => return Err(rk_only("dt-star", v.to_string()).into()),
+            InnerSolver::Newton { .. } => return Err(rk_only("dt-star", v.to_string()).into()),
         }
     }
     if let Some(v) = &a.rk_alpha {
@@ -268,7 +276,7 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
                     .try_into()
                     .map_err(|_| bad("rk-alpha", &s, "expected four comma-separated coefficients"))?;
             }
-            InnerSolver::Newton => return Err(rk_only("rk-alpha", s).into()),
+            InnerSolver::Newton { .. } => return Err(rk_only("rk-alpha", s).into()),
         }
     }
     match (a.scheme, a.rho_inf) {
@@ -350,7 +358,7 @@ pub fn replay(a: &ReplayArgs) -> (PathBuf, RerunTargets) {
 /// `cablesim validate`: the ladders to run.
 pub fn validate(a: &ValidateArgs) -> Result<Vec<Ladder>, ConfigError> {
     let newton = cablesim::core::inner::InnerOptions {
-        solver: InnerSolver::Newton,
+        solver: InnerSolver::NEWTON,
         tol: 1e-12,
         max_iter: NEWTON_DEFAULT_MAX_ITER,
     };

@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use cablesim::core::inner::rk::JAMESON_RK4;
+use cablesim::core::inner::InnerSolver;
 use cablesim::output::RunSummary;
 use cablesim::studies::bench::Throughput;
 use cablesim::studies::stability::{StabilityConfig, StabilityReport};
@@ -105,7 +106,12 @@ fn figures(name: &str, summary: &RunSummary) {
     } else {
         println!(
             "  inner ({}): {:.2} iterations/step (max {}), final residual max {:.2e}",
-            summary.config.numerics.inner.solver.name(),
+            match summary.config.numerics.inner.solver {
+                InnerSolver::Newton { jacobian_age: 0 } => "newton, exact Jacobian".to_string(),
+                InnerSolver::Newton { jacobian_age } =>
+                    format!("newton, matrix kept up to {jacobian_age} steps"),
+                InnerSolver::Rk4 { .. } => "rk4".to_string(),
+            },
             summary.inner_iterations_mean,
             summary.inner_iterations_max,
             summary.final_residual_max

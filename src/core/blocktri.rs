@@ -91,6 +91,9 @@ impl BlockRows for Blocks<'_> {
 pub struct Factorization {
     g: Vec<Block>,
     inv: Vec<Block>,
+    /// The forward couplings of [`Self::solve`], made by its first call after a factorisation.
+    fwd: Vec<Block>,
+    fwd_ready: bool,
     /// Order of the factorised matrix (0 before the first factorisation).
     n: usize,
 }
@@ -334,6 +337,7 @@ impl Factorization {
         let n = rows.len();
         assert!(!RHS || rhs.len() == n, "right-hand side of the wrong size for this matrix");
         self.n = 0;
+        self.fwd_ready = false;
         self.g.resize(n, [0.0; 4]);
         self.inv.resize(n, [0.0; 4]);
         if n == 0 {
@@ -440,8 +444,18 @@ impl Factorization {
 
     /// Solves `A x = rhs` in place (`rhs` becomes `x`) with the last factorisation of `A`,
     /// whose off-diagonal blocks are passed again.  `rhs` must have one entry per block row.
-    /// The same operations as the fused [`Self::factor_solve`]: the same solution bit for bit.
-    pub fn solve(&self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
+    ///
+    /// The first solve after a factorisation stores each row's forward coupling
+    /// `M_i = P_i^{-1} L_i` (top; `P_j^{-1} U_j` at the bottom), so that the forward sweep is
+    /// `z_i = P_i^{-1} b_i - M_i z_{i-1}`: the product with `P_i^{-1}` is off the sweep's
+    /// dependency chain, which keeps one product and one subtraction per row; the two
+    /// chains run side by side in the two lanes (mirror-exact as the factorisation).  A
+    /// lagged Newton iteration re-solves with one factorisation over many steps, so this is
+    /// its cost per iteration.  Equal to [`Self::factor_solve`]'s solution up to rounding
+    /// (the products are grouped differently).
+    // Rows of three parallel arrays (the couplings, the inverse pivots, the matrix).
+    #[allow(clippy::needless_range_loop)]
+    pub fn solve(&mut self, lower: &[Matrix2<f64>], upper: &[Matrix2<f64>], rhs: &mut [V2]) {
         let n = self.n;
         assert_eq!(rhs.len(), n, "right-hand side of the wrong size for this factorisation");
         assert!(lower.len() == n && upper.len() == n, "block arrays of different lengths");
@@ -449,28 +463,50 @@ impl Factorization {
             return;
         }
         let k = n / 2;
-        let apply = |m: &Block, v: V2| {
-            let x = mv(m, &[v.x, v.y]);
-            V2::new(x[0], x[1])
-        };
-        // Forward: z_i = P_i^{-1} (b_i - L_i z_{i-1}) from the top, the mirror image from the
-        // bottom.
-        for i in 0..k {
-            let y = if i == 0 { rhs[0] } else { rhs[i] - apply(&block(&lower[i]), rhs[i - 1]) };
-            rhs[i] = apply(&self.inv[i], y);
+        let nb = n - 1 - k;
+        if !self.fwd_ready {
+            self.fwd.resize(n, [0.0; 4]);
+            for i in 1..k {
+                self.fwd[i] = mm(&self.inv[i], &block(&lower[i]));
+            }
+            for j in k + 1..n - 1 {
+                self.fwd[j] = mm(&self.inv[j], &block(&upper[j]));
+            }
+            self.fwd_ready = true;
         }
-        for j in (k + 1..n).rev() {
-            let y = if j == n - 1 { rhs[j] } else { rhs[j] - apply(&block(&upper[j]), rhs[j + 1]) };
-            rhs[j] = apply(&self.inv[j], y);
+        // Forward, paired: top rows 0..nb in lane 0, bottom rows n-1 down to n-nb in lane 1.
+        let mut z = pair_v(V2::zeros(), V2::zeros());
+        for t in 0..nb {
+            let (i, j) = (t, n - 1 - t);
+            let y = mv(&pair(self.inv[i], self.inv[j]), &pair_v(rhs[i], rhs[j]));
+            z = if t == 0 { y } else { vsub(&y, &mv(&pair(self.fwd[i], self.fwd[j]), &z)) };
+            rhs[i] = lane_v(&z, 0);
+            rhs[j] = lane_v(&z, 1);
+        }
+        if k > nb {
+            // The top's extra row (row nb), alone.
+            let i = nb;
+            let y = mv(&self.inv[i], &[rhs[i].x, rhs[i].y]);
+            let zi = if i == 0 {
+                y
+            } else {
+                let prev = rhs[i - 1];
+                let mz = mv(&self.fwd[i], &[prev.x, prev.y]);
+                [y[0] - mz[0], y[1] - mz[1]]
+            };
+            rhs[i] = V2::new(zi[0], zi[1]);
         }
         let mut y = rhs[k];
         if k > 0 {
-            y -= apply(&block(&lower[k]), rhs[k - 1]);
+            let c = mv(&block(&lower[k]), &[rhs[k - 1].x, rhs[k - 1].y]);
+            y -= V2::new(c[0], c[1]);
         }
         if k + 1 < n {
-            y -= apply(&block(&upper[k]), rhs[k + 1]);
+            let c = mv(&block(&upper[k]), &[rhs[k + 1].x, rhs[k + 1].y]);
+            y -= V2::new(c[0], c[1]);
         }
-        rhs[k] = apply(&self.inv[k], y);
+        let x = mv(&self.inv[k], &[y.x, y.y]);
+        rhs[k] = V2::new(x[0], x[1]);
         self.back_substitute(rhs);
     }
 
@@ -556,18 +592,22 @@ mod tests {
             let x_dense = dense.lu().solve(&rhs).unwrap();
             let mut x = b.clone();
             solve_in_place(&diag, &lower, &upper, &mut x, &mut Factorization::default()).unwrap();
-            // The separate factorisation and substitution perform the same operations as
-            // the fused elimination: bit-for-bit the same solution.
+            // The separate factorisation and substitution (twice: the second re-uses the
+            // forward couplings the first stored), against the same dense solution.
             let mut f = Factorization::default();
             f.factor(&diag, &lower, &upper).unwrap();
             let mut x2 = b.clone();
             f.solve(&lower, &upper, &mut x2);
-            assert_eq!(x, x2, "n={n}");
+            let mut x3 = b.clone();
+            f.solve(&lower, &upper, &mut x3);
+            assert_eq!(x2, x3, "n={n}: a re-solve");
             for i in 0..n {
                 // Well-conditioned (dominance 4 vs off-diagonal sums below 2): agreement to a
                 // few ulps times n.
-                assert!((x[i].x - x_dense[2 * i]).abs() < 1e-12, "n={n} i={i}");
-                assert!((x[i].y - x_dense[2 * i + 1]).abs() < 1e-12, "n={n} i={i}");
+                for y in [x[i], x2[i]] {
+                    assert!((y.x - x_dense[2 * i]).abs() < 1e-12, "n={n} i={i}");
+                    assert!((y.y - x_dense[2 * i + 1]).abs() < 1e-12, "n={n} i={i}");
+                }
             }
         }
     }
@@ -614,10 +654,16 @@ mod tests {
             lower[c] = Matrix2::new(r(), r(), r(), r());
             upper[c] = p * lower[c] * p;
             b[c] = V2::new(0.0, r());
-            solve_in_place(&diag, &lower, &upper, &mut b, &mut Default::default()).unwrap();
-            for i in 0..n {
-                let m = p * b[n - 1 - i];
-                assert_eq!((b[i].x, b[i].y), (m.x + 0.0, m.y), "n={n} i={i}");
+            let mut f = Factorization::default();
+            let mut b2 = b.clone();
+            solve_in_place(&diag, &lower, &upper, &mut b, &mut f).unwrap();
+            // The re-solve with the stored factorisation is mirror-exact too.
+            f.solve(&lower, &upper, &mut b2);
+            for x in [&b, &b2] {
+                for i in 0..n {
+                    let m = p * x[n - 1 - i];
+                    assert_eq!((x[i].x, x[i].y), (m.x + 0.0, m.y), "n={n} i={i}");
+                }
             }
         }
     }

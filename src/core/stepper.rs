@@ -7,7 +7,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot};
-use crate::core::inner::{self, InnerFailure, InnerOptions, RkSpectrum, Workspace};
+use crate::core::inner::newton::JacobianBase;
+use crate::core::inner::{self, InnerFailure, InnerOptions, InnerSolver, RkSpectrum, Workspace};
 use crate::core::loops::{LoopEvent, LoopState, LoopTracker};
 use crate::core::model::{CableModel, V2};
 use crate::core::scheme::leapfrog::{self, LeapfrogState};
@@ -151,6 +152,8 @@ pub struct Restart {
     pub total_residual_evals: u64,
     /// Inner iterations so far.
     pub total_inner_iterations: u64,
+    /// Where Newton's stored matrix was made, when a lagged Newton iteration keeps one.
+    pub jacobian: Option<JacobianBase>,
 }
 
 /// A restart that does not fit the problem it is restored into.
@@ -363,6 +366,7 @@ impl Stepper {
             stretch_range: self.stretch_range,
             total_residual_evals: self.total_residual_evals,
             total_inner_iterations: self.total_inner_iterations,
+            jacobian: self.work.newton.base().cloned(),
         }
     }
 
@@ -423,6 +427,25 @@ impl Stepper {
         s.last = r.last;
         s.total_residual_evals = r.total_residual_evals;
         s.total_inner_iterations = r.total_inner_iterations;
+        if let Some(base) = r.jacobian {
+            let lagged = matches!(s.opts.solver, InnerSolver::Newton { jacobian_age } if jacobian_age > 0);
+            if !lagged || base.level > r.step {
+                return bad(format!(
+                    "a Newton matrix of level {} at step {} for the {} inner solver",
+                    base.level,
+                    r.step,
+                    s.opts.solver.label()
+                ));
+            }
+            s.work.fit(&s.sys);
+            // The loads of that level, at the time its system took them (prepare_step).
+            let t = match &s.scheme {
+                SchemeState::Alpha(st) => st.load_time(base.level, s.dt),
+                SchemeState::Paper | SchemeState::Leapfrog(_) => base.level as f64 * s.dt,
+            };
+            let model = s.model.clone();
+            s.work.newton.rebuild(&mut s.sys, &model, t, base).map_err(RestartMismatch)?;
+        }
         Ok(s)
     }
 
@@ -445,8 +468,14 @@ impl Stepper {
             (inner::InnerStats { iterations: 0, residual_evals: 1, residual: 0.0, dt_star: None }, Some(sums))
         } else {
             self.prepare_step(level);
-            let solved =
-                inner::solve(&self.opts, &mut self.sys, &mut self.w, &mut self.work, &mut self.residuals);
+            let solved = inner::solve(
+                &self.opts,
+                &mut self.sys,
+                level,
+                &mut self.w,
+                &mut self.work,
+                &mut self.residuals,
+            );
             let st = solved.map_err(|f| self.step_error(f, level, t1))?;
             self.finish_level(level, t1);
             (st, None)
@@ -634,6 +663,7 @@ impl Stepper {
     /// Replaces the inner solver options (the next steps use them).
     pub fn set_inner(&mut self, opts: InnerOptions) {
         self.opts = opts;
+        self.work.newton.forget();
     }
 
     /// Number of cells.
@@ -731,11 +761,13 @@ impl Stepper {
 
     /// Micro-benchmark hook: the Newton matrix at the last evaluated iterate.
     pub fn bench_assemble(&mut self) {
+        self.work.newton.forget();
         self.sys.assemble(&self.w);
     }
 
     /// Micro-benchmark hook: the twisted block factorisation of the assembled matrix.
     pub fn bench_factor(&mut self) -> bool {
+        self.work.newton.forget();
         self.work.newton.bt.factor(&self.sys.jac.diag, &self.sys.jac.lower, &self.sys.jac.upper).is_ok()
     }
 
@@ -769,6 +801,8 @@ impl Stepper {
         let level = self.step + 1;
         self.prepare_step(level);
         self.sys.residual(w, Want::Residual);
+        // The probe's matrix replaces the one a lagged Newton iteration keeps.
+        self.work.newton.forget();
         self.sys.assemble(w);
         let m = self.sys.disc.unknowns();
         let mut jac = nalgebra::DMatrix::<f64>::zeros(2 * m, 2 * m);
@@ -819,7 +853,7 @@ mod tests {
     fn the_leapfrogs_fused_velocity_sums_equal_the_separate_ones() {
         let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
         let sc = scenario_with(m, 101, 1.0 / 800.0, 40, TimeScheme::Leapfrog);
-        let opts = InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 };
+        let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
         let mut s = Stepper::new(sc.problem, opts, false);
         for level in 1..=40 {
             // The scheme's step on a copy (the stepper's own keeps the sums to itself).

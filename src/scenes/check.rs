@@ -1,7 +1,7 @@
 //! The one validation of a scene: every value against its range, the keys each kind needs
 //! or forbids, and the contradictions between tables.  Errors name the full key path.
 
-use crate::core::inner::{InnerSolver, PseudoStep};
+use crate::core::inner::{InnerSolver, PseudoStep, MAX_JACOBIAN_AGE};
 use crate::core::model::Law;
 use crate::core::scheme::TimeScheme;
 use crate::scenes::config::{bad, check_range, ConfigError};
@@ -118,6 +118,15 @@ impl Scene {
         check_range("numerics.tol", nu.inner.tol, 1e-15, 1e-3, false)?;
         if !(1..=100_000).contains(&nu.inner.max_iter) {
             return Err(bad("numerics.max_iter", nu.inner.max_iter, "expected an integer in [1, 100000]"));
+        }
+        if let InnerSolver::Newton { jacobian_age } = nu.inner.solver {
+            if jacobian_age > MAX_JACOBIAN_AGE {
+                return Err(bad(
+                    "numerics.jacobian_age",
+                    jacobian_age,
+                    format!("expected an integer in [0, {MAX_JACOBIAN_AGE}] (0: the exact Jacobian every iteration)"),
+                ));
+            }
         }
         if let InnerSolver::Rk4 { alpha, dt_star } = nu.inner.solver {
             for a in alpha {

@@ -7,7 +7,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::core::inner::{
-    rk::JAMESON_RK4, InnerOptions, InnerSolver, PseudoStep, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER,
+    rk::JAMESON_RK4, InnerOptions, InnerSolver, PseudoStep, DEFAULT_JACOBIAN_AGE, NEWTON_DEFAULT_MAX_ITER,
+    RK4_DEFAULT_MAX_ITER,
 };
 use crate::core::model::Law;
 use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
@@ -323,6 +324,8 @@ pub struct NumericsFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     max_iter: Option<u32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    jacobian_age: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     dt_star: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     rk_alpha: Option<[f64; 4]>,
@@ -384,9 +387,14 @@ impl TryFrom<NumericsFile> for Numerics {
             }
         };
         let solver = match (f.inner, f.dt_star, f.rk_alpha) {
-            (InnerName::Newton, None, None) => InnerSolver::Newton,
+            (InnerName::Newton, None, None) => {
+                InnerSolver::Newton { jacobian_age: f.jacobian_age.unwrap_or(DEFAULT_JACOBIAN_AGE) }
+            }
             (InnerName::Newton, _, _) => {
                 return Err("dt_star and rk_alpha apply only to inner = \"rk4\"".into())
+            }
+            (InnerName::Rk4, ..) if f.jacobian_age.is_some() => {
+                return Err("jacobian_age applies only to inner = \"newton\"".into())
             }
             (InnerName::Rk4, d, a) => InnerSolver::Rk4 {
                 alpha: a.unwrap_or(JAMESON_RK4),
@@ -394,7 +402,7 @@ impl TryFrom<NumericsFile> for Numerics {
             },
         };
         let max_iter = f.max_iter.unwrap_or(match solver {
-            InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
+            InnerSolver::Newton { .. } => NEWTON_DEFAULT_MAX_ITER,
             InnerSolver::Rk4 { .. } => RK4_DEFAULT_MAX_ITER,
         });
         Ok(Numerics {
@@ -422,8 +430,17 @@ impl From<Numerics> for NumericsFile {
             TimeScheme::GeneralizedAlpha { rho_inf } => (SchemeName::GeneralizedAlpha, Some(rho_inf)),
             TimeScheme::Leapfrog => (SchemeName::Leapfrog, None),
         };
+        // Written only when it is not the default: a scene's canonical form (and so a study
+        // run's id) is that of the files written before the key existed, and a study that
+        // switches a default scene to rk4 does not trip over it.
+        let jacobian_age = match n.inner.solver {
+            InnerSolver::Newton { jacobian_age } if jacobian_age != DEFAULT_JACOBIAN_AGE => {
+                Some(jacobian_age)
+            }
+            InnerSolver::Newton { .. } | InnerSolver::Rk4 { .. } => None,
+        };
         let (inner, dt_star, rk_alpha) = match n.inner.solver {
-            InnerSolver::Newton => (InnerName::Newton, None, None),
+            InnerSolver::Newton { .. } => (InnerName::Newton, None, None),
             InnerSolver::Rk4 { alpha, dt_star } => (
                 InnerName::Rk4,
                 match dt_star {
@@ -442,6 +459,7 @@ impl From<Numerics> for NumericsFile {
             inner,
             tol: n.inner.tol,
             max_iter: Some(n.inner.max_iter),
+            jacobian_age,
             dt_star,
             rk_alpha,
         }

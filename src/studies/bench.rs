@@ -14,7 +14,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::core::inner::{InnerOptions, InnerSolver, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER};
+use crate::core::inner::{
+    InnerOptions, InnerSolver, DEFAULT_JACOBIAN_AGE, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER,
+};
 use crate::core::model::Law;
 use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
 use crate::core::stepper::Stepper;
@@ -70,7 +72,7 @@ impl Method {
             tol: 1e-10,
             max_iter: match self.inner {
                 InnerSolver::Rk4 { .. } => 2000,
-                InnerSolver::Newton => NEWTON_DEFAULT_MAX_ITER,
+                InnerSolver::Newton { .. } => NEWTON_DEFAULT_MAX_ITER,
             },
         }
     }
@@ -82,20 +84,20 @@ impl Method {
             TimeScheme::GeneralizedAlpha { rho_inf } => format!("g-alpha {rho_inf}"),
             TimeScheme::Leapfrog => return "leapfrog".to_string(),
         };
-        format!("{s} + {}", self.inner.name())
+        format!("{s} + {}", self.inner.label())
     }
 }
 
-/// The five methods: {paper, generalized-alpha 0.8} x {newton, rk4}, and the leapfrog
-/// (which has no inner solver).
+/// The seven methods: {paper, generalized-alpha 0.8} x {newton (lagged matrix), newton-exact,
+/// rk4}, and the leapfrog (which has no inner solver).
 pub fn methods() -> Vec<Method> {
     let mut v = Vec::new();
     for scheme in [TimeScheme::Paper, TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF }] {
-        for inner in [InnerSolver::Newton, Scene::rk4_default()] {
+        for inner in [InnerSolver::NEWTON, InnerSolver::EXACT_NEWTON, Scene::rk4_default()] {
             v.push(Method { scheme, inner });
         }
     }
-    v.push(Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::Newton });
+    v.push(Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::NEWTON });
     v
 }
 
@@ -290,7 +292,7 @@ pub const T_PRESSURE: f64 = 1.0;
 /// reference (the leapfrog at dt = 5e-4/128; it and generalized-alpha at 5e-4/64 differ by
 /// the `reference_check` row's error).
 pub fn pressure_work_precision(profile: Profile, repeats: usize) -> Vec<Sample> {
-    let lf = Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::Newton };
+    let lf = Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::NEWTON };
     let reference = |dt: f64, m: Method| -> Option<Vec<crate::core::model::V2>> {
         let f = crate::studies::run(&pressure_scene(dt, m), &mut []).ok()?;
         crate::studies::failure(&f).is_none().then(|| f.stepper.positions().to_vec())
@@ -302,7 +304,7 @@ pub fn pressure_work_precision(profile: Profile, repeats: usize) -> Vec<Sample> 
     let mut out = Vec::new();
     let ga = Method {
         scheme: TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF },
-        inner: InnerSolver::Newton,
+        inner: InnerSolver::NEWTON,
     };
     let against_reference = |s: &Stepper, _: Option<&dyn Reference>| max_diff(s.positions());
     let check = pressure_scene(5e-4 / 64.0, ga);
@@ -326,9 +328,9 @@ pub fn peer(cells: &[usize], speed: f64, t_end: f64, repeats: usize, tol: f64) -
     let mut out = Vec::new();
     let ga = Method {
         scheme: TimeScheme::GeneralizedAlpha { rho_inf: DEFAULT_RHO_INF },
-        inner: InnerSolver::Newton,
+        inner: InnerSolver::NEWTON,
     };
-    let paper = Method { scheme: TimeScheme::Paper, inner: InnerSolver::Newton };
+    let paper = Method { scheme: TimeScheme::Paper, inner: InnerSolver::NEWTON };
     for (m, cn) in [(ga, 0.25), (ga, 1.0), (ga, 2.0), (paper, 0.25)] {
         for &n in cells {
             let mut cfg = impact_config(Law::Hooke, speed, n, cn, t_end, m);
@@ -656,9 +658,10 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
     use crate::output::{FileSinks, McapSink, RerunSink, RerunTargets};
     use crate::run::{RunOptions, Sink, Threaded};
     let mut out = Vec::new();
-    for inner in [InnerSolver::Newton, Scene::rk4_default()] {
+    for inner in [InnerSolver::NEWTON, InnerSolver::EXACT_NEWTON, Scene::rk4_default()] {
         let variants: &[&str] = match inner {
-            InnerSolver::Newton => &["off", "rrd", "mcap", "default"],
+            InnerSolver::Newton { jacobian_age: DEFAULT_JACOBIAN_AGE } => &["off", "rrd", "mcap", "default"],
+            InnerSolver::Newton { .. } => &["off", "default"],
             InnerSolver::Rk4 { .. } => &["off", "default"],
         };
         for &logging in variants {
@@ -699,7 +702,7 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
             }
             let w = median(walls);
             out.push(Throughput {
-                inner: inner.name().to_string(),
+                inner: inner.label(),
                 logging: logging.to_string(),
                 wall_seconds: w,
                 steps_per_second: steps as f64 / w,

@@ -9,7 +9,12 @@ use cablesim::scenes::Scene;
 
 /// Newton to near machine precision: inner errors stay far below discretisation errors.
 pub fn newton(tol: f64) -> InnerOptions {
-    InnerOptions { solver: InnerSolver::Newton, tol, max_iter: 50 }
+    InnerOptions { solver: InnerSolver::NEWTON, tol, max_iter: 50 }
+}
+
+/// Newton's method proper (the exact Jacobian at every iterate), to near machine precision.
+pub fn exact_newton(tol: f64) -> InnerOptions {
+    InnerOptions { solver: InnerSolver::EXACT_NEWTON, tol, max_iter: 50 }
 }
 
 /// The scene with another number of steps.

@@ -24,10 +24,18 @@ fn rk4(max_iter: u32) -> InnerOptions {
     InnerOptions { solver: Scene::rk4_default(), tol: 1e-12, max_iter }
 }
 
+/// The pressure impact at Courant `cn`, with Newton's method proper: the outcomes below at the
+/// edge of Newton's reach (near collapse, Courant 2) depend on the iteration's path at the
+/// tolerance's level, and were measured with the exact Jacobian.  The lagged matrix (the
+/// default) reaches states there from which the exact iteration fails as well (measured:
+/// from the lagged run's state before step 6314 of the inviscid generalized-alpha case,
+/// and before step 22 at Courant 2, exact Newton stalls at 2e-7 and needs all 30 updates);
+/// its own ladder is `the_lagged_newton_matrix_keeps_the_courant_ladders_up_to_their_edge`.
 fn pressure(cn: f64, steps: u64) -> Scene {
     let mut c = Scene::paper("pressure-impact");
     c.numerics.dt = cn / c.cable.cells as f64;
     c.numerics.steps = steps;
+    c.numerics.inner.solver = InnerSolver::EXACT_NEWTON;
     c.outputs.loops = false;
     c
 }
@@ -144,6 +152,7 @@ fn courant_ladder_on_the_transverse_impact_for_both_inner_solvers() {
     let mut rk_iters = Vec::new();
     for cn in [0.5, 1.0, 2.0, 4.0] {
         let mut c = Scene::paper("transverse-impact");
+        c.numerics.inner.solver = InnerSolver::EXACT_NEWTON;
         c.numerics.dt = cn / c.cable.cells as f64;
         c.numerics.steps = (0.8 / c.numerics.dt).round() as u64;
         c.outputs.loops = false;
@@ -235,7 +244,7 @@ fn mooney_rivlin_extremes_and_near_limit_speed() {
             courant: 0.25,
             cells: vec![500],
             times: vec![0.8],
-            inner: InnerOptions { solver: InnerSolver::Newton, tol: 1e-12, max_iter: 30 },
+            inner: InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 },
             scheme: TimeScheme::Paper,
         };
         let r = cablesim::studies::validate::run_rung(&l, 500);
@@ -272,4 +281,44 @@ fn a_collapsed_segment_stops_the_first_step_with_a_diagnosis() {
     assert!(msg.contains("step 1 ") && (msg.contains("node 100") || msg.contains("node 101")), "{msg}");
     assert!(msg.contains("stretch there") && msg.contains(" 0.0000"), "{msg}");
     assert!(msg.contains("collapsed") && msg.contains("tension direction"), "{msg}");
+}
+
+/// The default lagged Newton matrix on both Courant ladders: every step converges to the same
+/// tolerance wherever the exact iteration is robust (the transverse impact at Courant 0.5 to
+/// 4, the pressure impact at 0.5 and 1), with more, cheaper updates per step than the exact
+/// Jacobian (measured 2.2-4.1 per step against 1.1-3.1 on the transverse impact, 2.4 and 3.9
+/// against 1.3 and 3.1 on the pressure impact; an update with a stored matrix costs
+/// about half of a fresh one, `bench kernels`) but never more than twice as many, and at
+/// most 5 per step on average.  At Courant 2 on the pressure impact it stops on step 22 with
+/// the iteration cap, in a state from which exact Newton also needs all 30 updates (see
+/// `pressure`).
+#[test]
+fn the_lagged_newton_matrix_keeps_the_courant_ladders_up_to_their_edge() {
+    let iterations = |c: &Scene| {
+        let f = run(c);
+        assert_eq!(f.outcome.status, Status::Completed, "{:?}", f.outcome.error);
+        f.stepper.total_inner_iterations() as f64 / c.numerics.steps as f64
+    };
+    for cn in [0.5, 1.0, 2.0, 4.0] {
+        let mut c = Scene::paper("transverse-impact");
+        c.numerics.dt = cn / c.cable.cells as f64;
+        c.numerics.steps = (0.8 / c.numerics.dt).round() as u64;
+        c.outputs.loops = false;
+        assert_eq!(c.numerics.inner.solver, InnerSolver::NEWTON, "the default");
+        let lagged = iterations(&c);
+        c.numerics.inner.solver = InnerSolver::EXACT_NEWTON;
+        let exact = iterations(&c);
+        eprintln!("transverse impact Cn {cn}: lagged {lagged:.2}, exact {exact:.2} updates per step");
+        assert!(lagged < 5.0 && lagged < 2.0 * exact, "Cn {cn}: lagged {lagged}, exact {exact}");
+    }
+    for cn in [0.5, 1.0] {
+        let mut c = pressure(cn, (1.0 / (cn / 500.0)) as u64);
+        c.loads.pressure[0].last_step = Some(1);
+        c.numerics.inner.solver = InnerSolver::NEWTON;
+        let lagged = iterations(&c);
+        c.numerics.inner.solver = InnerSolver::EXACT_NEWTON;
+        let exact = iterations(&c);
+        eprintln!("pressure impact Cn {cn}: lagged {lagged:.2}, exact {exact:.2} updates per step");
+        assert!(lagged < 2.0 * exact, "Cn {cn}: lagged {lagged}, exact {exact}");
+    }
 }

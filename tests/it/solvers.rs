@@ -6,7 +6,7 @@ use cablesim::core::model::{Law, V2};
 use cablesim::core::stepper::Stepper;
 use cablesim::scenes::Scene;
 
-use crate::common::newton;
+use crate::common::{exact_newton, newton};
 
 fn rk4(tol: f64) -> InnerOptions {
     InnerOptions {
@@ -42,6 +42,40 @@ fn rk_and_newton_agree_to_the_solve_tolerance_step_by_step() {
     }
     eprintln!("one-step |newton - rk4| over 1000 states: {worst:.3e} (tol {tol:e})");
     assert!(worst <= 2.0 * tol, "{worst:e}");
+}
+
+/// The lagged Newton matrix (the default) against Newton's method proper, from the same state
+/// at every step: both stop at the same tolerance, so their new levels agree to ~2 tol (the
+/// argument above).  The loaded phase (stretch to 32 in 13 steps, where the rule makes the
+/// matrix afresh), the first propagation and reflections: 1000 steps of the paper's run;
+/// with the age limit at its largest the contraction rule alone keeps every step within the
+/// default iteration cap.
+#[test]
+fn the_lagged_newton_matrix_converges_each_step_to_the_exact_newton_level() {
+    use cablesim::core::inner::{InnerSolver, MAX_JACOBIAN_AGE, NEWTON_DEFAULT_MAX_ITER};
+    let tol = 1e-12;
+    for age in [cablesim::core::inner::DEFAULT_JACOBIAN_AGE, MAX_JACOBIAN_AGE] {
+        let cfg = Scene::paper("pressure-impact");
+        let sc = cablesim::scenes::build(&cfg).unwrap();
+        let opts = InnerOptions {
+            solver: InnerSolver::Newton { jacobian_age: age },
+            tol,
+            max_iter: NEWTON_DEFAULT_MAX_ITER,
+        };
+        let mut s = Stepper::new(sc.problem, opts, false);
+        let (mut worst, mut updates) = (0.0f64, 0u64);
+        for _ in 0..1000 {
+            let mut exact = s.clone();
+            exact.set_inner(exact_newton(tol));
+            let st = s.step().unwrap_or_else(|e| panic!("age {age}: {e}"));
+            exact.step().unwrap_or_else(|e| panic!("{e}"));
+            assert!(st.final_residual <= tol);
+            worst = worst.max(max_diff(s.positions(), exact.positions()));
+            updates += st.inner_iterations as u64;
+        }
+        eprintln!("age {age}: one-step |lagged - exact| over 1000 states {worst:.3e}, {updates} updates");
+        assert!(worst <= 2.0 * tol, "age {age}: {worst:e}");
+    }
 }
 
 /// Over a whole run the per-step differences propagate like perturbed initial data (a
@@ -124,7 +158,9 @@ fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
     let mut cfg = Scene::paper("pressure-impact");
     cfg.numerics.scheme = cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut fused = Stepper::new(sc.problem, newton(1e-12), false);
+    // Newton's method proper: a probe replaces a lagged Newton matrix, which would change
+    // the probed run's path (to the tolerance) for a reason other than the set-up.
+    let mut fused = Stepper::new(sc.problem, exact_newton(1e-12), false);
     let mut probed = fused.clone();
     for k in 0..300 {
         if k % 3 == 0 {
@@ -231,7 +267,7 @@ fn newton_jacobian_with_a_free_end_matches_finite_differences() {
 fn newton_converges_quadratically_on_the_paper_run() {
     let cfg = Scene::paper("pressure-impact");
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = Stepper::new(sc.problem, newton(1e-14), false);
+    let mut s = Stepper::new(sc.problem, exact_newton(1e-14), false);
     let (c, floor) = (1e3, 1e-13);
     let (mut checked, mut small) = (0, 0);
     for step in 1..=2000 {

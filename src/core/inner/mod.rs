@@ -7,7 +7,10 @@ pub mod options;
 pub mod rk;
 pub mod rule;
 
-pub use options::{InnerOptions, InnerSolver, PseudoStep, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER};
+pub use options::{
+    InnerOptions, InnerSolver, PseudoStep, DEFAULT_JACOBIAN_AGE, MAX_JACOBIAN_AGE, NEWTON_DEFAULT_MAX_ITER,
+    RK4_DEFAULT_MAX_ITER,
+};
 pub use rule::{InnerFailure, InnerStats, RkSpectrum, StopRule, Verdict};
 
 use crate::core::model::V2;
@@ -25,19 +28,13 @@ pub(crate) struct Workspace {
 impl Workspace {
     /// Arrays for `cells` cells of which `unknowns` nodes are unknown.
     pub(crate) fn new(cells: usize, unknowns: usize) -> Self {
-        Workspace {
-            rk_base: vec![V2::zeros(); cells + 1],
-            newton: newton::NewtonWork { delta: vec![V2::zeros(); unknowns], bt: Default::default() },
-        }
+        Workspace { rk_base: vec![V2::zeros(); cells + 1], newton: newton::NewtonWork::new(unknowns) }
     }
 
     /// No arrays yet: [`solve`] sizes them at its first call (a stepper without an inner
     /// solve, the explicit leapfrog, never allocates them).
     pub(crate) fn empty() -> Self {
-        Workspace {
-            rk_base: Vec::new(),
-            newton: newton::NewtonWork { delta: Vec::new(), bt: Default::default() },
-        }
+        Workspace { rk_base: Vec::new(), newton: newton::NewtonWork::new(0) }
     }
 
     /// Sizes the arrays for `sys` where they are not (an [`Workspace::empty`] one).
@@ -49,11 +46,13 @@ impl Workspace {
     }
 }
 
-/// Converges the system `sys` from the predictor in `w` with the solver of `opts`, pushing
-/// the residual after each iteration (index 0: the predictor) onto `residuals`.
+/// Converges the system `sys` of level `level` from the predictor in `w` with the solver of
+/// `opts`, pushing the residual after each iteration (index 0: the predictor) onto
+/// `residuals`.
 pub(crate) fn solve(
     opts: &InnerOptions,
     sys: &mut ImplicitSystem,
+    level: u64,
     w: &mut [V2],
     ws: &mut Workspace,
     residuals: &mut Vec<f64>,
@@ -63,6 +62,8 @@ pub(crate) fn solve(
         InnerSolver::Rk4 { alpha, dt_star } => {
             rk::solve(opts, alpha, dt_star, sys, w, &mut ws.rk_base, residuals)
         }
-        InnerSolver::Newton => newton::solve(opts, sys, w, &mut ws.newton, residuals),
+        InnerSolver::Newton { jacobian_age } => {
+            newton::solve(opts, jacobian_age, sys, level, w, &mut ws.newton, residuals)
+        }
     }
 }

@@ -32,16 +32,49 @@ pub enum InnerSolver {
         /// Pseudo-time step.
         dt_star: PseudoStep,
     },
-    /// Newton with the exact Jacobian, block-tridiagonal (2x2) solve in O(N).
-    Newton,
+    /// Newton on the block-tridiagonal (2x2) Jacobian, solved in O(N); the factorised matrix
+    /// is kept over steps (a lagged, "modified" Newton iteration, as CVODE's and IDA's) and
+    /// made afresh when it is `jacobian_age` steps old or its last update contracted the
+    /// residual too little for two more to reach the tolerance.  `jacobian_age = 0`:
+    /// the exact Jacobian at every iterate (Newton's method proper).
+    Newton {
+        /// Steps a factorised Newton matrix is used for (0 ..= [`MAX_JACOBIAN_AGE`]).
+        /// Absent from a stored configuration written before the lag existed: 0, what
+        /// such a run used.
+        #[serde(default)]
+        jacobian_age: u32,
+    },
 }
 
+/// Default of [`InnerSolver::Newton`]'s `jacobian_age` (CVODE's default too): measured on
+/// the paper's run by `bench throughput` (README, "The lagged Newton matrix").
+pub const DEFAULT_JACOBIAN_AGE: u32 = 20;
+
+/// Largest `jacobian_age` accepted.
+pub const MAX_JACOBIAN_AGE: u32 = 100_000;
+
 impl InnerSolver {
+    /// Newton with the default lag of its matrix.
+    pub const NEWTON: InnerSolver = InnerSolver::Newton { jacobian_age: DEFAULT_JACOBIAN_AGE };
+    /// Newton's method proper: the exact Jacobian at every iterate.
+    pub const EXACT_NEWTON: InnerSolver = InnerSolver::Newton { jacobian_age: 0 };
+
     /// Short name (`rk4` or `newton`).
     pub fn name(&self) -> &'static str {
         match self {
             InnerSolver::Rk4 { .. } => "rk4",
-            InnerSolver::Newton => "newton",
+            InnerSolver::Newton { .. } => "newton",
+        }
+    }
+
+    /// The name with the setting that tells two of a kind apart in a table (`newton`,
+    /// `newton-exact`, `newton-age5`; `rk4`).
+    pub fn label(&self) -> String {
+        match *self {
+            InnerSolver::Newton { jacobian_age: 0 } => "newton-exact".into(),
+            InnerSolver::Newton { jacobian_age: DEFAULT_JACOBIAN_AGE } => "newton".into(),
+            InnerSolver::Newton { jacobian_age } => format!("newton-age{jacobian_age}"),
+            InnerSolver::Rk4 { .. } => "rk4".into(),
         }
     }
 }

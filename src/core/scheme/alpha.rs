@@ -167,7 +167,13 @@ impl AlphaState {
         if !model.right.is_free() {
             w[n] = model.right.position(t1) * af1 + model.right.position(t0) * c.alpha_f;
         }
-        t0 + af1 * dt
+        self.load_time(level, dt)
+    }
+
+    /// The time the loads of level `level`'s system act at, `t_{n+1-alpha_f}`.
+    pub(crate) fn load_time(&self, level: u64, dt: f64) -> f64 {
+        let t0 = level as f64 * dt - dt;
+        t0 + (1.0 - self.c.alpha_f) * dt
     }
 
     /// Turns the converged intermediate configuration in `w` into the new level x_{n+1}

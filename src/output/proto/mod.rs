@@ -274,6 +274,12 @@ pub struct RestartState {
     /// RK only: the last step's pseudo-time step.
     #[prost(double, optional, tag = "22")]
     pub last_dt_star: Option<f64>,
+    /// A lagged Newton iteration's stored matrix: the level whose solve made it (absent:
+    /// none is stored) and the iterate it was made at (x, y per node).
+    #[prost(uint64, optional, tag = "23")]
+    pub jacobian_level: Option<u64>,
+    #[prost(double, repeated, tag = "24")]
+    pub jacobian_iterate: Vec<f64>,
 }
 
 /// `cablesim.StepDiagnostics`: every step's figures.
@@ -580,6 +586,8 @@ impl From<&crate::core::stepper::Restart> for RestartState {
             last_residual_evals: r.last.map_or(0, |l| l.residual_evals),
             last_final_residual: r.last.map(|l| l.final_residual),
             last_dt_star: r.last.and_then(|l| l.dt_star),
+            jacobian_level: r.jacobian.as_ref().map(|j| j.level),
+            jacobian_iterate: r.jacobian.as_ref().map_or_else(Vec::new, |j| flat(&j.iterate)),
         }
     }
 }
@@ -680,6 +688,16 @@ impl RestartState {
             stretch_range: range,
             total_residual_evals: self.total_residual_evals,
             total_inner_iterations: self.total_inner_iterations,
+            jacobian: match self.jacobian_level {
+                Some(level) => Some(crate::core::inner::newton::JacobianBase {
+                    level,
+                    iterate: pairs(&self.jacobian_iterate, "jacobian_iterate")?,
+                }),
+                None if !self.jacobian_iterate.is_empty() => {
+                    return Err(missing("level of its Newton matrix"))
+                }
+                None => None,
+            },
         })
     }
 }

@@ -279,6 +279,8 @@ pub fn cablesim_schema() -> Vec<u8> {
                         u32f("last_residual_evals", 20),
                         d("last_final_residual", 21),
                         d("last_dt_star", 22),
+                        fld("jacobian_level", 23, Uint64, None),
+                        rep(d("jacobian_iterate", 24)),
                     ],
                 ),
                 msg(
@@ -519,6 +521,8 @@ mod tests {
             last_residual_evals: 1,
             last_final_residual: one,
             last_dt_star: one,
+            jacobian_level: Some(1),
+            jacobian_iterate: vec![1.0, 1.0],
         };
         // A negative zero comes back as itself (explicit presence).
         let z = RestartState { e0: Some(-0.0), ..restart.clone() };
