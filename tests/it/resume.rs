@@ -99,6 +99,9 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
             cases.push((format!("mms {scheme}"), scene("mms", &mms_sets), 5));
         }
     }
+    // Restarts that carry a lagged Newton matrix made before their step (so the restore has
+    // to make it again for the continuation to be bit for bit).
+    let mut aged = 0;
     for (name, cfg, at) in cases {
         let sc = cablesim::scenes::build(&cfg).unwrap();
         let steps = sc.steps;
@@ -108,6 +111,10 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
         for _ in 0..at {
             straight.step().unwrap_or_else(|e| panic!("{name}: {e}"));
             first.step().unwrap();
+        }
+        if let Some(j) = first.restart().jacobian {
+            assert!(j.level <= at, "{name}: a matrix of level {} at step {at}", j.level);
+            aged += usize::from(j.level < at);
         }
         let mut resumed = through_the_archive(&first, sc.problem.clone(), &cfg);
         drop(first);
@@ -132,6 +139,7 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
             assert!(loops > 0, "{name}: the case crosses loop formation ({loops} loops)");
         }
     }
+    assert!(aged >= 2, "only {aged} restarts carried an older Newton matrix");
 }
 
 #[test]
