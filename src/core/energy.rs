@@ -177,8 +177,8 @@ fn elastic_and_range(lam: &[f64], energy: impl Fn(f64) -> f64) -> (f64, f64, f64
 /// The level's two sums over its velocities, as [`level_powers`] adds them (four partial sums,
 /// term `k` to sum `k mod 4`, folded `(s0 + s1) + (s2 + s3)`): `sum_{i=1}^{N-1} |v_i|^2` and
 /// `sum_{j=0}^{N-1} |v_{j+1} - v_j|^2`.  The leapfrog adds them in its last kick, where it
-/// writes the velocities (one pass over them instead of three); the result is the same to
-/// the bit.
+/// writes the velocities (one pass over them instead of three, [`VelocitySumsAcc`]), in
+/// another order: the same to rounding.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct VelocitySums {
     /// `sum |v_i|^2` over the interior nodes.
@@ -205,33 +205,44 @@ impl VelocitySums {
     }
 }
 
-/// The partial sums of [`VelocitySums`], filled term by term.
-#[derive(Debug, Clone, Copy, Default)]
+/// The sums of [`VelocitySums`], filled node by node in the leapfrog's kick: each a vector of
+/// the x and y parts, added left to right, in one register each.  (A partial sum chosen per
+/// node, term `k` to sum `k mod 4` as [`VelocitySums::of`] adds them, keeps the sums in
+/// memory: those loads and stores were 12 % of the leapfrog's step in `perf record`, and
+/// this form made `bench kernels`' step 7.98 -> 7.52 ns per node.)  The same terms in
+/// another order than [`VelocitySums::of`]: equal to it to rounding.
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct VelocitySumsAcc {
-    speed: [f64; 4],
-    rate: [f64; 4],
+    speed: V2,
+    rate: V2,
+}
+
+impl Default for VelocitySumsAcc {
+    fn default() -> Self {
+        VelocitySumsAcc { speed: V2::zeros(), rate: V2::zeros() }
+    }
 }
 
 impl VelocitySumsAcc {
-    /// Adds interior node `i` (`1 <= i <= N-1`) with velocity `v` and the cell to its left,
-    /// whose left node has velocity `v_left`.
+    /// Adds an interior node with velocity `v` and the cell to its left, whose left node has
+    /// velocity `v_left`.
     #[inline(always)]
-    pub(crate) fn add_node(&mut self, i: usize, v: V2, v_left: V2) {
-        let k = (i - 1) % 4;
-        self.speed[k] += v.norm_squared();
-        self.rate[k] += (v - v_left).norm_squared();
+    pub(crate) fn add_node(&mut self, v: V2, v_left: V2) {
+        let d = v - v_left;
+        self.speed += v.component_mul(&v);
+        self.rate += d.component_mul(&d);
     }
 
-    /// Adds the last cell (`N-1`, between nodes `N-1` and `N`).
+    /// Adds the last cell (between nodes `N-1` and `N`).
     #[inline(always)]
-    pub(crate) fn add_last_cell(&mut self, n: usize, v_left: V2, v_right: V2) {
-        self.rate[(n - 1) % 4] += (v_right - v_left).norm_squared();
+    pub(crate) fn add_last_cell(&mut self, v_left: V2, v_right: V2) {
+        let d = v_right - v_left;
+        self.rate += d.component_mul(&d);
     }
 
     /// The two sums.
     pub(crate) fn sums(&self) -> VelocitySums {
-        let fold = |s: &[f64; 4]| (s[0] + s[1]) + (s[2] + s[3]);
-        VelocitySums { speed_sq: fold(&self.speed), strain_rate_sq: fold(&self.rate) }
+        VelocitySums { speed_sq: self.speed.x + self.speed.y, strain_rate_sq: self.rate.x + self.rate.y }
     }
 }
 

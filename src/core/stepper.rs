@@ -860,7 +860,15 @@ mod tests {
             let mut c = s.clone();
             let SchemeState::Leapfrog(lf) = &mut c.scheme else { panic!("not the leapfrog") };
             let fused = lf.step(level, c.dt, &c.model, &c.hist[0], &mut c.vel, &mut c.sys, &mut c.w).unwrap();
-            assert_eq!(fused, VelocitySums::of(&c.vel, true));
+            // The same terms in another order (x and y parts left to right, against four
+            // interleaved partial sums): either sum of n positive terms is within
+            // (n - 1) eps of the exact one (relative), so the two within 2 (n - 1) eps; n is
+            // at most 2 x 101 parts here.
+            let separate = VelocitySums::of(&c.vel, true);
+            let close = |a: f64, b: f64| (a - b).abs() <= 2.0 * 201.0 * f64::EPSILON * b.abs();
+            assert!(close(fused.speed_sq, separate.speed_sq), "{fused:?} vs {separate:?}");
+            assert!(close(fused.strain_rate_sq, separate.strain_rate_sq), "{fused:?} vs {separate:?}");
+            assert!(separate.speed_sq > 0.0 && separate.strain_rate_sq > 0.0);
             s.step().unwrap();
             assert_eq!(s.velocities(), &c.vel[..], "the copy's step is the stepper's");
         }

@@ -297,7 +297,7 @@ fn accelerate(
 
 /// The accelerations of the level `w` at the unknown nodes into `a` and, in the same pass,
 /// the leapfrog's last kick `vel += h a` with the level's velocity sums
-/// ([`VelocitySums`], added in the order [`VelocitySums::of`] adds them): the explicit
+/// ([`VelocitySums`], added as [`crate::core::energy::VelocitySumsAcc`] adds them): the explicit
 /// step's force evaluation, for a level without loads (pressure, body force, gravity).  The
 /// Voigt term takes the velocities `vp` (the step's prediction).  Leaves the stretches in
 /// `e.lam`, the fluxes of the two end cells (with `vp`) in `e.flux`, and with `speeds` the
@@ -351,7 +351,7 @@ fn accelerate_law(
         a[j] = x;
         let v = vel[j] + x * h;
         vel[j] = v;
-        acc.add_node(j, v, v_left);
+        acc.add_node(v, v_left);
         v_left = v;
     };
     if viscous {
@@ -372,7 +372,7 @@ fn accelerate_law(
         a[n] = -f_prev * (2.0 * d.inv_ds);
         vel[n] += a[n] * h;
     }
-    acc.add_last_cell(n, vel[n - 1], vel[n]);
+    acc.add_last_cell(vel[n - 1], vel[n]);
     acc.sums()
 }
 
@@ -392,15 +392,15 @@ fn last_kick(h: f64, res: &[V2], a: &mut [V2], vel: &mut [V2], lo: usize, hi: us
     }
     let mut v_left = vel[0];
     let (res_i, a_i, v_i) = (&res[1..n], &mut a[1..n], &mut vel[1..n]);
-    for (k, ((a, v), &r)) in a_i.iter_mut().zip(v_i.iter_mut()).zip(res_i).enumerate() {
+    for ((a, v), &r) in a_i.iter_mut().zip(v_i.iter_mut()).zip(res_i) {
         kick(a, v, r);
-        acc.add_node(k + 1, *v, v_left);
+        acc.add_node(*v, v_left);
         v_left = *v;
     }
     if hi == n {
         kick(&mut a[n], &mut vel[n], res[n]);
     }
-    acc.add_last_cell(n, vel[n - 1], vel[n]);
+    acc.add_last_cell(vel[n - 1], vel[n]);
     acc.sums()
 }
 
