@@ -601,6 +601,17 @@ mod tests {
             let mut x3 = b.clone();
             f.solve(&lower, &upper, &mut x3);
             assert_eq!(x2, x3, "n={n}: a re-solve");
+            // Factorised again with another matrix of the same order: the re-solve must use
+            // the new matrix's couplings, not the stored ones of the old.
+            let diag2: Vec<_> = diag.iter().map(|d| d * 1.5).collect();
+            f.factor(&diag2, &lower, &upper).unwrap();
+            let mut x4 = b.clone();
+            f.solve(&lower, &upper, &mut x4);
+            let mut x5 = b.clone();
+            solve_in_place(&diag2, &lower, &upper, &mut x5, &mut Factorization::default()).unwrap();
+            for i in 0..n {
+                assert!((x4[i] - x5[i]).amax() < 1e-13, "n={n} i={i}: a re-solve after a new factorisation");
+            }
             for i in 0..n {
                 // Well-conditioned (dominance 4 vs off-diagonal sums below 2): agreement to a
                 // few ulps times n.

@@ -845,10 +845,10 @@ mod tests {
     use crate::core::model::Law;
     use crate::scenes::mms::{scenario_with, Manufactured};
 
-    /// The leapfrog's last kick adds up the level's velocity sums in the same partial sums as
-    /// `level_powers` would from the stored velocities: equal to the bit (every term of the
-    /// model active, viscous, fixed and moving ends), so its energies are those of the other
-    /// path exactly.
+    /// The leapfrog's last kick adds up the level's velocity sums (x and y parts left to
+    /// right) that `level_powers` would add from the stored velocities in four partial sums:
+    /// equal to rounding (every term of the model active, viscous, fixed and moving ends), so
+    /// its energies are those of the other path to rounding.
     #[test]
     fn the_leapfrogs_fused_velocity_sums_equal_the_separate_ones() {
         let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);

@@ -172,7 +172,13 @@ fn expected_schema(topic: &str) -> Option<&'static str> {
 /// The run configuration of a metadata record, validated.
 pub fn config_of(md: &BTreeMap<String, String>) -> Result<Scene, ArchiveError> {
     let text = md.get(key::CONFIG).ok_or_else(|| ArchiveError::Config("no config key".into()))?;
-    let cfg: Scene = serde_json::from_str(text).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    let mut cfg: Scene = serde_json::from_str(text).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    // Written before the Newton matrix was lagged: that run used the exact Jacobian.
+    if !md.contains_key(key::JACOBIAN_AGE) {
+        if let crate::core::inner::InnerSolver::Newton { jacobian_age } = &mut cfg.numerics.inner.solver {
+            *jacobian_age = 0;
+        }
+    }
     cfg.validate().map_err(|e| ArchiveError::Config(e.to_string()))?;
     Ok(cfg)
 }

@@ -51,5 +51,12 @@ pub fn run_properties(ctx: &RunContext) -> Vec<(&'static str, String)> {
         (key::SCENE, ctx.config.name.clone()),
         (key::SCENE_TOML, crate::scenes::load::to_toml(ctx.config)),
         (key::STARTED, ctx.started_unix_ns.to_string()),
+        (
+            key::JACOBIAN_AGE,
+            match ctx.config.numerics.inner.solver {
+                crate::core::inner::InnerSolver::Newton { jacobian_age } => jacobian_age.to_string(),
+                crate::core::inner::InnerSolver::Rk4 { .. } => "none".to_string(),
+            },
+        ),
     ]
 }

@@ -60,6 +60,10 @@ pub mod key {
     /// Wall-clock start of the run, ns since the Unix epoch (the Rerun recording's start
     /// time; archived so that a replay has it).
     pub const STARTED: &str = "started_unix_ns";
+    /// The Newton matrix's lag the run used (`numerics.jacobian_age`, resolved).  An
+    /// archive without it was written before the lag existed: its Newton runs used the exact
+    /// Jacobian, which a scene without the key would no longer mean.
+    pub const JACOBIAN_AGE: &str = "newton_jacobian_age";
     /// MCAP only: the mcap crate's version.
     pub const MCAP_CRATE: &str = "mcap_crate";
     /// MCAP only: steps between restart checkpoints (besides the flushed steps).

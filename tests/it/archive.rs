@@ -404,3 +404,31 @@ fn a_sink_failing_on_the_output_thread_stops_the_run_within_the_queue_bound() {
     let e = s.error.unwrap();
     assert!(e.ends_with("output failed: test: disk gone"), "{e}");
 }
+
+/// An archive written before the Newton matrix was lagged has no `newton_jacobian_age` in its
+/// run metadata, and its Newton runs used the exact Jacobian: read back (by `resume`, and by
+/// a study taking a half-done run over), its scene says so, although a scene file without
+/// `jacobian_age` now means the lagged default.  A new archive keeps its lag.
+#[test]
+fn an_archive_from_before_the_lagged_newton_matrix_resumes_with_the_exact_jacobian() {
+    use cablesim::core::inner::InnerSolver;
+    use cablesim::output::archive::config_of;
+    use cablesim::output::topics::key;
+    let cfg = Scene::paper("pressure-impact");
+    assert_eq!(cfg.numerics.inner.solver, InnerSolver::NEWTON);
+    let mut md = std::collections::BTreeMap::new();
+    md.insert(key::CONFIG.to_string(), serde_json::to_string(&cfg).unwrap());
+    assert_eq!(config_of(&md).unwrap().numerics.inner.solver, InnerSolver::EXACT_NEWTON, "old archive");
+    md.insert(key::JACOBIAN_AGE.to_string(), "20".into());
+    assert_eq!(config_of(&md).unwrap().numerics.inner.solver, InnerSolver::NEWTON, "new archive");
+    // And a run writes the key.
+    let dir = tempdir("jacobian-age-key");
+    let out = Command::new(env!("CARGO_BIN_EXE_cablesim"))
+        .args(["run", "pressure-impact", "--steps", "20", "--no-rrd", "--quiet", "--name", "jac", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = cablesim::output::archive::run_metadata(&dir.join("jac.mcap")).unwrap();
+    assert_eq!(md.get(key::JACOBIAN_AGE).map(String::as_str), Some("20"));
+}

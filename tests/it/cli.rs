@@ -36,6 +36,8 @@ fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
         (&["--cells", "3"], "cable.cells"),
         (&["--steps", "0"], "numerics.steps"),
         (&["--inner", "rk4", "--rk-alpha", "0.25,0.5,2,1"], "numerics.rk_alpha"),
+        (&["--inner", "rk4", "--jacobian-age", "5"], "jacobian-age"),
+        (&["--jacobian-age", "100001"], "numerics.jacobian_age"),
     ];
     for (args, name) in cases {
         let out =

@@ -309,7 +309,12 @@ fn the_lagged_newton_matrix_keeps_the_courant_ladders_up_to_their_edge() {
         c.numerics.inner.solver = InnerSolver::EXACT_NEWTON;
         let exact = iterations(&c);
         eprintln!("transverse impact Cn {cn}: lagged {lagged:.2}, exact {exact:.2} updates per step");
-        assert!(lagged < 5.0 && lagged < 2.0 * exact, "Cn {cn}: lagged {lagged}, exact {exact}");
+        // More updates than the exact Jacobian's: the matrix is reused (each reused update
+        // contracts less); fewer than twice as many and under 5 per step.
+        assert!(
+            lagged > exact && lagged < 5.0 && lagged < 2.0 * exact,
+            "Cn {cn}: lagged {lagged}, exact {exact}"
+        );
     }
     for cn in [0.5, 1.0] {
         let mut c = pressure(cn, (1.0 / (cn / 500.0)) as u64);
@@ -319,6 +324,6 @@ fn the_lagged_newton_matrix_keeps_the_courant_ladders_up_to_their_edge() {
         c.numerics.inner.solver = InnerSolver::EXACT_NEWTON;
         let exact = iterations(&c);
         eprintln!("pressure impact Cn {cn}: lagged {lagged:.2}, exact {exact:.2} updates per step");
-        assert!(lagged < 2.0 * exact, "Cn {cn}: lagged {lagged}, exact {exact}");
+        assert!(lagged > exact && lagged < 2.0 * exact, "Cn {cn}: lagged {lagged}, exact {exact}");
     }
 }

@@ -183,6 +183,30 @@ fn a_restart_that_does_not_fit_the_problem_is_refused_not_used() {
     let mut r = s.restart();
     r.step += 1;
     assert!(restore(s.history().clone(), r).is_err());
+    // A Newton matrix of a later level, of the wrong node count, or for a solver that keeps
+    // none (the exact Jacobian).
+    let base = s.restart().jacobian.expect("the lagged matrix is kept after 20 paper steps");
+    let mut r = s.restart();
+    r.jacobian = Some(cablesim::core::inner::newton::JacobianBase { level: r.step + 1, ..base.clone() });
+    assert!(restore(s.history().clone(), r).unwrap_err().0.contains("Newton matrix of level"));
+    let mut r = s.restart();
+    let mut short = base.clone();
+    short.iterate.pop();
+    r.jacobian = Some(short);
+    assert!(restore(s.history().clone(), r).unwrap_err().0.contains("Newton matrix base"));
+    let exact = cablesim::core::inner::InnerOptions {
+        solver: cablesim::core::inner::InnerSolver::EXACT_NEWTON,
+        ..cfg.numerics.inner
+    };
+    let refused = Stepper::restore(
+        sc.problem.clone(),
+        exact,
+        s.history().clone(),
+        s.velocities().to_vec(),
+        s.stretch().to_vec(),
+        s.restart(),
+    );
+    assert!(refused.unwrap_err().0.contains("newton-exact"));
     // And the right one is accepted.
     assert!(restore(s.history().clone(), s.restart()).is_ok());
 }

@@ -63,7 +63,13 @@ pub(crate) fn solve(
             rk::solve(opts, alpha, dt_star, sys, w, &mut ws.rk_base, residuals)
         }
         InnerSolver::Newton { jacobian_age } => {
-            newton::solve(opts, jacobian_age, sys, level, w, &mut ws.newton, residuals)
+            let solved = newton::solve(opts, jacobian_age, sys, level, w, &mut ws.newton, residuals);
+            // A failed solve keeps no matrix: it may be of the failed level, past the last
+            // accepted one, which a checkpoint of that state could not be restored with.
+            if solved.is_err() {
+                ws.newton.forget();
+            }
+            solved
         }
     }
 }

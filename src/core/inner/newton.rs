@@ -161,6 +161,14 @@ pub(crate) fn solve(
         let stale = ws.base.is_some();
         if stale {
             ws.bt.solve(&sys.jac.lower, &sys.jac.upper, &mut ws.delta);
+            // A non-finite update from an old matrix is not applied (it could not be
+            // undone): a fresh matrix at this iterate instead.  (`x * 0` is 0 for finite x,
+            // NaN otherwise: one branch-free pass.)
+            let probe = ws.delta.iter().fold(0.0, |s, d| s + d.x * 0.0 + d.y * 0.0);
+            if probe != 0.0 {
+                ws.base = None;
+                continue;
+            }
         } else {
             ws.refresh(sys, level, w, lagged)?;
         }
