@@ -443,8 +443,7 @@ impl Stepper {
                 SchemeState::Alpha(st) => st.load_time(base.level, s.dt),
                 SchemeState::Paper | SchemeState::Leapfrog(_) => base.level as f64 * s.dt,
             };
-            let model = s.model.clone();
-            s.work.newton.rebuild(&mut s.sys, &model, t, base).map_err(RestartMismatch)?;
+            s.work.newton.rebuild(&mut s.sys, &s.model, t, base).map_err(RestartMismatch)?;
         }
         Ok(s)
     }

@@ -433,16 +433,16 @@ impl From<Numerics> for NumericsFile {
         // Written only when it is not the default: a scene's canonical form (and so a study
         // run's id) is that of the files written before the key existed, and a study that
         // switches a default scene to rk4 does not trip over it.
-        let jacobian_age = match n.inner.solver {
-            InnerSolver::Newton { jacobian_age } if jacobian_age != DEFAULT_JACOBIAN_AGE => {
-                Some(jacobian_age)
-            }
-            InnerSolver::Newton { .. } | InnerSolver::Rk4 { .. } => None,
-        };
-        let (inner, dt_star, rk_alpha) = match n.inner.solver {
-            InnerSolver::Newton { .. } => (InnerName::Newton, None, None),
+        let (inner, jacobian_age, dt_star, rk_alpha) = match n.inner.solver {
+            InnerSolver::Newton { jacobian_age } => (
+                InnerName::Newton,
+                (jacobian_age != DEFAULT_JACOBIAN_AGE).then_some(jacobian_age),
+                None,
+                None,
+            ),
             InnerSolver::Rk4 { alpha, dt_star } => (
                 InnerName::Rk4,
+                None,
                 match dt_star {
                     PseudoStep::Fixed(v) => Some(v),
                     PseudoStep::Auto => None,

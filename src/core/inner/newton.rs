@@ -95,9 +95,6 @@ impl NewtonWork {
         sys.set_loads(model, base.level, t);
         stretches(&sys.disc, &base.iterate, &mut sys.eval.lam[..n]);
         sys.assemble(&base.iterate);
-        if self.delta.len() != sys.disc.unknowns() {
-            self.delta = vec![V2::zeros(); sys.disc.unknowns()];
-        }
         self.bt
             .factor(&sys.jac.diag, &sys.jac.lower, &sys.jac.upper)
             .map_err(|e| format!("the restart's Newton matrix is singular at row {}", e.row))?;
@@ -181,8 +178,9 @@ pub(crate) fn solve(
         evals += 1;
         if stale {
             if rho.partial_cmp(&rho_old) != Some(std::cmp::Ordering::Less) {
-                // The old matrix no longer contracts (or the update is not finite): back to
-                // the iterate before it, and a fresh matrix there.  The update is undone,
+                // The old matrix no longer contracts (or the residual is not finite): back
+                // to the iterate before it (the update is finite, checked above), and a
+                // fresh matrix there.  The update is undone,
                 // not counted as an iteration (its two evaluations are).
                 for i in lo..hi + 1 {
                     w[i] += ws.delta[i - lo];

@@ -38,16 +38,19 @@ pub enum InnerSolver {
     /// residual too little for two more to reach the tolerance.  `jacobian_age = 0`:
     /// the exact Jacobian at every iterate (Newton's method proper).
     Newton {
-        /// Steps a factorised Newton matrix is used for (0 ..= [`MAX_JACOBIAN_AGE`]).
-        /// Absent from a stored configuration written before the lag existed: 0, what
-        /// such a run used.
+        /// Steps a factorised Newton matrix is used for (0 ..= [`MAX_JACOBIAN_AGE`]).  Scene
+        /// files and archives go through `NumericsFile` (absent there: the default; an
+        /// archive from before the lag is read as 0, `archive::config_of`); this serde
+        /// default only covers the solver deserialised on its own.
         #[serde(default)]
         jacobian_age: u32,
     },
 }
 
-/// Default of [`InnerSolver::Newton`]'s `jacobian_age` (CVODE's default too): measured on
-/// the paper's run by `bench throughput` (README, "The lagged Newton matrix").
+/// Default of [`InnerSolver::Newton`]'s `jacobian_age`: CVODE's default for the steps between
+/// Jacobian evaluations, not tuned further (on the paper's run ages 5 and 100 were not
+/// faster beyond the noise in a first sweep; README, "The lagged Newton matrix", measures 20
+/// against the exact Jacobian).
 pub const DEFAULT_JACOBIAN_AGE: u32 = 20;
 
 /// Largest `jacobian_age` accepted.
