@@ -237,6 +237,12 @@ pub enum SchemeArg {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum CompressionArg {
+    Lz4,
+    Zstd,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum InnerArg {
     Rk4,
     Newton,
@@ -339,6 +345,10 @@ pub struct RunArgs {
     /// Do not write OUT/NAME.mcap.
     #[arg(long)]
     pub no_mcap: bool,
+    /// Compression of the archive's chunks (default: the scene's `outputs.mcap_compression`,
+    /// lz4 unless it says otherwise; zstd: a smaller file, more CPU).
+    #[arg(long, value_enum)]
+    pub mcap_compression: Option<CompressionArg>,
     /// Also stream to a spawned Rerun viewer (needs `rerun` on PATH).
     #[arg(long)]
     pub spawn: bool,

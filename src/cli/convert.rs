@@ -10,7 +10,7 @@ use cablesim::output::RerunTargets;
 use cablesim::scenes::config::{bad, check_range};
 use cablesim::scenes::exact::TransverseImpact;
 use cablesim::scenes::load;
-use cablesim::scenes::spec::ProfileKind;
+use cablesim::scenes::spec::{ArchiveCompression, ProfileKind};
 use cablesim::scenes::{ConfigError, Scene, SceneError};
 use cablesim::studies::stability::StabilityConfig;
 use cablesim::studies::study::exec::Selection;
@@ -18,7 +18,8 @@ use cablesim::studies::study::slurm::SlurmOptions;
 use cablesim::studies::validate::{self, Ladder};
 
 use super::args::{
-    BenchCommand, InnerArg, LawArg, RecoverArgs, ReplayArgs, ResumeArgs, RunArgs, SchemeArg, ValidateArgs,
+    BenchCommand, CompressionArg, InnerArg, LawArg, RecoverArgs, ReplayArgs, ResumeArgs, RunArgs, SchemeArg,
+    ValidateArgs,
 };
 
 /// A run as the command line asks for it.
@@ -304,6 +305,11 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
     }
     if a.no_mcap {
         c.outputs.mcap = false;
+    }
+    match a.mcap_compression {
+        Some(CompressionArg::Lz4) => c.outputs.mcap_compression = ArchiveCompression::Lz4,
+        Some(CompressionArg::Zstd) => c.outputs.mcap_compression = ArchiveCompression::Zstd,
+        None => {}
     }
     if let Some(k) = a.log_every {
         c.outputs.log_every = int_in("log-every", k, 1, 1_000_000_000)?;

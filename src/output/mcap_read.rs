@@ -8,9 +8,9 @@
 //! everything before it has been delivered, and the [`Ending`] says where and why the file
 //! stops being readable.  A file that is not an MCAP at all (empty, no magic) is an error.
 //!
-//! A chunk cut in the middle: an uncompressed one still yields its complete records; a zstd
-//! one is dropped whole (a zstd frame is checked as a whole), so every complete chunk before
-//! it is kept.
+//! A chunk cut in the middle: an uncompressed one still yields its complete records; a
+//! compressed one (LZ4 or zstd) is dropped whole (its decompressed length and CRC are checked
+//! as a whole), so every complete chunk before it is kept.
 
 use std::borrow::Cow;
 
@@ -278,7 +278,19 @@ fn chunk_records<'a>(
             zstd::bulk::decompress(&data, h.uncompressed_size as usize)
                 .map_err(|e| format!("zstd chunk does not decompress: {e}"))?,
         ),
-        other => return Err(format!("chunk compression {other:?} is not supported (cablesim writes zstd)")),
+        "lz4" => {
+            // The frame decoder stops at the end of the data: a cut frame gives fewer bytes
+            // than declared (refused below).  At most one byte more than declared is read.
+            use std::io::Read;
+            let mut out = Vec::with_capacity(h.uncompressed_size as usize);
+            lz4::Decoder::new(&data[..])
+                .and_then(|d| d.take(h.uncompressed_size + 1).read_to_end(&mut out))
+                .map_err(|e| format!("lz4 chunk does not decompress: {e}"))?;
+            Cow::Owned(out)
+        }
+        other => {
+            return Err(format!("chunk compression {other:?} is not supported (cablesim reads lz4 and zstd)"))
+        }
     };
     if out.len() as u64 != h.uncompressed_size {
         return Err(format!(

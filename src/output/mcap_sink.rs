@@ -1,4 +1,4 @@
-//! The MCAP archive: chunked, zstd, indexed, with summary and statistics; protobuf messages
+//! The MCAP archive: chunked, LZ4 (or zstd, `outputs.mcap_compression`), indexed, with summary and statistics; protobuf messages
 //! with their schemas embedded.  Channels (times below; increasing on every channel):
 //!
 //! | topic | message | when | simulated time in the message |
@@ -42,13 +42,14 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, SyncSender};
+use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
 use crate::core::loops::LoopEvent;
 use crate::output::style::{loop_event_text, run_properties, stretch_rgb8};
 use crate::output::topics::{self, key, schema, MCAP_CRATE_VERSION};
 use crate::run::{Outcome, RunContext, Sink, SinkError, StateView, Status, StepRecord};
+use crate::scenes::spec::ArchiveCompression;
 
 use super::proto;
 
@@ -70,29 +71,53 @@ const BATCH: usize = 512;
 /// Batches queued for the writer thread before the solver waits.
 const QUEUE: usize = 16;
 
+/// Encoded messages: their headers and where each ends in one shared byte buffer (no
+/// allocation per message; the buffers come back from the thread and are reused).
+#[derive(Default)]
+struct Messages {
+    headers: Vec<(mcap::records::MessageHeader, usize)>,
+    bytes: Vec<u8>,
+}
+
+impl Messages {
+    fn len(&self) -> usize {
+        self.headers.len()
+    }
+
+    fn clear(&mut self) {
+        self.headers.clear();
+        self.bytes.clear();
+    }
+}
+
 /// Messages, whether to close the chunk and flush the file after them, and whom to tell
 /// once that is done ([`McapSink::sync`]).
-type Batch = (Vec<(mcap::records::MessageHeader, Vec<u8>)>, bool, Option<SyncSender<()>>);
+type Batch = (Messages, bool, Option<SyncSender<()>>);
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
-/// The thread that owns the MCAP writer: chunking, zstd compression and indexing run there,
+/// The thread that owns the MCAP writer: chunking, compression and indexing run there,
 /// beside the solver (the archive costs the solve little on two cores).  Messages arrive
 /// encoded, in order, over a bounded channel; the first write error ends the thread and is
 /// reported by the next send or by `finish`.
 struct WriterThread {
     tx: SyncSender<Batch>,
+    /// Written batches coming back for reuse.
+    spent: Receiver<Messages>,
     handle: JoinHandle<Result<(), mcap::McapError>>,
-    pending: Vec<(mcap::records::MessageHeader, Vec<u8>)>,
+    pending: Messages,
 }
 
 impl WriterThread {
     fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
+        let (spent_tx, spent) = channel::<Messages>();
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written = rx.into_iter().try_for_each(|(batch, flush, done)| {
-                for (h, data) in batch {
-                    w.write_to_known_channel(&h, &data)?;
+            let written = rx.into_iter().try_for_each(|(mut batch, flush, done)| {
+                let mut start = 0;
+                for &(h, end) in &batch.headers {
+                    w.write_to_known_channel(&h, &batch.bytes[start..end])?;
+                    start = end;
                 }
                 // Close the chunk and write it (and the buffered file) through.
                 if flush {
@@ -101,6 +126,9 @@ impl WriterThread {
                 if let Some(d) = done {
                     let _ = d.send(());
                 }
+                batch.clear();
+                // The sink may be gone already: a batch nobody takes back is dropped.
+                let _ = spent_tx.send(batch);
                 Ok(())
             });
             // The sender is gone: the run has ended; close the file (summary, index, footer).
@@ -112,26 +140,37 @@ impl WriterThread {
                 }
             }
         })?;
-        Ok(WriterThread { tx, handle, pending: Vec::with_capacity(BATCH) })
+        Ok(WriterThread { tx, spent, handle, pending: Messages::default() })
     }
 
-    /// Queues one message; hands the batch over when full.  `false` when the thread has
-    /// stopped (on a write error).
-    fn push(&mut self, header: mcap::records::MessageHeader, data: Vec<u8>) -> bool {
-        self.pending.push((header, data));
+    /// Encodes one message into the batch; hands the batch over when full.  `false` when
+    /// the thread has stopped (on a write error).
+    fn push(&mut self, header: mcap::records::MessageHeader, msg: &impl prost::Message) -> bool {
+        // Encoding into a Vec cannot fail (it grows as needed).
+        let _ = msg.encode(&mut self.pending.bytes);
+        self.pending.headers.push((header, self.pending.bytes.len()));
         self.pending.len() < BATCH || self.send(false)
+    }
+
+    /// The pending batch, replaced by a spent one (or a new one).
+    fn take(&mut self) -> Messages {
+        let spare = self.spent.try_recv().unwrap_or_default();
+        std::mem::replace(&mut self.pending, spare)
     }
 
     /// Hands the batch over, with the order to close the chunk and flush after it.
     fn send(&mut self, flush: bool) -> bool {
-        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
-        (batch.is_empty() && !flush) || self.tx.send((batch, flush, None)).is_ok()
+        if self.pending.len() == 0 && !flush {
+            return true;
+        }
+        let batch = self.take();
+        self.tx.send((batch, flush, None)).is_ok()
     }
 
     /// Hands the batch over with the order to flush, and waits until the thread has written
     /// everything through to the file.  `false` when the thread has stopped.
     fn sync(&mut self) -> bool {
-        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(BATCH));
+        let batch = self.take();
         let (done_tx, done_rx) = sync_channel(1);
         self.tx.send((batch, true, Some(done_tx))).is_ok() && done_rx.recv().is_ok()
     }
@@ -157,10 +196,14 @@ fn abandon(w: McapWriter) {
     std::mem::forget(w);
 }
 
-/// How cablesim writes archives (the run's sink, and `recover`): chunked, zstd, indexed.
-pub(crate) fn write_options() -> mcap::WriteOptions {
+/// How cablesim writes archives (the run's sink, and `recover`): chunked, compressed as
+/// asked, indexed.
+pub(crate) fn write_options(compression: ArchiveCompression) -> mcap::WriteOptions {
     mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
+        .compression(Some(match compression {
+            ArchiveCompression::Lz4 => mcap::Compression::Lz4,
+            ArchiveCompression::Zstd => mcap::Compression::Zstd,
+        }))
         .compression_threads(0)
         .profile("cablesim")
         .library(concat!("cablesim/", env!("CARGO_PKG_VERSION"), " mcap-rs/0.25"))
@@ -271,7 +314,6 @@ impl McapSink {
         log_time: u64,
         msg: &impl prost::Message,
     ) -> Result<(), SinkError> {
-        let data = msg.encode_to_vec();
         self.seq = self.seq.wrapping_add(1);
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -280,7 +322,7 @@ impl McapSink {
             publish_time: log_time,
         };
         let w = self.writer.as_mut().expect("started");
-        if !w.push(header, data) {
+        if !w.push(header, msg) {
             // The thread stopped on a write error: report it (the file is incomplete).
             return Err(self.stopped());
         }
@@ -440,7 +482,8 @@ impl McapSink {
 impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
-        let mut w = write_options().create(BufWriter::new(file)).map_err(err)?;
+        let mut w =
+            write_options(ctx.config.outputs.mcap_compression).create(BufWriter::new(file)).map_err(err)?;
         let registered = Self::register(&mut w, ctx, &self.extra);
         let ch = match registered {
             Ok(ch) => ch,

@@ -4,7 +4,8 @@
 //! ([`crate::output::archive::stream`]: up to its last complete record or chunk, every state
 //! checked against the archive's configuration), then its schemas, channels, metadata and
 //! messages are copied in file order into a new archive written like the run's own (chunked,
-//! zstd, indexed, with summary and statistics), and an outcome entry is appended on `/events`
+//! indexed, with summary and statistics; compressed with zstd whatever the input's chunks
+//! were: a recovery runs once, off any solver's path, and its file is kept), and an outcome entry is appended on `/events`
 //! (`foxglove.Log`, name `cablesim`) that says where and why the original was cut and what
 //! was recovered.  The new file is written beside its destination and renamed into place
 //! once complete.
@@ -19,6 +20,7 @@ use crate::output::mcap_read::{self, LIMITS};
 use crate::output::mcap_sink::{stamp, write_options};
 use crate::output::proto;
 use crate::output::topics::{self, schema};
+use crate::scenes::spec::ArchiveCompression;
 
 /// What `recover` did.
 #[derive(Debug, Clone)]
@@ -64,7 +66,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, ArchiveError> {
     let tmp = output.with_extension("mcap.partial");
     let io = |source| ArchiveError::Io { path: tmp.display().to_string(), source };
     let file = File::create(&tmp).map_err(io)?;
-    let mut w = write_options().create(BufWriter::new(file))?;
+    let mut w = write_options(ArchiveCompression::Zstd).create(BufWriter::new(file))?;
     match copy(input, &mut w, &read, outcome, &statement) {
         Ok(messages) => {
             // The writer is finished: its destructor has nothing left to do.

@@ -163,6 +163,48 @@ struct RerunLogger {
     last: (u64, f64),
     /// The static abscissa of `stretch/profile` is logged.
     profile_axis: bool,
+    /// Shapes waiting to be sent in columns (see [`Shapes`]).
+    shapes: Shapes,
+}
+
+/// Shapes sent in one batch of columns (or fewer, when a flush cuts the batch short): one
+/// `send_columns` per entity and batch instead of three `log` calls per shape, each of which
+/// the SDK serialises, sizes and batches row by row (measured on the main job: the shapes'
+/// logging cost 0.6 s of CPU as rows).  128 is the row count the file's batcher cut those
+/// rows into, so the recording keeps its chunk count (the web viewer's load time follows it).
+const SHAPE_BATCH: usize = 128;
+
+/// The buffered shapes: the cable's segments and their colours, the live loops' strips and
+/// the stretch profiles, with their steps and times.
+#[derive(Default)]
+struct Shapes {
+    steps: Vec<i64>,
+    times: Vec<f64>,
+    segments: Vec<[[f32; 2]; 2]>,
+    colors: Vec<rerun::Color>,
+    /// Segments (= colours) per shape.
+    counts: Vec<usize>,
+    loops: Vec<Vec<[f32; 2]>>,
+    /// Loop strips per shape (0: none alive, which clears the previous ones).
+    loop_counts: Vec<usize>,
+    profiles: Vec<rerun::components::TensorData>,
+}
+
+impl Shapes {
+    fn len(&self) -> usize {
+        self.steps.len()
+    }
+
+    fn clear(&mut self) {
+        self.steps.clear();
+        self.times.clear();
+        self.segments.clear();
+        self.colors.clear();
+        self.counts.clear();
+        self.loops.clear();
+        self.loop_counts.clear();
+        self.profiles.clear();
+    }
 }
 
 impl RerunLogger {
@@ -285,6 +327,7 @@ impl RerunLogger {
             lam_lo: f64::INFINITY,
             last: (0, 0.0),
             profile_axis: false,
+            shapes: Shapes::default(),
         })
     }
 
@@ -336,6 +379,7 @@ impl RerunLogger {
     /// them at the same steps and rebuilds the same chunks.
     fn flush(&mut self) -> Result<(), SinkError> {
         self.flush_series()?;
+        self.flush_shapes()?;
         self.rec.flush_async().map_err(err)
     }
 
@@ -397,6 +441,55 @@ impl RerunLogger {
         Ok(())
     }
 
+    /// Sends the buffered shapes, one chunk per entity.
+    fn flush_shapes(&mut self) -> Result<(), SinkError> {
+        let sh = &mut self.shapes;
+        if sh.len() == 0 {
+            return Ok(());
+        }
+        let times = || {
+            [
+                TimeColumn::new_sequence("step", sh.steps.iter().copied()),
+                TimeColumn::new_duration_secs("time", sh.times.iter().copied()),
+            ]
+        };
+        self.rec
+            .send_columns(
+                "cable",
+                times(),
+                rerun::LineStrips2D::update_fields()
+                    .with_strips(sh.segments.drain(..))
+                    .with_colors(sh.colors.drain(..))
+                    .columns(sh.counts.iter().copied())
+                    .map_err(err)?,
+            )
+            .map_err(err)?;
+        if self.layout.loops {
+            self.rec
+                .send_columns(
+                    "cable/loops",
+                    times(),
+                    rerun::LineStrips2D::update_fields()
+                        .with_strips(sh.loops.drain(..))
+                        .columns(sh.loop_counts.iter().copied())
+                        .map_err(err)?,
+                )
+                .map_err(err)?;
+        }
+        self.rec
+            .send_columns(
+                "stretch/profile",
+                times(),
+                rerun::BarChart::update_fields()
+                    .with_many_values(sh.profiles.drain(..))
+                    .columns_of_unit_batches()
+                    .map_err(err)?,
+            )
+            .map_err(err)?;
+        sh.clear();
+        Ok(())
+    }
+
     /// The layout for what was logged so far: the cable framed to the bounding box of every
     /// logged shape; once the run is over, the stretch axis fixed to the run's range (clipped
     /// where a short spike would flatten the rest, [`blueprint::robust_axis`]).
@@ -438,47 +531,27 @@ impl RerunLogger {
         self.at(step, time);
         let n = stretch.len();
         let f = |p: &V2| [p.x as f32, p.y as f32];
-        let segs: Vec<[[f32; 2]; 2]> = (0..n).map(|j| [f(&pts[j]), f(&pts[j + 1])]).collect();
-        let colors: Vec<rerun::Color> = stretch
-            .iter()
-            .map(|&l| {
-                let [r, g, b] = stretch_rgb8(l);
-                rerun::Color::from_rgb(r, g, b)
-            })
-            .collect();
-        self.rec
-            .log(
-                "cable",
-                &rerun::LineStrips2D::new(segs)
-                    .with_colors(colors)
-                    .with_radii([rerun::Radius::new_ui_points(2.0)]),
-            )
-            .map_err(err)?;
-        if self.layout.loops {
-            let strips: Vec<Vec<[f32; 2]>> = loops
-                .chunks_exact(2)
-                .map(|r| pts[r[0] as usize..=r[1] as usize].iter().map(f).collect())
-                .collect();
+        if !self.profile_axis {
+            // What does not change from shape to shape is static: the segments' and the
+            // loops' widths, the loops' colour and draw order, the bars' abscissa (S at the
+            // cell centres), widths and colour.
             self.rec
-                .log(
-                    "cable/loops",
-                    &rerun::LineStrips2D::new(strips)
-                        .with_colors([0xFFD600FFu32])
-                        .with_radii([rerun::Radius::new_ui_points(4.0)])
-                        .with_draw_order(10.0),
+                .log_static(
+                    "cable",
+                    &rerun::LineStrips2D::update_fields().with_radii([rerun::Radius::new_ui_points(2.0)]),
                 )
                 .map_err(err)?;
-        }
-        for p in pts {
-            self.extent = [
-                self.extent[0].min(p.x),
-                self.extent[1].max(p.x),
-                self.extent[2].min(p.y),
-                self.extent[3].max(p.y),
-            ];
-        }
-        if !self.profile_axis {
-            // The bars' abscissa (S at the cell centres) and widths do not change: static.
+            if self.layout.loops {
+                self.rec
+                    .log_static(
+                        "cable/loops",
+                        &rerun::LineStrips2D::update_fields()
+                            .with_colors([0xFFD600FFu32])
+                            .with_radii([rerun::Radius::new_ui_points(4.0)])
+                            .with_draw_order(10.0),
+                    )
+                    .map_err(err)?;
+            }
             let ds = 1.0 / n as f64;
             let centres: Vec<f32> = (0..n).map(|j| ((j as f64 + 0.5) * ds) as f32).collect();
             self.rec
@@ -492,8 +565,34 @@ impl RerunLogger {
                 .map_err(err)?;
             self.profile_axis = true;
         }
-        let lam: Vec<f32> = stretch.iter().map(|&l| l as f32).collect();
-        self.rec.log("stretch/profile", &rerun::BarChart::update_fields().with_values(lam)).map_err(err)?;
+        let sh = &mut self.shapes;
+        sh.steps.push(step as i64);
+        sh.times.push(time);
+        sh.segments.extend((0..n).map(|j| [f(&pts[j]), f(&pts[j + 1])]));
+        sh.colors.extend(stretch.iter().map(|&l| {
+            let [r, g, b] = stretch_rgb8(l);
+            rerun::Color::from_rgb(r, g, b)
+        }));
+        sh.counts.push(n);
+        if self.layout.loops {
+            let before = sh.loops.len();
+            sh.loops.extend(
+                loops.chunks_exact(2).map(|r| pts[r[0] as usize..=r[1] as usize].iter().map(f).collect()),
+            );
+            sh.loop_counts.push(sh.loops.len() - before);
+        }
+        sh.profiles.push(stretch.iter().map(|&l| l as f32).collect::<Vec<f32>>().into());
+        for p in pts {
+            self.extent = [
+                self.extent[0].min(p.x),
+                self.extent[1].max(p.x),
+                self.extent[2].min(p.y),
+                self.extent[3].max(p.y),
+            ];
+        }
+        if self.shapes.len() >= SHAPE_BATCH {
+            self.flush_shapes()?;
+        }
         if let Some((r, l1)) = reference {
             let m = pts.len() - 1;
             let rp: Vec<[f32; 2]> = (0..=m).map(|i| f(&r.position(i as f64 / m as f64, time))).collect();
@@ -544,6 +643,7 @@ impl RerunLogger {
     /// file sink is dropped).
     fn close(mut self) -> Result<(), SinkError> {
         self.flush_series()?;
+        self.flush_shapes()?;
         let r = self.rec.flush_with_timeout(std::time::Duration::from_secs(10));
         self.rec.disconnect();
         r.map_err(err)
@@ -633,6 +733,7 @@ impl Sink for RerunSink {
         // A live viewer gets it now.  It names the `step` timeline: the initial level goes
         // out first (a viewer would otherwise start on a timeline it does not know yet); the
         // viewer may not be listening yet, hence the bounded wait.
+        lg.flush_shapes()?;
         let _ = lg.rec.flush_with_timeout(std::time::Duration::from_secs(2));
         lg.send_layout(false)
     }

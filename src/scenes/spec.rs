@@ -485,6 +485,39 @@ pub struct Outputs {
     /// Detect and track loops (self-intersections) every step.
     #[serde(default = "yes")]
     pub loops: bool,
+    /// How the archive's chunks are compressed (written only when not the default, so the
+    /// configs and study ids of scenes that do not set it are those of before the key).
+    #[serde(default, skip_serializing_if = "ArchiveCompression::is_default")]
+    pub mcap_compression: ArchiveCompression,
+}
+
+/// The compression of the MCAP archive's chunks (`outputs.mcap_compression`,
+/// `--mcap-compression`).  Both are MCAP's standard chunk compressions, read by every MCAP
+/// reader (the mcap CLI, Foxglove, the PyPI and npm readers) and by `cablesim` itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArchiveCompression {
+    /// LZ4 frames: the default.  On the main job it costs 0.5 s less CPU than zstd (about a
+    /// quarter of the logged run's wall time on two cores) for a 21 % larger file
+    /// (README, "What the outputs cost").
+    #[default]
+    Lz4,
+    /// zstd at its default level: the smaller archive, for long-term storage of many runs.
+    Zstd,
+}
+
+impl ArchiveCompression {
+    fn is_default(&self) -> bool {
+        *self == ArchiveCompression::default()
+    }
+
+    /// The name MCAP's chunk headers and the scene files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            ArchiveCompression::Lz4 => "lz4",
+            ArchiveCompression::Zstd => "zstd",
+        }
+    }
 }
 
 fn yes() -> bool {
@@ -500,7 +533,14 @@ fn default_log_every() -> u64 {
 
 impl Default for Outputs {
     fn default() -> Self {
-        Outputs { rrd: true, mcap: true, log_every: default_log_every(), residuals: true, loops: true }
+        Outputs {
+            rrd: true,
+            mcap: true,
+            log_every: default_log_every(),
+            residuals: true,
+            loops: true,
+            mcap_compression: ArchiveCompression::default(),
+        }
     }
 }
 

@@ -234,6 +234,61 @@ fn mcap_log_times_are_the_runs_start_plus_the_simulated_time() {
 }
 
 #[test]
+fn the_archive_is_lz4_by_default_and_zstd_on_request_with_the_same_messages() {
+    let dir = tempdir("compression");
+    // 3000 steps of the paper's run (loops included); no flush by wall time, so both runs
+    // archive the same steps with the same flags.
+    let run = |name: &str, extra: &[&str]| {
+        let out = cablesim()
+            .args([
+                "run",
+                "pressure-impact",
+                "--steps",
+                "3000",
+                "--quiet",
+                "--no-rrd",
+                "--flush-every",
+                "3600",
+            ])
+            .args(["--name", name])
+            .args(extra)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        dir.join(format!("{name}.mcap"))
+    };
+    let lz4 = run("lz4", &[]);
+    let zstd = run("zstd", &["--mcap-compression", "zstd"]);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/check_compression.py");
+    let out = Command::new(venv_bin().join("python"))
+        .arg(script)
+        .args([lz4.as_os_str(), "lz4".as_ref(), zstd.as_os_str(), "zstd".as_ref()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(text.matches("ok:").count(), 3, "{text}");
+    // cablesim's own reader: the same channel table, and the same final state to the bit.
+    let (a, b) = (
+        cablesim::output::archive::inspect(&lz4).unwrap(),
+        cablesim::output::archive::inspect(&zstd).unwrap(),
+    );
+    assert_eq!(channel_rows(&a), channel_rows(&b));
+    assert!(!channel_rows(&a).is_empty());
+    let replay = |f: &Path| cablesim::output::archive::replay(f, &RerunTargets::default()).unwrap();
+    let (ra, rb) = (replay(&lz4), replay(&zstd));
+    assert_eq!(ra.steps, 3000);
+    assert_eq!(ra.final_state, rb.final_state);
+    assert_eq!(ra.final_checkpoint, rb.final_checkpoint);
+    // What the choice is for: zstd gives the smaller file (measured: 19 % smaller here, 18 %
+    // on the main job; a 10 % margin keeps the claim without tracking the codecs' versions).
+    let size = |f: &Path| std::fs::metadata(f).unwrap().len() as f64;
+    assert!(size(&zstd) < 0.9 * size(&lz4), "zstd {} against lz4 {} bytes", size(&zstd), size(&lz4));
+}
+
+#[test]
 fn an_interrupted_run_leaves_both_files_finished_and_readable() {
     // Ctrl-C (SIGINT), a scheduler's cancel or `timeout` (SIGTERM), a closed terminal (SIGHUP).
     for signal in ["INT", "TERM", "HUP"] {

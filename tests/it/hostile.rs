@@ -100,16 +100,57 @@ fn final_state(path: &Path) -> Vec<u64> {
         .collect()
 }
 
-/// A small real archive with several chunks (a chunk closes every 20 ms of wall time).
+/// A small real archive with several chunks (a chunk closes every 20 ms of wall time), LZ4
+/// as a run writes it by default.
 fn real_archive(dir: &Path) -> PathBuf {
+    real_archive_with(dir, &[])
+}
+
+fn real_archive_with(dir: &Path, extra: &[&str]) -> PathBuf {
     let out = cablesim()
         .args(["run", "pressure-impact", "--steps", "2500", "--quiet", "--no-rrd", "--flush-every", "0.02"])
+        .args(extra)
         .args(["--name", "good", "--out"])
         .arg(dir)
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     dir.join("good.mcap")
+}
+
+/// The other chunk compression: a zstd archive cut inside a chunk is read, recovered and
+/// resumed as an LZ4 one is (the truncation sweep above runs on LZ4).  The cut chunk is
+/// dropped whole; the recovered file holds exactly the messages of the chunks before it.
+#[test]
+fn a_zstd_archive_cut_inside_a_chunk_keeps_every_chunk_before_it() {
+    let dir = tempdir("hostile-zstd");
+    let good = real_archive_with(&dir, &["--mcap-compression", "zstd"]);
+    let buf = std::fs::read(&good).unwrap();
+    let summary = mcap::Summary::read(&buf).unwrap().expect("summary");
+    assert!(summary.chunk_indexes.iter().all(|c| c.compression == "zstd"));
+    let with_messages: Vec<_> =
+        summary.chunk_indexes.iter().filter(|c| !c.message_index_offsets.is_empty()).collect();
+    assert!(with_messages.len() >= 3, "{} chunks with messages", with_messages.len());
+    let c = with_messages[with_messages.len() / 2];
+    let cut = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    let f = dir.join("cut.mcap");
+    std::fs::write(&f, &buf[..cut]).unwrap();
+    let (codes, resumed) = all_readers_and(&f, &format!("zstd cut at {cut}"), true, true);
+    assert_eq!(codes, [0, 0, 0]);
+    let (code, state) = resumed.unwrap();
+    assert_eq!(code, 0);
+    assert!(state.unwrap() == final_state(&good), "the resumed run ends elsewhere");
+    // The messages of the chunks before the cut one (from the uncut file's message indexes),
+    // and recover's own outcome entry on /events: that is the recovered file.
+    let before: usize = summary
+        .chunk_indexes
+        .iter()
+        .filter(|k| k.chunk_start_offset < c.chunk_start_offset && !k.message_index_offsets.is_empty())
+        .map(|k| summary.read_message_indexes(&buf, k).unwrap().values().map(Vec::len).sum::<usize>())
+        .sum();
+    let rec = std::fs::read(f.with_extension("out.mcap")).unwrap();
+    let stats = mcap::Summary::read(&rec).unwrap().expect("recovered summary").stats.unwrap();
+    assert_eq!(stats.message_count, before as u64 + 1);
 }
 
 /// Deterministic pseudo-random numbers (xorshift64*), so a failing case can be replayed.

@@ -239,6 +239,11 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
             &["reference", "the supports must be apart across gravity"],
         ),
         (
+            "unknown archive compression",
+            good.to_string() + "\n[outputs]\nmcap_compression = \"gzip\"\n",
+            &["outputs.mcap_compression", "unknown variant `gzip`, expected `lz4` or `zstd`"],
+        ),
+        (
             "gravity not finite",
             good.replace("[[loads.pressure]]", "[loads]\ngravity = [0.0, nan]\n\n[[loads.pressure]]"),
             &["loads.gravity", "finite"],
@@ -266,6 +271,10 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
         (&["run", "pressure-impact", "--set", "cable.cels=3"], "did you mean `cells`"),
         (&["run", "pressure-impact", "--set", "loads.pressure.4.center=0.3"], "past the array"),
         (&["run", "no-such-scene"], "no-such-scene"),
+        (
+            &["run", "pressure-impact", "--mcap-compression", "gzip"],
+            "invalid value 'gzip' for '--mcap-compression",
+        ),
     ] {
         let out = cablesim().args(args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
