@@ -469,7 +469,7 @@ pub fn bench(what: &BenchCommand) -> Result<(), ConfigError> {
 /// `--flush-every` (the bound on the wall time between chunk closes, flushes and
 /// checkpoints) and `--checkpoint-every` (steps between checkpoints) of `run` and `resume`.
 pub fn cadence(flush_every: f64, checkpoint_every: u64) -> Result<(std::time::Duration, u64), ConfigError> {
-    // Below 10 ms the chunks (and their zstd frames) get too small to compress; above an
+    // Below 10 ms the chunks (and their LZ4 or zstd frames) get too small to compress; above an
     // hour the bound means nothing.
     check_range("flush-every", flush_every, 0.01, 3600.0, false)?;
     int_in("checkpoint-every", checkpoint_every, 1, 1_000_000_000_000)?;
