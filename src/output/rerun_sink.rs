@@ -165,6 +165,9 @@ struct RerunLogger {
     profile_axis: bool,
     /// Shapes waiting to be sent in columns (see [`Shapes`]).
     shapes: Shapes,
+    /// Shapes per batch: [`SHAPE_BATCH`] for files, 1 for a live viewer (which shows each
+    /// shape as it is computed, not once per batch or flush).
+    shape_batch: usize,
 }
 
 /// Shapes sent in one batch of columns (or fewer, when a flush cuts the batch short): one
@@ -328,6 +331,7 @@ impl RerunLogger {
             last: (0, 0.0),
             profile_axis: false,
             shapes: Shapes::default(),
+            shape_batch: if live { 1 } else { SHAPE_BATCH },
         })
     }
 
@@ -590,7 +594,7 @@ impl RerunLogger {
                 self.extent[3].max(p.y),
             ];
         }
-        if self.shapes.len() >= SHAPE_BATCH {
+        if self.shapes.len() >= self.shape_batch {
             self.flush_shapes()?;
         }
         if let Some((r, l1)) = reference {
