@@ -196,7 +196,10 @@ impl LeapfrogState {
         // the loops vectorise.
         let (x, a) = (&x[lo..=hi], &self.a[lo..=hi]);
         let (wu, vu) = (&mut w[lo..=hi], &mut vel[lo..=hi]);
-        if viscous {
+        // A level without loads forms the predicted velocities where the fused kernel needs
+        // them (from `vel` and `a_prev`, the same operations): only a loaded level stores them.
+        let loaded = sys.loads.any();
+        if viscous && loaded {
             let vp = &mut self.vp[lo..=hi];
             for ((((w, v), p), &x), &a) in wu.iter_mut().zip(vu.iter_mut()).zip(vp.iter_mut()).zip(x).zip(a) {
                 let vh = *v + a * h;
@@ -222,13 +225,13 @@ impl LeapfrogState {
         let speeds = self.c2_bound.is_none();
         std::mem::swap(&mut self.a, &mut self.a_prev);
         // Without viscosity the velocities do not enter the forces (`vp` is then not read).
-        let sums = if sys.loads.any() {
+        let sums = if loaded {
             // A loaded level: the evaluation, then the last kick with the level's sums.
             sys.forces(w, &self.vp, if speeds { Want::WaveSpeeds } else { Want::Forces });
             last_kick(h, &sys.eval.res, &mut self.a, vel, lo, hi)
         } else {
             // Without loads, the evaluation and the kick in one pass over the nodes.
-            accelerate(sys, w, &self.vp, h, &mut self.a, vel, speeds)
+            accelerate(sys, w, &self.a_prev, h, &mut self.a, vel, speeds)
         };
         if speeds {
             self.c2_max = sys.eval.c2_max;
@@ -271,11 +274,13 @@ fn unknown_range(model: &CableModel, n: usize) -> (usize, usize) {
 
 /// The leapfrog's fused force evaluation and last kick of a level without loads
 /// ([`accelerate_law`]): accelerations into `a`, `vel += h a` at the unknown nodes, the
-/// level's velocity sums returned.
+/// level's velocity sums returned.  `vel` holds the half-step velocities, `a_prev` the
+/// accelerations of the level before (the predicted velocity of the Voigt term is
+/// `vel + h a_prev` at the unknown nodes, `vel` at a prescribed end).
 fn accelerate(
     sys: &mut ImplicitSystem,
     w: &[V2],
-    vp: &[V2],
+    a_prev: &[V2],
     h: f64,
     a: &mut [V2],
     vel: &mut [V2],
@@ -284,11 +289,11 @@ fn accelerate(
     debug_assert!(!sys.loads.any(), "the fused explicit kernel takes no loads");
     let d = sys.disc;
     match d.law {
-        Law::Hooke => accelerate_law(&d, w, vp, h, a, vel, &mut sys.eval, speeds, |l| {
+        Law::Hooke => accelerate_law(&d, w, a_prev, h, a, vel, &mut sys.eval, speeds, |l| {
             Law::Hooke.tension_over_stretch_and_slope(l)
         }),
         law @ Law::MooneyRivlin { .. } => {
-            accelerate_law(&d, w, vp, h, a, vel, &mut sys.eval, speeds, move |l| {
+            accelerate_law(&d, w, a_prev, h, a, vel, &mut sys.eval, speeds, move |l| {
                 law.tension_over_stretch_and_slope(l)
             })
         }
@@ -299,8 +304,10 @@ fn accelerate(
 /// the leapfrog's last kick `vel += h a` with the level's velocity sums
 /// ([`VelocitySums`], added as [`crate::core::energy::VelocitySumsAcc`] adds them): the explicit
 /// step's force evaluation, for a level without loads (pressure, body force, gravity).  The
-/// Voigt term takes the velocities `vp` (the step's prediction).  Leaves the stretches in
-/// `e.lam`, the fluxes of the two end cells (with `vp`) in `e.flux`, and with `speeds` the
+/// Voigt term takes the step's predicted velocities `v* = vel + h a_prev` (`vel` the
+/// half-step velocities, before their kick; at a prescribed end `vel`, its velocity), formed
+/// node by node as the pass reaches them.  Leaves the stretches in
+/// `e.lam`, the fluxes of the two end cells (with `v*`) in `e.flux`, and with `speeds` the
 /// range of the wave speeds.  The same operations as [`evaluate`](crate::core::system::evaluate) with `mass = kb = 0` and
 /// `cin = 0` followed by `a = -R`: bit-identical for finite positions (test
 /// `the_fused_explicit_kernel_equals_the_evaluation_and_kick`).
@@ -309,7 +316,7 @@ fn accelerate(
 fn accelerate_law(
     d: &Disc,
     w: &[V2],
-    vp: &[V2],
+    a_prev: &[V2],
     h: f64,
     a: &mut [V2],
     vel: &mut [V2],
@@ -318,7 +325,8 @@ fn accelerate_law(
     law: impl Fn(f64) -> (f64, f64),
 ) -> VelocitySums {
     let n = d.n;
-    let (w, vp, flux, lam, tov) = (&w[..=n], &vp[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
+    let (w, a_prev, flux, lam, tov) =
+        (&w[..=n], &a_prev[..=n], &mut e.flux[..n], &mut e.lam[..n], &mut e.tov[..n]);
     let (a, vel) = (&mut a[..=n], &mut vel[..=n]);
     stretches(d, w, lam);
     // (Computing the tensions in the pass that adds up the strain energy and the stretch
@@ -330,9 +338,21 @@ fn accelerate_law(
     let vis = d.mu * d.inv_ds;
     let viscous = d.mu != 0.0;
     let elastic = |j: usize| (w[j + 1] - w[j]) * (d.inv_ds * tov[j]);
+    // The predicted velocity of node j from its half-step velocity, read before its kick
+    // (the drift's `v_{n+1/2} + h a_n`); a prescribed end's is its velocity.
+    let predicted = |vel: &[V2], j: usize| {
+        let prescribed = (j == 0 && d.lo != 0) || (j == n && d.hi != n);
+        if prescribed {
+            vel[j]
+        } else {
+            vel[j] + a_prev[j] * h
+        }
+    };
+    // The second node's prediction serves cell 0 and then cell 1 (interior: n >= 2).
+    let mut vp_next = if viscous { vel[1] + a_prev[1] * h } else { V2::zeros() };
     let mut f_prev = elastic(0);
     if viscous {
-        f_prev += (vp[1] - vp[0]) * vis;
+        f_prev += (vp_next - predicted(vel, 0)) * vis;
     }
     flux[0] = f_prev;
     // A free end: half a cell's mass, R = -2 F / dS.
@@ -346,7 +366,7 @@ fn accelerate_law(
     // then the kick, then the sums over its velocity and the cell to its left.  (Unrolling
     // by four with a constant partial sum per node, to keep the sums in registers, ran
     // 1.35x slower: 11 interleaved pairs of the main job's leapfrog.)
-    let mut node = |j: usize, f: V2, f_prev: V2| {
+    let mut node = |vel: &mut [V2], j: usize, f: V2, f_prev: V2| {
         let x = (f - f_prev) * d.inv_ds;
         a[j] = x;
         let v = vel[j] + x * h;
@@ -355,15 +375,22 @@ fn accelerate_law(
         v_left = v;
     };
     if viscous {
-        for j in 1..n {
-            let f = elastic(j) + (vp[j + 1] - vp[j]) * vis;
-            node(j, f, f_prev);
+        // Cell j needs the predictions of nodes j and j + 1, both before their kicks: node
+        // j's was formed for cell j - 1, node j + 1's is formed here.
+        for j in 1..n - 1 {
+            let vp_j = vp_next;
+            vp_next = vel[j + 1] + a_prev[j + 1] * h;
+            let f = elastic(j) + (vp_next - vp_j) * vis;
+            node(vel, j, f, f_prev);
             f_prev = f;
         }
+        let f = elastic(n - 1) + (predicted(vel, n) - vp_next) * vis;
+        node(vel, n - 1, f, f_prev);
+        f_prev = f;
     } else {
         for j in 1..n {
             let f = elastic(j);
-            node(j, f, f_prev);
+            node(vel, j, f, f_prev);
             f_prev = f;
         }
     }
@@ -501,7 +528,7 @@ mod tests {
                     + V2::new(rnd(), rnd()) * 1e-3
             })
             .collect();
-        let vp: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
+        let a_prev: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
         let v0: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
         let h = 0.37 * ds;
         for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
@@ -511,6 +538,11 @@ mod tests {
                         Disc { n, ds, inv_ds: 1.0 / ds, mass: 0.0, kb: 0.0, rho_scale: 1.0, mu, law, lo, hi };
                     let speeds = matches!(law, Law::MooneyRivlin { .. });
                     let want = if speeds { Want::WaveSpeeds } else { Want::Forces };
+                    // The drift's predicted velocities: `v + h a_prev` at the unknown nodes, the
+                    // velocity itself at a prescribed end.
+                    let vp: Vec<V2> = (0..=n)
+                        .map(|i| if (lo..=hi).contains(&i) { v0[i] + a_prev[i] * h } else { v0[i] })
+                        .collect();
                     let mut sys = ImplicitSystem::new(disc, false);
                     sys.forces(&w, &vp, want);
                     let (mut a1, mut v1) = (vec![V2::zeros(); n + 1], v0.clone());
@@ -519,7 +551,7 @@ mod tests {
                         (sys.eval.lam.clone(), sys.eval.flux.clone(), (sys.eval.c2_min, sys.eval.c2_max));
                     let mut sys2 = ImplicitSystem::new(disc, false);
                     let (mut a2, mut v2) = (vec![V2::zeros(); n + 1], v0.clone());
-                    let s2 = accelerate(&mut sys2, &w, &vp, h, &mut a2, &mut v2, speeds);
+                    let s2 = accelerate(&mut sys2, &w, &a_prev, h, &mut a2, &mut v2, speeds);
                     let what = format!("{law:?} mu {mu} unknowns {lo}..={hi}");
                     assert_eq!(a1, a2, "{what}: accelerations");
                     assert_eq!(v1, v2, "{what}: velocities");
