@@ -373,6 +373,49 @@ mod tests {
         }
     }
 
+    /// An LZ4 chunk's data is checked as a whole: decompressed to exactly its declared size
+    /// (never more than one byte past it) and against its CRC; a frame cut into its data, a
+    /// wrong size either way, a wrong CRC and bytes that are no LZ4 frame are refused, a CRC
+    /// of 0 (none written) is not checked.
+    #[test]
+    fn an_lz4_chunk_is_refused_unless_its_size_and_crc_match() {
+        use std::io::Write;
+        let payload: Vec<u8> = (0..5000u32).flat_map(|i| (i % 251).to_le_bytes()).collect();
+        let mut enc = lz4::EncoderBuilder::new().build(Vec::new()).unwrap();
+        enc.write_all(&payload).unwrap();
+        let (frame, done) = enc.finish();
+        done.unwrap();
+        let crc = crc32fast::hash(&payload);
+        let header = |size: u64, crc: u32| mcap::records::ChunkHeader {
+            message_start_time: 0,
+            message_end_time: 0,
+            uncompressed_size: size,
+            uncompressed_crc: crc,
+            compression: "lz4".into(),
+            compressed_size: frame.len() as u64,
+        };
+        fn read(h: &mcap::records::ChunkHeader, d: &[u8]) -> Result<Vec<u8>, String> {
+            chunk_records(h, Cow::Borrowed(d), &LIMITS).map(|c| c.into_owned())
+        }
+        let size = payload.len() as u64;
+        assert_eq!(read(&header(size, crc), &frame).unwrap(), payload);
+        assert_eq!(read(&header(size, 0), &frame).unwrap(), payload);
+        let refused = |h: mcap::records::ChunkHeader, d: &[u8], why: &str| match read(&h, d) {
+            Ok(out) => panic!("{why}: accepted ({} bytes)", out.len()),
+            Err(e) => assert!(e.contains("lz4") || e.contains("bytes") || e.contains("CRC"), "{why}: {e}"),
+        };
+        refused(header(size, crc ^ 1), &frame, "wrong CRC");
+        refused(header(size - 1, crc), &frame, "declared one byte short");
+        refused(header(size + 1, crc), &frame, "declared one byte long");
+        refused(header(size, crc), &frame[..frame.len() / 2], "cut frame");
+        // The frame's trailer (end mark, content checksum: 8 bytes) cut: its data is whole,
+        // and the chunk's CRC vouches for it; one byte of the data cut as well: refused.
+        assert_eq!(read(&header(size, crc), &frame[..frame.len() - 1]).unwrap(), payload);
+        refused(header(size, crc), &frame[..frame.len() - 9], "frame cut into its last block");
+        refused(header(size, crc), &payload[..64], "not an LZ4 frame");
+        refused(header(LIMITS.chunk + 1, crc), &frame, "above the chunk limit");
+    }
+
     #[test]
     fn empty_and_foreign_bytes_are_errors() {
         assert!(matches!(count(&[]).1, Err(ScanError::Empty)));

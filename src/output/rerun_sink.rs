@@ -166,7 +166,8 @@ struct RerunLogger {
     /// Shapes waiting to be sent in columns (see [`Shapes`]).
     shapes: Shapes,
     /// Shapes per batch: [`SHAPE_BATCH`] for files, 1 for a live viewer (which shows each
-    /// shape as it is computed, not once per batch or flush).
+    /// shape as it is computed, not once per batch or flush; logged as rows, see
+    /// `log_shape_rows`).
     shape_batch: usize,
 }
 
@@ -445,12 +446,20 @@ impl RerunLogger {
         Ok(())
     }
 
-    /// Sends the buffered shapes, one chunk per entity.
+    /// Sends the buffered shapes, one chunk per entity (the buffers are empty afterwards,
+    /// whatever the outcome).
     fn flush_shapes(&mut self) -> Result<(), SinkError> {
-        let sh = &mut self.shapes;
-        if sh.len() == 0 {
+        if self.shapes.len() == 0 {
             return Ok(());
         }
+        let sent = if self.shape_batch == 1 { self.log_shape_rows() } else { self.send_shape_columns() };
+        self.shapes.clear();
+        sent
+    }
+
+    /// The buffered shapes as columns: one `send_columns` per entity (a file's chunks).
+    fn send_shape_columns(&mut self) -> Result<(), SinkError> {
+        let sh = &mut self.shapes;
         let times = || {
             [
                 TimeColumn::new_sequence("step", sh.steps.iter().copied()),
@@ -489,9 +498,32 @@ impl RerunLogger {
                     .columns_of_unit_batches()
                     .map_err(err)?,
             )
+            .map_err(err)
+    }
+
+    /// The one buffered shape as rows at its step, for a live viewer: its low-latency
+    /// batcher merges the rows of a few milliseconds into one chunk (of the live stream and
+    /// of a file written beside it), as columns of one row each would not.
+    fn log_shape_rows(&mut self) -> Result<(), SinkError> {
+        let sh = &mut self.shapes;
+        debug_assert_eq!(sh.len(), 1, "a live viewer's shapes are sent one at a time");
+        self.rec.set_time_sequence("step", sh.steps[0]);
+        self.rec.set_duration_secs("time", sh.times[0]);
+        self.rec
+            .log(
+                "cable",
+                &rerun::LineStrips2D::update_fields()
+                    .with_strips(sh.segments.drain(..))
+                    .with_colors(sh.colors.drain(..)),
+            )
             .map_err(err)?;
-        sh.clear();
-        Ok(())
+        if self.layout.loops {
+            self.rec
+                .log("cable/loops", &rerun::LineStrips2D::update_fields().with_strips(sh.loops.drain(..)))
+                .map_err(err)?;
+        }
+        let profile = sh.profiles.pop().expect("one shape");
+        self.rec.log("stretch/profile", &rerun::BarChart::update_fields().with_values(profile)).map_err(err)
     }
 
     /// The layout for what was logged so far: the cable framed to the bounding box of every

@@ -348,7 +348,9 @@ fn accelerate_law(
             vel[j] + a_prev[j] * h
         }
     };
-    // The second node's prediction serves cell 0 and then cell 1 (interior: n >= 2).
+    // The second node's prediction serves cell 0 and then cell 1: node 1 is interior, and
+    // the loop below ends with cell n - 1 >= 1 (a scene has at least 4 cells).
+    debug_assert!(n >= 2, "the fused kernel needs two cells");
     let mut vp_next = if viscous { vel[1] + a_prev[1] * h } else { V2::zeros() };
     let mut f_prev = elastic(0);
     if viscous {
@@ -513,60 +515,72 @@ mod tests {
         // followed by the separate kick, on a wavy, stretched and compressed state with
         // random velocities: the accelerations, velocities, stretches, end fluxes, wave-speed
         // range and velocity sums agree to the bit, for both laws, with and without
-        // viscosity, with fixed and free ends.
-        let n = 37;
-        let ds = 1.0 / n as f64;
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let w: Vec<V2> = (0..=n)
-            .map(|i| {
-                let s = i as f64 * ds;
-                V2::new(s * (1.0 + 0.6 * (7.0 * s).sin()), 0.2 * (5.0 * s).cos())
-                    + V2::new(rnd(), rnd()) * 1e-3
-            })
-            .collect();
-        let a_prev: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
-        let v0: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
-        let h = 0.37 * ds;
-        for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
-            for mu in [0.0, 2.5e-4] {
-                for (lo, hi) in [(1, n - 1), (0, n - 1), (1, n), (0, n)] {
-                    let disc =
-                        Disc { n, ds, inv_ds: 1.0 / ds, mass: 0.0, kb: 0.0, rho_scale: 1.0, mu, law, lo, hi };
-                    let speeds = matches!(law, Law::MooneyRivlin { .. });
-                    let want = if speeds { Want::WaveSpeeds } else { Want::Forces };
-                    // The drift's predicted velocities: `v + h a_prev` at the unknown nodes, the
-                    // velocity itself at a prescribed end.
-                    let vp: Vec<V2> = (0..=n)
-                        .map(|i| if (lo..=hi).contains(&i) { v0[i] + a_prev[i] * h } else { v0[i] })
-                        .collect();
-                    let mut sys = ImplicitSystem::new(disc, false);
-                    sys.forces(&w, &vp, want);
-                    let (mut a1, mut v1) = (vec![V2::zeros(); n + 1], v0.clone());
-                    let s1 = last_kick(h, &sys.eval.res, &mut a1, &mut v1, lo, hi);
-                    let (lam1, f1, c1) =
-                        (sys.eval.lam.clone(), sys.eval.flux.clone(), (sys.eval.c2_min, sys.eval.c2_max));
-                    let mut sys2 = ImplicitSystem::new(disc, false);
-                    let (mut a2, mut v2) = (vec![V2::zeros(); n + 1], v0.clone());
-                    let s2 = accelerate(&mut sys2, &w, &a_prev, h, &mut a2, &mut v2, speeds);
-                    let what = format!("{law:?} mu {mu} unknowns {lo}..={hi}");
-                    assert_eq!(a1, a2, "{what}: accelerations");
-                    assert_eq!(v1, v2, "{what}: velocities");
-                    assert_eq!(s1, s2, "{what}: velocity sums");
-                    assert_eq!(lam1, sys2.eval.lam, "{what}: stretches");
-                    assert_eq!(
-                        (f1[0], f1[n - 1]),
-                        (sys2.eval.flux[0], sys2.eval.flux[n - 1]),
-                        "{what}: end fluxes"
-                    );
-                    if speeds {
-                        assert_eq!(c1, (sys2.eval.c2_min, sys2.eval.c2_max), "{what}: wave speeds");
+        // viscosity, with fixed and free ends; on the shortest cables the viscous loop's
+        // first and last cells meet (n = 2, 3, 4) and on a longer one.
+        for n in [2usize, 3, 4, 37] {
+            let ds = 1.0 / n as f64;
+            let mut seed = 12345u64;
+            let mut rnd = || {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let w: Vec<V2> = (0..=n)
+                .map(|i| {
+                    let s = i as f64 * ds;
+                    V2::new(s * (1.0 + 0.6 * (7.0 * s).sin()), 0.2 * (5.0 * s).cos())
+                        + V2::new(rnd(), rnd()) * 1e-3
+                })
+                .collect();
+            let a_prev: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
+            let v0: Vec<V2> = (0..=n).map(|_| V2::new(rnd(), rnd())).collect();
+            let h = 0.37 * ds;
+            for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
+                for mu in [0.0, 2.5e-4] {
+                    for (lo, hi) in [(1, n - 1), (0, n - 1), (1, n), (0, n)] {
+                        let disc = Disc {
+                            n,
+                            ds,
+                            inv_ds: 1.0 / ds,
+                            mass: 0.0,
+                            kb: 0.0,
+                            rho_scale: 1.0,
+                            mu,
+                            law,
+                            lo,
+                            hi,
+                        };
+                        let speeds = matches!(law, Law::MooneyRivlin { .. });
+                        let want = if speeds { Want::WaveSpeeds } else { Want::Forces };
+                        // The drift's predicted velocities: `v + h a_prev` at the unknown nodes, the
+                        // velocity itself at a prescribed end.
+                        let vp: Vec<V2> = (0..=n)
+                            .map(|i| if (lo..=hi).contains(&i) { v0[i] + a_prev[i] * h } else { v0[i] })
+                            .collect();
+                        let mut sys = ImplicitSystem::new(disc, false);
+                        sys.forces(&w, &vp, want);
+                        let (mut a1, mut v1) = (vec![V2::zeros(); n + 1], v0.clone());
+                        let s1 = last_kick(h, &sys.eval.res, &mut a1, &mut v1, lo, hi);
+                        let (lam1, f1, c1) =
+                            (sys.eval.lam.clone(), sys.eval.flux.clone(), (sys.eval.c2_min, sys.eval.c2_max));
+                        let mut sys2 = ImplicitSystem::new(disc, false);
+                        let (mut a2, mut v2) = (vec![V2::zeros(); n + 1], v0.clone());
+                        let s2 = accelerate(&mut sys2, &w, &a_prev, h, &mut a2, &mut v2, speeds);
+                        let what = format!("n {n}, {law:?} mu {mu} unknowns {lo}..={hi}");
+                        assert_eq!(a1, a2, "{what}: accelerations");
+                        assert_eq!(v1, v2, "{what}: velocities");
+                        assert_eq!(s1, s2, "{what}: velocity sums");
+                        assert_eq!(lam1, sys2.eval.lam, "{what}: stretches");
+                        assert_eq!(
+                            (f1[0], f1[n - 1]),
+                            (sys2.eval.flux[0], sys2.eval.flux[n - 1]),
+                            "{what}: end fluxes"
+                        );
+                        if speeds {
+                            assert_eq!(c1, (sys2.eval.c2_min, sys2.eval.c2_max), "{what}: wave speeds");
+                        }
+                        // The state is not trivial: every node moved and the free ends too.
+                        assert!(a1[lo..=hi].iter().all(|x| x.norm() > 0.0), "{what}");
                     }
-                    // The state is not trivial: every node moved and the free ends too.
-                    assert!(a1[lo..=hi].iter().all(|x| x.norm() > 0.0), "{what}");
                 }
             }
         }
