@@ -161,14 +161,14 @@ struct RerunLogger {
     budget: Vec<f32>,
     lam_lo: f64,
     last: (u64, f64),
-    /// The static abscissa of `stretch/profile` is logged.
-    profile_axis: bool,
+    /// What the shapes keep constant is logged (static): widths, the loops' colour and draw
+    /// order, the profile's abscissa.
+    shape_statics: bool,
     /// Shapes waiting to be sent in columns (see [`Shapes`]).
     shapes: Shapes,
-    /// Shapes per batch: [`SHAPE_BATCH`] for files, 1 for a live viewer (which shows each
-    /// shape as it is computed, not once per batch or flush; logged as rows, see
-    /// `log_shape_rows`).
-    shape_batch: usize,
+    /// A live viewer is attached: each shape goes out as rows when it is computed
+    /// (`log_shape_rows`), not in batches of [`SHAPE_BATCH`].
+    live: bool,
 }
 
 /// Shapes sent in one batch of columns (or fewer, when a flush cuts the batch short): one
@@ -177,6 +177,14 @@ struct RerunLogger {
 /// logging cost 0.6 s of CPU as rows).  128 is the row count the file's batcher cut those
 /// rows into, so the recording keeps its chunk count (the web viewer's load time follows it).
 const SHAPE_BATCH: usize = 128;
+
+/// The `step` and `time` timelines of rows sent in columns.
+fn time_columns(steps: &[i64], times: &[f64]) -> [TimeColumn; 2] {
+    [
+        TimeColumn::new_sequence("step", steps.iter().copied()),
+        TimeColumn::new_duration_secs("time", times.iter().copied()),
+    ]
+}
 
 /// The buffered shapes: the cable's segments and their colours, the live loops' strips and
 /// the stretch profiles, with their steps and times.
@@ -330,9 +338,9 @@ impl RerunLogger {
             budget: Vec::new(),
             lam_lo: f64::INFINITY,
             last: (0, 0.0),
-            profile_axis: false,
+            shape_statics: false,
             shapes: Shapes::default(),
-            shape_batch: if live { 1 } else { SHAPE_BATCH },
+            live,
         })
     }
 
@@ -390,12 +398,7 @@ impl RerunLogger {
 
     fn flush_series(&mut self) -> Result<(), SinkError> {
         if !self.steps.is_empty() {
-            let times = || {
-                [
-                    TimeColumn::new_sequence("step", self.steps.iter().copied()),
-                    TimeColumn::new_duration_secs("time", self.times.iter().copied()),
-                ]
-            };
+            let times = || time_columns(&self.steps, &self.times);
             for (k, path) in SERIES.iter().enumerate() {
                 if (k == LOOPS_COUNT && !self.layout.loops)
                     || (k == END_WORK && !self.layout.end_work)
@@ -452,7 +455,7 @@ impl RerunLogger {
         if self.shapes.len() == 0 {
             return Ok(());
         }
-        let sent = if self.shape_batch == 1 { self.log_shape_rows() } else { self.send_shape_columns() };
+        let sent = if self.live { self.log_shape_rows() } else { self.send_shape_columns() };
         self.shapes.clear();
         sent
     }
@@ -460,12 +463,8 @@ impl RerunLogger {
     /// The buffered shapes as columns: one `send_columns` per entity (a file's chunks).
     fn send_shape_columns(&mut self) -> Result<(), SinkError> {
         let sh = &mut self.shapes;
-        let times = || {
-            [
-                TimeColumn::new_sequence("step", sh.steps.iter().copied()),
-                TimeColumn::new_duration_secs("time", sh.times.iter().copied()),
-            ]
-        };
+        let (steps, times) = (&sh.steps, &sh.times);
+        let times = || time_columns(steps, times);
         self.rec
             .send_columns(
                 "cable",
@@ -567,7 +566,7 @@ impl RerunLogger {
         self.at(step, time);
         let n = stretch.len();
         let f = |p: &V2| [p.x as f32, p.y as f32];
-        if !self.profile_axis {
+        if !self.shape_statics {
             // What does not change from shape to shape is static: the segments' and the
             // loops' widths, the loops' colour and draw order, the bars' abscissa (S at the
             // cell centres), widths and colour.
@@ -599,7 +598,7 @@ impl RerunLogger {
                         .with_color(0x1E88E5FFu32),
                 )
                 .map_err(err)?;
-            self.profile_axis = true;
+            self.shape_statics = true;
         }
         let sh = &mut self.shapes;
         sh.steps.push(step as i64);
@@ -626,7 +625,7 @@ impl RerunLogger {
                 self.extent[3].max(p.y),
             ];
         }
-        if self.shapes.len() >= self.shape_batch {
+        if self.live || self.shapes.len() >= SHAPE_BATCH {
             self.flush_shapes()?;
         }
         if let Some((r, l1)) = reference {
