@@ -171,17 +171,7 @@ fn evaluate_law(
         (e.c2_min, e.c2_max) = range;
     }
     let res = &mut e.res[..=n];
-    let mut worst = 0.0f64;
-    let mut nan = false;
-    // max |R_i|_inf, fused into the assembly when no load follows (f64::max skips NaN, so
-    // NaN is tracked on the side and reported as the norm).
-    let mut fold = |r: &V2| {
-        nan |= r.x.is_nan() | r.y.is_nan();
-        worst = worst.max(r.x.abs().max(r.y.abs()));
-    };
     let loaded = loads.any();
-    // The norm is folded into the node loops only when it is wanted and no load follows.
-    let fold_inline = !loaded && want != Want::Forces;
     // Flux of each cell and, in the same pass, the residual of the node it closes.
     let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
     let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
@@ -195,9 +185,6 @@ fn evaluate_law(
             v_prev = v_next;
             flux[j] = f;
             res[j] = node(j, f_prev, f);
-            if fold_inline {
-                fold(&res[j]);
-            }
             f_prev = f;
         }
     } else {
@@ -206,9 +193,6 @@ fn evaluate_law(
             let f = (w[j + 1] - w[j]) * (d.inv_ds * tov[j]);
             flux[j] = f;
             res[j] = node(j, f_prev, f);
-            if fold_inline {
-                fold(&res[j]);
-            }
             f_prev = f;
         }
     }
@@ -230,12 +214,11 @@ fn evaluate_law(
                 *r -= g;
             }
         }
-        if want != Want::Forces {
-            for r in &res[1..n] {
-                fold(r);
-            }
-        }
     }
+    // max |R_i|_inf over the interior nodes, in a pass of its own: folded into the node loops
+    // above it was a serial chain (NaN flag and NaN-aware max per node) that cost the loop
+    // a third of its time; here it runs two nodes per iteration in vector registers.
+    let (mut worst, mut nan) = if want == Want::Forces { (0.0, false) } else { max_norm(&res[1..n]) };
     // A free end carries half a cell's mass and no tension from outside (the natural
     // boundary condition): (dS/2) r_tt = +-F_end (+ the body force), i.e.
     // R = mass w + cin -+ 2 F / dS - g.
@@ -247,8 +230,7 @@ fn evaluate_law(
                     r -= g;
                 }
                 res[i] = r;
-                // Folded by hand: the closure above stays the interior loops' alone (its
-                // use here would cost the hot loops their register allocation).
+                // The free end's row joins the interior nodes' maximum.
                 nan |= r.x.is_nan() | r.y.is_nan();
                 worst = worst.max(r.x.abs().max(r.y.abs()));
             }
@@ -258,6 +240,32 @@ fn evaluate_law(
         return f64::NAN;
     }
     worst * d.rho_scale
+}
+
+/// `max_i |r_i|_inf` over `res` and whether any component is NaN (the maximum skips NaN).
+/// Four lanes (two nodes' x and y) of independent maxima and NaN flags, combined at the end:
+/// the same maximum as a left-to-right fold, which is exact whatever the order.
+#[inline(always)]
+pub(crate) fn max_norm(res: &[V2]) -> (f64, bool) {
+    // `a > m` is false for NaN: the plain select is x86's `maxpd`, NaN is flagged apart.
+    let sel = |m: f64, a: f64| if a > m { a } else { m };
+    let mut acc = [0.0f64; 4];
+    let mut bad = [false; 4];
+    let pairs = res.chunks_exact(2);
+    let rest = pairs.remainder();
+    for p in pairs {
+        let v = [p[0].x.abs(), p[0].y.abs(), p[1].x.abs(), p[1].y.abs()];
+        for k in 0..4 {
+            bad[k] |= v[k].is_nan();
+            acc[k] = sel(acc[k], v[k]);
+        }
+    }
+    for r in rest {
+        bad[0] |= r.x.is_nan() | r.y.is_nan();
+        acc[0] = sel(acc[0], r.x.abs());
+        acc[1] = sel(acc[1], r.y.abs());
+    }
+    (sel(sel(acc[0], acc[1]), sel(acc[2], acc[3])), bad.iter().any(|&b| b))
 }
 
 /// The stretches of the cells of `w` into `lam`.  Separate passes over the cells (squared
@@ -497,6 +505,59 @@ impl ImplicitSystem {
             if let Some(body) = &mut self.loads.body {
                 for (i, b) in body.iter_mut().enumerate().take(n).skip(1) {
                     *b = f.body_force(i as f64 * ds, t);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The left-to-right fold the vector form replaced: NaN-aware, one node after another.
+    fn reference(res: &[V2]) -> (f64, bool) {
+        let (mut worst, mut nan) = (0.0f64, false);
+        for r in res {
+            nan |= r.x.is_nan() | r.y.is_nan();
+            worst = worst.max(r.x.abs().max(r.y.abs()));
+        }
+        (worst, nan)
+    }
+
+    #[test]
+    fn the_lane_norm_is_the_fold_it_replaced_bit_for_bit() {
+        // Odd and even lengths (the remainder node), the maximum in each of the four lanes
+        // and in the remainder, infinities (a maximum, not NaN), NaN in each lane.  The max
+        // of a set is exact, so equality is to the bit.
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for len in [0usize, 1, 2, 3, 4, 5, 498, 499] {
+            let base: Vec<V2> = (0..len).map(|_| V2::new(next(), next())).collect();
+            assert_eq!(max_norm(&base), reference(&base), "len {len}");
+            for at in 0..len.min(5) {
+                for (special, nan) in
+                    [(1e300, false), (f64::INFINITY, false), (f64::NEG_INFINITY, false), (f64::NAN, true)]
+                {
+                    for comp in 0..2 {
+                        let mut r = base.clone();
+                        let i = len - 1 - at;
+                        if comp == 0 {
+                            r[i].x = special;
+                        } else {
+                            r[i].y = special;
+                        }
+                        let (m, flagged) = max_norm(&r);
+                        let (m0, nan0) = reference(&r);
+                        assert_eq!(flagged, nan, "len {len}, node {i}, component {comp}");
+                        assert_eq!(nan0, nan);
+                        assert_eq!(m.to_bits(), m0.to_bits(), "len {len}, node {i}, component {comp}");
+                    }
                 }
             }
         }

@@ -160,9 +160,10 @@ pub(crate) fn solve(
             ws.bt.solve(&sys.jac.lower, &sys.jac.upper, &mut ws.delta);
             // A non-finite update from an old matrix is not applied (it could not be
             // undone): a fresh matrix at this iterate instead.  (`x * 0` is 0 for finite x,
-            // NaN otherwise: one branch-free pass.)
-            let probe = ws.delta.iter().fold(0.0, |s, d| s + d.x * 0.0 + d.y * 0.0);
-            if probe != 0.0 {
+            // NaN otherwise: one branch-free pass of independent compares, which vectorises;
+            // a running sum of them was a chain of dependent additions, 8 cycles a node.)
+            let finite = ws.delta.iter().fold(true, |ok, d| ok & (d.x * 0.0 + d.y * 0.0 == 0.0));
+            if !finite {
                 ws.base = None;
                 continue;
             }
