@@ -172,7 +172,13 @@ fn evaluate_law(
     }
     let res = &mut e.res[..=n];
     let loaded = loads.any();
-    // Flux of each cell and, in the same pass, the residual of the node it closes.
+    // Flux of each cell and, in the same pass, the residual of the node it closes.  The two
+    // loops stay scalar, each node's x and y in one register, by the empty `black_box` in
+    // their bodies: without it LLVM vectorises them two nodes per iteration, which costs a
+    // transpose of the interleaved x/y pairs in and out (`unpcklpd`/`movhlps`) and made
+    // them slower (`bench kernels`, 25 rounds: the explicit force evaluation 4.89 -> 5.64
+    // ns per node at best); with it the residual is 5.2 ns per node against 6.6 before its
+    // norm moved out of the loop.  The same operations either way: the same numbers.
     let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
     let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
     if d.mu != 0.0 {
@@ -186,6 +192,7 @@ fn evaluate_law(
             flux[j] = f;
             res[j] = node(j, f_prev, f);
             f_prev = f;
+            std::hint::black_box(());
         }
     } else {
         flux[0] = f_prev;
@@ -194,6 +201,7 @@ fn evaluate_law(
             flux[j] = f;
             res[j] = node(j, f_prev, f);
             f_prev = f;
+            std::hint::black_box(());
         }
     }
     if loaded {
