@@ -6,7 +6,7 @@
 // Node loops over parallel arrays.
 #![allow(clippy::needless_range_loop)]
 
-use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot};
+use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot, VelocitySums};
 use crate::core::inner::newton::JacobianBase;
 use crate::core::inner::{self, InnerFailure, InnerOptions, InnerSolver, RkSpectrum, Workspace};
 use crate::core::loops::{LoopEvent, LoopState, LoopTracker};
@@ -458,7 +458,8 @@ impl Stepper {
         let level = self.step + 1;
         let t1 = level as f64 * self.dt;
         self.residuals.clear();
-        // The leapfrog's step also returns the new level's velocity sums (`level_powers`).
+        // The leapfrog's step and the paper's scheme's finish also return the new level's
+        // velocity sums (`level_powers`).
         let (st, sums) = if let SchemeState::Leapfrog(lf) = &mut self.scheme {
             // One force evaluation, no inner solve: no iterations, no residual history.
             let x = &self.hist[0];
@@ -476,8 +477,8 @@ impl Stepper {
                 &mut self.residuals,
             );
             let st = solved.map_err(|f| self.step_error(f, level, t1))?;
-            self.finish_level(level, t1);
-            (st, None)
+            let sums = self.finish_level(level, t1);
+            (st, sums)
         };
         self.total_residual_evals += st.residual_evals as u64;
         self.total_inner_iterations += st.iterations as u64;
@@ -550,12 +551,13 @@ impl Stepper {
     }
 
     /// Turns the converged unknown into the new level in `w`, with its velocities in `vel`
-    /// and (for generalized-alpha) the flux and stretch of the new level re-evaluated.
-    fn finish_level(&mut self, level: u64, t1: f64) {
+    /// and (for generalized-alpha) the flux and stretch of the new level re-evaluated; the
+    /// velocity sums of the level when the scheme added them on the way.
+    fn finish_level(&mut self, level: u64, t1: f64) -> Option<VelocitySums> {
         match &mut self.scheme {
-            SchemeState::Paper => paper::finish(&self.sys, &self.w, &mut self.vel),
+            SchemeState::Paper => Some(paper::finish(&self.sys, &self.w, &mut self.vel)),
             // The leapfrog's step finishes its level itself.
-            SchemeState::Leapfrog(_) => {}
+            SchemeState::Leapfrog(_) => None,
             SchemeState::Alpha(st) => {
                 let (x, next) = {
                     let [h0, _, _, h3] = &mut self.hist;
@@ -566,6 +568,7 @@ impl Stepper {
                 // v_{n+1}), loads at t_{n+1}, for the diagnostics and the energy budget.
                 self.sys.set_loads(&self.model, level, t1);
                 self.sys.forces(&self.w, &self.vel, Want::Stretch);
+                None
             }
         }
     }
@@ -870,6 +873,29 @@ mod tests {
             assert!(separate.speed_sq > 0.0 && separate.strain_rate_sq > 0.0);
             s.step().unwrap();
             assert_eq!(s.velocities(), &c.vel[..], "the copy's step is the stepper's");
+        }
+    }
+
+    /// The paper's scheme adds the velocity sums while it writes the BDF3 velocities of the
+    /// converged level (x and y parts left to right): equal to the separate four-partial-sum
+    /// form to rounding, on the same MMS run (every term active, viscous, moving ends).
+    #[test]
+    fn the_paper_schemes_fused_velocity_sums_equal_the_separate_ones() {
+        let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
+        let sc = scenario_with(m, 101, 1.0 / 800.0, 40, TimeScheme::Paper);
+        let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
+        let mut s = Stepper::new(sc.problem, opts, false);
+        for _ in 1..=40 {
+            s.step().unwrap();
+            let mut vel = vec![V2::zeros(); s.vel.len()];
+            let fused = paper::finish(&s.sys, &s.hist[0], &mut vel);
+            assert_eq!(vel, s.vel, "the step's own finish wrote these velocities");
+            let separate = VelocitySums::of(&s.vel, true);
+            // As above: within 2 (n - 1) eps relative, n at most 2 x 101 parts.
+            let close = |a: f64, b: f64| (a - b).abs() <= 2.0 * 201.0 * f64::EPSILON * b.abs();
+            assert!(close(fused.speed_sq, separate.speed_sq), "{fused:?} vs {separate:?}");
+            assert!(close(fused.strain_rate_sq, separate.strain_rate_sq), "{fused:?} vs {separate:?}");
+            assert!(separate.speed_sq > 0.0 && separate.strain_rate_sq > 0.0);
         }
     }
 }

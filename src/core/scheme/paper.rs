@@ -4,6 +4,7 @@
 // Node loops over parallel arrays.
 #![allow(clippy::needless_range_loop)]
 
+use crate::core::energy::{VelocitySums, VelocitySumsAcc};
 use crate::core::model::V2;
 use crate::core::system::ImplicitSystem;
 
@@ -32,13 +33,27 @@ pub(crate) fn prepare(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2
     }
 }
 
-/// The BDF3 velocity of the converged level `w`.
-pub(crate) fn finish(sys: &ImplicitSystem, w: &[V2], vel: &mut [V2]) {
-    let m = sys.disc.n + 1;
+/// The BDF3 velocity of the converged level `w`, and the level's velocity sums for its
+/// energies, added as the velocities are written (as the leapfrog's last kick adds them:
+/// two passes fewer over the velocities; the same sums to rounding as
+/// [`VelocitySums::of`], which adds them in another order).
+pub(crate) fn finish(sys: &ImplicitSystem, w: &[V2], vel: &mut [V2]) -> VelocitySums {
+    let n = sys.disc.n;
     let kb = sys.disc.kb;
-    for ((v, &w), &vh) in vel[..m].iter_mut().zip(&w[..m]).zip(&sys.vh[..m]) {
-        *v = w * kb + vh;
+    let (w, vh, vel) = (&w[..=n], &sys.vh[..=n], &mut vel[..=n]);
+    let mut acc = VelocitySumsAcc::default();
+    let mut v_left = w[0] * kb + vh[0];
+    vel[0] = v_left;
+    for i in 1..n {
+        let v = w[i] * kb + vh[i];
+        vel[i] = v;
+        acc.add_node(v, v_left);
+        v_left = v;
     }
+    let v_last = w[n] * kb + vh[n];
+    vel[n] = v_last;
+    acc.add_last_cell(v_left, v_last);
+    acc.sums()
 }
 
 /// The BDF3 velocity of the newest of four levels (exact from rest).
