@@ -174,6 +174,20 @@ fn elastic_and_range(lam: &[f64], energy: impl Fn(f64) -> f64) -> (f64, f64, f64
     )
 }
 
+/// The first index of `v` holding `x` (`iter().position(|&l| l == x)`): eight values per
+/// test, a fold of independent compares that vectorises, then the one block that holds it.
+/// The element by element scan was a compare and a branch per cell, 38 % of `level_powers`
+/// in the leapfrog's main job (`perf annotate`).
+#[inline(always)]
+fn first_equal(v: &[f64], x: f64) -> Option<usize> {
+    let blocks = v.chunks_exact(8);
+    let rest = blocks.remainder();
+    let hit = |c: &[f64]| c.iter().fold(false, |b, &l| b | (l == x));
+    let found = blocks.enumerate().find(|(_, c)| hit(c)).map(|(k, _)| 8 * k);
+    let start = found.unwrap_or(v.len() - rest.len());
+    v[start..].iter().take(8).position(|&l| l == x).map(|i| start + i)
+}
+
 /// The level's two sums over its velocities, as [`level_powers`] adds them (four partial sums,
 /// term `k` to sum `k mod 4`, folded `(s0 + s1) + (s2 + s3)`): `sum_{i=1}^{N-1} |v_i|^2` and
 /// `sum_{j=0}^{N-1} |v_{j+1} - v_j|^2`.  The leapfrog adds them in its last kick, where it
@@ -271,7 +285,7 @@ pub(crate) fn level_powers(
     };
     let elastic = elastic * d.ds;
     // The first cell at the minimum (a NaN stretch compares false everywhere: cell 0).
-    let at = lam.iter().position(|&l| l == lmin).unwrap_or(0);
+    let at = first_equal(lam, lmin).unwrap_or(0);
     // The kinetic energy of the interior nodes.
     let sums = velocity_sums.unwrap_or_else(|| VelocitySums::of(vel, d.mu != 0.0));
     let mut kinetic = sums.speed_sq * (0.5 * d.ds);
@@ -317,4 +331,29 @@ pub(crate) fn level_powers(
     let left = if d.lo == 0 { 0.0 } else { flux[0].dot(&vel[0]) };
     let boundary = right - left;
     (Powers { kinetic, elastic, dissipation, pressure, boundary, source }, (lmin, at, lmax))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_blocked_search_finds_the_first_equal_value_as_position_does() {
+        // Every length up to three blocks and a remainder, the value at every index, twice
+        // (the first wins), absent, and NaN (equal to nothing).
+        for len in 0..=27usize {
+            let v: Vec<f64> = (0..len).map(|i| 1.0 + i as f64 * 0.25).collect();
+            for at in 0..len {
+                let mut w = v.clone();
+                w[at] = -3.0;
+                if at + 5 < len {
+                    w[at + 5] = -3.0;
+                }
+                assert_eq!(first_equal(&w, -3.0), Some(at), "len {len}, at {at}");
+                assert_eq!(first_equal(&w, -3.0), w.iter().position(|&l| l == -3.0));
+            }
+            assert_eq!(first_equal(&v, -3.0), None, "len {len}");
+            assert_eq!(first_equal(&v, f64::NAN), None, "len {len}");
+        }
+    }
 }

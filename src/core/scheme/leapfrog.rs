@@ -212,6 +212,10 @@ impl LeapfrogState {
                 let vh = *v + a * h;
                 *w = x + vh * dt;
                 *v = vh;
+                // Kept scalar, each node's x and y in one register: vectorised two nodes per
+                // iteration, LLVM transposes the three interleaved inputs and two outputs
+                // (`unpcklpd`/`unpckhpd`/`movhlps`, 10 shuffles for 8 arithmetic operations).
+                std::hint::black_box(());
             }
         }
         for (i, end) in [(0, &model.left), (n, &model.right)] {
