@@ -192,7 +192,8 @@ fn time_columns(steps: &[i64], times: &[f64]) -> [TimeColumn; 2] {
 struct Shapes {
     steps: Vec<i64>,
     times: Vec<f64>,
-    segments: Vec<[[f32; 2]; 2]>,
+    /// The cable's segments, two points each, flat: x0 y0 x1 y1 per segment.
+    segments: Vec<f32>,
     colors: Vec<rerun::Color>,
     /// Segments (= colours) per shape.
     counts: Vec<usize>,
@@ -200,6 +201,29 @@ struct Shapes {
     /// Loop strips per shape (0: none alive, which clears the previous ones).
     loop_counts: Vec<usize>,
     profiles: Vec<rerun::components::TensorData>,
+}
+
+/// The `LineStrips2D:strips` batch of two-point segments given flat (x0 y0 x1 y1 per
+/// segment), built as the Arrow array the SDK's `LineStrip2D` conversion builds (a list of
+/// fixed-size lists of two `f32`, every list two points long) without its per-strip `Vec`:
+/// that conversion was 4 % of all samples of the paper's logged run (`perf record
+/// --call-graph dwarf`), for 2,000 shapes of 500 segments.
+fn segment_strips(flat: &[f32]) -> rerun::SerializedComponentBatch {
+    use rerun::external::arrow::array::{FixedSizeListArray, Float32Array, ListArray};
+    use rerun::external::arrow::buffer::OffsetBuffer;
+    use rerun::external::arrow::datatypes::{DataType, Field};
+    use rerun::Loggable as _;
+    let segments = flat.len() / 4;
+    let point = Arc::new(Field::new("item", DataType::Float32, false));
+    let points = FixedSizeListArray::new(point, 2, Arc::new(Float32Array::from(flat.to_vec())), None);
+    let strip = Arc::new(Field::new("item", rerun::datatypes::Vec2D::arrow_datatype(), false));
+    let strips = ListArray::new(
+        strip,
+        OffsetBuffer::from_lengths(std::iter::repeat_n(2, segments)),
+        Arc::new(points),
+        None,
+    );
+    rerun::SerializedComponentBatch::new(Arc::new(strips), rerun::LineStrips2D::descriptor_strips())
 }
 
 impl Shapes {
@@ -469,8 +493,7 @@ impl RerunLogger {
             .send_columns(
                 "cable",
                 times(),
-                rerun::LineStrips2D::update_fields()
-                    .with_strips(sh.segments.drain(..))
+                rerun::LineStrips2D { strips: Some(segment_strips(&sh.segments)), ..Default::default() }
                     .with_colors(sh.colors.drain(..))
                     .columns(sh.counts.iter().copied())
                     .map_err(err)?,
@@ -511,8 +534,7 @@ impl RerunLogger {
         self.rec
             .log(
                 "cable",
-                &rerun::LineStrips2D::update_fields()
-                    .with_strips(sh.segments.drain(..))
+                &rerun::LineStrips2D { strips: Some(segment_strips(&sh.segments)), ..Default::default() }
                     .with_colors(sh.colors.drain(..)),
             )
             .map_err(err)?;
@@ -603,7 +625,10 @@ impl RerunLogger {
         let sh = &mut self.shapes;
         sh.steps.push(step as i64);
         sh.times.push(time);
-        sh.segments.extend((0..n).map(|j| [f(&pts[j]), f(&pts[j + 1])]));
+        sh.segments.extend((0..n).flat_map(|j| {
+            let ([x0, y0], [x1, y1]) = (f(&pts[j]), f(&pts[j + 1]));
+            [x0, y0, x1, y1]
+        }));
         sh.colors.extend(stretch.iter().map(|&l| {
             let [r, g, b] = stretch_rgb8(l);
             rerun::Color::from_rgb(r, g, b)
