@@ -7,7 +7,8 @@ WHAT IT MEASURES
     the process and all its threads, from wait4).  Per scheme: the medians, the files' CPU
     (logged CPU - unlogged CPU, per round) and the floor a logged run cannot beat on this
     machine's cores: its CPU time / the cores available to it (os.sched_getaffinity), and
-    the solver's own wall time, whichever is larger.  Writes one JSON with the commit.
+    the unlogged run's wall time, whichever is larger: per round (`logged_floor_s`, its
+    median and range) and from the medians (`logged_floor_of_medians_s`).  Writes one JSON with the commit.
 
 HOW TO RUN (from the repository root, on a quiet machine)
     CABLESIM_BIN=$CARGO_TARGET_DIR/release/cablesim python3 bench/cpu_floor.py [--rounds 5]
@@ -20,6 +21,7 @@ import os
 import random
 import statistics
 import sys
+import shutil
 import tempfile
 
 # The same wall/CPU timing (wait4) and commit lookup as the side-by-side pairs.
@@ -50,8 +52,10 @@ def main():
             order = list(runs)
             rng.shuffle(order)
             for s, o in order:
-                cmd = [exe, "run", "pressure-impact", *SCHEMES[s], *OUTPUTS[o], "--quiet", "--out", d]
+                out = tempfile.mkdtemp(dir=d)
+                cmd = [exe, "run", "pressure-impact", *SCHEMES[s], *OUTPUTS[o], "--quiet", "--out", out]
                 wall, cpu = timed(cmd)
+                shutil.rmtree(out)
                 runs[(s, o)]["wall"].append(wall)
                 runs[(s, o)]["cpu"].append(cpu)
             print(f"round {r + 1}/{a.rounds} done", file=sys.stderr)
@@ -74,12 +78,13 @@ def main():
             "unlogged_cpu_s": spread(off["cpu"]),
             "files_cpu_s": spread(files),
             "logged_floor_s": spread(floor),
+            "logged_floor_of_medians_s": max(statistics.median(on["cpu"]) / cores, statistics.median(off["wall"])),
         }
-        m = {k: v["median"] for k, v in result["schemes"][s].items()}
+        m = {k: v["median"] if isinstance(v, dict) else v for k, v in result["schemes"][s].items()}
         print(
             f"{s:9s} logged {m['logged_wall_s']:.2f} s wall, {m['logged_cpu_s']:.2f} s CPU; unlogged "
             f"{m['unlogged_wall_s']:.2f} s; files {m['files_cpu_s']:.2f} s CPU; floor on {cores} cores "
-            f"{m['logged_floor_s']:.2f} s"
+            f"{m['logged_floor_s']:.2f} s per round, {m['logged_floor_of_medians_s']:.2f} s from the medians"
         )
     with open(a.out, "w") as f:
         json.dump(result, f, indent=1)

@@ -213,6 +213,7 @@ fn segment_strips(flat: &[f32]) -> rerun::SerializedComponentBatch {
     use rerun::external::arrow::buffer::OffsetBuffer;
     use rerun::external::arrow::datatypes::{DataType, Field};
     use rerun::Loggable as _;
+    debug_assert_eq!(flat.len() % 4, 0, "two points of two coordinates per segment");
     let segments = flat.len() / 4;
     let point = Arc::new(Field::new("item", DataType::Float32, false));
     let points = FixedSizeListArray::new(point, 2, Arc::new(Float32Array::from(flat.to_vec())), None);

@@ -36,7 +36,8 @@ pub(crate) fn prepare(sys: &mut ImplicitSystem, hist: &[Vec<V2>; 4], w: &mut [V2
 /// The BDF3 velocity of the converged level `w`, and the level's velocity sums for its
 /// energies, added as the velocities are written (as the leapfrog's last kick adds them:
 /// two passes fewer over the velocities; the same sums to rounding as
-/// [`VelocitySums::of`], which adds them in another order).
+/// [`VelocitySums::of`], which adds them in another order; the strain rate's sum is added
+/// whether or not the cable is viscous, and read only when it is).
 pub(crate) fn finish(sys: &ImplicitSystem, w: &[V2], vel: &mut [V2]) -> VelocitySums {
     let n = sys.disc.n;
     let kb = sys.disc.kb;
