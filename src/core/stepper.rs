@@ -847,30 +847,39 @@ mod tests {
     use crate::core::model::Law;
     use crate::scenes::mms::{scenario_with, Manufactured};
 
+    /// 40 steps of the manufactured solution with `scheme`: every term of the model active,
+    /// viscous, moving ends, 101 cells.
+    fn mms_stepper(scheme: TimeScheme) -> Stepper {
+        let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
+        let sc = scenario_with(m, 101, 1.0 / 800.0, 40, scheme);
+        let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
+        Stepper::new(sc.problem, opts, false)
+    }
+
+    /// Fused velocity sums against [`VelocitySums::of`] of the same velocities: the same terms
+    /// in another order (x and y parts left to right, against four interleaved partial
+    /// sums): either sum of n positive terms is within (n - 1) eps of the exact one
+    /// (relative), so the two within 2 (n - 1) eps; n is at most 2 x 101 parts here.
+    fn assert_sums_close(fused: VelocitySums, vel: &[V2]) {
+        let separate = VelocitySums::of(vel, true);
+        let close = |a: f64, b: f64| (a - b).abs() <= 2.0 * 201.0 * f64::EPSILON * b.abs();
+        assert!(close(fused.speed_sq, separate.speed_sq), "{fused:?} vs {separate:?}");
+        assert!(close(fused.strain_rate_sq, separate.strain_rate_sq), "{fused:?} vs {separate:?}");
+        assert!(separate.speed_sq > 0.0 && separate.strain_rate_sq > 0.0);
+    }
+
     /// The leapfrog's last kick adds up the level's velocity sums (x and y parts left to
     /// right) that `level_powers` would add from the stored velocities in four partial sums:
-    /// equal to rounding (every term of the model active, viscous, fixed and moving ends), so
-    /// its energies are those of the other path to rounding.
+    /// equal to rounding, so its energies are those of the other path to rounding.
     #[test]
     fn the_leapfrogs_fused_velocity_sums_equal_the_separate_ones() {
-        let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
-        let sc = scenario_with(m, 101, 1.0 / 800.0, 40, TimeScheme::Leapfrog);
-        let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
-        let mut s = Stepper::new(sc.problem, opts, false);
+        let mut s = mms_stepper(TimeScheme::Leapfrog);
         for level in 1..=40 {
             // The scheme's step on a copy (the stepper's own keeps the sums to itself).
             let mut c = s.clone();
             let SchemeState::Leapfrog(lf) = &mut c.scheme else { panic!("not the leapfrog") };
             let fused = lf.step(level, c.dt, &c.model, &c.hist[0], &mut c.vel, &mut c.sys, &mut c.w).unwrap();
-            // The same terms in another order (x and y parts left to right, against four
-            // interleaved partial sums): either sum of n positive terms is within
-            // (n - 1) eps of the exact one (relative), so the two within 2 (n - 1) eps; n is
-            // at most 2 x 101 parts here.
-            let separate = VelocitySums::of(&c.vel, true);
-            let close = |a: f64, b: f64| (a - b).abs() <= 2.0 * 201.0 * f64::EPSILON * b.abs();
-            assert!(close(fused.speed_sq, separate.speed_sq), "{fused:?} vs {separate:?}");
-            assert!(close(fused.strain_rate_sq, separate.strain_rate_sq), "{fused:?} vs {separate:?}");
-            assert!(separate.speed_sq > 0.0 && separate.strain_rate_sq > 0.0);
+            assert_sums_close(fused, &c.vel);
             s.step().unwrap();
             assert_eq!(s.velocities(), &c.vel[..], "the copy's step is the stepper's");
         }
@@ -878,24 +887,16 @@ mod tests {
 
     /// The paper's scheme adds the velocity sums while it writes the BDF3 velocities of the
     /// converged level (x and y parts left to right): equal to the separate four-partial-sum
-    /// form to rounding, on the same MMS run (every term active, viscous, moving ends).
+    /// form to rounding, on the same MMS run.
     #[test]
     fn the_paper_schemes_fused_velocity_sums_equal_the_separate_ones() {
-        let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
-        let sc = scenario_with(m, 101, 1.0 / 800.0, 40, TimeScheme::Paper);
-        let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
-        let mut s = Stepper::new(sc.problem, opts, false);
+        let mut s = mms_stepper(TimeScheme::Paper);
         for _ in 1..=40 {
             s.step().unwrap();
             let mut vel = vec![V2::zeros(); s.vel.len()];
             let fused = paper::finish(&s.sys, &s.hist[0], &mut vel);
             assert_eq!(vel, s.vel, "the step's own finish wrote these velocities");
-            let separate = VelocitySums::of(&s.vel, true);
-            // As above: within 2 (n - 1) eps relative, n at most 2 x 101 parts.
-            let close = |a: f64, b: f64| (a - b).abs() <= 2.0 * 201.0 * f64::EPSILON * b.abs();
-            assert!(close(fused.speed_sq, separate.speed_sq), "{fused:?} vs {separate:?}");
-            assert!(close(fused.strain_rate_sq, separate.strain_rate_sq), "{fused:?} vs {separate:?}");
-            assert!(separate.speed_sq > 0.0 && separate.strain_rate_sq > 0.0);
+            assert_sums_close(fused, &s.vel);
         }
     }
 }
