@@ -272,13 +272,13 @@ fn resume(
         // killed after its archive was complete but before the summary was written is
         // finished again from its last checkpoint, which rewrites every file as the
         // uninterrupted run would have.
-        Ended::Completed(m) if json.exists() => {
+        Ended::Completed(m) if cablesim::output::RunSummary::is_whole(&json) => {
             println!("{}: nothing to resume ({m}); nothing written", a.file.display());
             return Ok(ExitCode::SUCCESS);
         }
         Ended::Completed(_) => eprintln!(
-            "note: {}: the run completed, but {} is missing (killed while it finished): rewriting its files from \
-             the last checkpoint",
+            "note: {}: the run completed, but {} is missing or incomplete (killed while it finished): rewriting \
+             its files from the last checkpoint",
             a.file.display(),
             json.display()
         ),

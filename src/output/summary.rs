@@ -181,11 +181,27 @@ impl Sink for SummarySink {
 }
 
 impl RunSummary {
-    /// Writes the summary as pretty JSON.
+    /// Writes the summary as pretty JSON, whole or not at all: into `PATH.partial`, synced,
+    /// then renamed over `path`.  A run killed while it writes leaves no empty or half
+    /// summary, which `resume` would take for the sign of a finished run.
     pub fn write_json(&self, path: &std::path::Path) -> Result<(), SinkError> {
+        use std::io::Write;
         let io = |source| SinkError::Io { sink: "summary", source };
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| SinkError::Backend { sink: "summary", source: Box::new(e) })?;
-        std::fs::write(path, text + "\n").map_err(io)
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".partial");
+        let tmp = std::path::PathBuf::from(tmp);
+        let mut f = std::fs::File::create(&tmp).map_err(io)?;
+        f.write_all(text.as_bytes())
+            .and_then(|()| f.write_all(b"\n"))
+            .and_then(|()| f.sync_all())
+            .map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// Whether `path` holds a whole summary (one a finished run wrote).
+    pub fn is_whole(path: &std::path::Path) -> bool {
+        std::fs::read_to_string(path).is_ok_and(|t| serde_json::from_str::<RunSummary>(&t).is_ok())
     }
 }

@@ -331,7 +331,8 @@ fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupte
 /// summary is the last file: it takes the archive's message counts): `resume` finishes it
 /// again from the last checkpoint, and every file equals the uninterrupted run's.  (The
 /// SIGKILL test above met this window once the leapfrog got faster; here it is made
-/// deterministic by removing the summary.)
+/// deterministic by removing the summary, or, as a kill during the write of a version
+/// that wrote it in place left it, by emptying it: CI met that once.)
 #[test]
 fn a_run_killed_after_its_archive_but_before_its_summary_is_finished_again_from_its_last_checkpoint() {
     let dir = tempdir("resume-no-summary");
@@ -342,15 +343,25 @@ fn a_run_killed_after_its_archive_but_before_its_summary_is_finished_again_from_
             assert!(run(d, &name, scheme, "newton", 600).wait().unwrap().success(), "{scheme}");
         }
         let json = at.join(format!("{name}.summary.json"));
-        std::fs::remove_file(&json).unwrap();
+        if scheme == "leapfrog" {
+            std::fs::remove_file(&json).unwrap();
+        } else {
+            std::fs::write(&json, "").unwrap();
+        }
         let file = at.join(format!("{name}.mcap"));
         let (code, err) = resume(&file);
         assert_eq!(code, 0, "{scheme}: {err}");
-        assert!(err.contains("is missing"), "{scheme}: says why it rewrites: {err}");
+        assert!(err.contains("is missing or incomplete"), "{scheme}: says why it rewrites: {err}");
         assert!(messages(&file) == messages(&whole.join(format!("{name}.mcap"))), "{scheme}: archive");
         let (got, want) = (summary(&json), summary(&whole.join(format!("{name}.summary.json"))));
         assert!(got == want, "{scheme}: the summaries differ in {:?}", differing(&got, &want));
         assert_same_recording(&whole.join(format!("{name}.rrd")), &at.join(format!("{name}.rrd")), scheme);
+        let left: Vec<_> = std::fs::read_dir(&at).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(
+            left.len(),
+            3,
+            "{scheme}: the archive, the recording and the summary, nothing else: {left:?}"
+        );
         // With its summary back, the run is complete: a second resume leaves it alone.
         let before = std::fs::read(&file).unwrap();
         assert_eq!(resume(&file).0, 0);
