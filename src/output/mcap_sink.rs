@@ -225,6 +225,8 @@ pub struct McapSink {
     /// to the writer thread; emptied when the archive could not be completed, since an
     /// unfinished file has no summary to check them against.
     pub counts: BTreeMap<&'static str, u64>,
+    /// The deletion of the earlier run's file, if there was one.
+    replaced: crate::output::files::Replaced,
 }
 
 impl std::fmt::Debug for McapSink {
@@ -268,6 +270,7 @@ impl McapSink {
             seq: 0,
             extra: BTreeMap::new(),
             counts: BTreeMap::new(),
+            replaced: Default::default(),
         }
     }
 
@@ -481,7 +484,9 @@ impl McapSink {
 
 impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
-        let file = File::create(&self.path).map_err(|source| SinkError::Io { sink: "mcap", source })?;
+        let io = |source| SinkError::Io { sink: "mcap", source };
+        self.replaced = crate::output::files::make_way(&self.path).map_err(io)?;
+        let file = File::create(&self.path).map_err(io)?;
         let mut w =
             write_options(ctx.config.outputs.mcap_compression).create(BufWriter::new(file)).map_err(err)?;
         let registered = Self::register(&mut w, ctx, &self.extra);

@@ -143,6 +143,8 @@ const SERIES_STYLE: [(&str, &str, u32); 13] = [
 /// Logs cablesim records into a recording stream.
 struct RerunLogger {
     rec: RecordingStream,
+    /// The deletion of the earlier run's file, if there was one.
+    _replaced: crate::output::files::Replaced,
     layout: Layout,
     steps: Vec<i64>,
     times: Vec<f64>,
@@ -287,7 +289,10 @@ impl RerunLogger {
             url = Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        let mut replaced = crate::output::files::Replaced::default();
         if let Some(f) = &targets.file {
+            replaced = crate::output::files::make_way(f)
+                .map_err(|source| SinkError::Io { sink: "rerun", source })?;
             sinks.push(Box::new(FileSink::new(f).map_err(err)?));
         }
         if let Some(u) = url {
@@ -349,6 +354,7 @@ impl RerunLogger {
         }
         Ok(RerunLogger {
             rec,
+            _replaced: replaced,
             layout,
             steps: Vec::with_capacity(1024),
             times: Vec::with_capacity(1024),

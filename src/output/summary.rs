@@ -181,9 +181,11 @@ impl Sink for SummarySink {
 }
 
 impl RunSummary {
-    /// Writes the summary as pretty JSON, whole or not at all: into `PATH.partial`, synced,
-    /// then renamed over `path`.  A run killed while it writes leaves no empty or half
-    /// summary, which `resume` would take for the sign of a finished run.
+    /// Writes the summary as pretty JSON, whole or not at all: into `PATH.partial`, then
+    /// renamed over `path`.  A run killed while it writes leaves no empty or half summary,
+    /// which `resume` would take for the sign of a finished run.  (Not synced: a kill does
+    /// not lose the page cache, and on ext4 an fsync here commits the journal, which waits
+    /// for the recording's and the archive's data: 0.1 s at the end of the main job.)
     pub fn write_json(&self, path: &std::path::Path) -> Result<(), SinkError> {
         use std::io::Write;
         let io = |source| SinkError::Io { sink: "summary", source };
@@ -193,10 +195,7 @@ impl RunSummary {
         tmp.push(".partial");
         let tmp = std::path::PathBuf::from(tmp);
         let mut f = std::fs::File::create(&tmp).map_err(io)?;
-        f.write_all(text.as_bytes())
-            .and_then(|()| f.write_all(b"\n"))
-            .and_then(|()| f.sync_all())
-            .map_err(io)?;
+        f.write_all(text.as_bytes()).and_then(|()| f.write_all(b"\n")).map_err(io)?;
         std::fs::rename(&tmp, path).map_err(io)
     }
 

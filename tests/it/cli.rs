@@ -246,3 +246,61 @@ fn a_closed_output_pipe_ends_the_process_without_a_panic() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// A rerun into the same folder writes new files instead of truncating the old ones in
+/// place: a reader holding the earlier archive open still reads all of it, the new files
+/// are what a run into an empty folder writes, and nothing else is left in the folder (not
+/// even what a killed run left between replacing a file and deleting it).
+#[test]
+fn a_rerun_into_the_same_folder_replaces_its_files_and_leaves_nothing_behind() {
+    use std::io::Read;
+    use std::os::unix::fs::MetadataExt;
+    let (dir, fresh) = (tempdir("rerun-same-folder"), tempdir("rerun-fresh-folder"));
+    let run = |out: &std::path::Path, steps: &str| {
+        let o = cablesim()
+            // One start time and no wall-time flushes: two runs write equal archives.
+            .env("SOURCE_DATE_EPOCH", "1765670400")
+            .args(["run", "pressure-impact", "--steps", steps, "--quiet", "--flush-every", "3600"])
+            .args(["--name", "r", "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let inode = |f: &str| std::fs::metadata(dir.join(f)).unwrap().ino();
+    run(&dir, "300");
+    let old = std::fs::read(dir.join("r.mcap")).unwrap();
+    let mut held = std::fs::File::open(dir.join("r.mcap")).unwrap();
+    let old_inodes = [inode("r.mcap"), inode("r.rrd")];
+    std::fs::write(dir.join(".r.mcap.replaced-4000000"), "left by a killed run").unwrap();
+    run(&dir, "200");
+    run(&fresh, "200");
+    let mut still = Vec::new();
+    held.read_to_end(&mut still).unwrap();
+    assert!(
+        still == old,
+        "the reader of the earlier archive read {} of its {} bytes",
+        still.len(),
+        old.len()
+    );
+    assert!(
+        old_inodes[0] != inode("r.mcap") && old_inodes[1] != inode("r.rrd"),
+        "new files, not truncated ones"
+    );
+    // (Messages, not bytes: the run's metadata holds its wall time.)
+    let new = crate::resume::messages(&dir.join("r.mcap"));
+    assert!(new.len() > 200 && new == crate::resume::messages(&fresh.join("r.mcap")), "the rerun's archive");
+    let cmp = Command::new(crate::archive::venv_bin().join("rerun"))
+        .args(["rrd", "compare", "--unordered"])
+        .arg(dir.join("r.rrd"))
+        .arg(fresh.join("r.rrd"))
+        .output()
+        .unwrap();
+    assert!(cmp.status.success(), "the rerun's recording: {}", String::from_utf8_lossy(&cmp.stderr));
+    let mut left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["r.mcap", "r.rrd", "r.summary.json"]);
+}

@@ -214,7 +214,7 @@ fn a_restart_that_does_not_fit_the_problem_is_refused_not_used() {
 /// Every message of an archive: topic, log time, decoded record (sequence numbers are not
 /// compared: the reader does not expose them, and equal messages in equal order are what a
 /// reader sees).
-fn messages(path: &Path) -> Vec<(String, u64, Record)> {
+pub fn messages(path: &Path) -> Vec<(String, u64, Record)> {
     let mut all = Vec::new();
     archive::stream(
         path,
