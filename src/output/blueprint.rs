@@ -301,11 +301,22 @@ pub fn robust_axis(values: &[f32], floor: Option<f64>, zero: bool) -> Option<(f6
     if v.len() < 100 {
         return None;
     }
-    v.sort_unstable_by(f32::total_cmp);
-    let q = |p: f64| v[((v.len() - 1) as f64 * p) as usize] as f64;
-    let (min, max) = (v[0] as f64, v[v.len() - 1] as f64);
-    let mut lo = floor.unwrap_or_else(|| q(0.01));
-    let mut hi = q(0.99);
+    // The two order statistics and the extremes by selection, not a sort: this runs once
+    // the run has finished, on the output thread, over every step (100,000 values twice in
+    // the main job: 9 ms sorted, serial at the end of the run).
+    let at = |p: f64| ((v.len() - 1) as f64 * p) as usize;
+    let (i01, i99) = (at(0.01), at(0.99));
+    let (below, &mut q99, above) = v.select_nth_unstable_by(i99, f32::total_cmp);
+    let max = above.iter().copied().fold(q99, f32::max);
+    let (below, &mut q01, _) = below.select_nth_unstable_by(i01, f32::total_cmp);
+    let min = below.iter().copied().fold(q01, f32::min);
+    clipped_axis([min, q01, q99, max].map(f64::from), floor, zero)
+}
+
+/// [`robust_axis`] from the series' minimum, 1st and 99th percentiles and maximum.
+fn clipped_axis([min, q01, q99, max]: [f64; 4], floor: Option<f64>, zero: bool) -> Option<(f64, f64)> {
+    let mut lo = floor.unwrap_or(q01);
+    let mut hi = q99;
     if zero {
         lo = lo.min(0.0);
         hi = hi.max(0.0);
@@ -344,6 +355,37 @@ mod tests {
         let steady: Vec<f32> = (0..1000).map(|k| 1.0 + (k as f32) * 1e-3).collect();
         assert_eq!(robust_axis(&steady, Some(0.45), false), None);
         assert_eq!(robust_axis(&v[..50], Some(0.45), false), None, "too few steps to tell");
+    }
+
+    #[test]
+    fn the_selected_quantiles_give_the_axis_the_sort_gave() {
+        // Spiky series of many lengths (both quantile indices land on every residue), with
+        // repeated values, NaN and infinities mixed in, both signs, with and without floor;
+        // the reference takes the order statistics from the sorted series.
+        let mut rng = crate::studies::study::plan::SplitMix64(7);
+        let mut clipped = 0;
+        for len in (100..700).step_by(7) {
+            let v: Vec<f32> = (0..len)
+                .map(|_| match rng.below(50) {
+                    0 => f32::NAN,
+                    1 => f32::INFINITY,
+                    2 => 1e3 * rng.below(100) as f32,
+                    3 => -5.0,
+                    r => 1.0 + 0.01 * (r % 9) as f32 + 1e-4 * rng.below(10) as f32,
+                })
+                .collect();
+            let mut sorted: Vec<f32> = v.iter().copied().filter(|x| x.is_finite()).collect();
+            sorted.sort_unstable_by(f32::total_cmp);
+            let q = |p: f64| f64::from(sorted[((sorted.len() - 1) as f64 * p) as usize]);
+            let stats = [q(0.0), q(0.01), q(0.99), q(1.0)];
+            for (floor, zero) in [(Some(0.45), false), (None, true), (None, false)] {
+                let got = robust_axis(&v, floor, zero);
+                let want = (sorted.len() >= 100).then(|| clipped_axis(stats, floor, zero)).flatten();
+                assert_eq!(got, want, "{len} {floor:?} {zero}");
+                clipped += usize::from(got.is_some());
+            }
+        }
+        assert!(clipped > 100, "the spikes are clipped in most cases: {clipped}");
     }
 
     #[test]
