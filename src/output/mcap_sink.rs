@@ -145,9 +145,8 @@ impl WriterThread {
 
     /// Encodes one message into the batch; hands the batch over when full.  `false` when
     /// the thread has stopped (on a write error).
-    fn push(&mut self, header: mcap::records::MessageHeader, msg: &impl prost::Message) -> bool {
-        // Encoding into a Vec cannot fail (it grows as needed).
-        let _ = msg.encode(&mut self.pending.bytes);
+    fn push(&mut self, header: mcap::records::MessageHeader, encode: impl FnOnce(&mut Vec<u8>)) -> bool {
+        encode(&mut self.pending.bytes);
         self.pending.headers.push((header, self.pending.bytes.len()));
         self.pending.len() < BATCH || self.send(false)
     }
@@ -227,6 +226,8 @@ pub struct McapSink {
     pub counts: BTreeMap<&'static str, u64>,
     /// The deletion of the earlier run's file, if there was one.
     replaced: crate::output::files::Replaced,
+    /// Scratch space of the scene's encoding.
+    line: Vec<u8>,
 }
 
 impl std::fmt::Debug for McapSink {
@@ -271,6 +272,7 @@ impl McapSink {
             extra: BTreeMap::new(),
             counts: BTreeMap::new(),
             replaced: Default::default(),
+            line: Vec::new(),
         }
     }
 
@@ -317,6 +319,20 @@ impl McapSink {
         log_time: u64,
         msg: &impl prost::Message,
     ) -> Result<(), SinkError> {
+        // Encoding into a Vec cannot fail (it grows as needed).
+        self.write_with(topic, channel, log_time, |b| {
+            let _ = msg.encode(b);
+        })
+    }
+
+    /// [`Self::write`] of a message `encode` appends to the batch's bytes.
+    fn write_with(
+        &mut self,
+        topic: &'static str,
+        channel: u16,
+        log_time: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(), SinkError> {
         self.seq = self.seq.wrapping_add(1);
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -325,7 +341,7 @@ impl McapSink {
             publish_time: log_time,
         };
         let w = self.writer.as_mut().expect("started");
-        if !w.push(header, msg) {
+        if !w.push(header, encode) {
             // The thread stopped on a write error: report it (the file is incomplete).
             return Err(self.stopped());
         }
@@ -427,43 +443,23 @@ impl McapSink {
         self.write(topics::STATE, ch.state, self.at(t), &state)?;
         // Foxglove line strip coloured per node by the stretch of the adjacent cells.
         let n = lam.len();
-        let colors = (0..=n)
-            .map(|i| {
-                let l = if i == 0 {
-                    lam[0]
-                } else if i == n {
-                    lam[n - 1]
-                } else {
-                    0.5 * (lam[i - 1] + lam[i])
-                };
-                let [r, g, b] = stretch_rgb8(l).map(|c| f64::from(c) / 255.0);
-                proto::Color { r, g, b, a: 1.0 }
+        let rgb = (0..=n).map(|i| {
+            stretch_rgb8(if i == 0 {
+                lam[0]
+            } else if i == n {
+                lam[n - 1]
+            } else {
+                0.5 * (lam[i - 1] + lam[i])
             })
-            .collect();
-        let scene = proto::SceneUpdate {
-            entities: vec![proto::SceneEntity {
-                timestamp: Some(stamp(self.at(t))),
-                frame_id: "cable".into(),
-                id: "cable".into(),
-                lifetime: None,
-                frame_locked: false,
-                lines: vec![proto::LinePrimitive {
-                    r#type: 0,
-                    thickness: 4.0,
-                    scale_invariant: true,
-                    // The viewers draw in f32 (Rerun's points are f32 too): the scene's points
-                    // carry that precision, whose zero low mantissa bytes compress; the full
-                    // positions are in `/cable/state`.
-                    points: p
-                        .iter()
-                        .map(|q| proto::Point3 { x: f64::from(q.x as f32), y: f64::from(q.y as f32), z: 0.0 })
-                        .collect(),
-                    color: Some(proto::Color { r: 0.6, g: 0.6, b: 0.6, a: 1.0 }),
-                    colors,
-                }],
-            }],
-        };
-        self.write(topics::SCENE, ch.scene, self.at(t), &scene)
+        });
+        let at = self.at(t);
+        let stamp = stamp(at);
+        let mut line = std::mem::take(&mut self.line);
+        let written = self.write_with(topics::SCENE, ch.scene, at, |b| {
+            proto::scene::encode_cable_scene(b, &mut line, (stamp.seconds, stamp.nanos), p, rgb)
+        });
+        self.line = line;
+        written
     }
 
     fn write_loop_event(&mut self, e: &LoopEvent) -> Result<(), SinkError> {

@@ -7,6 +7,7 @@
 //!
 //! The descriptors are in [`schema`]; its tests check every struct here against them.
 
+pub mod scene;
 pub mod schema;
 
 pub use schema::{cablesim_schema, log_schema, scene_update_schema};
