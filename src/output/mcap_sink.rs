@@ -225,7 +225,7 @@ pub struct McapSink {
     /// unfinished file has no summary to check them against.
     pub counts: BTreeMap<&'static str, u64>,
     /// The deletion of the earlier run's file, if there was one.
-    replaced: crate::output::files::Replaced,
+    replaced: crate::output::replace::Replaced,
     /// Scratch space of the scene's encoding.
     line: Vec<u8>,
 }
@@ -481,7 +481,7 @@ impl McapSink {
 impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let io = |source| SinkError::Io { sink: "mcap", source };
-        self.replaced = crate::output::files::make_way(&self.path).map_err(io)?;
+        self.replaced = crate::output::replace::make_way(&self.path).map_err(io)?;
         let file = File::create(&self.path).map_err(io)?;
         let mut w =
             write_options(ctx.config.outputs.mcap_compression).create(BufWriter::new(file)).map_err(err)?;

@@ -10,6 +10,7 @@ pub mod plot;
 pub mod progress;
 pub mod proto;
 pub mod recover;
+pub mod replace;
 pub mod rerun_sink;
 pub mod resume;
 pub mod style;

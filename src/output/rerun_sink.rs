@@ -144,7 +144,7 @@ const SERIES_STYLE: [(&str, &str, u32); 13] = [
 struct RerunLogger {
     rec: RecordingStream,
     /// The deletion of the earlier run's file, if there was one.
-    _replaced: crate::output::files::Replaced,
+    _replaced: crate::output::replace::Replaced,
     layout: Layout,
     steps: Vec<i64>,
     times: Vec<f64>,
@@ -289,9 +289,9 @@ impl RerunLogger {
             url = Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        let mut replaced = crate::output::files::Replaced::default();
+        let mut replaced = crate::output::replace::Replaced::default();
         if let Some(f) = &targets.file {
-            replaced = crate::output::files::make_way(f)
+            replaced = crate::output::replace::make_way(f)
                 .map_err(|source| SinkError::Io { sink: "rerun", source })?;
             sinks.push(Box::new(FileSink::new(f).map_err(err)?));
         }
