@@ -271,6 +271,8 @@ fn a_rerun_into_the_same_folder_replaces_its_files_and_leaves_nothing_behind() {
     run(&dir, "300");
     let old = std::fs::read(dir.join("r.mcap")).unwrap();
     let mut held = std::fs::File::open(dir.join("r.mcap")).unwrap();
+    // (Held open too, so that its inode is not freed and given to the new file.)
+    let _held_rrd = std::fs::File::open(dir.join("r.rrd")).unwrap();
     let old_inodes = [inode("r.mcap"), inode("r.rrd")];
     std::fs::write(dir.join(".r.mcap.replaced-4000000"), "left by a killed run").unwrap();
     run(&dir, "200");
