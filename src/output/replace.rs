@@ -15,8 +15,8 @@ use std::path::Path;
 /// The deletion is waited for when the returned [`Replaced`] is dropped (the sink holds it
 /// for the run), so a finished run leaves nothing behind; leftovers of a process killed in
 /// between are deleted by the next run that makes way for the same name.  Anything but a
-/// regular file (missing, a symlink, a device) is left to the file's creation to open or
-/// refuse as before.
+/// regular file (missing, a symlink, a device), and a file the folder does not let us rename,
+/// is left to the file's creation to open or refuse as before.
 pub fn make_way(path: &Path) -> std::io::Result<Replaced> {
     let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else { return Ok(Replaced(None)) };
     if !std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
@@ -25,7 +25,11 @@ pub fn make_way(path: &Path) -> std::io::Result<Replaced> {
     let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
     let prefix = format!(".{}.replaced-", name.to_string_lossy());
     let doomed = dir.join(format!("{prefix}{}", std::process::id()));
-    std::fs::rename(path, &doomed)?;
+    if std::fs::rename(path, &doomed).is_err() {
+        // A folder that takes no new names (a writable file in a read-only folder): the
+        // file is truncated in place, as before.
+        return Ok(Replaced(None));
+    }
     let dir = dir.to_path_buf();
     let sweep = move || {
         let _ = std::fs::remove_file(&doomed);
@@ -48,5 +52,35 @@ impl Drop for Replaced {
         if let Some(h) = self.0.take() {
             let _ = h.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_is_moved_away_and_deleted_and_anything_else_is_left_alone() {
+        let dir = std::env::temp_dir().join(format!("cablesim-make-way-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let (file, link, stale) = (dir.join("r.mcap"), dir.join("l.mcap"), dir.join(".r.mcap.replaced-1"));
+        // Nothing there: nothing to do.
+        drop(make_way(&file).unwrap());
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        // A file (and a killed run's leftover): both gone once the deletion is waited for,
+        // the name free for the new file.
+        std::fs::write(&file, "old").unwrap();
+        std::fs::write(&stale, "left by a killed run").unwrap();
+        let replaced = make_way(&file).unwrap();
+        assert!(!file.exists(), "moved out of the way at once");
+        drop(replaced);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "deleted, with the leftover");
+        // A symlink is the creation's business (it opens the target, as before).
+        std::fs::write(&file, "target").unwrap();
+        std::os::unix::fs::symlink(&file, &link).unwrap();
+        drop(make_way(&link).unwrap());
+        assert_eq!(std::fs::read_to_string(&link).unwrap(), "target");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
