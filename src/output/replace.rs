@@ -19,28 +19,44 @@ use std::path::Path;
 /// is left to the file's creation to open or refuse as before.
 pub fn make_way(path: &Path) -> std::io::Result<Replaced> {
     let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else { return Ok(Replaced(None)) };
-    if !std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
-        return Ok(Replaced(None));
-    }
     let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
     let prefix = format!(".{}.replaced-", name.to_string_lossy());
-    let doomed = dir.join(format!("{prefix}{}", std::process::id()));
-    if std::fs::rename(path, &doomed).is_err() {
+    // Leftovers of killed runs (no other file has this prefix: it is ours).
+    let mut doomed: Vec<_> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .collect();
+    // Only a file this process could have truncated is moved: renaming needs no write
+    // permission on the file, and a write-protected result must stay refused, not deleted.
+    let replaceable = std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file())
+        && std::fs::OpenOptions::new().write(true).open(path).is_ok();
+    if replaceable {
+        let to = dir.join(format!("{prefix}{}", std::process::id()));
         // A folder that takes no new names (a writable file in a read-only folder): the
         // file is truncated in place, as before.
+        if std::fs::rename(path, &to).is_ok() {
+            doomed.push(to);
+        }
+    }
+    if doomed.is_empty() {
         return Ok(Replaced(None));
     }
-    let dir = dir.to_path_buf();
     let sweep = move || {
-        let _ = std::fs::remove_file(&doomed);
-        // Leftovers of killed runs (no other file has this prefix: it is ours).
-        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
-            if e.file_name().to_string_lossy().starts_with(&prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
+        for p in &doomed {
+            let _ = std::fs::remove_file(p);
         }
     };
-    Ok(Replaced(Some(std::thread::Builder::new().name("replaced-file".into()).spawn(sweep)?)))
+    match std::thread::Builder::new().name("replaced-file".into()).spawn(sweep.clone()) {
+        Ok(h) => Ok(Replaced(Some(h))),
+        // No thread to spare: delete them here.
+        Err(_) => {
+            sweep();
+            Ok(Replaced(None))
+        }
+    }
 }
 
 /// The deletion of a file [`make_way`] replaced; dropping this waits for it.
@@ -76,6 +92,10 @@ mod tests {
         assert!(!file.exists(), "moved out of the way at once");
         drop(replaced);
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "deleted, with the leftover");
+        // A leftover with nothing to replace: swept too.
+        std::fs::write(&stale, "left by a killed run").unwrap();
+        drop(make_way(&file).unwrap());
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "the leftover swept");
         // A symlink is the creation's business (it opens the target, as before).
         std::fs::write(&file, "target").unwrap();
         std::os::unix::fs::symlink(&file, &link).unwrap();

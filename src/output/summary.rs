@@ -181,26 +181,38 @@ impl Sink for SummarySink {
 }
 
 impl RunSummary {
-    /// Writes the summary as pretty JSON, whole or not at all: into `PATH.partial`, then
-    /// renamed over `path`.  A run killed while it writes leaves no empty or half summary,
-    /// which `resume` would take for the sign of a finished run.  (Not synced: a kill does
-    /// not lose the page cache, and on ext4 an fsync here commits the journal, which waits
-    /// for the recording's and the archive's data: 0.1 s at the end of the main job.)
+    /// Writes the summary as pretty JSON, whole or not at all: into `.NAME.partial-PID`
+    /// beside it, then renamed over `path`.  A run killed while it writes leaves no empty or
+    /// half summary, which `resume` would take for the sign of a finished run.  (Not
+    /// synced: a kill does not lose the page cache, and on ext4 an fsync here commits the
+    /// journal, which waits for the recording's and the archive's data: 0.1 s at the end of
+    /// the main job.)  A path that is not a regular file (`--summary /dev/stdout`, a pipe, a
+    /// symlink) is written through, as given.
     pub fn write_json(&self, path: &std::path::Path) -> Result<(), SinkError> {
-        use std::io::Write;
         let io = |source| SinkError::Io { sink: "summary", source };
-        let text = serde_json::to_string_pretty(self)
+        let mut text = serde_json::to_string_pretty(self)
             .map_err(|e| SinkError::Backend { sink: "summary", source: Box::new(e) })?;
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".partial");
-        let tmp = std::path::PathBuf::from(tmp);
-        let mut f = std::fs::File::create(&tmp).map_err(io)?;
-        f.write_all(text.as_bytes()).and_then(|()| f.write_all(b"\n")).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        text.push('\n');
+        let regular = match std::fs::symlink_metadata(path) {
+            Ok(m) => m.is_file(),
+            Err(e) => e.kind() == std::io::ErrorKind::NotFound,
+        };
+        let (Some(name), true) = (path.file_name(), regular) else {
+            return std::fs::write(path, text).map_err(io);
+        };
+        let tmp = path.with_file_name(format!(".{}.partial-{}", name.to_string_lossy(), std::process::id()));
+        let written = std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, path));
+        if written.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        written.map_err(io)
     }
 
-    /// Whether `path` holds a whole summary (one a finished run wrote).
+    /// Whether `path` holds a whole summary (one a finished run wrote): a JSON object.  (Any
+    /// complete JSON is whole, the write being atomic; not its fields, which another version
+    /// of cablesim may name differently.)
     pub fn is_whole(path: &std::path::Path) -> bool {
-        std::fs::read_to_string(path).is_ok_and(|t| serde_json::from_str::<RunSummary>(&t).is_ok())
+        std::fs::read_to_string(path)
+            .is_ok_and(|t| serde_json::from_str::<serde_json::Value>(&t).is_ok_and(|v| v.is_object()))
     }
 }

@@ -96,6 +96,19 @@ fn a_short_run_writes_a_summary_with_the_run_figures() {
     assert!(v["loops"].is_array());
     assert!(v["lambda_max"].as_f64().unwrap() > 1.5, "the load stretches the patch");
     assert!(dir.join("pressure-impact_k50.summary.json").exists());
+    // A summary path that is not a regular file is written through, not replaced (the
+    // summary file itself is renamed into place whole): here a pipe.
+    let out = cablesim()
+        .args(["run", "pressure-impact", "--steps", "20", "--quiet", "--no-rrd", "--no-mcap"])
+        .args(["--summary", "/dev/stdout", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["steps"], 20);
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(left.iter().all(|f| !f.to_string_lossy().contains("partial")), "{left:?}");
 }
 
 #[test]

@@ -268,6 +268,9 @@ pub fn run_one(
     if r.scene.outputs.mcap {
         s.archive_messages = archive.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect();
     }
+    // The deletions of what a resumed run replaced in the partial folder are waited for
+    // before the folder is published (their paths name it).
+    drop((archive, rerun));
     let sum_path = partial.join("summary.json");
     s.write_json(&sum_path).map_err(|e| ExecError::Refused { id: r.id.clone(), message: e.to_string() })?;
     let qoi_path = partial.join("qoi.json");
