@@ -23,13 +23,27 @@ use crate::core::stepper::{Restart, StepStats};
 use crate::run::record::{Outcome, RunContext, StateView, StepRecord};
 use crate::run::sink::{Sink, SinkError};
 
-/// Records handed to the thread at a time (one wake-up of the thread per batch).  A record
-/// flagged for flushing is handed over at once, so the wall-time bound on what a kill loses
-/// stays that of [`crate::run::RunOptions::flush_every`], plus the queue.
-pub const BATCH: usize = 64;
+/// Records handed to the thread at a time (one wake-up of the thread per batch), or fewer
+/// once [`HAND_OVER_AFTER`] has passed since the last batch.  A record flagged for flushing
+/// is handed over at once, so the wall-time bound on what a kill loses stays that of
+/// [`crate::run::RunOptions::flush_every`], plus the queue.  512 rather than 64 (with a
+/// queue of 8 rather than 4: 4096 steps in flight rather than 256): the solver, the output
+/// thread and the file writers wake each other a tenth as often, and two cores idle less
+/// between them.  The main job with default logging, 15 interleaved pairs of
+/// `bench/ab_pairs.py ... --logged` each, the CPU time the same: 0.981x (quartiles 0.949 -
+/// 1.001) for the leapfrog and 0.960x (0.910 - 1.037) for the paper's scheme
+/// (`bench/results/ab_pairs_batch.json`); earlier in the session, without the time bound, 0.962x
+/// (0.906 - 0.975) and 0.917x (0.888 - 0.962) (`ab_pairs_batch_without_time_bound.json`).
+pub const BATCH: usize = 512;
 /// Batches queued before the solver waits for the thread (bounded memory; what the queue
 /// holds when the process is killed is lost, as any unflushed output is).
-pub const QUEUE: usize = 4;
+pub const QUEUE: usize = 8;
+/// A batch is handed over once this much wall time has passed since the last one, however
+/// few records it holds (checked every [`CLOCK_EVERY`] records): a live viewer of a slow
+/// run (an RK inner solver, a fine grid) sees its steps within this, not after 512 steps.
+pub const HAND_OVER_AFTER: std::time::Duration = std::time::Duration::from_millis(50);
+/// Records between two reads of the clock for [`HAND_OVER_AFTER`].
+const CLOCK_EVERY: usize = 16;
 
 /// One record, owned: the copy the solver's thread makes.  Its buffers are reused from
 /// batch to batch, so a run in steady state allocates nothing here.
@@ -168,12 +182,14 @@ pub struct Threaded<S: Sink + Send + 'static> {
     inner: Option<S>,
     worker: Option<Worker<S>>,
     batch: Batch,
+    /// When the last batch was handed over.
+    sent: std::time::Instant,
 }
 
 impl<S: Sink + Send + 'static> Threaded<S> {
     /// Wraps `sink`; its thread starts with the run.
     pub fn new(sink: S) -> Self {
-        Threaded { inner: Some(sink), worker: None, batch: Batch::default() }
+        Threaded { inner: Some(sink), worker: None, batch: Batch::default(), sent: std::time::Instant::now() }
     }
 
     /// The sink, when no thread runs it (before the start, after the finish).
@@ -229,6 +245,7 @@ impl<S: Sink + Send + 'static> Threaded<S> {
             b
         });
         let full = std::mem::replace(&mut self.batch, spare.unwrap_or_default());
+        self.sent = std::time::Instant::now();
         if w.tx.send(Msg::Steps(full)).is_err() {
             return Err(self.reported().unwrap_or_else(|| self.stopped()));
         }
@@ -329,7 +346,11 @@ impl<S: Sink + Send + 'static> Sink for Threaded<S> {
             return Err(e);
         }
         self.batch.push(record);
-        if self.batch.len >= BATCH || record.flush {
+        let n = self.batch.len;
+        if n >= BATCH
+            || record.flush
+            || (n.is_multiple_of(CLOCK_EVERY) && self.sent.elapsed() >= HAND_OVER_AFTER)
+        {
             self.send_batch()?;
         }
         Ok(())

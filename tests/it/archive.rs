@@ -436,12 +436,66 @@ fn a_sink_on_the_output_thread_receives_the_records_an_unwrapped_one_does() {
     assert_eq!((a.status, a.steps, a.loops.clone()), (b.status, b.steps, b.loops.clone()));
 }
 
+/// Slows the solver's loop: a sink on its thread that sleeps at every step.
+struct Slow(std::time::Duration);
+
+impl Sink for Slow {
+    fn step(&mut self, _: &cablesim::run::StepRecord) -> Result<(), cablesim::run::SinkError> {
+        std::thread::sleep(self.0);
+        Ok(())
+    }
+}
+
+/// When each step reached the sink.
+#[derive(Default)]
+struct Arrivals(Vec<(u64, std::time::Instant)>);
+
+impl Sink for Arrivals {
+    fn step(&mut self, r: &cablesim::run::StepRecord) -> Result<(), cablesim::run::SinkError> {
+        self.0.push((r.step(), std::time::Instant::now()));
+        Ok(())
+    }
+}
+
+/// A slow run's records reach the output thread within the hand-over time, not only once a
+/// batch is full: a live viewer of an RK run or a fine grid follows it.  300 steps of at
+/// least 1 ms each, fewer than a batch: without the time bound all of them would arrive
+/// together at the finish.
+#[test]
+fn a_slow_runs_records_reach_the_output_thread_without_waiting_for_a_full_batch() {
+    use cablesim::run::threaded::{Threaded, BATCH, HAND_OVER_AFTER};
+    let steps = 300;
+    assert!(steps < BATCH as u64 && HAND_OVER_AFTER.as_millis() <= 50, "the case tests the time bound");
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), steps);
+    let scenario = cablesim::scenes::build(&cfg).unwrap();
+    let mut slow = Slow(std::time::Duration::from_millis(1));
+    let mut arrivals = Threaded::new(Arrivals::default());
+    let finished = {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut slow, &mut arrivals];
+        runner::run(&cfg, "slow", scenario, &RunOptions::default(), &mut sinks, &AtomicBool::new(false))
+    };
+    assert_eq!(finished.outcome.status, Status::Completed);
+    let a = &arrivals.inner().unwrap().0;
+    assert_eq!(a.len(), steps as usize);
+    let at = |k: u64| a.iter().find(|(s, _)| *s == k).unwrap().1;
+    // Step 100 is made at >= 100 ms, handed over by step ~116 (50 ms after the batch
+    // before, checked every 16 records); step 300 at >= 300 ms: at least 150 ms apart.
+    let ahead = at(steps) - at(100);
+    assert!(
+        ahead >= std::time::Duration::from_millis(150),
+        "step 100 arrived only {ahead:?} before the last"
+    );
+}
+
 /// A sink failing on the output thread stops the run as a failed output, naming the
 /// failure, within the queue's bound of steps after the failing one.
 #[test]
 fn a_sink_failing_on_the_output_thread_stops_the_run_within_the_queue_bound() {
     use cablesim::run::threaded::{Threaded, BATCH, QUEUE};
-    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 3_000);
+    // More steps than the bound, so that the bound is tested (a run that ended first would
+    // pass it trivially).
+    let cfg =
+        crate::common::with_steps(Scene::paper("pressure-impact"), 120 + 2 * ((QUEUE + 2) * BATCH) as u64);
     let scenario = cablesim::scenes::build(&cfg).unwrap();
     let mut summary = cablesim::output::SummarySink::default();
     let mut fail = Threaded::new(FailAt(120));
