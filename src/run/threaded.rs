@@ -52,43 +52,66 @@ struct Owned {
     stats: StepStats,
     residuals: Vec<f64>,
     loop_events: Vec<LoopEvent>,
-    has_state: bool,
-    positions: Vec<V2>,
-    velocities: Vec<V2>,
-    stretch: Vec<f64>,
-    loop_ranges: Vec<u32>,
-    history: Option<Vec<Vec<V2>>>,
-    restart: Option<Restart>,
+    /// The record's state: an index into its batch's [`Batch::states`].
+    state: Option<usize>,
     log_shape: bool,
     checkpoint: bool,
     flush: bool,
     reference_error: Option<f64>,
 }
 
+/// A state's copy.  A batch keeps as many as its records hold, not one per record: a
+/// state per record slot, filled wherever a shape step happened to fall in a batch, grew
+/// to 256 states of 20 kB in each of the batches in flight over a run (51 MB faulted in
+/// page by page on the solver's thread, 6 % of its time in the leapfrog's main job).
+#[derive(Debug, Default)]
+struct StateCopy {
+    positions: Vec<V2>,
+    velocities: Vec<V2>,
+    stretch: Vec<f64>,
+    loop_ranges: Vec<u32>,
+    history: Option<Vec<Vec<V2>>>,
+    restart: Option<Restart>,
+}
+
+impl StateCopy {
+    fn fill(&mut self, s: &StateView) {
+        copy(&mut self.positions, s.positions);
+        copy(&mut self.velocities, s.velocities);
+        copy(&mut self.stretch, s.stretch);
+        copy(&mut self.loop_ranges, s.loop_ranges);
+        self.history = s.history.map(<[Vec<V2>]>::to_vec);
+        self.restart = s.restart.cloned();
+    }
+
+    fn view(&self) -> StateView<'_> {
+        StateView {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            stretch: &self.stretch,
+            loop_ranges: &self.loop_ranges,
+            history: self.history.as_deref(),
+            restart: self.restart.as_ref(),
+        }
+    }
+}
+
 impl Owned {
-    fn new(r: &StepRecord, with_state: bool) -> Self {
-        let mut o = Owned {
+    fn new(r: &StepRecord) -> Self {
+        Owned {
             stats: r.stats,
             residuals: Vec::new(),
             loop_events: Vec::new(),
-            has_state: false,
-            positions: Vec::new(),
-            velocities: Vec::new(),
-            stretch: Vec::new(),
-            loop_ranges: Vec::new(),
-            history: None,
-            restart: None,
+            state: None,
             log_shape: false,
             checkpoint: false,
             flush: false,
             reference_error: None,
-        };
-        o.fill(r, with_state);
-        o
+        }
     }
 
-    /// Copies `r` into this record's buffers; the state only where `with_state`.
-    fn fill(&mut self, r: &StepRecord, with_state: bool) {
+    /// Copies `r` into this record's buffers, but for the state.
+    fn fill(&mut self, r: &StepRecord) {
         self.stats = r.stats;
         self.residuals.clear();
         self.residuals.extend_from_slice(r.residuals);
@@ -98,39 +121,7 @@ impl Owned {
         self.checkpoint = r.checkpoint;
         self.flush = r.flush;
         self.reference_error = r.reference_error;
-        self.has_state = false;
-        self.history = None;
-        self.restart = None;
-        if let (true, Some(s)) = (with_state, r.state) {
-            self.has_state = true;
-            copy(&mut self.positions, s.positions);
-            copy(&mut self.velocities, s.velocities);
-            copy(&mut self.stretch, s.stretch);
-            copy(&mut self.loop_ranges, s.loop_ranges);
-            self.history = s.history.map(<[Vec<V2>]>::to_vec);
-            self.restart = s.restart.cloned();
-        }
-    }
-
-    /// The record again, borrowing this copy.
-    fn view(&self) -> StepRecord<'_> {
-        StepRecord {
-            stats: self.stats,
-            residuals: &self.residuals,
-            loop_events: &self.loop_events,
-            state: self.has_state.then(|| StateView {
-                positions: &self.positions,
-                velocities: &self.velocities,
-                stretch: &self.stretch,
-                loop_ranges: &self.loop_ranges,
-                history: self.history.as_deref(),
-                restart: self.restart.as_ref(),
-            }),
-            log_shape: self.log_shape,
-            checkpoint: self.checkpoint,
-            flush: self.flush,
-            reference_error: self.reference_error,
-        }
+        self.state = None;
     }
 }
 
@@ -139,21 +130,61 @@ fn copy<T: Copy>(to: &mut Vec<T>, from: &[T]) {
     to.extend_from_slice(from);
 }
 
-/// Records in use: the first `len` of `records` (the rest are spare buffers).
+/// Records in use: the first `len` of `records`, their states the first `n_states` of
+/// `states` (the rest are spare buffers).
 #[derive(Debug, Default)]
 struct Batch {
     records: Vec<Owned>,
     len: usize,
+    states: Vec<StateCopy>,
+    n_states: usize,
 }
 
 impl Batch {
-    fn push(&mut self, r: &StepRecord) {
-        let with_state = r.log_shape || r.checkpoint;
-        match self.records.get_mut(self.len) {
-            Some(o) => o.fill(r, with_state),
-            None => self.records.push(Owned::new(r, with_state)),
+    /// A batch of one record, with its state.
+    fn one(r: &StepRecord) -> Self {
+        let mut b = Batch::default();
+        b.push(r, true);
+        b
+    }
+
+    /// Appends a copy of `r`; its state only where `with_state`.
+    fn push(&mut self, r: &StepRecord, with_state: bool) {
+        if self.records.len() == self.len {
+            self.records.push(Owned::new(r));
         }
+        let o = &mut self.records[self.len];
+        o.fill(r);
         self.len += 1;
+        if let (true, Some(s)) = (with_state, r.state) {
+            if self.states.len() == self.n_states {
+                self.states.push(StateCopy::default());
+            }
+            self.states[self.n_states].fill(&s);
+            o.state = Some(self.n_states);
+            self.n_states += 1;
+        }
+    }
+
+    /// Empties the batch (its buffers are kept).
+    fn clear(&mut self) {
+        self.len = 0;
+        self.n_states = 0;
+    }
+
+    /// Record `i` again, borrowing this copy.
+    fn view(&self, i: usize) -> StepRecord<'_> {
+        let o = &self.records[i];
+        StepRecord {
+            stats: o.stats,
+            residuals: &o.residuals,
+            loop_events: &o.loop_events,
+            state: o.state.map(|k| self.states[k].view()),
+            log_shape: o.log_shape,
+            checkpoint: o.checkpoint,
+            flush: o.flush,
+            reference_error: o.reference_error,
+        }
     }
 }
 
@@ -241,7 +272,7 @@ impl<S: Sink + Send + 'static> Threaded<S> {
         }
         let w = self.worker.as_ref().expect("started");
         let spare = w.spent.try_recv().map(|mut b| {
-            b.len = 0;
+            b.clear();
             b
         });
         let full = std::mem::replace(&mut self.batch, spare.unwrap_or_default());
@@ -282,8 +313,8 @@ fn serve<S: Sink>(
         match msg {
             Msg::Steps(batch) => {
                 if !failed.load(Ordering::Relaxed) {
-                    for o in &batch.records[..batch.len] {
-                        if let Err(e) = sink.step(&o.view()) {
+                    for i in 0..batch.len {
+                        if let Err(e) = sink.step(&batch.view(i)) {
                             if let Ok(mut slot) = error.lock() {
                                 *slot = Some(e);
                             }
@@ -321,7 +352,7 @@ impl<S: Sink + Send + 'static> Sink for Threaded<S> {
             .map_err(|source| SinkError::Io { sink: "output thread", source })?;
         self.worker = Some(Worker { tx, spent, handle, failed, error });
         let (config, name) = (ctx.config.clone(), ctx.name.to_string());
-        let (reference, initial) = (ctx.reference.clone(), Owned::new(initial, true));
+        let (reference, initial) = (ctx.reference.clone(), Batch::one(initial));
         let (steps, log_every, checkpoint_every, started_unix_ns) =
             (ctx.steps, ctx.log_every, ctx.checkpoint_every, ctx.started_unix_ns);
         self.call(move |s| {
@@ -334,7 +365,7 @@ impl<S: Sink + Send + 'static> Sink for Threaded<S> {
                 checkpoint_every,
                 started_unix_ns,
             };
-            s.start(&ctx, &initial.view())
+            s.start(&ctx, &initial.view(0))
         })
     }
 
@@ -345,7 +376,7 @@ impl<S: Sink + Send + 'static> Sink for Threaded<S> {
         if let Some(e) = self.reported() {
             return Err(e);
         }
-        self.batch.push(record);
+        self.batch.push(record, record.log_shape || record.checkpoint);
         let n = self.batch.len;
         if n >= BATCH
             || record.flush
@@ -361,8 +392,8 @@ impl<S: Sink + Send + 'static> Sink for Threaded<S> {
             return Ok(());
         }
         let sent = self.send_batch();
-        let (outcome, last) = (outcome.clone(), Owned::new(last, true));
-        let finished = self.call(move |s| s.finish(&outcome, &last.view()));
+        let (outcome, last) = (outcome.clone(), Batch::one(last));
+        let finished = self.call(move |s| s.finish(&outcome, &last.view(0)));
         // An error of a step not reported yet comes first: it happened before the finish.
         let earlier = self.reported();
         let joined = self.join();
@@ -378,5 +409,87 @@ impl<S: Sink + Send + 'static> Drop for Threaded<S> {
     /// A run abandoned without its finish (a panic): the thread ends with the channel.
     fn drop(&mut self) {
         let _ = self.join();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::energy::EnergySnapshot;
+
+    fn stats(step: u64) -> StepStats {
+        StepStats {
+            step,
+            time: step as f64 * 1e-3,
+            inner_iterations: 0,
+            residual_evals: 0,
+            final_residual: 0.0,
+            dt_star: None,
+            lambda_min: 1.0,
+            lambda_min_cell: 0,
+            lambda_max: 1.0,
+            energy: EnergySnapshot::default(),
+            loops: 0,
+        }
+    }
+
+    /// Batches recycled as in a run (the shape every 50 steps, so a shape step falls on a
+    /// different slot of each batch of 512): each record gets back its own state, and a
+    /// batch holds as many state copies as its records ever held at once (11), not a copy
+    /// per slot that a shape step once fell on (256 at the end of such a run).
+    #[test]
+    fn a_recycled_batch_gives_each_record_its_own_state_and_keeps_no_more_copies_than_it_held() {
+        let mut batch = Batch::default();
+        let (mut most, mut step) = (0, 0u64);
+        for _ in 0..60 {
+            batch.clear();
+            let mut want = Vec::new();
+            for _ in 0..BATCH {
+                step += 1;
+                let p = [V2::new(step as f64, 0.5), V2::new(0.25, -(step as f64))];
+                let v = [V2::new(1.0, step as f64); 2];
+                let stretch = [step as f64 + 0.5];
+                let state = StateView {
+                    positions: &p,
+                    velocities: &v,
+                    stretch: &stretch,
+                    loop_ranges: &[],
+                    history: None,
+                    restart: None,
+                };
+                let log_shape = step.is_multiple_of(50);
+                let r = StepRecord {
+                    stats: stats(step),
+                    residuals: &[],
+                    loop_events: &[],
+                    state: Some(state),
+                    log_shape,
+                    checkpoint: false,
+                    flush: false,
+                    reference_error: None,
+                };
+                batch.push(&r, log_shape);
+                want.push((step, log_shape.then_some((p, v, stretch))));
+            }
+            most = most.max(want.iter().filter(|w| w.1.is_some()).count());
+            for (i, (step, state)) in want.iter().enumerate() {
+                let got = batch.view(i);
+                assert_eq!(got.step(), *step);
+                match (got.state, state) {
+                    (None, None) => {}
+                    (Some(g), Some((p, v, s))) => {
+                        assert_eq!(
+                            (g.positions, g.velocities, g.stretch),
+                            (&p[..], &v[..], &s[..]),
+                            "step {step}"
+                        )
+                    }
+                    (g, w) => panic!("step {step}: state {:?}, expected {:?}", g.is_some(), w.is_some()),
+                }
+            }
+        }
+        assert_eq!(most, BATCH.div_ceil(50));
+        assert_eq!(batch.states.len(), most);
+        assert_eq!(batch.records.len(), BATCH);
     }
 }

@@ -411,11 +411,13 @@ fn a_sink_failing_mid_run_stops_it_as_output_failed_in_the_summary_and_the_archi
 /// The output thread ([`cablesim::run::Threaded`], how the command line writes the files)
 /// hands its sink the records an unwrapped sink gets, in order: every step's figures, the
 /// loop events, the logged states and the outcome, through a run long enough to form loops
-/// and to fill many batches.
+/// and to fill many batches: 5,000 steps are ten batches, so the batches the thread hands
+/// back are refilled, their state copies with them (a shape every 50 steps falls on other
+/// slots of each).
 #[test]
 fn a_sink_on_the_output_thread_receives_the_records_an_unwrapped_one_does() {
     use cablesim::run::{Recorder, Threaded};
-    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 1_500);
+    let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 5_000);
     let scenario = cablesim::scenes::build(&cfg).unwrap();
     let mut direct = Recorder::new().logged_states().step_stats();
     let mut threaded = Threaded::new(Recorder::new().logged_states().step_stats());
@@ -425,11 +427,11 @@ fn a_sink_on_the_output_thread_receives_the_records_an_unwrapped_one_does() {
     };
     assert_eq!(finished.outcome.status, Status::Completed);
     let t = threaded.inner().expect("the sink is back after the finish");
-    assert_eq!(t.stats.len(), 1_501);
+    assert_eq!(t.stats.len(), 5_001);
     assert_eq!(t.stats, direct.stats);
     assert!(!direct.loop_events.is_empty(), "the run forms loops");
     assert_eq!(t.loop_events, direct.loop_events);
-    assert_eq!(t.states.len(), 1_500 / 50 + 1);
+    assert_eq!(t.states.len(), 5_000 / 50 + 1);
     assert_eq!(t.states, direct.states);
     assert_eq!(t.lambda_min.to_bits(), direct.lambda_min.to_bits());
     let (a, b) = (t.outcome.as_ref().unwrap(), direct.outcome.as_ref().unwrap());
