@@ -2,18 +2,18 @@
 # Creates (once) the Python environment holding the external readers the tests use to check
 # the files cablesim writes: the Rerun CLI/SDK that reads .rrd and .mcap, and the PyPI MCAP
 # reader with protobuf decoding from the schemas embedded in the file; plus the peers of the
-# benchmark script (MoorDyn, scipy).  Prints its bin folder.
+# benchmark script (MoorDyn, scipy) and matplotlib for its chart.  Prints its bin folder.
 set -euo pipefail
 venv="${CABLESIM_VENV:-$HOME/.cache/cablesim-venv}"
 mkdir -p "$(dirname "$venv")"
 exec 9>"$venv.lock"
 flock 9
 # pyarrow (a dependency of rerun-sdk) reads the studies' Parquet tables in the tests.
-if ! "$venv/bin/python" -c "import mcap, mcap_protobuf, rerun, moordyn, scipy, pyarrow" >/dev/null 2>&1; then
+if ! "$venv/bin/python" -c "import mcap, mcap_protobuf, rerun, moordyn, scipy, pyarrow, matplotlib" >/dev/null 2>&1; then
   python3 -m venv "$venv" >&2
-  # The file readers for the tests; MoorDyn and scipy for the peer benchmark script.
+  # The file readers for the tests; MoorDyn, scipy and matplotlib for the peer benchmark script.
   "$venv/bin/pip" install --quiet --disable-pip-version-check \
-    rerun-sdk==0.36.3 mcap==1.6.0 mcap-protobuf-support==0.6.0 moordyn==2.7.2 scipy==1.17.1 >&2
+    rerun-sdk==0.36.3 mcap==1.6.0 mcap-protobuf-support==0.6.0 moordyn==2.7.2 scipy==1.17.1 matplotlib==3.11.2 >&2
 fi
 "$venv/bin/rerun" analytics disable >/dev/null 2>&1 || true
 echo "$venv/bin"
