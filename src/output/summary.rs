@@ -182,8 +182,9 @@ impl Sink for SummarySink {
 
 impl RunSummary {
     /// Writes the summary as pretty JSON, whole or not at all: into `.NAME.partial-PID`
-    /// beside it, then renamed over `path`.  A run killed while it writes leaves no empty or
-    /// half summary, which `resume` would take for the sign of a finished run.  (Not
+    /// beside it, then renamed to `path` (an earlier summary there deleted just before).  A
+    /// run killed while it writes leaves no empty or half summary, which `resume` would take
+    /// for the sign of a finished run.  (Not
     /// synced: a kill does not lose the page cache, and on ext4 an fsync here commits the
     /// journal, which waits for the recording's and the archive's data: 0.1 s at the end of
     /// the main job.)  A path that is not a regular file (`--summary /dev/stdout`, a pipe, a
@@ -208,13 +209,12 @@ impl RunSummary {
         // summaries).  The summary is missing for the microseconds in between, which a
         // resume treats as an unfinished run, as it must treat a kill at any other moment
         // before the rename.
-        let written = std::fs::write(&tmp, text).and_then(|()| {
-            match std::fs::remove_file(path) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
-                _ => {}
-            }
-            std::fs::rename(&tmp, path)
-        });
+        let written = std::fs::write(&tmp, text)
+            .and_then(|()| match std::fs::remove_file(path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+                _ => Ok(()),
+            })
+            .and_then(|()| std::fs::rename(&tmp, path));
         if written.is_err() {
             let _ = std::fs::remove_file(&tmp);
         }
