@@ -5,19 +5,24 @@
 //! implicit 5-level scheme of the seed paper with an inner iteration per step
 //! (pseudo-time Runge–Kutta as in the paper, or Newton on the block-tridiagonal Jacobian).
 //!
-//! The folders are layers; each uses only the layers below it (checked by the test
-//! `layers::dependencies_point_one_way`, see `ARCHITECTURE.md`):
+//! Each layer is a crate of the workspace; cargo's dependency graph keeps them one way
+//! (see `ARCHITECTURE.md`).  This crate is the command line and a facade that re-exports
+//! the layers under one name:
 //!
-//! * [`studies`] and [`output`]: many-run studies (validation, sweeps, figures, benchmarks,
-//!   stability) and the run's observers (Rerun, MCAP, summary, progress, plots, archive reading);
-//! * [`run`]: the run loop, its per-step record and the sink trait every output implements;
-//! * [`scenes`]: the catalogue of scenes, the validated run configuration and the reference
-//!   solutions with their error norms;
-//! * [`core`]: the model, the implicit system, the time schemes, the inner solvers and the
-//!   stepper that composes them.  No I/O.
+//! * [`studies`] (`cablesim-studies`): many-run studies (validation, sweeps, figures,
+//!   benchmarks, stability, studies at scale);
+//! * [`output`] (`cablesim-output`): the run's observers (Rerun, MCAP, summary, progress,
+//!   plots) and the archive's readers (inspect, replay, recover, resume);
+//! * [`run`] (`cablesim-run`): the run loop, its per-step record and the sink trait every
+//!   output implements;
+//! * [`scenes`] (`cablesim-scenes`): the catalogue of scenes, the validated run
+//!   configuration and the reference solutions with their error norms;
+//! * [`core`] (`cablesim-core`): the model, the implicit system, the time schemes, the inner
+//!   solvers and the stepper that composes them.  No I/O: it depends on nalgebra, serde and
+//!   thiserror only.
 
-pub mod core;
-pub mod output;
-pub mod run;
-pub mod scenes;
-pub mod studies;
+pub use cablesim_core as core;
+pub use cablesim_output as output;
+pub use cablesim_run as run;
+pub use cablesim_scenes as scenes;
+pub use cablesim_studies as studies;

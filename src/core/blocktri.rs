@@ -17,7 +17,7 @@ use std::ops::{Add, Div, Mul, Sub};
 
 use nalgebra::Matrix2;
 
-use crate::core::model::V2;
+use crate::model::V2;
 
 /// A 2x2 block, row-major `[a00, a01, a10, a11]` (plain numbers: the elimination packs two
 /// rows' blocks side by side, one per vector lane).

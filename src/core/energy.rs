@@ -22,8 +22,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::model::{Law, V2};
-use crate::core::system::ImplicitSystem;
+use crate::model::{Law, V2};
+use crate::system::ImplicitSystem;
 
 /// Energies and rates of one level.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -19,7 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::model::V2;
+use crate::model::V2;
 
 /// One crossing of segment `seg_a` with segment `seg_b` (`seg_a + 1 < seg_b`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -28,7 +28,10 @@ pub enum Law {
     /// Uniaxial incompressible Mooney–Rivlin, `beta = C1/(C1+C2)` in `[0, 1]`, scaled so that
     /// the small-strain wave speed is 1 (NOTES Sec. 2):
     /// `T = (1/3) (beta + (1-beta)/lam) (lam - 1/lam^2)`.
-    MooneyRivlin { beta: f64 },
+    MooneyRivlin {
+        /// `C1 / (C1 + C2)`, in `[0, 1]`.
+        beta: f64,
+    },
 }
 
 impl Law {
@@ -107,7 +110,12 @@ pub enum EndMotion {
     Fixed(V2),
     /// Starts at `start` and moves with constant velocity `velocity` for `t > 0`
     /// (at rest for `t <= 0`: the impulsive start of the transverse impact).
-    ConstantVelocity { start: V2, velocity: V2 },
+    ConstantVelocity {
+        /// The position for `t <= 0`.
+        start: V2,
+        /// The velocity for `t > 0`.
+        velocity: V2,
+    },
     /// Any smooth prescribed path `t -> r(t)` (used by the manufactured solution).
     Path(Arc<dyn Fn(f64) -> V2 + Send + Sync>),
     /// Free: the end node is an unknown with half a cell's mass and no tension from outside

@@ -1,19 +1,19 @@
 //! The [`Stepper`]: advances a [`Problem`] one step at a time with the chosen time scheme
 //! and inner solver, keeping the levels, the energy budget and the loop tracker.  It only
-//! composes: the residual and Jacobian are in [`crate::core::system`], the schemes in
-//! [`crate::core::scheme`], the inner solvers in [`crate::core::inner`].  No I/O here.
+//! composes: the residual and Jacobian are in [`crate::system`], the schemes in
+//! [`crate::scheme`], the inner solvers in [`crate::inner`].  No I/O here.
 
 // Node loops over parallel arrays.
 #![allow(clippy::needless_range_loop)]
 
-use crate::core::energy::{level_powers, EnergyBudget, EnergySnapshot, VelocitySums};
-use crate::core::inner::newton::JacobianBase;
-use crate::core::inner::{self, InnerFailure, InnerOptions, InnerSolver, RkSpectrum, Workspace};
-use crate::core::loops::{LoopEvent, LoopState, LoopTracker};
-use crate::core::model::{CableModel, V2};
-use crate::core::scheme::leapfrog::{self, LeapfrogState};
-use crate::core::scheme::{alpha::AlphaState, paper, TimeScheme};
-use crate::core::system::{Disc, ImplicitSystem, Want};
+use crate::energy::{level_powers, EnergyBudget, EnergySnapshot, VelocitySums};
+use crate::inner::newton::JacobianBase;
+use crate::inner::{self, InnerFailure, InnerOptions, InnerSolver, RkSpectrum, Workspace};
+use crate::loops::{LoopEvent, LoopState, LoopTracker};
+use crate::model::{CableModel, V2};
+use crate::scheme::leapfrog::{self, LeapfrogState};
+use crate::scheme::{alpha::AlphaState, paper, TimeScheme};
+use crate::system::{Disc, ImplicitSystem, Want};
 
 /// How the levels before t = 0 are supplied (the 5-level scheme needs W^0 .. W^{-3}).
 #[derive(Debug, Clone)]
@@ -50,13 +50,21 @@ pub enum StepError {
          (stretch there {stretch:.4})"
     )]
     NotConverged {
+        /// The step that failed (1-based).
         step: u64,
+        /// Its time t.
         time: f64,
+        /// The inner solver (`newton` or `rk4`).
         solver: &'static str,
+        /// Iterations taken.
         iterations: u32,
+        /// The last residual norm.
         residual: f64,
+        /// The inner tolerance.
         tol: f64,
+        /// The node of the largest residual (or of the singular block).
         node: usize,
+        /// The stretch lambda there.
         stretch: f64,
     },
     /// The inner iteration blew up (residual grew by orders of magnitude or became NaN).
@@ -66,13 +74,21 @@ pub enum StepError {
          accepted step {stretch:.4}); {hint}"
     )]
     Diverged {
+        /// The step that failed (1-based).
         step: u64,
+        /// Its time t.
         time: f64,
+        /// The inner solver (`newton` or `rk4`).
         solver: &'static str,
+        /// The iteration at which it blew up.
         iteration: u32,
+        /// The last residual norm.
         residual: f64,
+        /// The node of the largest residual (or of the singular block).
         node: usize,
+        /// The stretch lambda there.
         stretch: f64,
+        /// What to try instead.
         hint: String,
     },
     /// The Newton matrix was singular.
@@ -80,7 +96,16 @@ pub enum StepError {
         "step {step} (t = {time:.6}): singular Jacobian block at node {node} (stretch there \
          {stretch:.4}): the tension direction is undefined where a cell collapses"
     )]
-    SingularJacobian { step: u64, time: f64, node: usize, stretch: f64 },
+    SingularJacobian {
+        /// The step that failed (1-based).
+        step: u64,
+        /// Its time t.
+        time: f64,
+        /// The node of the singular block.
+        node: usize,
+        /// The stretch lambda there.
+        stretch: f64,
+    },
     /// The explicit step exceeds its stability limit (see [`leapfrog::stable_dt`]).
     #[error(
         "step {step} (t = {time:.6}): dt = {dt:.4e} exceeds the leapfrog's stability limit \
@@ -89,15 +114,25 @@ pub enum StepError {
          pressure |p| = {p_max:.4e}; take a smaller --dt (or --courant below 1) or an implicit scheme"
     )]
     Unstable {
+        /// The step that failed (1-based).
         step: u64,
+        /// Its time t.
         time: f64,
+        /// The step size.
         dt: f64,
+        /// The stability limit here.
         limit: f64,
+        /// The largest wave speed.
         c_max: f64,
+        /// The cell of the largest wave speed.
         cell: usize,
+        /// The stretch lambda there.
         stretch: f64,
+        /// The elastic limit dS / c_max.
         elastic_limit: f64,
+        /// The viscous limit dS^2 / (4 mu).
         viscous_limit: f64,
+        /// The largest pressure magnitude.
         p_max: f64,
     },
 }
@@ -278,7 +313,7 @@ pub fn first_step_limit(problem: &Problem) -> f64 {
         InitialHistory::Levels(l) => &l[0],
     };
     let mut lam = vec![1.0; d.n];
-    crate::core::system::stretches(&d, x0, &mut lam);
+    crate::system::stretches(&d, x0, &mut lam);
     let c2_max = leapfrog::level_wave_speed_sq(d.law, &lam);
     let mut sys = ImplicitSystem::new(d, problem.model.forcing.is_some());
     sys.set_loads(&problem.model, 1, problem.dt);
@@ -286,8 +321,8 @@ pub fn first_step_limit(problem: &Problem) -> f64 {
 }
 
 impl Stepper {
-    /// Builds the stepper.  The problem is assumed validated (see
-    /// [`crate::scenes::config`]); this only checks array sizes.
+    /// Builds the stepper.  The problem is assumed validated (a scene file's check in
+    /// `cablesim-scenes` validates a scene before it builds one); this only checks array sizes.
     pub fn new(problem: Problem, opts: InnerOptions, detect_loops: bool) -> Self {
         let n = problem.cells;
         let dt = problem.dt;
@@ -842,18 +877,44 @@ fn rk_hint(sp: &RkSpectrum) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::energy::VelocitySums;
-    use crate::core::inner::InnerSolver;
-    use crate::core::model::Law;
-    use crate::scenes::mms::{scenario_with, Manufactured};
+    use crate::energy::VelocitySums;
+    use crate::inner::InnerSolver;
+    use crate::model::Law;
+    use crate::model::{EndMotion, Forcing};
+    use std::sync::Arc;
 
-    /// 40 steps of the manufactured solution with `scheme`: every term of the model active,
-    /// viscous, moving ends, 101 cells.
-    fn mms_stepper(scheme: TimeScheme) -> Stepper {
-        let m = Manufactured::new(Law::Hooke, 1e-3, 0.5);
-        let sc = scenario_with(m, 101, 1.0 / 800.0, 40, scheme);
+    /// A smooth follower pressure and body force (the core's own stand-in for a manufactured
+    /// source term: every term of the model active).
+    struct Waves;
+    impl Forcing for Waves {
+        fn pressure(&self, s: f64, t: f64) -> f64 {
+            0.3 * (2.0 * std::f64::consts::PI * s).sin() * (1.0 + t).cos()
+        }
+        fn body_force(&self, s: f64, t: f64) -> V2 {
+            V2::new(0.1 * (3.0 * s + t).sin(), -0.2 * (s - 0.5 * t).cos())
+        }
+    }
+
+    /// 40 steps with `scheme` of a stretched, viscous, forced cable whose left end moves,
+    /// started from a travelling wave's four levels: 101 cells.
+    fn forced_stepper(scheme: TimeScheme) -> Stepper {
+        let (cells, dt) = (101, 1.0 / 800.0);
+        let shape =
+            |s: f64, t: f64| V2::new(1.05 * s, 0.05 * (std::f64::consts::PI * s).sin() * (s - t).cos());
+        let nodes = |t: f64| -> Vec<V2> { (0..=cells).map(|i| shape(i as f64 / cells as f64, t)).collect() };
+        let model = CableModel {
+            law: Law::Hooke,
+            mu: 1e-3,
+            pressure: Vec::new(),
+            gravity: None,
+            forcing: Some(Arc::new(Waves)),
+            left: EndMotion::Path(Arc::new(|t| V2::new(0.0, 0.02 * t.sin()))),
+            right: EndMotion::Fixed(V2::new(1.05, 0.0)),
+        };
+        let levels = [nodes(0.0), nodes(-dt), nodes(-2.0 * dt), nodes(-3.0 * dt)];
+        let problem = Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme };
         let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
-        Stepper::new(sc.problem, opts, false)
+        Stepper::new(problem, opts, false)
     }
 
     /// Fused velocity sums against [`VelocitySums::of`] of the same velocities: the same terms
@@ -873,7 +934,7 @@ mod tests {
     /// equal to rounding, so its energies are those of the other path to rounding.
     #[test]
     fn the_leapfrogs_fused_velocity_sums_equal_the_separate_ones() {
-        let mut s = mms_stepper(TimeScheme::Leapfrog);
+        let mut s = forced_stepper(TimeScheme::Leapfrog);
         for level in 1..=40 {
             // The scheme's step on a copy (the stepper's own keeps the sums to itself).
             let mut c = s.clone();
@@ -887,10 +948,10 @@ mod tests {
 
     /// The paper's scheme adds the velocity sums while it writes the BDF3 velocities of the
     /// converged level (x and y parts left to right): equal to the separate four-partial-sum
-    /// form to rounding, on the same MMS run.
+    /// form to rounding, on the same forced run.
     #[test]
     fn the_paper_schemes_fused_velocity_sums_equal_the_separate_ones() {
-        let mut s = mms_stepper(TimeScheme::Paper);
+        let mut s = forced_stepper(TimeScheme::Paper);
         for _ in 1..=40 {
             s.step().unwrap();
             let mut vel = vec![V2::zeros(); s.vel.len()];

@@ -21,7 +21,7 @@
 
 use nalgebra::Matrix2;
 
-use crate::core::model::{CableModel, Law, V2};
+use crate::model::{CableModel, Law, V2};
 
 /// Per-node load of the current level: pressure on an index range, and body forces.
 #[derive(Debug, Clone, Default)]
@@ -484,7 +484,7 @@ impl ImplicitSystem {
         if !model.pressure.is_empty() {
             // The union of the acting patches' ranges, cleared, then each patch added (for one
             // patch at full load p = 0 + magnitude, exactly the magnitude).
-            let acting = |p: &crate::core::model::PressurePatch| {
+            let acting = |p: &crate::model::PressurePatch| {
                 let f = p.profile.factor(level, t);
                 (f != 0.0 && p.magnitude != 0.0)
                     .then(|| p.node_range(n).map(|r| (r, p.magnitude * f)))

@@ -2,7 +2,7 @@
 //! (what the archive holds, and how the inner solver converged).
 //!
 //! Both stream the file's records in order through the bounded reader of
-//! [`crate::output::mcap_read`] (a linear read: an archive whose summary was lost, or that was
+//! [`crate::mcap_read`] (a linear read: an archive whose summary was lost, or that was
 //! cut anywhere, is read up to its last complete record or chunk, and [`Streamed`] says where
 //! and why it stops).  Every state is checked against the archive's own configuration (node
 //! count, loop ranges, older levels) before it is used.
@@ -12,14 +12,14 @@ use std::path::Path;
 
 use prost::Message as _;
 
-use crate::core::model::V2;
-use crate::core::stepper::StepStats;
-use crate::output::mcap_read::{self, Ending, ScanError, LIMITS};
-use crate::output::proto;
-use crate::output::rerun_sink::{RerunSink, RerunTargets};
-use crate::output::topics::{self, key, schema};
-use crate::run::{Outcome, RunContext, RunError, Sink, StateView, Status, StepRecord};
-use crate::scenes::Scene;
+use crate::mcap_read::{self, Ending, ScanError, LIMITS};
+use crate::proto;
+use crate::rerun_sink::{RerunSink, RerunTargets};
+use crate::topics::{self, key, schema};
+use cablesim_core::model::V2;
+use cablesim_core::stepper::StepStats;
+use cablesim_run::{Outcome, RunContext, RunError, Sink, StateView, Status, StepRecord};
+use cablesim_scenes::Scene;
 
 /// What reading an archive may fail with.
 #[derive(Debug, thiserror::Error)]
@@ -79,7 +79,7 @@ pub enum ArchiveError {
     Inconsistent(String),
     /// Writing the recording failed.
     #[error("writing the recording")]
-    Sink(#[from] crate::run::SinkError),
+    Sink(#[from] cablesim_run::SinkError),
 }
 
 /// One decoded message of the archive.
@@ -175,7 +175,7 @@ pub fn config_of(md: &BTreeMap<String, String>) -> Result<Scene, ArchiveError> {
     let mut cfg: Scene = serde_json::from_str(text).map_err(|e| ArchiveError::Config(e.to_string()))?;
     // Written before the Newton matrix was lagged: that run used the exact Jacobian.
     if !md.contains_key(key::JACOBIAN_AGE) {
-        if let crate::core::inner::InnerSolver::Newton { jacobian_age } = &mut cfg.numerics.inner.solver {
+        if let cablesim_core::inner::InnerSolver::Newton { jacobian_age } = &mut cfg.numerics.inner.solver {
             *jacobian_age = 0;
         }
     }
@@ -382,7 +382,7 @@ pub struct ReplayReport {
 struct Gathered {
     diag: Option<proto::StepDiagnostics>,
     residuals: Vec<f64>,
-    events: Vec<crate::core::loops::LoopEvent>,
+    events: Vec<cablesim_core::loops::LoopEvent>,
     state: Option<proto::CableState>,
 }
 
@@ -435,7 +435,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     let md = run_metadata(path)?;
     let get = |k: &str| md.get(k).cloned().unwrap_or_default();
     let cfg: Scene = config_of(&md)?;
-    let scenario = crate::scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    let scenario = cablesim_scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
     let log_every: u64 = get(key::LOG_EVERY).parse().map_err(|_| {
         ArchiveError::Config(format!("log_every = {:?} is not an integer", get(key::LOG_EVERY)))
     })?;
@@ -450,7 +450,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         checkpoint_every: md
             .get(key::CHECKPOINT_EVERY)
             .and_then(|v| v.parse().ok())
-            .unwrap_or(crate::run::CHECKPOINT_EVERY),
+            .unwrap_or(cablesim_run::CHECKPOINT_EVERY),
         // Archives written before the start time was archived replay with the epoch.
         started_unix_ns: get(key::STARTED).parse().unwrap_or(0),
     };
@@ -687,7 +687,7 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     let _ =
         writeln!(out, "loop events: {} ({} formed, {} closed)", events.len(), formed, events.len() - formed);
     for e in events.iter().take(12) {
-        let _ = writeln!(out, "  {}", crate::output::style::loop_event_text(&e.to_event()));
+        let _ = writeln!(out, "  {}", crate::style::loop_event_text(&e.to_event()));
     }
     if events.len() > 12 {
         let _ = writeln!(out, "  ... {} more", events.len() - 12);

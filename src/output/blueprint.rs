@@ -46,7 +46,7 @@ use rerun::{
     AsComponents, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, SerializedComponentBatch,
 };
 
-use crate::output::topics::APPLICATION_ID;
+use crate::topics::APPLICATION_ID;
 
 /// What the scene logs and the extent of what it logged, the inputs of the layout.
 #[derive(Debug, Clone, PartialEq)]
@@ -362,7 +362,7 @@ mod tests {
         // Spiky series of many lengths (both quantile indices land on every residue), with
         // repeated values, NaN and infinities mixed in, both signs, with and without floor;
         // the reference takes the order statistics from the sorted series.
-        let mut rng = crate::studies::study::plan::SplitMix64(7);
+        let mut rng = cablesim_core::rng::SplitMix64(7);
         let mut clipped = 0;
         for len in (100..700).step_by(7) {
             let v: Vec<f32> = (0..len)

@@ -45,11 +45,11 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
-use crate::core::loops::LoopEvent;
-use crate::output::style::{loop_event_text, run_properties, stretch_rgb8};
-use crate::output::topics::{self, key, schema, MCAP_CRATE_VERSION};
-use crate::run::{Outcome, RunContext, Sink, SinkError, StateView, Status, StepRecord};
-use crate::scenes::spec::ArchiveCompression;
+use crate::style::{loop_event_text, run_properties, stretch_rgb8};
+use crate::topics::{self, key, schema, MCAP_CRATE_VERSION};
+use cablesim_core::loops::LoopEvent;
+use cablesim_run::{Outcome, RunContext, Sink, SinkError, StateView, Status, StepRecord};
+use cablesim_scenes::spec::ArchiveCompression;
 
 use super::proto;
 
@@ -225,7 +225,7 @@ pub struct McapSink {
     /// unfinished file has no summary to check them against.
     pub counts: BTreeMap<&'static str, u64>,
     /// The deletion of the earlier run's file, if there was one.
-    replaced: crate::output::replace::Replaced,
+    replaced: crate::replace::Replaced,
     /// Scratch space of the scene's encoding.
     line: Vec<u8>,
 }
@@ -399,7 +399,7 @@ impl McapSink {
             create_time: base,
             name: format!("{}.scene.toml", ctx.name),
             media_type: "application/toml".into(),
-            data: std::borrow::Cow::Owned(crate::scenes::load::to_toml(ctx.config).into_bytes()),
+            data: std::borrow::Cow::Owned(cablesim_scenes::load::to_toml(ctx.config).into_bytes()),
         })
         .map_err(err)?;
         Ok(ch)
@@ -481,7 +481,7 @@ impl McapSink {
 impl Sink for McapSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let io = |source| SinkError::Io { sink: "mcap", source };
-        self.replaced = crate::output::replace::make_way(&self.path).map_err(io)?;
+        self.replaced = crate::replace::make_way(&self.path).map_err(io)?;
         let file = File::create(&self.path).map_err(io)?;
         let mut w =
             write_options(ctx.config.outputs.mcap_compression).create(BufWriter::new(file)).map_err(err)?;

@@ -4,7 +4,7 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::run::{Outcome, RunContext, Sink, SinkError, StepRecord};
+use cablesim_run::{Outcome, RunContext, Sink, SinkError, StepRecord};
 
 /// Shows a bar once the run has lasted `delay`; hidden when standard error is not a
 /// terminal (indicatif's rule), so logs and CI stay clean.

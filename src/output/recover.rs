@@ -1,7 +1,7 @@
 //! `cablesim recover`: turns an unfinished or damaged archive into a finished one.
 //!
 //! The archive is read with the same bounded, checked reader as `inspect` and `replay`
-//! ([`crate::output::archive::stream`]: up to its last complete record or chunk, every state
+//! ([`crate::archive::stream`]: up to its last complete record or chunk, every state
 //! checked against the archive's configuration), then its schemas, channels, metadata and
 //! messages are copied in file order into a new archive written like the run's own (chunked,
 //! indexed, with summary and statistics; compressed with zstd whatever the input's chunks
@@ -15,12 +15,12 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use crate::output::archive::{self, ArchiveError, Record};
-use crate::output::mcap_read::{self, LIMITS};
-use crate::output::mcap_sink::{stamp, write_options};
-use crate::output::proto;
-use crate::output::topics::{self, schema};
-use crate::scenes::spec::ArchiveCompression;
+use crate::archive::{self, ArchiveError, Record};
+use crate::mcap_read::{self, LIMITS};
+use crate::mcap_sink::{stamp, write_options};
+use crate::proto;
+use crate::topics::{self, schema};
+use cablesim_scenes::spec::ArchiveCompression;
 
 /// What `recover` did.
 #[derive(Debug, Clone)]

@@ -1,7 +1,7 @@
 //! The Rerun recording: the cable as a line strip coloured by stretch (drawn with y up), the
 //! stretch profile as a bar chart, scalar series (never decimated), the inner residuals in
 //! log10 (each step's history as a bar chart, every iteration on the `inner` timeline), loop
-//! events on the timeline, a per-scene default layout ([`crate::output::blueprint`]), and the
+//! events on the timeline, a per-scene default layout ([`crate::blueprint`]), and the
 //! configuration as recording properties.  Timelines: `step` (sequence), `time` (simulation
 //! time), `inner` (global inner-iteration counter).  Wall-clock `log_time` is off; the
 //! recording's start time is the run's (archived, so a replay has the same).
@@ -27,15 +27,15 @@ use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
 use std::sync::Arc;
 
-use crate::core::loops::LoopEvent;
-use crate::core::model::V2;
-use crate::core::stepper::StepStats;
-use crate::output::blueprint::{self, Layout};
-use crate::output::style::{loop_event_text, run_properties, stretch_rgb8};
-use crate::output::topics::APPLICATION_ID;
-use crate::run::watchdog::ENERGY_SCALE_FLOOR;
-use crate::run::{Outcome, RunContext, Sink, SinkError, StepRecord};
-use crate::scenes::Reference;
+use crate::blueprint::{self, Layout};
+use crate::style::{loop_event_text, run_properties, stretch_rgb8};
+use crate::topics::APPLICATION_ID;
+use cablesim_core::loops::LoopEvent;
+use cablesim_core::model::V2;
+use cablesim_core::stepper::StepStats;
+use cablesim_run::watchdog::ENERGY_SCALE_FLOOR;
+use cablesim_run::{Outcome, RunContext, Sink, SinkError, StepRecord};
+use cablesim_scenes::Reference;
 
 use super::proto;
 
@@ -83,7 +83,7 @@ const SOLVER: [usize; 2] = [7, 8];
 /// fixed and free ends do no work).
 const END_WORK: usize = 5;
 
-/// One step's scalar values, in the order of [`SERIES`].
+/// One step's scalar values, in the order of `SERIES`.
 pub type SeriesRow = [f64; 10];
 
 /// log10 of a residual; a zero residual (the initial level has none) is left out of the
@@ -106,7 +106,7 @@ pub fn budget_relative(st: &StepStats) -> f64 {
     e.budget_error / e0.abs().max(work).max(ENERGY_SCALE_FLOOR)
 }
 
-/// Builds the row of [`SERIES`] values of a step from its figures.
+/// Builds the row of `SERIES` values of a step from its figures.
 pub fn series_row(st: &StepStats) -> SeriesRow {
     let d = proto::StepDiagnostics::from(st);
     [
@@ -144,7 +144,7 @@ const SERIES_STYLE: [(&str, &str, u32); 13] = [
 struct RerunLogger {
     rec: RecordingStream,
     /// The deletion of the earlier run's file, if there was one.
-    _replaced: crate::output::replace::Replaced,
+    _replaced: crate::replace::Replaced,
     layout: Layout,
     steps: Vec<i64>,
     times: Vec<f64>,
@@ -289,10 +289,10 @@ impl RerunLogger {
             url = Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        let mut replaced = crate::output::replace::Replaced::default();
+        let mut replaced = crate::replace::Replaced::default();
         if let Some(f) = &targets.file {
-            replaced = crate::output::replace::make_way(f)
-                .map_err(|source| SinkError::Io { sink: "rerun", source })?;
+            replaced =
+                crate::replace::make_way(f).map_err(|source| SinkError::Io { sink: "rerun", source })?;
             sinks.push(Box::new(FileSink::new(f).map_err(err)?));
         }
         if let Some(u) = url {
@@ -765,7 +765,7 @@ impl RerunSink {
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let o = &ctx.config.outputs;
-        use crate::scenes::spec::EndKind;
+        use cablesim_scenes::spec::EndKind;
         let moves = |k: EndKind| matches!(k, EndKind::Velocity | EndKind::Path | EndKind::Sinusoid);
         let ends = &ctx.config.ends;
         let solver = !ctx.config.numerics.scheme.is_explicit();

@@ -13,21 +13,21 @@
 //! 3. [`ResumePoint::reemit`] hands the outputs the run's records up to `K` again, rebuilt
 //!    from the archive (as a replay does), with the flags the run gave them, so the new files
 //!    hold the same messages, chunks and recording as the run's own up to `K`;
-//! 4. the runner continues from `K` ([`crate::run::resume`]).
+//! 4. the runner continues from `K` ([`cablesim_run::resume`]).
 //!
 //! The steps after `K` are recomputed, bit for bit what the run would have computed: the files
 //! of a resumed run equal an uninterrupted run's (tests/it/resume.rs).
 
 use std::path::Path;
 
-use crate::core::model::V2;
-use crate::core::stepper::{StepStats, Stepper};
-use crate::output::archive::{self, ArchiveError, Record};
-use crate::output::proto;
-use crate::output::topics::{self, key};
-use crate::run::{RunContext, Sink, StateView, StepRecord, CHECKPOINT_EVERY};
-use crate::scenes::reference::Scenario;
-use crate::scenes::Scene;
+use crate::archive::{self, ArchiveError, Record};
+use crate::proto;
+use crate::topics::{self, key};
+use cablesim_core::model::V2;
+use cablesim_core::stepper::{StepStats, Stepper};
+use cablesim_run::{RunContext, Sink, StateView, StepRecord, CHECKPOINT_EVERY};
+use cablesim_scenes::reference::Scenario;
+use cablesim_scenes::Scene;
 
 /// How the archived run ended, where it says so.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -218,7 +218,7 @@ impl ResumePoint {
         sinks: &mut [&mut dyn Sink],
     ) -> Result<u64, ArchiveError> {
         if self.checkpoint.is_none() {
-            crate::run::start(ctx, stepper, sinks)?;
+            cablesim_run::start(ctx, stepper, sinks)?;
             return Ok(0);
         }
         let until = self.step();
@@ -357,7 +357,7 @@ impl ResumePoint {
 struct Pending {
     diag: Option<proto::StepDiagnostics>,
     residuals: Vec<f64>,
-    events: Vec<crate::core::loops::LoopEvent>,
+    events: Vec<cablesim_core::loops::LoopEvent>,
     state: Option<proto::CableState>,
     checkpoint: Option<proto::CableState>,
 }
@@ -376,14 +376,14 @@ struct OwnedState {
     stretch: Vec<f64>,
     loop_ranges: Vec<u32>,
     history: Option<Vec<Vec<V2>>>,
-    restart: Option<crate::core::stepper::Restart>,
+    restart: Option<cablesim_core::stepper::Restart>,
 }
 
 /// An owned record (what [`StepRecord`] borrows).
 struct Owned {
     stats: StepStats,
     residuals: Vec<f64>,
-    events: Vec<crate::core::loops::LoopEvent>,
+    events: Vec<cablesim_core::loops::LoopEvent>,
     state: Option<OwnedState>,
     log_shape: bool,
     checkpoint: bool,
@@ -399,7 +399,7 @@ fn pending_record(
     state: Option<&proto::CableState>,
     stats: StepStats,
     residuals: &[f64],
-    events: &[crate::core::loops::LoopEvent],
+    events: &[cablesim_core::loops::LoopEvent],
     log_shape: bool,
     checkpoint: bool,
     flush: bool,
@@ -445,7 +445,7 @@ fn pending_record(
 /// Calls `f` with the record `o` borrows as.
 fn with_record(
     o: &Owned,
-    f: impl FnOnce(&StepRecord) -> Result<(), crate::run::SinkError>,
+    f: impl FnOnce(&StepRecord) -> Result<(), cablesim_run::SinkError>,
 ) -> Result<(), ArchiveError> {
     let state = o.state.as_ref().map(|s| StateView {
         positions: &s.positions,

@@ -1,9 +1,9 @@
 //! What both file outputs show the same way: the stretch colour map, the text of a loop
 //! event, and the run properties.
 
-use crate::core::loops::{LoopEvent, LoopEventKind};
-use crate::output::topics::{key, RERUN_CRATE_VERSION, VERSION};
-use crate::run::RunContext;
+use crate::topics::{key, RERUN_CRATE_VERSION, VERSION};
+use cablesim_core::loops::{LoopEvent, LoopEventKind};
+use cablesim_run::RunContext;
 
 /// Colour of a cell by stretch: grey at lam = 1, blue in compression (deepest at 0), red in
 /// tension (saturating at lam = 3).  Shared by the Rerun and Foxglove views.
@@ -49,13 +49,13 @@ pub fn run_properties(ctx: &RunContext) -> Vec<(&'static str, String)> {
         (key::RERUN_CRATE, RERUN_CRATE_VERSION.into()),
         (key::LOG_EVERY, ctx.log_every.to_string()),
         (key::SCENE, ctx.config.name.clone()),
-        (key::SCENE_TOML, crate::scenes::load::to_toml(ctx.config)),
+        (key::SCENE_TOML, cablesim_scenes::load::to_toml(ctx.config)),
         (key::STARTED, ctx.started_unix_ns.to_string()),
         (
             key::JACOBIAN_AGE,
             match ctx.config.numerics.inner.solver {
-                crate::core::inner::InnerSolver::Newton { jacobian_age } => jacobian_age.to_string(),
-                crate::core::inner::InnerSolver::Rk4 { .. } => "none".to_string(),
+                cablesim_core::inner::InnerSolver::Newton { jacobian_age } => jacobian_age.to_string(),
+                cablesim_core::inner::InnerSolver::Rk4 { .. } => "none".to_string(),
             },
         ),
     ]

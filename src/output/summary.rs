@@ -2,9 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::loops::LoopRecord;
-use crate::run::{Outcome, RunContext, Sink, SinkError, Status, StepRecord};
-use crate::scenes::Scene;
+use cablesim_core::loops::LoopRecord;
+use cablesim_run::{Outcome, RunContext, Sink, SinkError, Status, StepRecord};
+use cablesim_scenes::Scene;
 
 /// Everything `--summary` writes.
 #[derive(Debug, Clone, Serialize, Deserialize)]

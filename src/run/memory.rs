@@ -3,11 +3,11 @@
 
 use std::collections::BTreeSet;
 
-use crate::core::loops::LoopEvent;
-use crate::core::model::V2;
-use crate::core::stepper::StepStats;
-use crate::run::record::{Outcome, RunContext, StepRecord};
-use crate::run::sink::{Sink, SinkError};
+use crate::record::{Outcome, RunContext, StepRecord};
+use crate::sink::{Sink, SinkError};
+use cablesim_core::loops::LoopEvent;
+use cablesim_core::model::V2;
+use cablesim_core::stepper::StepStats;
 
 /// A state kept by the [`Recorder`].
 #[derive(Debug, Clone, PartialEq)]

@@ -4,12 +4,12 @@
 
 use std::sync::Arc;
 
-use crate::core::energy::EnergySnapshot;
-use crate::core::loops::{LoopEvent, LoopRecord};
-use crate::core::model::V2;
-use crate::core::stepper::{Restart, StepStats};
-use crate::scenes::reference::Reference;
-use crate::scenes::Scene;
+use cablesim_core::energy::EnergySnapshot;
+use cablesim_core::loops::{LoopEvent, LoopRecord};
+use cablesim_core::model::V2;
+use cablesim_core::stepper::{Restart, StepStats};
+use cablesim_scenes::reference::Reference;
+use cablesim_scenes::Scene;
 
 /// The state of one level.
 #[derive(Debug, Clone, Copy)]
@@ -47,7 +47,7 @@ pub struct StepRecord<'a> {
     /// This level is a restart checkpoint (its state carries the older levels).
     pub checkpoint: bool,
     /// The outputs write what they buffer through to their files after this level (the
-    /// runner's wall-time cadence, [`crate::run::RunOptions::flush_every`]: what a killed
+    /// runner's wall-time cadence, [`crate::RunOptions::flush_every`]: what a killed
     /// run can lose).  Archived, so a replay flushes at the same steps.
     pub flush: bool,
     /// L1 profile error against the scene's reference where it has one, on logged shapes.
@@ -110,7 +110,7 @@ pub struct Outcome {
     /// Wall time of the loop, seconds.
     pub wall_seconds: f64,
     /// The failure, unless completed or interrupted.
-    pub error: Option<crate::run::watchdog::RunError>,
+    pub error: Option<crate::watchdog::RunError>,
     /// Energies and budget of the last accepted level.
     pub energy: EnergySnapshot,
     /// Every loop that formed, with the steps it formed and closed.

@@ -5,15 +5,15 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::core::loops::LoopTracker;
-use crate::core::stepper::{Restart, StepStats, Stepper};
-use crate::run::record::{Outcome, RunContext, StateView, Status, StepRecord};
-use crate::run::sink::{Sink, SinkError};
-use crate::run::watchdog::{watchdog, RunError};
-use crate::scenes::reference::{l1_error, Reference, Scenario};
-use crate::scenes::Scene;
+use crate::record::{Outcome, RunContext, StateView, Status, StepRecord};
+use crate::sink::{Sink, SinkError};
+use crate::watchdog::{watchdog, RunError};
+use cablesim_core::loops::LoopTracker;
+use cablesim_core::stepper::{Restart, StepStats, Stepper};
+use cablesim_scenes::reference::{l1_error, Reference, Scenario};
+use cablesim_scenes::Scene;
 
-pub use crate::scenes::DEFAULT_LOG_EVERY;
+pub use cablesim_scenes::DEFAULT_LOG_EVERY;
 
 /// Steps between restart checkpoints (states that carry the older levels as well); the
 /// initial and the final state are always checkpoints.

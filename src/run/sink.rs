@@ -1,6 +1,6 @@
 //! The one trait every output implements, and what it may fail with.
 
-use crate::run::record::{Outcome, RunContext, StepRecord};
+use crate::record::{Outcome, RunContext, StepRecord};
 
 /// What a sink may fail with.
 #[derive(Debug, thiserror::Error)]

@@ -17,16 +17,16 @@ use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use crate::core::loops::LoopEvent;
-use crate::core::model::V2;
-use crate::core::stepper::{Restart, StepStats};
-use crate::run::record::{Outcome, RunContext, StateView, StepRecord};
-use crate::run::sink::{Sink, SinkError};
+use crate::record::{Outcome, RunContext, StateView, StepRecord};
+use crate::sink::{Sink, SinkError};
+use cablesim_core::loops::LoopEvent;
+use cablesim_core::model::V2;
+use cablesim_core::stepper::{Restart, StepStats};
 
 /// Records handed to the thread at a time (one wake-up of the thread per batch), or fewer
 /// once [`HAND_OVER_AFTER`] has passed since the last batch.  A record flagged for flushing
 /// is handed over at once, so the wall-time bound on what a kill loses stays that of
-/// [`crate::run::RunOptions::flush_every`], plus the queue.  512 rather than 64 (with a
+/// [`crate::RunOptions::flush_every`], plus the queue.  512 rather than 64 (with a
 /// queue of 8 rather than 4: 4096 steps in flight rather than 256): the solver, the output
 /// thread and the file writers wake each other a tenth as often, and two cores idle less
 /// between them.  The main job with default logging, 15 interleaved pairs of
@@ -39,7 +39,7 @@ pub const BATCH: usize = 512;
 /// holds when the process is killed is lost, as any unflushed output is).
 pub const QUEUE: usize = 8;
 /// A batch is handed over once this much wall time has passed since the last one, however
-/// few records it holds (checked every [`CLOCK_EVERY`] records): a live viewer of a slow
+/// few records it holds (checked every `CLOCK_EVERY` records): a live viewer of a slow
 /// run (an RK inner solver, a fine grid) sees its steps within this, not after 512 steps.
 pub const HAND_OVER_AFTER: std::time::Duration = std::time::Duration::from_millis(50);
 /// Records between two reads of the clock for [`HAND_OVER_AFTER`].
@@ -415,7 +415,7 @@ impl<S: Sink + Send + 'static> Drop for Threaded<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::energy::EnergySnapshot;
+    use cablesim_core::energy::EnergySnapshot;
 
     fn stats(step: u64) -> StepStats {
         StepStats {

@@ -1,8 +1,8 @@
 //! The runner's watchdog: after each accepted step, checks that the state is finite and that
 //! the energy grew by no more than the work done explains; and the error a run stops with.
 
-use crate::core::stepper::{StepError, StepStats};
-use crate::scenes::Scene;
+use cablesim_core::stepper::{StepError, StepStats};
+use cablesim_scenes::Scene;
 
 /// Why a run stopped early: a failed step, or a breakdown the runner's watchdog saw.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -78,7 +78,7 @@ pub const ENERGY_SCALE_FLOOR: f64 = 1e-9;
 pub const WATCHDOG_WARMUP_STEPS: u64 = 50;
 
 fn likely_cause(cfg: &Scene) -> String {
-    use crate::core::scheme::TimeScheme;
+    use cablesim_core::scheme::TimeScheme;
     match cfg.numerics.scheme {
         TimeScheme::Paper if cfg.cable.mu == 0.0 => "inviscid run with the 5-level scheme: undamped modes grow \
             (amplification about 1 + (5/12)(w dt)^4 per step for w dt < 1.29); use mu > 0 or --scheme \

@@ -4,13 +4,13 @@
 
 use std::sync::Arc;
 
-use crate::core::model::{CableModel, EndMotion, LoadProfile, PressurePatch, V2};
-use crate::core::stepper::{InitialHistory, Problem};
-use crate::scenes::catenary::ElasticCatenary;
-use crate::scenes::exact::TransverseImpact;
-use crate::scenes::mms::{scenario_with, Manufactured};
-use crate::scenes::reference::{Reference, Scenario};
-use crate::scenes::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
+use crate::catenary::ElasticCatenary;
+use crate::exact::TransverseImpact;
+use crate::mms::{scenario_with, Manufactured};
+use crate::reference::{Reference, Scenario};
+use crate::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
+use cablesim_core::model::{CableModel, EndMotion, LoadProfile, PressurePatch, V2};
+use cablesim_core::stepper::{InitialHistory, Problem};
 
 fn v2(p: [f64; 2]) -> V2 {
     V2::new(p[0], p[1])

@@ -12,8 +12,8 @@
 //!
 //! `H` and `V0` follow from the second support's position (`x(1)`, `y(1)`), by Newton's method.
 
-use crate::core::model::V2;
-use crate::scenes::reference::Reference;
+use crate::reference::Reference;
+use cablesim_core::model::V2;
 
 /// The catenary between two supports under a uniform body force.
 #[derive(Debug, Clone, Copy, PartialEq)]

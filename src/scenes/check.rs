@@ -1,12 +1,12 @@
 //! The one validation of a scene: every value against its range, the keys each kind needs
 //! or forbids, and the contradictions between tables.  Errors name the full key path.
 
-use crate::core::inner::{InnerSolver, PseudoStep, MAX_JACOBIAN_AGE};
-use crate::core::model::Law;
-use crate::core::scheme::TimeScheme;
-use crate::scenes::config::{bad, check_range, ConfigError};
-use crate::scenes::exact::TransverseImpact;
-use crate::scenes::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
+use crate::config::{bad, check_range, ConfigError};
+use crate::exact::TransverseImpact;
+use crate::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
+use cablesim_core::inner::{InnerSolver, PseudoStep, MAX_JACOBIAN_AGE};
+use cablesim_core::model::Law;
+use cablesim_core::scheme::TimeScheme;
 
 /// Positions and velocities: finite, and within 1e6 (cable lengths, or lengths per time
 /// unit), so that differences and norms cannot overflow.
@@ -258,7 +258,7 @@ impl Scene {
                     finite2(&k("table"), [r[1], r[2]])?;
                 }
                 // The path starts where the cable's end is (the table is absolute).
-                let pos = crate::scenes::build::initial_positions(self);
+                let pos = crate::build::initial_positions(self);
                 let start = if key.ends_with("left") { pos[0] } else { pos[pos.len() - 1] };
                 let first = rows[0];
                 let gap = (first[1] - start.x).hypot(first[2] - start.y);
@@ -307,11 +307,11 @@ impl Scene {
                     ),
                 ));
             }
-            let patch = crate::core::model::PressurePatch {
+            let patch = cablesim_core::model::PressurePatch {
                 magnitude: p.magnitude,
                 center: p.center,
                 half_width_cells: p.half_width_cells,
-                profile: crate::core::model::LoadProfile::Always,
+                profile: cablesim_core::model::LoadProfile::Always,
             };
             if patch.node_range(n).is_none() {
                 return Err(bad(
@@ -466,9 +466,9 @@ impl Scene {
                         "the catenary needs gravity and no pressure",
                     ));
                 }
-                let pos = crate::scenes::build::initial_positions(self);
-                let g = crate::core::model::V2::new(g[0], g[1]);
-                if let Err(e) = crate::scenes::catenary::ElasticCatenary::new(pos[0], pos[pos.len() - 1], g) {
+                let pos = crate::build::initial_positions(self);
+                let g = cablesim_core::model::V2::new(g[0], g[1]);
+                if let Err(e) = crate::catenary::ElasticCatenary::new(pos[0], pos[pos.len() - 1], g) {
                     return Err(bad("reference", "\"catenary\"", e));
                 }
                 Ok(())

@@ -18,8 +18,8 @@
 //! `V^2 = phi1 (2 lam1 U - phi1)`.  Admissible while `c_T(lam1) <= c_L(lam1)`.  Inviscid
 //! energy input: `E_T(t) - E_T(0) = U V^2 t`.
 
-use crate::core::model::{Law, V2};
-use crate::scenes::reference::{l1_error, Reference};
+use crate::reference::{l1_error, Reference};
+use cablesim_core::model::{Law, V2};
 
 /// Why no exact solution exists for the parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -254,7 +254,7 @@ impl TransverseImpact {
 
 impl TransverseImpact {
     /// The exact solution of a scenario whose reference it is.
-    pub fn of(sc: &crate::scenes::reference::Scenario) -> Option<&TransverseImpact> {
+    pub fn of(sc: &crate::reference::Scenario) -> Option<&TransverseImpact> {
         sc.reference.as_deref().and_then(|r| r.as_any().downcast_ref::<TransverseImpact>())
     }
 }

@@ -5,8 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::scenes::config::ConfigError;
-use crate::scenes::spec::Scene;
+use crate::config::ConfigError;
+use crate::spec::Scene;
 
 /// Why a scene could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -269,7 +269,7 @@ fn resolve_files(scene: &mut Scene, dir: Option<&Path>) -> Result<(), SceneError
         if scene.initial.points.is_some() {
             return Err(SceneError::Invalid {
                 origin: scene.name.clone(),
-                source: crate::scenes::config::bad(
+                source: crate::config::bad(
                     "initial.csv",
                     &csv,
                     "give initial.points or initial.csv, not both",
@@ -282,7 +282,7 @@ fn resolve_files(scene: &mut Scene, dir: Option<&Path>) -> Result<(), SceneError
         if scene.initial.velocities.is_some() || scene.initial.velocity.is_some() {
             return Err(SceneError::Invalid {
                 origin: scene.name.clone(),
-                source: crate::scenes::config::bad(
+                source: crate::config::bad(
                     "initial.velocity_csv",
                     &csv,
                     "give one of initial.velocity, initial.velocities, initial.velocity_csv",

@@ -15,11 +15,11 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use crate::core::model::{CableModel, EndMotion, Forcing, Law, V2};
-use crate::core::scheme::TimeScheme;
-use crate::core::stepper::{InitialHistory, Problem};
-use crate::scenes::reference::{Reference, Scenario};
-use crate::scenes::spec::ManufacturedSpec;
+use crate::reference::{Reference, Scenario};
+use crate::spec::ManufacturedSpec;
+use cablesim_core::model::{CableModel, EndMotion, Forcing, Law, V2};
+use cablesim_core::scheme::TimeScheme;
+use cablesim_core::stepper::{InitialHistory, Problem};
 
 /// The manufactured solution: its amplitudes (the scene file's `[manufactured]` table) and
 /// the law and viscosity its source term is built for.

@@ -5,8 +5,8 @@
 use std::any::Any;
 use std::sync::Arc;
 
-use crate::core::model::V2;
-use crate::core::stepper::Problem;
+use cablesim_core::model::V2;
+use cablesim_core::stepper::Problem;
 
 /// A solution to compare against (exact or manufactured).
 pub trait Reference: Send + Sync + Any {

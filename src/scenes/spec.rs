@@ -1,17 +1,17 @@
 //! The scene: everything one run needs, as a TOML file describes it (`docs/scenes.md`).
 //! The types here are the file's tables; [`Scene`] is also the validated run configuration
 //! (checked by [`Scene::validate`], every error naming the key path, the value and the
-//! valid range).  Units: the nondimensional ones of [`crate::core::model`] (length: the
+//! valid range).  Units: the nondimensional ones of [`cablesim_core::model`] (length: the
 //! cable's unstretched length; force: EA; time: L sqrt(rho/E); the small-strain wave speed 1).
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::inner::{
+use cablesim_core::inner::{
     rk::JAMESON_RK4, InnerOptions, InnerSolver, PseudoStep, DEFAULT_JACOBIAN_AGE, NEWTON_DEFAULT_MAX_ITER,
     RK4_DEFAULT_MAX_ITER,
 };
-use crate::core::model::Law;
-use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
+use cablesim_core::model::Law;
+use cablesim_core::scheme::{TimeScheme, DEFAULT_RHO_INF};
 
 /// A scene file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -557,7 +557,7 @@ pub enum ReferenceKind {
     Catenary,
 }
 
-/// `[manufactured]`: the manufactured smooth solution of [`crate::scenes::mms`].
+/// `[manufactured]`: the manufactured smooth solution of [`crate::mms`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ManufacturedSpec {

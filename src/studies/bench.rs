@@ -14,15 +14,15 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::core::inner::{
+use crate::RunFailure;
+use cablesim_core::inner::{
     InnerOptions, InnerSolver, DEFAULT_JACOBIAN_AGE, NEWTON_DEFAULT_MAX_ITER, RK4_DEFAULT_MAX_ITER,
 };
-use crate::core::model::Law;
-use crate::core::scheme::{TimeScheme, DEFAULT_RHO_INF};
-use crate::core::stepper::Stepper;
-use crate::scenes::reference::{l1_error, max_error, Reference};
-use crate::scenes::Scene;
-use crate::studies::RunFailure;
+use cablesim_core::model::Law;
+use cablesim_core::scheme::{TimeScheme, DEFAULT_RHO_INF};
+use cablesim_core::stepper::Stepper;
+use cablesim_scenes::reference::{l1_error, max_error, Reference};
+use cablesim_scenes::Scene;
 
 /// One measured run.
 #[derive(Debug, Clone, Serialize)]
@@ -156,14 +156,14 @@ fn measure_with(
         failure: None,
     };
     for _ in 0..repeats.max(1) {
-        let f = match crate::studies::run(cfg, &mut []) {
+        let f = match crate::run(cfg, &mut []) {
             Ok(f) => f,
             Err(e) => {
                 out.failure = Some(e.into());
                 return out;
             }
         };
-        if let Some(e) = crate::studies::failure(&f) {
+        if let Some(e) = crate::failure(&f) {
             out.failure = Some(e);
             return out;
         }
@@ -273,7 +273,7 @@ pub fn pressure_scene(dt: f64, m: Method) -> Scene {
     // Every level in (0, 5e-3] loaded; the end 1e-9 relatively above 5e-3 so that rounding
     // of k dt never drops the last one.
     let p = &mut c.loads.pressure[0];
-    p.profile = crate::scenes::spec::ProfileKind::Times;
+    p.profile = cablesim_scenes::spec::ProfileKind::Times;
     p.first_step = None;
     p.last_step = None;
     // From just after t = 0: the initial level carries no load (the leapfrog's first kick
@@ -293,13 +293,14 @@ pub const T_PRESSURE: f64 = 1.0;
 /// the `reference_check` row's error).
 pub fn pressure_work_precision(profile: Profile, repeats: usize) -> Vec<Sample> {
     let lf = Method { scheme: TimeScheme::Leapfrog, inner: InnerSolver::NEWTON };
-    let reference = |dt: f64, m: Method| -> Option<Vec<crate::core::model::V2>> {
-        let f = crate::studies::run(&pressure_scene(dt, m), &mut []).ok()?;
-        crate::studies::failure(&f).is_none().then(|| f.stepper.positions().to_vec())
+    let reference = |dt: f64, m: Method| -> Option<Vec<cablesim_core::model::V2>> {
+        let f = crate::run(&pressure_scene(dt, m), &mut []).ok()?;
+        crate::failure(&f).is_none().then(|| f.stepper.positions().to_vec())
     };
     let Some(exact) = reference(5e-4 / 128.0, lf) else { return Vec::new() };
-    let max_diff =
-        |p: &[crate::core::model::V2]| p.iter().zip(&exact).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max);
+    let max_diff = |p: &[cablesim_core::model::V2]| {
+        p.iter().zip(&exact).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max)
+    };
     let case = "pressure-impact t=1 (vs converged reference)";
     let mut out = Vec::new();
     let ga = Method {
@@ -437,7 +438,7 @@ pub fn fastest(samples: &[Sample]) -> String {
 pub fn plots(
     dir: &std::path::Path,
     samples: &[Sample],
-) -> Result<Vec<std::path::PathBuf>, crate::output::plot::PlotError> {
+) -> Result<Vec<std::path::PathBuf>, cablesim_output::plot::PlotError> {
     let mut cases: Vec<&str> = samples.iter().map(|s| s.case.as_str()).collect();
     cases.dedup();
     let mut files = Vec::new();
@@ -449,10 +450,10 @@ pub fn plots(
             .map(|s| s.method.as_str())
             .collect();
         methods.dedup();
-        let series: Vec<crate::output::plot::Series> = methods
+        let series: Vec<cablesim_output::plot::Series> = methods
             .iter()
             .map(|m| {
-                let mut line = crate::output::plot::marked(
+                let mut line = cablesim_output::plot::marked(
                     m.to_string(),
                     samples
                         .iter()
@@ -466,9 +467,9 @@ pub fn plots(
             })
             .collect();
         let f = dir.join(format!("work_precision_{k}.png"));
-        crate::output::plot::draw(
+        cablesim_output::plot::draw(
             &f,
-            &crate::output::plot::Chart::new(
+            &cablesim_output::plot::Chart::new(
                 format!("Work-precision: {case}"),
                 "wall time per run, s (median)",
                 "error",
@@ -498,7 +499,7 @@ pub fn time_kernel(batches: usize, reps: usize, mut f: impl FnMut()) -> f64 {
 /// The median over `batches` of the time per step of `reps` consecutive steps, each batch
 /// from its own copy of `stepper` (made outside the timed region), ns.  A failed step ends
 /// the timing of its batch (none fails on the states this is used on).
-fn time_steps(batches: usize, reps: usize, stepper: &crate::core::stepper::Stepper) -> f64 {
+fn time_steps(batches: usize, reps: usize, stepper: &cablesim_core::stepper::Stepper) -> f64 {
     let mut v = Vec::with_capacity(batches);
     for _ in 0..batches {
         let mut c = stepper.clone();
@@ -556,8 +557,8 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     let mut cfg = cfg;
     let load_steps = cfg.loads.pressure.iter().filter_map(|p| p.last_step).max().unwrap_or(1);
     cfg.numerics.steps = steps_before.max(load_steps).max(1);
-    let f = crate::studies::run(&cfg, &mut [])?;
-    if let Some(e) = crate::studies::failure(&f) {
+    let f = crate::run(&cfg, &mut [])?;
+    if let Some(e) = crate::failure(&f) {
         return Err(e);
     }
     let mut s = f.stepper;
@@ -575,12 +576,12 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     });
     let pts = s.positions().to_vec();
     let ds = s.ds();
-    let mut f = crate::core::loops::CrossingFinder::default();
+    let mut f = cablesim_core::loops::CrossingFinder::default();
     let loop_search_ns = time_kernel(b, r, || {
-        std::hint::black_box(f.find_with(&pts, ds, crate::core::loops::Strategy::Auto).len());
+        std::hint::black_box(f.find_with(&pts, ds, cablesim_core::loops::Strategy::Auto).len());
     });
     let loop_search_grid_ns = time_kernel(b, r, || {
-        std::hint::black_box(f.find_with(&pts, ds, crate::core::loops::Strategy::Grid).len());
+        std::hint::black_box(f.find_with(&pts, ds, cablesim_core::loops::Strategy::Grid).len());
     });
     // A whole step: `reps` consecutive steps from a copy of the same state per batch (the
     // copy is made outside the timed region).
@@ -589,8 +590,8 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     let mut lf_cfg = cfg.clone();
     lf_cfg.numerics.scheme = TimeScheme::Leapfrog;
     lf_cfg.outputs.loops = false;
-    let f = crate::studies::run(&lf_cfg, &mut [])?;
-    if let Some(e) = crate::studies::failure(&f) {
+    let f = crate::run(&lf_cfg, &mut [])?;
+    if let Some(e) = crate::failure(&f) {
         return Err(e);
     }
     let mut lf = f.stepper;
@@ -655,8 +656,8 @@ pub struct Throughput {
 /// thread as the command line writes them; wall time is the median of
 /// `repeats`.  The RK rows are measured off and default only.
 pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Throughput> {
-    use crate::output::{FileSinks, McapSink, RerunSink, RerunTargets};
-    use crate::run::{RunOptions, Sink, Threaded};
+    use cablesim_output::{FileSinks, McapSink, RerunSink, RerunTargets};
+    use cablesim_run::{RunOptions, Sink, Threaded};
     let mut out = Vec::new();
     for inner in [InnerSolver::NEWTON, InnerSolver::EXACT_NEWTON, Scene::rk4_default()] {
         let variants: &[&str] = match inner {
@@ -674,7 +675,7 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
             let mut walls = Vec::new();
             let mut iters = 0.0;
             for _ in 0..repeats.max(1) {
-                let sc = crate::scenes::build(&cfg).expect("valid");
+                let sc = cablesim_scenes::build(&cfg).expect("valid");
                 // As the command line writes them: both files on one output thread.
                 let rr =
                     RerunSink::new(RerunTargets { file: Some(dir.join("bench.rrd")), ..Default::default() });
@@ -689,7 +690,7 @@ pub fn throughput(steps: u64, repeats: usize, dir: &std::path::Path) -> Vec<Thro
                     sinks.push(t);
                 }
                 let t0 = Instant::now();
-                let f = crate::run::run(
+                let f = cablesim_run::run(
                     &cfg,
                     "bench",
                     sc,

@@ -15,11 +15,11 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::output::plot::{self, Chart, Scale, Series};
-use crate::run::{Recorder, Sink};
-use crate::scenes::exact::TransverseImpact;
-use crate::scenes::Scene;
-use crate::studies::RunFailure;
+use crate::RunFailure;
+use cablesim_output::plot::{self, Chart, Scale, Series};
+use cablesim_run::{Recorder, Sink};
+use cablesim_scenes::exact::TransverseImpact;
+use cablesim_scenes::Scene;
 
 /// What `figures` may fail with.
 #[derive(Debug, thiserror::Error)]
@@ -34,10 +34,10 @@ pub enum FigureError {
 
 /// The run completed, or why not.
 fn finished(
-    r: Result<crate::run::Finished, crate::scenes::config::ConfigError>,
-) -> Result<crate::run::Finished, FigureError> {
+    r: Result<cablesim_run::Finished, cablesim_scenes::config::ConfigError>,
+) -> Result<cablesim_run::Finished, FigureError> {
     let f = r.map_err(RunFailure::from)?;
-    match crate::studies::failure(&f) {
+    match crate::failure(&f) {
         Some(e) => Err(e.into()),
         None => Ok(f),
     }
@@ -76,10 +76,10 @@ pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
     let times = [0.2, 0.4, 0.6, 0.8];
     let marks = times.map(|t: f64| (t / cfg.numerics.dt).round() as u64);
     cfg.numerics.steps = marks[3];
-    let exact = *TransverseImpact::of(&crate::scenes::build(&cfg).map_err(RunFailure::from)?)
+    let exact = *TransverseImpact::of(&cablesim_scenes::build(&cfg).map_err(RunFailure::from)?)
         .expect("exact reference");
     let mut rec = Recorder::new().states_at(marks);
-    finished(crate::studies::run(&cfg, &mut [&mut rec as &mut dyn Sink]))?;
+    finished(crate::run(&cfg, &mut [&mut rec as &mut dyn Sink]))?;
     let mut series = Vec::new();
     for (&t, &k) in times.iter().zip(&marks) {
         let s = rec.state(k).expect("the run reached every mark");
@@ -127,7 +127,7 @@ pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, FigureError> {
     let mut energy: [Vec<(f64, f64)>; 3] = Default::default();
     let n = cfg.cable.cells;
     let mut rec = Recorder::new().step_stats().states_at(wanted.iter().map(|w| w.2));
-    finished(crate::studies::run(&cfg, &mut [&mut rec as &mut dyn Sink]))?;
+    finished(crate::run(&cfg, &mut [&mut rec as &mut dyn Sink]))?;
     for st in rec.stats.iter().filter(|st| st.step > 0 && st.step % 20 == 0) {
         energy[0].push((st.time, st.energy.total));
         energy[1].push((st.time, st.energy.dissipated));

@@ -13,7 +13,7 @@
 use nalgebra::{Matrix3, Matrix4};
 use serde::Serialize;
 
-use crate::core::scheme::{AlphaCoefficients, TimeScheme, BDF3, ETA};
+use cablesim_core::scheme::{AlphaCoefficients, TimeScheme, BDF3, ETA};
 
 /// Spectral radius of one step of `scheme` for `z = w dt`, `nu = mu/dt`.
 pub fn spectral_radius(scheme: TimeScheme, z: f64, nu: f64) -> f64 {
@@ -65,7 +65,7 @@ pub fn spectral_radius(scheme: TimeScheme, z: f64, nu: f64) -> f64 {
                 None => f64::NAN,
             }
         }
-        TimeScheme::Leapfrog => crate::core::scheme::leapfrog::amplification(1.0, k, c)
+        TimeScheme::Leapfrog => cablesim_core::scheme::leapfrog::amplification(1.0, k, c)
             .complex_eigenvalues()
             .iter()
             .map(|e| e.norm())
@@ -179,7 +179,7 @@ pub struct InnerContraction {
 
 /// [`InnerContraction`] for a scheme on a grid.
 pub fn inner_contraction(scheme: TimeScheme, dt: f64, ds: f64, mu: f64, pinned: f64) -> InnerContraction {
-    use crate::core::inner::rk::{optimal_pseudo_step, rk_amplification, spectral_bounds_for, JAMESON_RK4};
+    use cablesim_core::inner::rk::{optimal_pseudo_step, rk_amplification, spectral_bounds_for, JAMESON_RK4};
     let (mass, kb) = scheme.residual_slopes(dt);
     let (lo, hi) = spectral_bounds_for(mass, kb, ds, mu, 0.0, 1.0);
     let (auto, rate) = optimal_pseudo_step(&JAMESON_RK4, lo, hi);
@@ -236,7 +236,7 @@ pub fn report(c: &StabilityConfig) -> StabilityReport {
     let rows = table(&zs, &cols);
     let ds = 1.0 / c.cells as f64;
     let inner =
-        [TimeScheme::Paper, TimeScheme::GeneralizedAlpha { rho_inf: crate::core::scheme::DEFAULT_RHO_INF }]
+        [TimeScheme::Paper, TimeScheme::GeneralizedAlpha { rho_inf: cablesim_core::scheme::DEFAULT_RHO_INF }]
             .into_iter()
             .map(|scheme| inner_contraction(scheme, c.dt, ds, c.mu, c.dt_star))
             .collect();
@@ -254,8 +254,8 @@ pub fn report(c: &StabilityConfig) -> StabilityReport {
 pub fn write_outputs(
     dir: &std::path::Path,
     r: &StabilityReport,
-) -> Result<(std::path::PathBuf, std::path::PathBuf), crate::output::plot::PlotError> {
-    use crate::output::plot;
+) -> Result<(std::path::PathBuf, std::path::PathBuf), cablesim_output::plot::PlotError> {
+    use cablesim_output::plot;
     let io = |e: std::io::Error| plot::PlotError { path: dir.display().to_string(), message: e.to_string() };
     std::fs::create_dir_all(dir).map_err(io)?;
     let json = dir.join("stability.json");

@@ -1,18 +1,18 @@
 //! `cablesim sweep`: the looping study of the pressure impact against the viscosity, as a
-//! shorthand for a study ([`crate::studies::study`]) of one unperturbed run per mu.
+//! shorthand for a study ([`crate::study`]) of one unperturbed run per mu.
 //!
 //! Loops are binned by formation time: the load phase (t < 0.1), the first interaction
 //! `[0.1, 1.5)`, then the window `[k - 1/2, k + 1/2)` around the k-th interaction at the
-//! middle (t = k for Hooke's longitudinal speed 1, see [`crate::studies::figures`]).
+//! middle (t = k for Hooke's longitudinal speed 1, see [`crate::figures`]).
 
 use std::fmt::Write as _;
 
-use crate::studies::study::merge::{Column, Merged};
+use crate::study::merge::{Column, Merged};
 
 /// The study file of a sweep over `mus` with `steps` steps per run (no .rrd or .mcap: the
 /// sweep reports loop statistics only).
 pub fn study_text(mus: &[f64], steps: u64) -> String {
-    let t_end = steps as f64 * crate::scenes::Scene::paper("pressure-impact").numerics.dt;
+    let t_end = steps as f64 * cablesim_scenes::Scene::paper("pressure-impact").numerics.dt;
     let mut s = String::from(
         "# Written by `cablesim sweep`.\n[study]\nname = \"sweep\"\nscene = \"pressure-impact\"\n",
     );

@@ -7,12 +7,12 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::core::inner::InnerOptions;
-use crate::core::model::{Law, PAPER_MOONEY_RIVLIN_BETA};
-use crate::run::{Recorder, Sink};
-use crate::scenes::exact::{ImpactErrors, TransverseImpact};
-use crate::scenes::Scene;
-use crate::studies::RunFailure;
+use crate::RunFailure;
+use cablesim_core::inner::InnerOptions;
+use cablesim_core::model::{Law, PAPER_MOONEY_RIVLIN_BETA};
+use cablesim_run::{Recorder, Sink};
+use cablesim_scenes::exact::{ImpactErrors, TransverseImpact};
+use cablesim_scenes::Scene;
 
 /// One rung of a ladder.
 #[derive(Debug, Clone, Serialize)]
@@ -58,7 +58,7 @@ pub struct Ladder {
     /// Inner solver.
     pub inner: InnerOptions,
     /// Time integrator.
-    pub scheme: crate::core::scheme::TimeScheme,
+    pub scheme: cablesim_core::scheme::TimeScheme,
 }
 
 /// Runs one rung.
@@ -86,7 +86,7 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
         wall_seconds: 0.0,
         failure: None,
     };
-    let exact = match crate::scenes::build(&cfg) {
+    let exact = match cablesim_scenes::build(&cfg) {
         Ok(sc) => TransverseImpact::of(&sc)
             .copied()
             .expect("the transverse impact's reference is its exact solution"),
@@ -104,14 +104,14 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
     steps.dedup();
     let t0 = Instant::now();
     let mut rec = Recorder::new().states_at(steps);
-    let finished = match crate::studies::run(&cfg, &mut [&mut rec as &mut dyn Sink]) {
+    let finished = match crate::run(&cfg, &mut [&mut rec as &mut dyn Sink]) {
         Ok(f) => f,
         Err(e) => {
             rung.failure = Some(e.into());
             return rung;
         }
     };
-    rung.failure = crate::studies::failure(&finished);
+    rung.failure = crate::failure(&finished);
     for m in &marks {
         match rec.states.iter().find(|s| s.step == *m) {
             Some(s) => rung.errors.push(exact.errors(&s.positions, &s.stretch, s.time)),
@@ -127,7 +127,7 @@ pub fn run_rung(l: &Ladder, cells: usize) -> Rung {
 pub fn run_ladders(ladders: &[Ladder]) -> Vec<Vec<Rung>> {
     let jobs: Vec<(usize, usize)> =
         ladders.iter().enumerate().flat_map(|(i, l)| l.cells.iter().map(move |&c| (i, c))).collect();
-    let rungs = crate::studies::parallel::map(&jobs, |&(i, c)| (i, run_rung(&ladders[i], c)));
+    let rungs = crate::parallel::map(&jobs, |&(i, c)| (i, run_rung(&ladders[i], c)));
     let mut out: Vec<Vec<Rung>> = vec![Vec::new(); ladders.len()];
     for (i, r) in rungs {
         out[i].push(r);
@@ -212,7 +212,7 @@ pub fn default_ladders(inner: InnerOptions) -> Vec<Ladder> {
                 cells: vec![125, 250, 500, 1000, 2000],
                 times: vec![0.2, 0.4, 0.6, 0.8],
                 inner,
-                scheme: crate::core::scheme::TimeScheme::Paper,
+                scheme: cablesim_core::scheme::TimeScheme::Paper,
             });
         }
     }
@@ -337,7 +337,7 @@ pub fn write_outputs(
     ladders: &[Ladder],
     results: &[Vec<Rung>],
     checks: Vec<Check>,
-) -> Result<(std::path::PathBuf, std::path::PathBuf), crate::output::plot::PlotError> {
+) -> Result<(std::path::PathBuf, std::path::PathBuf), cablesim_output::plot::PlotError> {
     let report = Report {
         ladders: ladders
             .iter()
@@ -363,24 +363,24 @@ pub fn write_outputs(
         checks,
     };
     let json = dir.join("validate.json");
-    let perr = |m: String| crate::output::plot::PlotError { path: json.display().to_string(), message: m };
+    let perr = |m: String| cablesim_output::plot::PlotError { path: json.display().to_string(), message: m };
     std::fs::write(&json, serde_json::to_string_pretty(&report).map_err(|e| perr(e.to_string()))?)
         .map_err(|e| perr(e.to_string()))?;
     let png = dir.join("validate.png");
-    let series: Vec<crate::output::plot::Series> = ladders
+    let series: Vec<cablesim_output::plot::Series> = ladders
         .iter()
         .zip(results)
         .map(|(l, r)| {
-            crate::output::plot::marked(
+            cablesim_output::plot::marked(
                 format!("{} V={}", l.law.name(), l.speed),
                 r.iter().filter_map(|x| x.errors.last().map(|e| (x.cells as f64, e.l1))).collect(),
             )
         })
         .collect();
     let t = ladders.first().and_then(|l| l.times.last()).copied().unwrap_or(0.0);
-    crate::output::plot::draw(
+    cablesim_output::plot::draw(
         &png,
-        &crate::output::plot::Chart::new(
+        &cablesim_output::plot::Chart::new(
             format!("Transverse impact: L1 profile error at t = {t} (Courant 0.25, mu ~ dS)"),
             "cells N",
             "L1 error of r(S)",

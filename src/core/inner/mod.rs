@@ -13,8 +13,8 @@ pub use options::{
 };
 pub use rule::{InnerFailure, InnerStats, RkSpectrum, StopRule, Verdict};
 
-use crate::core::model::V2;
-use crate::core::system::ImplicitSystem;
+use crate::model::V2;
+use crate::system::ImplicitSystem;
 
 /// The inner solvers' working arrays (allocated once per run).
 #[derive(Debug, Clone, Default)]

@@ -13,11 +13,11 @@
 // Node loops over the iterate and the update (offset by one node).
 #![allow(clippy::needless_range_loop)]
 
-use crate::core::blocktri::Factorization;
-use crate::core::inner::options::InnerOptions;
-use crate::core::inner::rule::{InnerFailure, InnerStats, StopRule};
-use crate::core::model::V2;
-use crate::core::system::{stretches, ImplicitSystem, Want};
+use crate::blocktri::Factorization;
+use crate::inner::options::InnerOptions;
+use crate::inner::rule::{InnerFailure, InnerStats, StopRule};
+use crate::model::V2;
+use crate::system::{stretches, ImplicitSystem, Want};
 
 /// Whether a matrix whose last update took the residual from `rho_old` to `rho` is worth
 /// keeping: converged, or two more updates at the same contraction `q = rho/rho_old` reach
@@ -37,7 +37,7 @@ fn worth_keeping(rho: f64, rho_old: f64, tol: f64) -> bool {
 /// Where the stored factorisation was made: the level whose solve assembled it and the
 /// iterate it was assembled at.  The matrix depends on nothing else (the grid's constants,
 /// the stretches of the iterate, the loads of the level), so a restart that carries this
-/// rebuilds it bit for bit ([`NewtonWork::rebuild`]).
+/// rebuilds it bit for bit (`NewtonWork::rebuild`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct JacobianBase {
     /// Level whose solve assembled the matrix.
@@ -81,7 +81,7 @@ impl NewtonWork {
     pub(crate) fn rebuild(
         &mut self,
         sys: &mut ImplicitSystem,
-        model: &crate::core::model::CableModel,
+        model: &crate::model::CableModel,
         t: f64,
         base: JacobianBase,
     ) -> Result<(), String> {

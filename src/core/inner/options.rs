@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "kebab-case")]
 pub enum PseudoStep {
     /// Minimax-optimal for the spectral bounds of each step's operator
-    /// ([`crate::core::inner::rk::optimal_pseudo_step`]); 1.2625e-7 on the paper's grid at rest.
+    /// ([`crate::inner::rk::optimal_pseudo_step`]); 1.2625e-7 on the paper's grid at rest.
     Auto,
     /// Pinned (the paper used 1.25e-7), for exact reproduction.
     Fixed(f64),

@@ -2,11 +2,11 @@
 //! `W_k = W_0 - alpha_k dt* R(W_{k-1})`, with the pseudo-time step chosen minimax-optimal
 //! for each step's spectral bounds, or pinned.
 
-use crate::core::inner::options::{InnerOptions, PseudoStep};
-use crate::core::inner::rule::{InnerFailure, InnerStats, RkSpectrum, StopRule};
-use crate::core::model::V2;
-use crate::core::scheme::{BDF3, ETA};
-use crate::core::system::{ImplicitSystem, Want};
+use crate::inner::options::{InnerOptions, PseudoStep};
+use crate::inner::rule::{InnerFailure, InnerStats, RkSpectrum, StopRule};
+use crate::model::V2;
+use crate::scheme::{BDF3, ETA};
+use crate::system::{ImplicitSystem, Want};
 
 /// Jameson's four-stage coefficients (NOTES Sec. 4: the transcription's second 1/4 is a typo).
 pub const JAMESON_RK4: [f64; 4] = [0.25, 1.0 / 3.0, 0.5, 1.0];

@@ -1,8 +1,8 @@
 //! The stop rule both inner solvers share, and what a solve reports: its statistics on
 //! success, its failure otherwise.
 
-use crate::core::inner::options::InnerOptions;
-use crate::core::system::ImplicitSystem;
+use crate::inner::options::InnerOptions;
+use crate::system::ImplicitSystem;
 
 /// What the stop rule says of an iterate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -5,8 +5,8 @@
 // Node loops over parallel arrays.
 #![allow(clippy::needless_range_loop)]
 
-use crate::core::model::{CableModel, EndMotion, V2};
-use crate::core::system::ImplicitSystem;
+use crate::model::{CableModel, EndMotion, V2};
+use crate::system::ImplicitSystem;
 
 /// Generalized-alpha parameters from `rho_inf` (Chung & Hulbert):
 /// `alpha_m = (2 rho - 1)/(rho + 1)`, `alpha_f = rho/(rho + 1)`,

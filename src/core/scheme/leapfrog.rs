@@ -43,9 +43,9 @@
 
 use nalgebra::Matrix3;
 
-use crate::core::energy::{VelocitySums, VelocitySumsAcc};
-use crate::core::model::{CableModel, Law, V2};
-use crate::core::system::{stretches, tensions, Disc, Eval, ImplicitSystem, Want};
+use crate::energy::{VelocitySums, VelocitySumsAcc};
+use crate::model::{CableModel, Law, V2};
+use crate::system::{stretches, tensions, Disc, Eval, ImplicitSystem, Want};
 
 /// The largest stable step of the leapfrog for a largest squared wave speed `c2_max`,
 /// viscosity `mu`, cell length `1/inv_ds` and largest pressure magnitude `p_max` (0 when no
@@ -306,13 +306,13 @@ fn accelerate(
 
 /// The accelerations of the level `w` at the unknown nodes into `a` and, in the same pass,
 /// the leapfrog's last kick `vel += h a` with the level's velocity sums
-/// ([`VelocitySums`], added as [`crate::core::energy::VelocitySumsAcc`] adds them): the explicit
+/// ([`VelocitySums`], added as [`crate::energy::VelocitySumsAcc`] adds them): the explicit
 /// step's force evaluation, for a level without loads (pressure, body force, gravity).  The
 /// Voigt term takes the step's predicted velocities `v* = vel + h a_prev` (`vel` the
 /// half-step velocities, before their kick; at a prescribed end `vel`, its velocity), formed
 /// node by node as the pass reaches them.  Leaves the stretches in
 /// `e.lam`, the fluxes of the two end cells (with `v*`) in `e.flux`, and with `speeds` the
-/// range of the wave speeds.  The same operations as [`evaluate`](crate::core::system::evaluate) with `mass = kb = 0` and
+/// range of the wave speeds.  The same operations as [`evaluate`](crate::system::evaluate) with `mass = kb = 0` and
 /// `cin = 0` followed by `a = -R`: bit-identical for finite positions (test
 /// `the_fused_explicit_kernel_equals_the_evaluation_and_kick`).
 #[allow(clippy::too_many_arguments)]

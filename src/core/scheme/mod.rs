@@ -1,6 +1,6 @@
 //! The time schemes: the paper's 5-level formula ([`paper`]), generalized-alpha
 //! ([`alpha`]) and the explicit leapfrog ([`leapfrog`]), one [`TimeScheme`] value naming the choice.  The pseudo-time iteration of
-//! Eqs. 20–23 is an inner solver: [`crate::core::inner::rk`].
+//! Eqs. 20–23 is an inner solver: [`crate::inner::rk`].
 //!
 //! The paper's scheme (Eq. 19):
 //!

@@ -4,9 +4,9 @@
 // Node loops over parallel arrays.
 #![allow(clippy::needless_range_loop)]
 
-use crate::core::energy::{VelocitySums, VelocitySumsAcc};
-use crate::core::model::V2;
-use crate::core::system::ImplicitSystem;
+use crate::energy::{VelocitySums, VelocitySumsAcc};
+use crate::model::V2;
+use crate::system::ImplicitSystem;
 
 /// `eta_1 .. eta_5` of Eq. 19 (already divided by 12).
 pub const ETA: [f64; 5] = [35.0 / 12.0, -104.0 / 12.0, 114.0 / 12.0, -56.0 / 12.0, 11.0 / 12.0];

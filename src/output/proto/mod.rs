@@ -364,8 +364,8 @@ pub struct LoopEvent {
     pub loops_now: u32,
 }
 
-impl From<&crate::core::stepper::StepStats> for StepDiagnostics {
-    fn from(st: &crate::core::stepper::StepStats) -> Self {
+impl From<&cablesim_core::stepper::StepStats> for StepDiagnostics {
+    fn from(st: &cablesim_core::stepper::StepStats) -> Self {
         let e = st.energy;
         StepDiagnostics {
             step: st.step,
@@ -392,14 +392,14 @@ impl From<&crate::core::stepper::StepStats> for StepDiagnostics {
     }
 }
 
-impl From<&crate::core::loops::LoopEvent> for LoopEvent {
-    fn from(e: &crate::core::loops::LoopEvent) -> Self {
+impl From<&cablesim_core::loops::LoopEvent> for LoopEvent {
+    fn from(e: &cablesim_core::loops::LoopEvent) -> Self {
         LoopEvent {
             step: e.step,
             time: e.time,
             kind: match e.kind {
-                crate::core::loops::LoopEventKind::Formed => 0,
-                crate::core::loops::LoopEventKind::Closed => 1,
+                cablesim_core::loops::LoopEventKind::Formed => 0,
+                cablesim_core::loops::LoopEventKind::Closed => 1,
             },
             id: e.id,
             s_start: e.s_start,
@@ -414,8 +414,8 @@ impl From<&crate::core::loops::LoopEvent> for LoopEvent {
 impl StepDiagnostics {
     /// Back to the step figures (the inverse of `From<&StepStats>`; a zero `dt_star` is
     /// no pseudo-time step).
-    pub fn to_stats(&self) -> crate::core::stepper::StepStats {
-        crate::core::stepper::StepStats {
+    pub fn to_stats(&self) -> cablesim_core::stepper::StepStats {
+        cablesim_core::stepper::StepStats {
             step: self.step,
             time: self.time,
             inner_iterations: self.inner_iterations,
@@ -425,7 +425,7 @@ impl StepDiagnostics {
             lambda_min: self.lambda_min,
             lambda_min_cell: self.lambda_min_cell as usize,
             lambda_max: self.lambda_max,
-            energy: crate::core::energy::EnergySnapshot {
+            energy: cablesim_core::energy::EnergySnapshot {
                 kinetic: self.kinetic,
                 elastic: self.elastic,
                 total: self.total_energy,
@@ -442,12 +442,12 @@ impl StepDiagnostics {
 
 impl LoopEvent {
     /// Back to the library's event.
-    pub fn to_event(&self) -> crate::core::loops::LoopEvent {
-        crate::core::loops::LoopEvent {
+    pub fn to_event(&self) -> cablesim_core::loops::LoopEvent {
+        cablesim_core::loops::LoopEvent {
             kind: if self.kind == 0 {
-                crate::core::loops::LoopEventKind::Formed
+                cablesim_core::loops::LoopEventKind::Formed
             } else {
-                crate::core::loops::LoopEventKind::Closed
+                cablesim_core::loops::LoopEventKind::Closed
             },
             id: self.id,
             step: self.step,
@@ -460,11 +460,11 @@ impl LoopEvent {
     }
 }
 
-fn flat(v: &[crate::core::model::V2]) -> Vec<f64> {
+fn flat(v: &[cablesim_core::model::V2]) -> Vec<f64> {
     v.iter().flat_map(|q| [q.x, q.y]).collect()
 }
 
-fn powers_of(p: &crate::core::energy::Powers) -> Powers {
+fn powers_of(p: &cablesim_core::energy::Powers) -> Powers {
     Powers {
         kinetic: Some(p.kinetic),
         elastic: Some(p.elastic),
@@ -475,7 +475,7 @@ fn powers_of(p: &crate::core::energy::Powers) -> Powers {
     }
 }
 
-fn energy_of(e: &crate::core::energy::EnergySnapshot) -> Energy {
+fn energy_of(e: &cablesim_core::energy::EnergySnapshot) -> Energy {
     Energy {
         kinetic: Some(e.kinetic),
         elastic: Some(e.elastic),
@@ -494,8 +494,8 @@ fn num(v: Option<f64>, what: &str) -> Result<f64, String> {
 }
 
 impl Powers {
-    fn to_powers(&self) -> Result<crate::core::energy::Powers, String> {
-        Ok(crate::core::energy::Powers {
+    fn to_powers(&self) -> Result<cablesim_core::energy::Powers, String> {
+        Ok(cablesim_core::energy::Powers {
             kinetic: num(self.kinetic, "kinetic power")?,
             elastic: num(self.elastic, "elastic power")?,
             dissipation: num(self.dissipation, "dissipation")?,
@@ -508,8 +508,8 @@ impl Powers {
 
 impl Energy {
     /// Back to the energies of a level (`None`: a number is missing).
-    pub fn to_snapshot(&self) -> Result<crate::core::energy::EnergySnapshot, String> {
-        Ok(crate::core::energy::EnergySnapshot {
+    pub fn to_snapshot(&self) -> Result<cablesim_core::energy::EnergySnapshot, String> {
+        Ok(cablesim_core::energy::EnergySnapshot {
             kinetic: num(self.kinetic, "kinetic energy")?,
             elastic: num(self.elastic, "elastic energy")?,
             total: num(self.total, "total energy")?,
@@ -522,8 +522,8 @@ impl Energy {
     }
 }
 
-impl From<&crate::core::stepper::Restart> for RestartState {
-    fn from(r: &crate::core::stepper::Restart) -> Self {
+impl From<&cablesim_core::stepper::Restart> for RestartState {
+    fn from(r: &cablesim_core::stepper::Restart) -> Self {
         let (acceleration, acceleration_prev) =
             r.acceleration.as_ref().map(|(a, b)| (flat(a), flat(b))).unwrap_or_default();
         let (lmin, at, lmax) = r.stretch_range;
@@ -597,8 +597,8 @@ impl RestartState {
     /// Back to the stepper's restart state at `step` of a run with time step `dt` (the
     /// inverse of `From<&Restart>`); the stepper checks what it depends on when it is
     /// restored.  An error names a missing or malformed part.
-    pub fn to_restart(&self, step: u64, dt: f64) -> Result<crate::core::stepper::Restart, String> {
-        use crate::core::model::V2;
+    pub fn to_restart(&self, step: u64, dt: f64) -> Result<cablesim_core::stepper::Restart, String> {
+        use cablesim_core::model::V2;
         let pairs = |v: &[f64], what: &str| -> Result<Vec<V2>, String> {
             if v.len() % 2 == 1 {
                 return Err(format!("{what} has an odd number of values ({})", v.len()));
@@ -617,7 +617,7 @@ impl RestartState {
         let loops = if self.loops_on {
             let mut live = Vec::with_capacity(self.live_loops.len());
             for l in &self.live_loops {
-                let c = crate::core::loops::Crossing {
+                let c = cablesim_core::loops::Crossing {
                     seg_a: l.seg_a as usize,
                     seg_b: l.seg_b as usize,
                     s_start: num(l.s_start, "loop s_start")?,
@@ -628,7 +628,7 @@ impl RestartState {
             }
             let mut records = Vec::with_capacity(self.loops.len());
             for r in &self.loops {
-                records.push(crate::core::loops::LoopRecord {
+                records.push(cablesim_core::loops::LoopRecord {
                     id: r.id,
                     formed_step: r.formed_step,
                     formed_time: num(r.formed_time, "loop formed_time")?,
@@ -642,7 +642,7 @@ impl RestartState {
                     min_stretch: num(r.min_stretch, "loop min_stretch")?,
                 });
             }
-            Some(crate::core::loops::LoopState { live, next_id: self.next_loop_id, records })
+            Some(cablesim_core::loops::LoopState { live, next_id: self.next_loop_id, records })
         } else {
             None
         };
@@ -654,7 +654,7 @@ impl RestartState {
         );
         // The last step's figures: its energies and stretch range are the level's.
         let last = if self.has_last {
-            Some(crate::core::stepper::StepStats {
+            Some(cablesim_core::stepper::StepStats {
                 step,
                 time: step as f64 * dt,
                 inner_iterations: self.last_inner_iterations,
@@ -670,10 +670,10 @@ impl RestartState {
         } else {
             None
         };
-        Ok(crate::core::stepper::Restart {
+        Ok(cablesim_core::stepper::Restart {
             step,
             acceleration,
-            budget: crate::core::energy::EnergyBudget {
+            budget: cablesim_core::energy::EnergyBudget {
                 e0: num(self.e0, "e0")?,
                 prev: self.prev.as_ref().ok_or_else(|| missing("powers"))?.to_powers()?,
                 prev2: self.prev2.as_ref().map(Powers::to_powers).transpose()?,
@@ -690,7 +690,7 @@ impl RestartState {
             total_residual_evals: self.total_residual_evals,
             total_inner_iterations: self.total_inner_iterations,
             jacobian: match self.jacobian_level {
-                Some(level) => Some(crate::core::inner::newton::JacobianBase {
+                Some(level) => Some(cablesim_core::inner::newton::JacobianBase {
                     level,
                     iterate: pairs(&self.jacobian_iterate, "jacobian_iterate")?,
                 }),

@@ -1,15 +1,15 @@
 //! The archive's `/cable/scene` message (`foxglove.SceneUpdate`: one entity `cable`, one
 //! line strip coloured per point), encoded directly into the batch's bytes.
 //!
-//! Built as [`SceneUpdate`] and encoded by prost, a 500-cell shape is 1,002 small messages
+//! Built as [`super::SceneUpdate`] and encoded by prost, a 500-cell shape is 1,002 small messages
 //! (a `Point3` and a `Color` per point) allocated, and their lengths computed again at
 //! every level of nesting.  This writes the same bytes in one pass (test
 //! `the_direct_encoding_is_prosts_byte_for_byte`); the archive reads them back as
-//! [`SceneUpdate`].
+//! [`super::SceneUpdate`].
 
 use prost::encoding::{encode_varint, encoded_len_varint};
 
-use crate::core::model::V2;
+use cablesim_core::model::V2;
 
 #[cfg(test)]
 use super::{Color, LinePrimitive, Point3, SceneEntity, SceneUpdate};
@@ -141,7 +141,7 @@ mod tests {
 
     #[test]
     fn the_direct_encoding_is_prosts_byte_for_byte() {
-        let mut rng = crate::studies::study::plan::SplitMix64(11);
+        let mut rng = cablesim_core::rng::SplitMix64(11);
         let (mut buf, mut line) = (Vec::new(), Vec::new());
         // Coordinates that are zero (left out), negative zero, tiny (zero in f32), huge
         // (infinite in f32), NaN; colours with zero channels (left out) and 255; lengths

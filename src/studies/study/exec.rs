@@ -19,12 +19,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use crate::output::resume::{resume_point, Ended, ResumePoint};
-use crate::output::{McapSink, RerunSink, RerunTargets, StudyRecording, SummarySink};
-use crate::run::{RunOptions, Sink, Status};
-use crate::studies::study::plan::PlannedRun;
-use crate::studies::study::qoi::{QoiSink, RunQoi};
-use crate::studies::study::spec::StudyFile;
+use crate::study::plan::PlannedRun;
+use crate::study::qoi::{QoiSink, RunQoi};
+use crate::study::spec::StudyFile;
+use cablesim_output::resume::{resume_point, Ended, ResumePoint};
+use cablesim_output::{McapSink, RerunSink, RerunTargets, StudyRecording, SummarySink};
+use cablesim_run::{RunOptions, Sink, Status};
 
 /// The folder of the published runs.
 pub const RUNS: &str = "runs";
@@ -206,8 +206,8 @@ pub fn run_one(
     };
     std::fs::create_dir_all(&partial).map_err(ioe(&partial))?;
     let scene_file = partial.join("scene.toml");
-    std::fs::write(&scene_file, crate::scenes::load::to_toml(&r.scene)).map_err(ioe(&scene_file))?;
-    let scenario = crate::scenes::build(&r.scene)
+    std::fs::write(&scene_file, cablesim_scenes::load::to_toml(&r.scene)).map_err(ioe(&scene_file))?;
+    let scenario = cablesim_scenes::build(&r.scene)
         .map_err(|e| ExecError::Refused { id: r.id.clone(), message: e.to_string() })?;
     let resumed = point.is_some();
     // A resumed run writes beside the killed run's files until its archive holds everything
@@ -222,7 +222,7 @@ pub fn run_one(
     );
     let mut archive = McapSink::new(&mcap_out);
     if let Some(p) = &point {
-        archive = archive.with_metadata(crate::output::topics::key::RESUMED_FROM, p.step().to_string());
+        archive = archive.with_metadata(cablesim_output::topics::key::RESUMED_FROM, p.step().to_string());
     }
     let opts = RunOptions { log_every: r.scene.outputs.log_every, ..RunOptions::default() };
     let refused = |message: String| ExecError::Refused { id: r.id.clone(), message };
@@ -239,7 +239,7 @@ pub fn run_one(
         }};
     }
     let finished = match &point {
-        None => crate::run::run(&r.scene, &r.id, scenario, &opts, &mut sinks!(), stop),
+        None => cablesim_run::run(&r.scene, &r.id, scenario, &opts, &mut sinks!(), stop),
         Some(p) => {
             let stepper = p.stepper(&scenario).map_err(|e| refused(format!("resuming: {e}")))?;
             let ctx = p.context(&r.id, &scenario);
@@ -249,7 +249,7 @@ pub fn run_one(
             if r.scene.outputs.rrd {
                 std::fs::rename(&rrd_out, &rrd).map_err(ioe(&rrd))?;
             }
-            crate::run::resume(&r.scene, stepper, scenario, &opts, &mut sinks!(), stop)
+            cablesim_run::resume(&r.scene, stepper, scenario, &opts, &mut sinks!(), stop)
         }
     };
     let outcome = finished.outcome;
@@ -336,7 +336,7 @@ pub fn run_many(
     each: &(dyn Fn(&PlannedRun, &Result<RunResult, ExecError>) + Sync),
 ) -> Vec<Report> {
     let chosen: Vec<&PlannedRun> = runs.iter().filter(|r| selection.takes(r.index)).collect();
-    crate::studies::parallel::map_on(jobs, &chosen, |r| {
+    crate::parallel::map_on(jobs, &chosen, |r| {
         let res = if stop.load(std::sync::atomic::Ordering::Relaxed) {
             Ok(RunResult::Unpublished { status: Status::Interrupted, message: "not started".into() })
         } else {

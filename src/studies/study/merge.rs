@@ -2,7 +2,7 @@
 //! of interest (`merged/table.parquet` and `merged/table.csv`, one row per published run,
 //! manifest order), the failures (`merged/failures.json`: diverged runs with their diagnosis,
 //! runs not published yet), the per-point ensemble statistics (`merged/stats.json`,
-//! `merged/stats.csv`, see [`crate::studies::study::stats`]) and the study file's plots
+//! `merged/stats.csv`, see [`crate::study::stats`]) and the study file's plots
 //! (`merged/plots/*.png`).
 
 use std::collections::BTreeMap;
@@ -11,13 +11,13 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::output::plot::{self, Chart, Scale, Series};
-use crate::run::Status;
-use crate::studies::study::exec::run_dir;
-use crate::studies::study::plan::PlannedRun;
-use crate::studies::study::qoi::RunQoi;
-use crate::studies::study::spec::{qoi_columns, time_label, StudyFile, WINDOW_FAMILIES};
-use crate::studies::study::stats::{self, Stats, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, LEVEL};
+use crate::study::exec::run_dir;
+use crate::study::plan::PlannedRun;
+use crate::study::qoi::RunQoi;
+use crate::study::spec::{qoi_columns, time_label, StudyFile, WINDOW_FAMILIES};
+use crate::study::stats::{self, Stats, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, LEVEL};
+use cablesim_output::plot::{self, Chart, Scale, Series};
+use cablesim_run::Status;
 
 /// Why a merge failed.
 #[derive(Debug, thiserror::Error)]

@@ -22,8 +22,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::scenes::{load as scene_load, Scene};
-use crate::studies::study::spec::{lookup, Study, StudyError};
+use cablesim_scenes::{load as scene_load, Scene};
+use crate::study::spec::{lookup, Study, StudyError};
 
 /// One run of the manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -46,30 +46,7 @@ pub struct PlannedRun {
     pub scene: Scene,
 }
 
-/// SplitMix64 (Steele, Lea, Flood 2014): a small generator with a fixed definition.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    /// The next 64 bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform integer in [0, n) (n > 0; the modulo bias is below n / 2^64).
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
+pub use cablesim_core::rng::SplitMix64;
 
 /// The id of a scene run with a seed.
 pub fn run_id(scene_json: &str, seed: u64) -> String {
@@ -228,7 +205,7 @@ pub fn write(dir: &Path, study: &Study, runs: &[PlannedRun]) -> Result<(), Folde
 /// Reads a study folder: the manifest and the study file's quantities of interest and plots.
 pub fn read_folder(
     dir: &Path,
-) -> Result<(crate::studies::study::spec::StudyFile, Vec<PlannedRun>), FolderError> {
+) -> Result<(crate::study::spec::StudyFile, Vec<PlannedRun>), FolderError> {
     let s = dir.join(STUDY_FILE);
     let text = std::fs::read_to_string(&s).map_err(io(&s))?;
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
@@ -239,7 +216,7 @@ pub fn read_folder(
             message: e.message().to_string(),
         })
     })?;
-    let file: crate::studies::study::spec::StudyFile =
+    let file: crate::study::spec::StudyFile =
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             FolderError::Study(StudyError::Key {
                 origin: s.display().to_string(),

@@ -20,9 +20,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::core::loops::LoopEventKind;
-use crate::run::{Outcome, RunContext, Sink, SinkError, Status, StepRecord};
-use crate::studies::study::spec::QoiSpec;
+use crate::study::spec::QoiSpec;
+use cablesim_core::loops::LoopEventKind;
+use cablesim_run::{Outcome, RunContext, Sink, SinkError, Status, StepRecord};
 
 /// One window's quantities.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,6 @@
 //! The study file (`docs/studies.md`): a base scene, a grid and zipped lists over scene keys,
 //! an ensemble of reproducibly perturbed replicas, the quantities of interest and the plots.
-//! [`load`] is the one validation: every error names the study key path, and a study that
+//! [`parse`] (and [`read`] of a file) is the one validation: every error names the study key path, and a study that
 //! loads has only valid scenes in it (each point's scene is built and checked here).
 
 use std::collections::BTreeMap;
@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::scenes::{load as scene_load, Scene, SceneError};
+use cablesim_scenes::{load as scene_load, Scene, SceneError};
 
 /// Why a study file was refused.
 #[derive(Debug, thiserror::Error)]
@@ -225,14 +225,14 @@ fn base_scene_text(name: &str, dir: Option<&Path>) -> Result<(String, String, Op
         Some(d) if Path::new(name).is_relative() => d.join(name),
         _ => PathBuf::from(name),
     };
-    match crate::scenes::builtin(name) {
+    match cablesim_scenes::builtin(name) {
         Some(b) if !path.exists() => Ok((b.text.to_string(), b.path.to_string(), None)),
         _ => {
             let text = std::fs::read_to_string(&path).map_err(|e| {
                 format!(
                     "{}: not a built-in scene ({}) and not a readable file: {e}",
                     path.display(),
-                    crate::scenes::CATALOGUE.iter().map(|b| b.name).collect::<Vec<_>>().join(", ")
+                    cablesim_scenes::CATALOGUE.iter().map(|b| b.name).collect::<Vec<_>>().join(", ")
                 )
             })?;
             Ok((text, path.display().to_string(), path.parent().map(Path::to_path_buf)))

@@ -10,7 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::studies::study::plan::SplitMix64;
+use crate::study::plan::SplitMix64;
 
 /// Resamples of the bootstrap.
 pub const BOOTSTRAP_RESAMPLES: usize = 2000;

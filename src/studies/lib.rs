@@ -1,4 +1,4 @@
-//! Many-run studies, each driving its runs through [`crate::run::runner`] (so the watchdog
+//! Many-run studies, each driving its runs through [`cablesim_run::runner`] (so the watchdog
 //! guards every run): validation against the exact solution, planned many-run studies (and
 //! the looping sweep, their shorthand), the paper's figures, the benchmarks and the
 //! stability report.
@@ -13,8 +13,8 @@ pub mod validate;
 
 use std::sync::atomic::AtomicBool;
 
-use crate::run::{Finished, RunError, RunOptions, Sink, Status};
-use crate::scenes::{ConfigError, Scene};
+use cablesim_run::{Finished, RunError, RunOptions, Sink, Status};
+use cablesim_scenes::{ConfigError, Scene};
 
 /// Why a study's run did not produce its figures.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -35,10 +35,10 @@ impl serde::Serialize for RunFailure {
 
 /// Runs a configuration through the runner with these sinks (no files, no interruption).
 pub fn run(cfg: &Scene, sinks: &mut [&mut dyn Sink]) -> Result<Finished, ConfigError> {
-    let scenario = crate::scenes::build(cfg)?;
+    let scenario = cablesim_scenes::build(cfg)?;
     // No files here: no flush cadence (and no clock read per step in the benchmarks' short runs).
     let opts = RunOptions { flush_every: None, ..RunOptions::default() };
-    Ok(crate::run::run(cfg, "study", scenario, &opts, sinks, &AtomicBool::new(false)))
+    Ok(cablesim_run::run(cfg, "study", scenario, &opts, sinks, &AtomicBool::new(false)))
 }
 
 /// The failure of a finished run, if it did not complete.

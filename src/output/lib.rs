@@ -1,5 +1,5 @@
 //! The outputs (the I/O edge of the library): the run summary, the progress bar, the file
-//! writers (all implement [`crate::run::Sink`]), archive reading, and plots.
+//! writers (all implement [`cablesim_run::Sink`]), archive reading, and plots.
 
 pub mod archive;
 pub mod blueprint;

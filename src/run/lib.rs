@@ -1,4 +1,4 @@
-//! One run: the loop that drives a [`crate::core::stepper::Stepper`] ([`runner`]), the
+//! One run: the loop that drives a [`cablesim_core::stepper::Stepper`] ([`runner`]), the
 //! per-level record every sink receives ([`record`]), the [`Sink`] trait ([`sink`]), a
 //! wrapper that runs a sink on a thread of its own ([`threaded`]), the watchdog
 //! ([`watchdog`]) and an in-memory recording sink for tests and studies ([`memory`]).

@@ -3,11 +3,14 @@
 //! block-tridiagonal solver ([`blocktri`]), the energy budget ([`energy`]), loop detection
 //! ([`loops`]) and the [`stepper::Stepper`] that composes them.  No I/O in this layer.
 
+#![deny(missing_docs)]
+
 pub mod blocktri;
 pub mod energy;
 pub mod inner;
 pub mod loops;
 pub mod model;
+pub mod rng;
 pub mod scheme;
 pub mod stepper;
 pub mod system;

@@ -1,7 +1,9 @@
 //! Scenes: a run described as a TOML file ([`spec::Scene`], `docs/scenes.md`), read with
 //! overrides ([`load`]), checked in one place ([`check`]) and built into the core's problem
-//! with its reference solution ([`build`]).  The built-in scenes are the files in
+//! with its reference solution ([`build()`]).  The built-in scenes are the files in
 //! `examples/scenes/`, embedded: [`CATALOGUE`] is the one list of them.
+
+#![deny(missing_docs)]
 
 pub mod build;
 pub mod catenary;
@@ -81,10 +83,10 @@ impl Scene {
     }
 
     /// The default Runge–Kutta inner solver (Jameson's coefficients, automatic dt*).
-    pub fn rk4_default() -> crate::core::inner::InnerSolver {
-        crate::core::inner::InnerSolver::Rk4 {
-            alpha: crate::core::inner::rk::JAMESON_RK4,
-            dt_star: crate::core::inner::PseudoStep::Auto,
+    pub fn rk4_default() -> cablesim_core::inner::InnerSolver {
+        cablesim_core::inner::InnerSolver::Rk4 {
+            alpha: cablesim_core::inner::rk::JAMESON_RK4,
+            dt_star: cablesim_core::inner::PseudoStep::Auto,
         }
     }
 
@@ -117,8 +119,8 @@ impl Scene {
     /// `courant = 1` means, for every scheme.
     pub fn explicit_step_limit(&self) -> Result<f64, ConfigError> {
         let mut s = self.clone();
-        s.numerics.scheme = crate::core::scheme::TimeScheme::Leapfrog;
-        Ok(crate::core::stepper::first_step_limit(&build(&s)?.problem))
+        s.numerics.scheme = cablesim_core::scheme::TimeScheme::Leapfrog;
+        Ok(cablesim_core::stepper::first_step_limit(&build(&s)?.problem))
     }
 
     /// Sets `dt` to `courant` times [`Scene::explicit_step_limit`], keeping the horizon (the
@@ -174,13 +176,13 @@ mod tests {
         for b in CATALOGUE {
             for mu in [None, Some(1e-3)] {
                 let mut s = Scene::builtin(b.name).unwrap();
-                s.numerics.scheme = crate::core::scheme::TimeScheme::Leapfrog;
+                s.numerics.scheme = cablesim_core::scheme::TimeScheme::Leapfrog;
                 if let Some(mu) = mu {
                     s.cable.mu = mu;
                 }
                 let problem = build(&s).unwrap().problem;
-                let direct = crate::core::stepper::first_step_limit(&problem);
-                let mut stepper = crate::core::stepper::Stepper::new(problem, s.numerics.inner, false);
+                let direct = cablesim_core::stepper::first_step_limit(&problem);
+                let mut stepper = cablesim_core::stepper::Stepper::new(problem, s.numerics.inner, false);
                 let own = stepper.stable_dt().unwrap();
                 assert!(direct.is_finite() && direct > 0.0, "{}: {direct}", b.name);
                 assert_eq!(direct.to_bits(), own.to_bits(), "{} mu {mu:?}: {direct} vs {own}", b.name);
