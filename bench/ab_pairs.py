@@ -136,7 +136,7 @@ def logged(a, rng, result):
                 for who in order:
                     exe = a.old if who == "old" else a.new
                     out = os.path.join(d, who)
-                    this[who] = timed([exe, "run", "pressure-impact", *args, "--quiet", "--out", out])
+                    this[who] = timed([exe, "run", "pressure-impact", *args, "--quiet", "--out", out, "--name", "pressure-impact"])
                     t[who]["wall"].append(this[who][0])
                     t[who]["cpu"].append(this[who][1])
                     sizes[who] = {ext: os.path.getsize(os.path.join(out, f"pressure-impact.{ext}"))

@@ -14,6 +14,7 @@ use cablesim::scenes::spec::{ArchiveCompression, ProfileKind};
 use cablesim::scenes::{ConfigError, Scene, SceneError};
 use cablesim::studies::stability::StabilityConfig;
 use cablesim::studies::study::exec::Selection;
+use cablesim::studies::study::plan::scene_digest;
 use cablesim::studies::study::slurm::SlurmOptions;
 use cablesim::studies::validate::{self, Ladder};
 
@@ -73,7 +74,7 @@ fn int_in(parameter: &'static str, v: u64, lo: u64, hi: u64) -> Result<u64, Conf
 
 /// The scene a `run` names: a built-in name or a file, with the `--set` overrides (not yet
 /// checked: the shorthand flags come next).
-fn scene_of(a: &RunArgs) -> Result<(Scene, Scene), SceneError> {
+fn scene_of(a: &RunArgs) -> Result<Scene, SceneError> {
     let path = std::path::Path::new(&a.scene);
     let (text, origin, dir) = match cablesim::scenes::builtin(&a.scene) {
         Some(b) if !path.exists() => (b.text.to_string(), b.path.to_string(), None),
@@ -83,9 +84,7 @@ fn scene_of(a: &RunArgs) -> Result<(Scene, Scene), SceneError> {
             (text, a.scene.clone(), path.parent().map(|p| p.to_path_buf()))
         }
     };
-    let base = load::parse_unchecked(&text, &origin, dir.as_deref(), &[])?;
-    let scene = load::parse_unchecked(&text, &origin, dir.as_deref(), &a.sets)?;
-    Ok((base, scene))
+    load::parse_unchecked(&text, &origin, dir.as_deref(), &a.sets)
 }
 
 /// Why a `run` was refused.
@@ -99,57 +98,21 @@ pub enum RunRefused {
     Flag(#[from] ConfigError),
 }
 
-/// The file stem of a run: the scene's name plus what the shorthand flags and overrides
-/// changed (so runs that differ do not overwrite each other's files).
-fn default_name(base: &Scene, c: &Scene, sets: &[String]) -> String {
-    let mut s = c.name.clone();
-    if c.cable.cells != base.cable.cells {
-        s += &format!("_n{}", c.cable.cells);
+/// The file stem of a run: the scene's name alone for a built-in scene as shipped, else the
+/// name and the first 8 hex digits of [`scene_digest`] of the resolved scene (every flag and
+/// override applied).  Runs whose scenes differ in anything (scheme, step, tolerances, outputs)
+/// never share files; running the same scene again, from the catalogue, a file or the
+/// `--print-scene` output of an earlier run, gives the same name and replaces its files.
+pub fn default_name(c: &Scene) -> String {
+    if Scene::builtin(&c.name).is_ok_and(|shipped| shipped == *c) {
+        return c.name.clone();
     }
-    if c.numerics.dt != base.numerics.dt {
-        s += &format!("_dt{:e}", c.numerics.dt);
-    }
-    if c.numerics.steps != base.numerics.steps {
-        s += &format!("_k{}", c.numerics.steps);
-    }
-    if c.cable.law != base.cable.law {
-        match c.cable.law {
-            Law::Hooke => s += "_hooke",
-            Law::MooneyRivlin { beta } => s += &format!("_mr{beta}"),
-        }
-    }
-    if c.cable.mu != base.cable.mu {
-        s += &format!("_mu{:e}", c.cable.mu);
-    }
-    if let (Some(v), Some(v0)) = (c.end_speed(), base.end_speed()) {
-        if v != v0 {
-            s += &format!("_v{v}");
-        }
-    }
-    let p = |x: &Scene| x.manufactured.map(|m| m.p0).or(x.loads.pressure.first().map(|p| p.magnitude));
-    if p(c) != p(base) {
-        s += &format!("_p{}", p(c).unwrap_or(0.0));
-    }
-    if c.numerics.inner.solver.label() != base.numerics.inner.solver.label() {
-        s += &format!("_{}", c.numerics.inner.solver.label());
-    }
-    if let TimeScheme::GeneralizedAlpha { rho_inf } = c.numerics.scheme {
-        s += &format!("_ga{rho_inf}");
-    }
-    if !sets.is_empty() {
-        // FNV-1a of the overrides: the same overrides give the same name.
-        let h = sets
-            .join("\n")
-            .bytes()
-            .fold(0xcbf29ce484222325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100000001b3));
-        s += &format!("_set{:08x}", h as u32);
-    }
-    s
+    format!("{}-{}", c.name, &scene_digest(c)[..8])
 }
 
 /// `cablesim run`.
 pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
-    let (base, mut c) = scene_of(a)?;
+    let mut c = scene_of(a)?;
     if let Some(v) = a.cells {
         c.cable.cells = v;
     }
@@ -314,17 +277,15 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
     if let Some(k) = a.log_every {
         c.outputs.log_every = int_in("log-every", k, 1, 1_000_000_000)?;
     }
-    let name = match &a.name {
-        Some(n) => n.clone(),
-        None => default_name(&base, &c, &a.sets),
-    };
-    if name.is_empty() || name.contains(['/', '\\']) {
-        return Err(bad(
-            "name",
-            format!("{name:?}"),
-            "expected a non-empty file stem without path separators",
-        )
-        .into());
+    if let Some(n) = &a.name {
+        if n.is_empty() || n.contains(['/', '\\']) {
+            return Err(bad(
+                "name",
+                format!("{n:?}"),
+                "expected a non-empty file stem without path separators",
+            )
+            .into());
+        }
     }
     c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
     if let Some(cn) = a.courant {
@@ -334,6 +295,8 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
         c.set_courant(cn)?;
         c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
     }
+    // Named last, from the scene as it will run.
+    let name = a.name.clone().unwrap_or_else(|| default_name(&c));
     let rrd = a.out.join(format!("{name}.rrd"));
     Ok(RunRequest {
         rerun: RerunTargets {
@@ -587,4 +550,33 @@ pub fn study_slurm(
         tasks,
         cablesim,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shipped_scene_keeps_its_name_and_any_change_adds_the_scenes_digest() {
+        let shipped = Scene::builtin("pressure-impact").unwrap();
+        assert_eq!(default_name(&shipped), "pressure-impact");
+        let mut other = shipped.clone();
+        other.numerics.steps = 2000;
+        let name = default_name(&other);
+        assert_eq!(name, format!("pressure-impact-{}", &scene_digest(&other)[..8]));
+        // The digest sees every key: the scheme, a tolerance, an output switch.
+        let mut names = vec![name];
+        for change in [
+            |s: &mut Scene| s.numerics.scheme = TimeScheme::Leapfrog,
+            |s: &mut Scene| s.numerics.inner.tol *= 0.5,
+            |s: &mut Scene| s.outputs.loops = false,
+        ] {
+            let mut s = other.clone();
+            change(&mut s);
+            names.push(default_name(&s));
+        }
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), 4, "{names:?}");
+    }
 }

@@ -225,6 +225,22 @@ fn conclude(
     })
 }
 
+/// A run's files (`NAME.rrd`, `NAME.mcap`, `NAME.summary.json`) are one set, replaced
+/// together: a member this run will not write (`--no-rrd`, `--no-mcap`) that an earlier run
+/// of the same name left is removed before the run starts, so the folder never pairs this
+/// run's summary with another run's archive or recording.  (Runs whose scenes differ get
+/// different names unless `--name` gives them one: [`convert::default_name`].)
+fn drop_stale_files(req: &convert::RunRequest) -> anyhow::Result<()> {
+    for (written, ext) in [(req.rerun.file.is_some(), "rrd"), (req.mcap.is_some(), "mcap")] {
+        let p = req.out.join(format!("{}.{ext}", req.name));
+        if !written && std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file()) {
+            std::fs::remove_file(&p)
+                .with_context(|| format!("removing {} (an earlier run's file of this name)", p.display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// `cablesim run`: the scene with its outputs.
 fn run_scene(
     req: convert::RunRequest,
@@ -233,6 +249,7 @@ fn run_scene(
 ) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&req.out)
         .with_context(|| format!("creating output folder {}", req.out.display()))?;
+    drop_stale_files(&req)?;
     let scenario = cablesim::scenes::build(&req.cfg)?;
     let stop = signals::stop_flag()?;
     let mut outputs = Outputs::new(&req.rerun, req.mcap.as_deref().map(McapSink::new));
@@ -353,7 +370,7 @@ fn resume(
         None,
         a.quiet,
         |s| s.resumed_from_step = Some(k),
-        |s| report::resumed(&file, k, s, &json),
+        |s| report::resumed(&file, (!a.no_rrd).then_some(rrd.as_path()), k, s, &json),
     )
 }
 

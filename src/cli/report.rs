@@ -57,13 +57,16 @@ pub fn run(req: &RunRequest, summary: &RunSummary, json: &Path) {
 }
 
 /// A resumed run: the whole run's figures, and what was continued from where.
-pub fn resumed(archive: &Path, from: u64, summary: &RunSummary, json: &Path) {
+pub fn resumed(archive: &Path, recording: Option<&Path>, from: u64, summary: &RunSummary, json: &Path) {
     figures(&summary.name, summary);
     println!(
         "  resumed at step {from}: the run's files hold the whole run ({} steps); the wall time is the resumed part's",
         summary.steps
     );
     println!("  summary: {}", json.display());
+    if let Some(f) = recording {
+        println!("  rerun:   {}", f.display());
+    }
     println!("  mcap:    {}", archive.display());
 }
 

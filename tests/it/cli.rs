@@ -95,7 +95,7 @@ fn a_short_run_writes_a_summary_with_the_run_figures() {
     }
     assert!(v["loops"].is_array());
     assert!(v["lambda_max"].as_f64().unwrap() > 1.5, "the load stretches the patch");
-    assert!(dir.join("pressure-impact_k50.summary.json").exists());
+    assert_eq!(stems(&dir).len(), 1, "one run, one set of files: {:?}", stems(&dir));
     // A summary path that is not a regular file is written through, not replaced (the
     // summary file itself is renamed into place whole): here a pipe.
     let out = cablesim()
@@ -109,6 +109,66 @@ fn a_short_run_writes_a_summary_with_the_run_figures() {
     assert_eq!(v["steps"], 20);
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert!(left.iter().all(|f| !f.to_string_lossy().contains("partial")), "{left:?}");
+}
+
+/// The stems of the run summaries in `dir` (each names one run's set of files).
+fn stems(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| {
+            e.unwrap().file_name().to_string_lossy().strip_suffix(".summary.json").map(str::to_string)
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn runs_whose_scenes_differ_never_share_files_and_the_same_scene_replaces_its_own() {
+    let dir = tempdir("names");
+    let run = |args: &[&str]| {
+        let out = cablesim().arg("run").args(args).args(["--quiet", "--out"]).arg(&dir).output().unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    // Two schemes, then flags the old names ignored (--courant, --tol, --no-loops).
+    let variants: [&[&str]; 5] = [
+        &["pressure-impact", "--steps", "40"],
+        &["pressure-impact", "--steps", "40", "--scheme", "leapfrog"],
+        &["pressure-impact", "--steps", "40", "--scheme", "leapfrog", "--courant", "0.5"],
+        &["pressure-impact", "--steps", "40", "--tol", "1e-9"],
+        &["pressure-impact", "--steps", "40", "--no-loops"],
+    ];
+    for (k, v) in variants.iter().enumerate() {
+        run(v);
+        assert_eq!(stems(&dir).len(), k + 1, "{v:?} replaced another run's files: {:?}", stems(&dir));
+    }
+    // Every run's set is whole: archive, recording and summary under one stem, the stem the
+    // scene's name and 8 hex digits.
+    for s in stems(&dir) {
+        let hash = s.strip_prefix("pressure-impact-").unwrap_or_else(|| panic!("{s}"));
+        assert!(hash.len() == 8 && hash.chars().all(|c| c.is_ascii_hexdigit()), "{s}");
+        for ext in ["rrd", "mcap"] {
+            assert!(dir.join(format!("{s}.{ext}")).is_file(), "{s}.{ext} missing");
+        }
+    }
+    // The same scene again, and the printed scene of the first run as a file: the first
+    // run's own files are replaced, nothing is added.
+    let before = stems(&dir);
+    run(variants[0]);
+    let printed =
+        cablesim().args(["run", "pressure-impact", "--steps", "40", "--print-scene"]).output().unwrap();
+    let file = dir.join("printed.toml");
+    std::fs::write(&file, &printed.stdout).unwrap();
+    run(&[file.to_str().unwrap()]);
+    assert_eq!(stems(&dir), before, "rerunning a scene made new files");
+    // A name given twice is one set: the second run writes no archive and no recording, so
+    // the first run's are removed rather than left beside the second run's summary.
+    run(&["pressure-impact", "--steps", "30", "--name", "mine"]);
+    run(&["pressure-impact", "--steps", "20", "--name", "mine", "--no-rrd", "--no-mcap"]);
+    assert!(!dir.join("mine.rrd").exists() && !dir.join("mine.mcap").exists());
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("mine.summary.json")).unwrap()).unwrap();
+    assert_eq!(v["steps"], 20);
 }
 
 #[test]

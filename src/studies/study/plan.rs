@@ -22,8 +22,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use cablesim_scenes::{load as scene_load, Scene};
 use crate::study::spec::{lookup, Study, StudyError};
+use cablesim_scenes::{load as scene_load, Scene};
 
 /// One run of the manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,6 +47,14 @@ pub struct PlannedRun {
 }
 
 pub use cablesim_core::rng::SplitMix64;
+
+/// The SHA-256 of a resolved scene's canonical serialisation (the one run ids hash), in
+/// hex: the same scene gives the same digest on every machine and version of Rust.  The
+/// command line names a run's files by its first digits.
+pub fn scene_digest(scene: &Scene) -> String {
+    let json = serde_json::to_string(scene).unwrap_or_default();
+    Sha256::digest(json.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+}
 
 /// The id of a scene run with a seed.
 pub fn run_id(scene_json: &str, seed: u64) -> String {
@@ -203,9 +211,7 @@ pub fn write(dir: &Path, study: &Study, runs: &[PlannedRun]) -> Result<(), Folde
 }
 
 /// Reads a study folder: the manifest and the study file's quantities of interest and plots.
-pub fn read_folder(
-    dir: &Path,
-) -> Result<(crate::study::spec::StudyFile, Vec<PlannedRun>), FolderError> {
+pub fn read_folder(dir: &Path) -> Result<(crate::study::spec::StudyFile, Vec<PlannedRun>), FolderError> {
     let s = dir.join(STUDY_FILE);
     let text = std::fs::read_to_string(&s).map_err(io(&s))?;
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
@@ -216,8 +222,8 @@ pub fn read_folder(
             message: e.message().to_string(),
         })
     })?;
-    let file: crate::study::spec::StudyFile =
-        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+    let file: crate::study::spec::StudyFile = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| {
             FolderError::Study(StudyError::Key {
                 origin: s.display().to_string(),
                 path: e.path().to_string(),
