@@ -1,14 +1,14 @@
 //! Prints the observed orders of the scheme on the manufactured solution, for both laws and
 //! both inner solvers: time refinement at a fine fixed grid, space refinement at a small dt.
 //!
-//! `cargo run --release --example mms_orders`
+//! `cargo run --release -p cablesim-scenes --example mms_orders`
 
-use cablesim::core::inner::rk::JAMESON_RK4;
-use cablesim::core::inner::{InnerOptions, InnerSolver, PseudoStep};
-use cablesim::core::model::Law;
-use cablesim::core::stepper::Stepper;
-use cablesim::scenes::mms::{self, Manufactured};
-use cablesim::scenes::Reference;
+use cablesim_core::inner::rk::JAMESON_RK4;
+use cablesim_core::inner::{InnerOptions, InnerSolver, PseudoStep};
+use cablesim_core::model::Law;
+use cablesim_core::stepper::Stepper;
+use cablesim_scenes::mms::{self, Manufactured};
+use cablesim_scenes::Reference;
 
 fn error(m: Manufactured, inner: InnerOptions, cells: usize, dt: f64, t_end: f64) -> (f64, f64) {
     let steps = (t_end / dt).round() as u64;
