@@ -8,6 +8,9 @@
 #
 #   tools/compare_builds.sh OLD_BIN NEW_BIN [OUT]
 #
+# Set ARCHIVES_1_AGAINST_2=1 when OLD writes format-1 archives and NEW format 2: the
+# format-2 additions are then left out of the archive comparison (compare_archives.py).
+#
 # Needs the CI's venv (tests/external/ensure_venv.sh): CABLESIM_VENV, default
 # ~/.cache/cablesim-venv.  Exit 0 when every pair is equal.
 set -euo pipefail
@@ -46,9 +49,10 @@ print(json.dumps(drop(json.load(open(sys.argv[1]))), sort_keys=True))
 PY
 }
 fail=0
+flag=${ARCHIVES_1_AGAINST_2:+--format-1-against-2}
 for name in paper leapfrog cut; do
     echo "== $name"
-    "$venv/bin/python" "$here/tools/compare_archives.py" "$out/old/$name.mcap" "$out/new/$name.mcap" || fail=1
+    "$venv/bin/python" "$here/tools/compare_archives.py" "$out/old/$name.mcap" "$out/new/$name.mcap" $flag || fail=1
     "$venv/bin/rerun" rrd compare --unordered "$out/old/$name.rrd" "$out/new/$name.rrd" > /dev/null && echo "recordings equal" || fail=1
     if [ "$(strip_wall "$out/old/$name.summary.json")" = "$(strip_wall "$out/new/$name.summary.json")" ]; then
         echo "summaries equal but wall time"; else echo "summaries differ"; fail=1; fi
@@ -59,7 +63,7 @@ echo "== study"
 n=0
 for f in "$out"/old/study/runs/*/*.mcap; do
     rel=${f#"$out/old/"}
-    "$venv/bin/python" "$here/tools/compare_archives.py" "$f" "$out/new/$rel" > /dev/null || { echo "$rel differs"; fail=1; }
+    "$venv/bin/python" "$here/tools/compare_archives.py" "$f" "$out/new/$rel" $flag > /dev/null || { echo "$rel differs"; fail=1; }
     n=$((n + 1))
 done
 echo "$n study archives compared"

@@ -13,6 +13,7 @@ use std::path::Path;
 use prost::Message as _;
 
 use crate::mcap_read::{self, Ending, ScanError, LIMITS};
+use crate::outcome::RecordedOutcome;
 use crate::proto;
 use crate::rerun_sink::{RerunSink, RerunTargets};
 use crate::topics::{self, key, schema};
@@ -74,6 +75,12 @@ pub enum ArchiveError {
     /// The run configuration in the archive does not parse.
     #[error("the run configuration in the archive is invalid: {0}")]
     Config(String),
+    /// Written by a newer cablesim, in a format this build does not read.
+    #[error(
+        "the archive is of format {0}, written by a newer cablesim; this build reads formats 1 to {max}",
+        max = topics::ARCHIVE_FORMAT
+    )]
+    NewerFormat(u32),
     /// A message contradicts the archive's own configuration or itself.
     #[error("inconsistent archive: {0}")]
     Inconsistent(String),
@@ -135,6 +142,12 @@ pub struct Streamed {
     pub planned: Option<u64>,
     /// What the archive's log times are offset by (see [`log_time_base`]).
     pub log_time_base: u64,
+    /// The archive's format ([`topics::ARCHIVE_FORMAT`]; 1 for an archive without the key).
+    pub format: u32,
+    /// How the run ended, as the archive records it: the typed record (format 2), else the
+    /// outcome entry's text read by the format-1 rule; `None` for an archive cut before its
+    /// run ended.
+    pub outcome: Option<RecordedOutcome>,
 }
 
 impl Streamed {
@@ -253,6 +266,8 @@ pub fn stream(
     let mut cfg: Option<Scene> = None;
     let mut planned = None;
     let mut log_time_base = 0;
+    let mut format = 1;
+    let mut outcome: Option<RecordedOutcome> = None;
     let mut steps = 0u64;
     let mut last = None;
     let ending = mcap_read::scan(&buf, &LIMITS, |rec| {
@@ -271,9 +286,13 @@ pub fn stream(
             }
             mcap::records::Record::Metadata(m) => {
                 if m.name == topics::RUN_METADATA && cfg.is_none() {
+                    format = format_of(&m.metadata)?;
                     cfg = Some(config_of(&m.metadata)?);
                     planned = m.metadata.get(key::STEPS_PLANNED).and_then(|v| v.parse().ok());
                     log_time_base = self::log_time_base(&m.metadata);
+                }
+                if m.name == topics::OUTCOME_METADATA {
+                    outcome = Some(RecordedOutcome::from_metadata(&m.metadata)?);
                 }
                 on_meta(&m.name, &m.metadata);
             }
@@ -313,6 +332,10 @@ pub fn stream(
                     _ => dec(proto::Log::decode(d).map(Record::Log))?,
                 };
                 match &record {
+                    // The typed record, written after the entry, takes precedence.
+                    Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME && outcome.is_none() => {
+                        outcome = Some(RecordedOutcome::from_log(l.level, &l.message));
+                    }
                     Record::State(s) => check_state(s, cfg, false)?,
                     Record::Checkpoint(s) => check_state(s, cfg, true)?,
                     Record::Diagnostics(d) => {
@@ -336,7 +359,28 @@ pub fn stream(
             _ => ArchiveError::NoRunMetadata,
         });
     }
-    Ok(Streamed { channels: info, ending, size: buf.len() as u64, steps, last, planned, log_time_base })
+    Ok(Streamed {
+        channels: info,
+        ending,
+        size: buf.len() as u64,
+        steps,
+        last,
+        planned,
+        log_time_base,
+        format,
+        outcome,
+    })
+}
+
+/// The archive format of a run metadata record: 1 without the key; a newer format than this
+/// build reads is refused (its records may mean something this reader does not know).
+fn format_of(md: &BTreeMap<String, String>) -> Result<u32, ArchiveError> {
+    let Some(v) = md.get(key::FORMAT_VERSION) else { return Ok(1) };
+    match v.parse::<u32>() {
+        Ok(f) if (1..=topics::ARCHIVE_FORMAT).contains(&f) => Ok(f),
+        Ok(f) if f > topics::ARCHIVE_FORMAT => Err(ArchiveError::NewerFormat(f)),
+        _ => Err(ArchiveError::Config(format!("{} = {v:?} is not a format number", key::FORMAT_VERSION))),
+    }
 }
 
 /// The run metadata record of an archive (read up to the first message).
@@ -458,7 +502,6 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     let mut report = ReplayReport::default();
     let mut started = false;
     let mut pending = Gathered::default();
-    let mut outcome: Option<(String, i32)> = None;
     // The last shape of a run that ended on a step without a logged shape was logged by the
     // run's finish, after that step's flush: it is replayed by the finish too, so that the
     // chunks are cut where the run cut them.
@@ -535,7 +578,6 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                 }
                 Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
                     emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
-                    outcome = Some((l.message, l.level));
                 }
                 Record::Checkpoint(c) => report.final_checkpoint = Some(c),
                 Record::Log(_) | Record::Scene(_) => {}
@@ -554,18 +596,19 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     }
     report.recovery = read.recovery();
     // The outcome as the run recorded it; an archive cut short has none.
-    let (message, level) = outcome.unwrap_or_else(|| {
+    let recorded = read.outcome.clone().unwrap_or_else(|| {
         let why = report.recovery.clone().unwrap_or_else(|| "the archive has no outcome entry".into());
-        (format!("run interrupted ({why})"), 3)
+        RecordedOutcome {
+            status: Status::Interrupted,
+            message: format!("run interrupted ({why})"),
+            reached: None,
+            typed: false,
+        }
     });
     let last = report.final_state.as_ref().map_or((0, 0.0), |s| (s.step, s.time));
-    let status = match level {
-        0..=2 => Status::Completed,
-        3 => Status::Interrupted,
-        _ => Status::Diverged,
-    };
-    let error = (level > 3)
-        .then(|| RunError::Recorded(message.strip_prefix("run stopped: ").unwrap_or(&message).to_string()));
+    let status = recorded.status;
+    let error = matches!(status, Status::Diverged | Status::OutputFailed)
+        .then(|| RunError::Recorded(recorded.message));
     let o = Outcome {
         status,
         steps: last.0,
@@ -618,7 +661,6 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     let mut step_rates: BTreeMap<u64, (f64, u32)> = BTreeMap::new();
     let mut prev_res: Option<(u64, f64)> = None;
     let mut events: Vec<proto::LoopEvent> = Vec::new();
-    let mut logs: Vec<String> = Vec::new();
     let read = stream(
         path,
         |name, m| meta.push((name.to_string(), m.clone())),
@@ -642,7 +684,6 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
                     prev_res = Some((r.step, r.residual));
                 }
                 Record::LoopEvent(e) => events.push(e),
-                Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => logs.push(l.message),
                 _ => {}
             }
             Ok(())
@@ -651,7 +692,7 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     let channels = &read.channels;
     let recovery = read.recovery();
     let mut out = String::new();
-    let _ = writeln!(out, "archive {}", path.display());
+    let _ = writeln!(out, "archive {} (format {})", path.display(), read.format);
     if let Some(r) = &recovery {
         let _ = writeln!(out, "recovered: {r}");
     }
@@ -692,8 +733,13 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     if events.len() > 12 {
         let _ = writeln!(out, "  ... {} more", events.len() - 12);
     }
-    for l in &logs {
-        let _ = writeln!(out, "outcome: {l}");
+    match &read.outcome {
+        Some(o) => {
+            let _ = writeln!(out, "outcome: {}", o.describe());
+        }
+        None => {
+            let _ = writeln!(out, "outcome: none recorded (the run did not end: killed, or its archive cut)");
+        }
     }
     if !iters.is_empty() && iters.iter().all(|x| x.2 == 0) {
         // An explicit scheme: no inner solve, nothing converged.

@@ -6,6 +6,7 @@ pub mod blueprint;
 pub mod files;
 pub mod mcap_read;
 pub mod mcap_sink;
+pub mod outcome;
 pub mod plot;
 pub mod progress;
 pub mod proto;

@@ -45,6 +45,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
+use crate::outcome;
 use crate::style::{loop_event_text, run_properties, stretch_rgb8};
 use crate::topics::{self, key, schema, MCAP_CRATE_VERSION};
 use cablesim_core::loops::LoopEvent;
@@ -92,7 +93,9 @@ impl Messages {
 
 /// Messages, whether to close the chunk and flush the file after them, and whom to tell
 /// once that is done ([`McapSink::sync`]).
-type Batch = (Messages, bool, Option<SyncSender<()>>);
+/// A batch of messages, the order to flush after it, who waits for it, and a metadata
+/// record to write after its messages (the run's outcome, with the last batch).
+type Batch = (Messages, bool, Option<SyncSender<()>>, Option<mcap::records::Metadata>);
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
@@ -113,11 +116,14 @@ impl WriterThread {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
         let (spent_tx, spent) = channel::<Messages>();
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written = rx.into_iter().try_for_each(|(mut batch, flush, done)| {
+            let written = rx.into_iter().try_for_each(|(mut batch, flush, done, meta)| {
                 let mut start = 0;
                 for &(h, end) in &batch.headers {
                     w.write_to_known_channel(&h, &batch.bytes[start..end])?;
                     start = end;
+                }
+                if let Some(m) = meta {
+                    w.write_metadata(&m)?;
                 }
                 // Close the chunk and write it (and the buffered file) through.
                 if flush {
@@ -163,7 +169,7 @@ impl WriterThread {
             return true;
         }
         let batch = self.take();
-        self.tx.send((batch, flush, None)).is_ok()
+        self.tx.send((batch, flush, None, None)).is_ok()
     }
 
     /// Hands the batch over with the order to flush, and waits until the thread has written
@@ -171,12 +177,14 @@ impl WriterThread {
     fn sync(&mut self) -> bool {
         let batch = self.take();
         let (done_tx, done_rx) = sync_channel(1);
-        self.tx.send((batch, true, Some(done_tx))).is_ok() && done_rx.recv().is_ok()
+        self.tx.send((batch, true, Some(done_tx), None)).is_ok() && done_rx.recv().is_ok()
     }
 
-    /// Waits for the thread: `Ok` once the file is complete, or the write error it hit.
-    fn join(mut self) -> Result<(), SinkError> {
-        self.send(false);
+    /// Hands over the last batch with `last` (a metadata record to write after it), then
+    /// waits for the thread: `Ok` once the file is complete, or the write error it hit.
+    fn join(mut self, last: Option<mcap::records::Metadata>) -> Result<(), SinkError> {
+        let batch = self.take();
+        let _ = self.tx.send((batch, false, None, last));
         drop(self.tx);
         match self.handle.join() {
             Ok(r) => r.map_err(err),
@@ -298,7 +306,7 @@ impl McapSink {
     fn stopped(&mut self) -> SinkError {
         self.counts.clear();
         let t = self.writer.take().expect("checked");
-        t.join().err().unwrap_or_else(|| SinkError::Backend {
+        t.join(None).err().unwrap_or_else(|| SinkError::Backend {
             sink: "mcap",
             source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread stopped early"),
         })
@@ -382,6 +390,7 @@ impl McapSink {
         };
         let mut md: BTreeMap<String, String> =
             run_properties(ctx).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        md.insert(key::FORMAT_VERSION.to_string(), topics::ARCHIVE_FORMAT.to_string());
         md.insert(key::MCAP_CRATE.to_string(), MCAP_CRATE_VERSION.to_string());
         md.insert(key::STEPS_PLANNED.to_string(), ctx.steps.to_string());
         md.insert(key::CHECKPOINT_EVERY.to_string(), ctx.checkpoint_every.to_string());
@@ -555,7 +564,8 @@ impl Sink for McapSink {
             line: 0,
         };
         self.write(topics::EVENTS, ch.log, at, &log)?;
-        let done = self.writer.take().expect("checked").join();
+        // The typed outcome after it: the archive's last record before its summary.
+        let done = self.writer.take().expect("checked").join(Some(outcome::metadata(o)));
         if done.is_err() {
             self.counts.clear();
         }

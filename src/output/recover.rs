@@ -18,8 +18,10 @@ use std::path::{Path, PathBuf};
 use crate::archive::{self, ArchiveError, Record};
 use crate::mcap_read::{self, LIMITS};
 use crate::mcap_sink::{stamp, write_options};
+use crate::outcome;
 use crate::proto;
 use crate::topics::{self, schema};
+use cablesim_run::Status;
 use cablesim_scenes::spec::ArchiveCompression;
 
 /// What `recover` did.
@@ -166,6 +168,11 @@ fn copy(
         publish_time: log_time,
     };
     w.write_to_known_channel(&header, &prost::Message::encode_to_vec(&log))?;
+    // The typed outcome with the same note (after the run's own, if that was copied: the
+    // last outcome record is the one that counts).
+    let status = read.outcome.as_ref().map_or(Status::Interrupted, |o| o.status);
+    let (steps, time) = read.last.unwrap_or((0, 0.0));
+    w.write_metadata(&outcome::record(status, steps, time, log.message.clone()))?;
     w.finish()?;
     Ok(messages + 1)
 }

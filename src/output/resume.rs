@@ -23,9 +23,10 @@ use std::path::Path;
 use crate::archive::{self, ArchiveError, Record};
 use crate::proto;
 use crate::topics::{self, key};
+use cablesim_core::inner::{InnerSolver, DEFAULT_JACOBIAN_AGE};
 use cablesim_core::model::V2;
 use cablesim_core::stepper::{StepStats, Stepper};
-use cablesim_run::{RunContext, Sink, StateView, StepRecord, CHECKPOINT_EVERY};
+use cablesim_run::{RunContext, Sink, StateView, Status, StepRecord, CHECKPOINT_EVERY};
 use cablesim_scenes::reference::Scenario;
 use cablesim_scenes::Scene;
 
@@ -71,7 +72,7 @@ pub struct ResumePoint {
 /// Finds the last restart checkpoint of an archive.
 pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     let md = archive::run_metadata(path)?;
-    let config = archive::config_of(&md)?;
+    let mut config = archive::config_of(&md)?;
     let name = md.get(key::NAME).cloned().unwrap_or_default();
     let int = |k: &str, default: Option<u64>| -> Result<u64, ArchiveError> {
         match (md.get(k), default) {
@@ -87,29 +88,41 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     let log_every = int(key::LOG_EVERY, None)?;
     let checkpoint_every = int(key::CHECKPOINT_EVERY, Some(CHECKPOINT_EVERY))?;
     let mut best: Option<proto::CableState> = None;
-    let mut ended = Ended::Cut;
     let mut last_step = 0;
+    let mut lagged = false;
     let read = archive::stream(
         path,
         |_, _| {},
         |_, _, rec| {
             match rec {
-                Record::Checkpoint(c) if c.restart.is_some() || c.step == 0 => best = Some(c),
-                Record::Diagnostics(d) => last_step = d.step,
-                Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
-                    ended = match l.level {
-                        0..=2 => Ended::Completed(l.message),
-                        3 => Ended::Stopped(l.message),
-                        _ if l.message.contains(": output failed: ") => Ended::Stopped(l.message),
-                        _ => Ended::Diverged(l.message),
-                    }
+                Record::Checkpoint(c) if c.restart.is_some() || c.step == 0 => {
+                    lagged |= c.restart.as_ref().is_some_and(|r| r.jacobian_level.is_some());
+                    best = Some(c)
                 }
+                Record::Diagnostics(d) => last_step = d.step,
                 _ => {}
             }
             Ok(())
         },
     )?;
     let recovery = read.recovery();
+    // An archive without `newton_jacobian_age` whose checkpoints carry a Newton matrix was
+    // written by the builds that lagged the matrix before they archived the key
+    // (7d3197e..b2543cd, tests/data/archives/b2543cd-*): their lag was the default.
+    if lagged && !md.contains_key(key::JACOBIAN_AGE) {
+        if let InnerSolver::Newton { jacobian_age } = &mut config.numerics.inner.solver {
+            *jacobian_age = DEFAULT_JACOBIAN_AGE;
+        }
+    }
+    // The typed outcome (or, in a format-1 archive, its entry's text read by that format's rule).
+    let ended = match read.outcome {
+        None => Ended::Cut,
+        Some(o) => match o.status {
+            Status::Completed => Ended::Completed(o.message),
+            Status::Interrupted | Status::OutputFailed => Ended::Stopped(o.message),
+            Status::Diverged => Ended::Diverged(o.message),
+        },
+    };
     if let Some(c) = &best {
         let dt = config.numerics.dt;
         let expected = c.step as f64 * dt;

@@ -34,12 +34,37 @@ pub mod schema {
 
 /// The run metadata record of the archive.
 pub const RUN_METADATA: &str = "cablesim.run";
+/// The outcome metadata record, the archive's last record before its summary (keys in
+/// [`outcome_key`]; `recover` appends another with its note: the last one counts).  Absent from an archive cut before its run ended, and from archives of
+/// format 1, whose outcome is only the text of the outcome entry on [`EVENTS`].
+pub const OUTCOME_METADATA: &str = "cablesim.outcome";
+/// The archive format this build writes, in the run metadata's [`key::FORMAT_VERSION`]:
+///
+/// * 1 (no `format_version` key): every archive before the key, whatever else it lacks
+///   (each later addition is read with its own default: [`key::STARTED`],
+///   [`key::LOG_TIME_BASE`], [`key::JACOBIAN_AGE`], checkpoints' restart state);
+/// * 2: the run's outcome as a typed record ([`OUTCOME_METADATA`]).
+///
+/// A reader reads every format up to its own and refuses a newer one.
+pub const ARCHIVE_FORMAT: u32 = 2;
 /// The `name` of the outcome entries on [`EVENTS`] (loop events use [`LOOPS_LOG_NAME`]).
 pub const OUTCOME_LOG_NAME: &str = "cablesim";
 /// The `name` of the loop-event entries on [`EVENTS`].
 pub const LOOPS_LOG_NAME: &str = "cablesim.loops";
 /// Rerun application id, and the recording-property archetype name.
 pub const APPLICATION_ID: &str = "cablesim";
+
+/// Keys of the [`OUTCOME_METADATA`] record.
+pub mod outcome_key {
+    /// How the run ended: `completed`, `diverged`, `interrupted` or `output-failed`.
+    pub const STATUS: &str = "status";
+    /// Steps accepted.
+    pub const STEPS: &str = "steps";
+    /// Simulated time of the last accepted level, s.
+    pub const TIME: &str = "time";
+    /// What stopped it (empty for a completed run).
+    pub const ERROR: &str = "error";
+}
 
 /// Keys of the run properties (Rerun recording properties and MCAP run metadata).
 pub mod key {
@@ -64,6 +89,8 @@ pub mod key {
     /// archive without it was written before the lag existed: its Newton runs used the exact
     /// Jacobian, which a scene without the key would no longer mean.
     pub const JACOBIAN_AGE: &str = "newton_jacobian_age";
+    /// MCAP only: the archive format ([`super::ARCHIVE_FORMAT`]; absent in format 1).
+    pub const FORMAT_VERSION: &str = "format_version";
     /// MCAP only: the mcap crate's version.
     pub const MCAP_CRATE: &str = "mcap_crate";
     /// MCAP only: steps between restart checkpoints (besides the flushed steps).

@@ -98,6 +98,26 @@ pub enum Status {
     OutputFailed,
 }
 
+impl Status {
+    /// The status as the summary and the archive spell it (`completed`, `diverged`,
+    /// `interrupted`, `output-failed`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Diverged => "diverged",
+            Status::Interrupted => "interrupted",
+            Status::OutputFailed => "output-failed",
+        }
+    }
+
+    /// The status of a [`Status::label`].
+    pub fn from_label(s: &str) -> Option<Status> {
+        [Status::Completed, Status::Diverged, Status::Interrupted, Status::OutputFailed]
+            .into_iter()
+            .find(|x| x.label() == s)
+    }
+}
+
 /// The end of a run.
 #[derive(Debug, Clone)]
 pub struct Outcome {

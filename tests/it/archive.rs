@@ -321,7 +321,7 @@ fn interrupted_by(signal: &str) {
     let n = summary.stats.expect("statistics").message_count;
     assert!(n > 1000, "{n} messages");
     let report = cablesim::output::archive::inspect(&mcap).unwrap();
-    assert!(report.contains("outcome: run interrupted after"), "{report}");
+    assert!(report.contains("outcome: interrupted after"), "{report}");
     // The recording has its footer.
     let out = rerun_cli().args(["rrd", "verify"]).arg(dir.join("int.rrd")).output().unwrap();
     assert!(out.status.success(), "rrd verify: {}", String::from_utf8_lossy(&out.stderr));
@@ -362,7 +362,7 @@ fn a_diverging_run_stops_with_a_diagnosis_and_leaves_valid_files() {
     }
     assert!(!err.contains("panicked"), "{err}");
     let report = cablesim::output::archive::inspect(&dir.join("dv.mcap")).unwrap();
-    assert!(report.contains("outcome: run stopped: step 1"), "{report}");
+    assert!(report.contains("outcome: diverged after 0 steps (t = 0.000000 s): step 1"), "{report}");
     let out = rerun_cli().args(["rrd", "verify"]).arg(dir.join("dv.rrd")).output().unwrap();
     assert!(out.status.success(), "rrd verify: {}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value =
@@ -405,7 +405,14 @@ fn a_sink_failing_mid_run_stops_it_as_output_failed_in_the_summary_and_the_archi
     assert_eq!(s.status, Status::OutputFailed);
     assert_eq!(s.error.as_deref(), Some("step 120: output failed: test: disk gone"));
     let report = cablesim::output::archive::inspect(&mcap).unwrap();
-    assert!(report.contains("outcome: run stopped: step 120: output failed: test: disk gone"), "{report}");
+    assert!(
+        report.contains("outcome: output-failed after 120 steps (t = 0.060000 s): step 120: output failed: test: disk gone"),
+        "{report}"
+    );
+    // The archive's typed outcome, as every reader (replay, resume, studies) takes it.
+    let read = cablesim::output::archive::stream(&mcap, |_, _| {}, |_, _, _| Ok(())).unwrap();
+    let o = read.outcome.unwrap();
+    assert_eq!((read.format, o.status, o.typed), (2, Status::OutputFailed, true));
 }
 
 /// The output thread ([`cablesim::run::Threaded`], how the command line writes the files)

@@ -9,6 +9,7 @@ mod hard_cases;
 mod hostile;
 mod layers;
 mod leapfrog;
+mod old_archives;
 mod orders;
 mod resume;
 mod scene_files;
