@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Run the shell snippets of a Markdown file, as a reader would type them.
+
+Usage: tools/run_snippets.py FILE.md [--bin CABLESIM] [--rerun RERUN] [--keep]
+
+Every ```sh block of FILE.md runs, in order, in one bash script (-euo pipefail) in a fresh
+temporary folder holding the repository's examples/, as a new user would in the clone: `cablesim` is the built binary
+(--bin, default $CARGO_TARGET_DIR/release/cablesim), `cargo run --release -- ARGS` is the same
+binary, `cargo run ... --example` runs in the repository, `rerun FILE.rrd` (which would open
+the viewer) becomes `rerun rrd verify FILE.rrd`.  Installing (`cargo install`, `pip install`)
+and `cargo test` are left to CI's own steps.  Exit status: the script's.
+"""
+import argparse
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def blocks(text: str):
+    out, cur = [], None
+    for line in text.splitlines():
+        if cur is None and re.match(r"^```(sh|bash|console)\s*$", line.strip()):
+            cur = []
+        elif cur is not None and line.strip() == "```":
+            out.append(cur)
+            cur = None
+        elif cur is not None:
+            cur.append(line)
+    return out
+
+
+def translate(line: str):
+    s = line.strip()
+    if not s or s.startswith("#"):
+        return None
+    if re.match(r"^(cargo install|pip install|cargo test)\b", s):
+        return f"echo 'skipped (CI installs and tests in its own steps): {s}'"
+    m = re.match(r"^cargo run --release (-p \S+ --example .*)$", s)
+    if m:
+        return f'(cd "$REPO" && cargo run --release --locked {m.group(1)})'
+    s = re.sub(r"^cargo run --release -- ", '"$CABLESIM" ', s)
+    s = re.sub(r"^cablesim ", '"$CABLESIM" ', s)
+    s = re.sub(r"^rerun (\S+\.rrd)", r'"$RERUN" rrd verify \1', s)
+    return s
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("file")
+    target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
+    ap.add_argument("--bin", default=os.path.join(target, "release", "cablesim"))
+    ap.add_argument("--rerun", default=os.path.expanduser("~/.cache/cablesim-venv/bin/rerun"))
+    ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
+    a = ap.parse_args()
+    lines = [t for b in blocks(pathlib.Path(a.file).read_text()) for l in b if (t := translate(l))]
+    # The echo shows the translated line; the command itself runs unquoted.
+    script = "set -euo pipefail\n" + "".join(
+        "echo " + "'$ " + l.replace("'", "'\\''") + "'\n" + l + "\n" for l in lines
+    )
+    work = tempfile.mkdtemp(prefix="cablesim-snippets-")
+    # A reader runs them in the clone: its example files are there (the outputs are not).
+    os.symlink(ROOT / "examples", os.path.join(work, "examples"))
+    env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, REPO=str(ROOT))
+    r = subprocess.run(["bash", "-c", script], cwd=work, env=env)
+    print(f"{a.file}: {len(lines)} commands {'ran' if r.returncode == 0 else 'FAILED'} in {work}")
+    if r.returncode == 0 and not a.keep:
+        subprocess.run(["rm", "-rf", work])
+    sys.exit(r.returncode)
+
+
+if __name__ == "__main__":
+    main()
