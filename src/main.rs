@@ -15,8 +15,8 @@ mod cli;
 /// By default a freed block over the (dynamic) mmap threshold is unmapped, and the top of a
 /// thread's arena is trimmed (`MADV_DONTNEED`) once it exceeds twice that: the Rerun SDK's
 /// file writer allocates and frees a fresh encoding buffer of up to a few MB per chunk, so
-/// every chunk was faulted in again page by page (18,000 of the 26,000 page faults of the
-/// leapfrog's main job, `perf record -e page-faults`).  A fixed mmap threshold of 32 MB
+/// every chunk was faulted in again page by page (most of the page faults of the leapfrog's
+/// main job: `bench/results/`, "allocator thresholds").  A fixed mmap threshold of 32 MB
 /// (glibc's largest default) and a trim threshold of 128 MB keep those pages: the process
 /// holds at most that much more memory it no longer uses, per arena.
 fn keep_freed_memory() {

@@ -4,8 +4,8 @@
 //!
 //! A plain signal handler storing into a static atomic (async-signal-safe), not the `ctrlc`
 //! crate, which starts a thread of its own at installation to run its closure: for setting
-//! a flag a thread's start and exit are wasted, and a short run (the peer benchmark's
-//! 800-cell leapfrog run, about 4 ms as a process) pays them at every start.
+//! a flag a thread's start and exit are wasted, and a short run (the peer benchmark's runs
+//! last milliseconds as a process) pays them at every start.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -176,8 +176,8 @@ fn elastic_and_range(lam: &[f64], energy: impl Fn(f64) -> f64) -> (f64, f64, f64
 
 /// The first index of `v` holding `x` (`iter().position(|&l| l == x)`): eight values per
 /// test, a fold of independent compares that vectorises, then the one block that holds it.
-/// The element by element scan was a compare and a branch per cell, 38 % of `level_powers`
-/// in the leapfrog's main job (`perf annotate`).
+/// The element by element scan was a compare and a branch per cell, a large part of
+/// `level_powers` in the leapfrog's main job (`bench/results/`, "stretch range scan").
 #[inline(always)]
 fn first_equal(v: &[f64], x: f64) -> Option<usize> {
     let blocks = v.chunks_exact(8);
@@ -222,8 +222,8 @@ impl VelocitySums {
 /// The sums of [`VelocitySums`], filled node by node in the leapfrog's kick: each a vector of
 /// the x and y parts, added left to right, in one register each.  (A partial sum chosen per
 /// node, term `k` to sum `k mod 4` as [`VelocitySums::of`] adds them, keeps the sums in
-/// memory: those loads and stores were 12 % of the leapfrog's step in `perf record`, and
-/// this form made `bench kernels`' step 7.98 -> 7.52 ns per node.)  The same terms in
+/// memory, and those loads and stores were a visible part of the leapfrog's step:
+/// `bench/results/`, "fused velocity sums".)  The same terms in
 /// another order than [`VelocitySums::of`]: equal to it to rounding.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct VelocitySumsAcc {

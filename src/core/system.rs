@@ -175,10 +175,9 @@ fn evaluate_law(
     // Flux of each cell and, in the same pass, the residual of the node it closes.  The two
     // loops stay scalar, each node's x and y in one register, by the empty `black_box` in
     // their bodies: without it LLVM vectorises them two nodes per iteration, which costs a
-    // transpose of the interleaved x/y pairs in and out (`unpcklpd`/`movhlps`) and made
-    // them slower (`bench kernels`, 25 rounds: the explicit force evaluation 4.89 -> 5.64
-    // ns per node at best); with it the residual is 5.2 ns per node against 6.6 before its
-    // norm moved out of the loop.  The same operations either way: the same numbers.
+    // transpose of the interleaved x/y pairs in and out (`unpcklpd`/`movhlps`), which is
+    // slower (`bench kernels`; `bench/results/`, "scalar residual loops").  The same
+    // operations either way: the same numbers.
     let node = |i: usize, f_left: V2, f_right: V2| w[i] * d.mass + cin[i] - (f_right - f_left) * d.inv_ds;
     let mut f_prev = (w[1] - w[0]) * (d.inv_ds * tov[0]);
     if d.mu != 0.0 {

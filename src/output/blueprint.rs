@@ -20,7 +20,7 @@
 //! (the whole timeline below 60 s) froze the viewer.  Measured in the web viewer on the
 //! paper's run (100,000 steps, software rendering): with every plot showing the whole run,
 //! each frame collects and aggregates 1.1 million points and playback ran at 0.4 frames/s;
-//! the window keeps it interactive (the README's measurements).  Zoom out in a plot (or set
+//! the window keeps it interactive (docs/viewer.md's measurements).  Zoom out in a plot (or set
 //! its visible range) to see more of the run.  Legends are hidden (they covered the curves)
 //! and the titles name the colours.  Once the run is over the cable is framed to the bounding
 //! box of every logged shape, and the stretch and budget-error axes are fixed to the run's
@@ -109,7 +109,7 @@ mod title {
     pub const ALL: &str = "All iterations: log10 residual (timeline inner)";
 }
 
-/// The titles of the views of a layout, in order (for tests and the README).
+/// The titles of the views of a layout, in order (for tests and docs/viewer.md).
 pub fn view_names(l: &Layout) -> Vec<&'static str> {
     let mut v = vec![title::CABLE, title::PROFILE, title::STRETCH];
     if l.loops {
@@ -302,8 +302,8 @@ pub fn robust_axis(values: &[f32], floor: Option<f64>, zero: bool) -> Option<(f6
         return None;
     }
     // The two order statistics and the extremes by selection, not a sort: this runs once
-    // the run has finished, on the output thread, over every step (100,000 values twice in
-    // the main job: 9 ms sorted, serial at the end of the run).
+    // the run has finished, on the output thread, over every step (a sort of the main job's
+    // 100,000 values, twice, was a visible serial pause at the end of the run).
     let at = |p: f64| ((v.len() - 1) as f64 * p) as usize;
     let (i01, i99) = (at(0.01), at(0.99));
     let (below, &mut q99, above) = v.select_nth_unstable_by(i99, f32::total_cmp);

@@ -6,10 +6,9 @@ use std::path::Path;
 /// Makes way for a new file at `path`: an earlier run's file there is renamed out of the way
 /// (to `.NAME.replaced-PID`) and deleted on a thread of its own, so the new file is a new
 /// inode.  Opening the old one with `O_TRUNC` instead costs the run time it spends waiting:
-/// the kernel must finish writing back the old pages before it frees them (24 and 40 ms
-/// for the main job's two files), and ext4 (`auto_da_alloc`) flushes a truncated-and-rewritten
-/// file when it is closed (51 ms for the archive): about 0.2 s of a 1.4 s run, measured with
-/// `strace -T` on rerunning the main job into the same folder.  A reader that has the old
+/// the kernel must finish writing back the old pages before it frees them, and ext4
+/// (`auto_da_alloc`) flushes a truncated-and-rewritten file when it is closed: a sizeable
+/// part of a rerun into the same folder (`bench/results/`, "replacing files").  A reader that has the old
 /// file open (a viewer, a replay) keeps reading it whole instead of seeing it cut.
 ///
 /// The deletion is waited for when the returned [`Replaced`] is dropped (the sink holds it

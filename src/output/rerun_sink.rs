@@ -207,9 +207,8 @@ struct Shapes {
 
 /// The `LineStrips2D:strips` batch of two-point segments given flat (x0 y0 x1 y1 per
 /// segment), built as the Arrow array the SDK's `LineStrip2D` conversion builds (a list of
-/// fixed-size lists of two `f32`, every list two points long) without its per-strip `Vec`:
-/// that conversion was 4 % of all samples of the paper's logged run (`perf record
-/// --call-graph dwarf`), for 2,000 shapes of 500 segments.
+/// fixed-size lists of two `f32`, every list two points long) without its per-strip `Vec`,
+/// which made that conversion a visible part of a logged run's profile.
 fn segment_strips(flat: &[f32]) -> rerun::SerializedComponentBatch {
     use rerun::external::arrow::array::{FixedSizeListArray, Float32Array, ListArray};
     use rerun::external::arrow::buffer::OffsetBuffer;
@@ -408,7 +407,7 @@ impl RerunLogger {
         }
         // 4096 steps per `send_columns` batch (the row count `rerun rrd optimize` compacts
         // to): the web viewer's load time follows the recording's chunk count, not its bytes
-        // (README, viewer: the main job's recording with batches of 1,000 steps, 1,245
+        // (docs/viewer.md: the main job's recording with batches of 1,000 steps, 1,245
         // chunks, had its last step in the viewer 36-40 s after opening it; compacted to 76
         // chunks, 20 s).  A flush (`--flush-every`) still cuts a batch short.
         if self.steps.len() >= SERIES_BATCH {

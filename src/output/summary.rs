@@ -204,9 +204,8 @@ impl RunSummary {
         let tmp = path.with_file_name(format!(".{}.partial-{}", name.to_string_lossy(), std::process::id()));
         // An earlier summary is deleted before the rename rather than renamed over: ext4
         // (`auto_da_alloc`) writes a file's data back to the disk when it replaces another by
-        // a rename, which is I/O for the run to start and 4 % of a small run's samples
-        // (`perf record` of the peer comparison's 720-cell run, which rewrites its
-        // summaries).  The summary is missing for the microseconds in between, which a
+        // a rename, which is I/O a short run waits for (the peer comparison's runs rewrite
+        // their summaries: `bench/results/`, "summary replacement").  The summary is missing for the microseconds in between, which a
         // resume treats as an unfinished run, as it must treat a kill at any other moment
         // before the rename.
         let written = std::fs::write(&tmp, text)

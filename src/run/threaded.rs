@@ -26,14 +26,10 @@ use cablesim_core::stepper::{Restart, StepStats};
 /// Records handed to the thread at a time (one wake-up of the thread per batch), or fewer
 /// once [`HAND_OVER_AFTER`] has passed since the last batch.  A record flagged for flushing
 /// is handed over at once, so the wall-time bound on what a kill loses stays that of
-/// [`crate::RunOptions::flush_every`], plus the queue.  512 rather than 64 (with a
-/// queue of 8 rather than 4: 4096 steps in flight rather than 256): the solver, the output
-/// thread and the file writers wake each other a tenth as often, and two cores idle less
-/// between them.  The main job with default logging, 15 interleaved pairs of
-/// `bench/ab_pairs.py ... --logged` each, the CPU time the same: 0.981x (quartiles 0.949 -
-/// 1.001) for the leapfrog and 0.960x (0.910 - 1.037) for the paper's scheme
-/// (`bench/results/ab_pairs_batch.json`); earlier in the session, without the time bound, 0.962x
-/// (0.906 - 0.975) and 0.917x (0.888 - 0.962) (`ab_pairs_batch_without_time_bound.json`).
+/// [`crate::RunOptions::flush_every`], plus the queue.  Large batches (with a queue of
+/// [`QUEUE`]) let the solver, the output thread and the file writers wake each other
+/// rarely, so two cores idle less between them (measured side by side: `bench/results/`,
+/// "output batches").
 pub const BATCH: usize = 512;
 /// Batches queued before the solver waits for the thread (bounded memory; what the queue
 /// holds when the process is killed is lost, as any unflushed output is).
@@ -62,8 +58,8 @@ struct Owned {
 
 /// A state's copy.  A batch keeps as many as its records hold, not one per record: a
 /// state per record slot, filled wherever a shape step happened to fall in a batch, grew
-/// to 256 states of 20 kB in each of the batches in flight over a run (51 MB faulted in
-/// page by page on the solver's thread, 6 % of its time in the leapfrog's main job).
+/// to a state in every slot of each batch in flight over a run, all of it faulted in page by
+/// page on the solver's thread (`bench/results/`, "state pool").
 #[derive(Debug, Default)]
 struct StateCopy {
     positions: Vec<V2>,

@@ -497,9 +497,8 @@ pub struct Outputs {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ArchiveCompression {
-    /// LZ4 frames: the default.  On the main job it costs 0.5 s less CPU than zstd (about a
-    /// quarter of the logged run's wall time on two cores) for a 21 % larger file
-    /// (README, "What the outputs cost").
+    /// LZ4 frames: the default: much less CPU than zstd for a somewhat larger file (docs/performance.md,
+    /// "What the outputs cost").
     #[default]
     Lz4,
     /// zstd at its default level: the smaller archive, for long-term storage of many runs.
@@ -524,7 +523,7 @@ fn yes() -> bool {
     true
 }
 /// Default shape decimation of the outputs (`outputs.log_every`, `--log-every`), chosen from
-/// the logging-cost measurements in the README.
+/// the logging-cost measurements in docs/performance.md.
 pub const DEFAULT_LOG_EVERY: u64 = 50;
 
 fn default_log_every() -> u64 {

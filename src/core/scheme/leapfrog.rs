@@ -334,8 +334,8 @@ fn accelerate_law(
     let (a, vel) = (&mut a[..=n], &mut vel[..=n]);
     stretches(d, w, lam);
     // (Computing the tensions in the pass that adds up the strain energy and the stretch
-    // range for `level_powers`, saving it a pass over the cells, ran 1.05x slower: 11
-    // interleaved pairs of the main job's leapfrog.)
+    // range for `level_powers`, saving it a pass over the cells, was slower: `bench/results/`,
+    // "not kept".)
     if let Some(range) = tensions(lam, tov, speeds, &law) {
         (e.c2_min, e.c2_max) = range;
     }
@@ -370,8 +370,8 @@ fn accelerate_law(
     let mut v_left = vel[0];
     // Node j closes cell j - 1 and opens cell j; its acceleration is (F_j - F_{j-1}) / dS,
     // then the kick, then the sums over its velocity and the cell to its left.  (Unrolling
-    // by four with a constant partial sum per node, to keep the sums in registers, ran
-    // 1.35x slower: 11 interleaved pairs of the main job's leapfrog.)
+    // by four with a constant partial sum per node, to keep the sums in registers, was
+    // slower: `bench/results/`, "not kept".)
     let mut node = |vel: &mut [V2], j: usize, f: V2, f_prev: V2| {
         let x = (f - f_prev) * d.inv_ds;
         a[j] = x;
