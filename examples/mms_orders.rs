@@ -13,7 +13,7 @@ use cablesim_scenes::Reference;
 fn error(m: Manufactured, inner: InnerOptions, cells: usize, dt: f64, t_end: f64) -> (f64, f64) {
     let steps = (t_end / dt).round() as u64;
     let sc = mms::scenario(m, cells, dt, steps);
-    let mut s = Stepper::new(sc.problem, inner, false);
+    let mut s = Stepper::new(sc.problem, inner, false).expect("the manufactured problem is valid");
     let t0 = std::time::Instant::now();
     for _ in 0..steps {
         if let Err(e) = s.step() {

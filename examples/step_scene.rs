@@ -39,7 +39,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
 
     // The scene's validation and construction: only the physics it uses is built.
     let scenario = build(&scene)?;
-    let mut stepper = Stepper::new(scenario.problem, scene.numerics.inner, scene.outputs.loops);
+    let mut stepper = Stepper::new(scenario.problem, scene.numerics.inner, scene.outputs.loops)?;
     let e0 = stepper.initial_energy().total;
     println!(
         "{}: {} cells, dt = {:e}, {} of {} steps",

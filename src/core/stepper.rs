@@ -42,6 +42,7 @@ pub struct Problem {
 /// Why a step failed.  Every variant carries where and when, so a run can stop with a
 /// diagnosis.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum StepError {
     /// The inner solver hit its iteration cap above the tolerance.
     #[error(
@@ -191,6 +192,41 @@ pub struct Restart {
     pub jacobian: Option<JacobianBase>,
 }
 
+/// A problem the stepper cannot be built for (a scene file's check refuses each of these
+/// first, naming its key; this is the library's guard for problems built by hand).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProblemError {
+    /// Fewer than two cells.
+    #[error("{0} cells: a cable needs at least 2")]
+    Cells(usize),
+    /// A step that is not finite and positive.
+    #[error("dt = {0:e}: expected a finite step > 0")]
+    Step(f64),
+    /// An initial level with the wrong number of nodes.
+    #[error("initial level {level} has {nodes} nodes, expected {expected} (cells + 1)")]
+    Nodes {
+        /// The level (0 the newest).
+        level: usize,
+        /// Its nodes.
+        nodes: usize,
+        /// Cells + 1.
+        expected: usize,
+    },
+    /// A node of an initial level that is not finite.
+    #[error("initial level {level}, node {node}: position {x}, {y} is not finite")]
+    NotFinite {
+        /// The level (0 the newest).
+        level: usize,
+        /// The node.
+        node: usize,
+        /// Its x.
+        x: f64,
+        /// Its y.
+        y: f64,
+    },
+}
+
 /// A restart that does not fit the problem it is restored into.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("the restart state does not fit this run: {0}")]
@@ -321,18 +357,38 @@ pub fn first_step_limit(problem: &Problem) -> f64 {
 }
 
 impl Stepper {
-    /// Builds the stepper.  The problem is assumed validated (a scene file's check in
-    /// `cablesim-scenes` validates a scene before it builds one); this only checks array sizes.
-    pub fn new(problem: Problem, opts: InnerOptions, detect_loops: bool) -> Self {
+    /// Builds the stepper of `problem`.  The physics is assumed validated (a scene file's
+    /// check in `cablesim-scenes` validates a scene before it builds one); this refuses what
+    /// no stepper can be built for: fewer than two cells, a step that is not finite and
+    /// positive, initial levels of the wrong size or with a position that is not finite.
+    pub fn new(problem: Problem, opts: InnerOptions, detect_loops: bool) -> Result<Self, ProblemError> {
         let n = problem.cells;
         let dt = problem.dt;
+        if n < 2 {
+            return Err(ProblemError::Cells(n));
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ProblemError::Step(dt));
+        }
+        let levels: &[Vec<V2>] = match &problem.initial {
+            InitialHistory::Rest(p) => std::slice::from_ref(p),
+            InitialHistory::Levels(l) => l,
+        };
+        for (level, h) in levels.iter().enumerate() {
+            if h.len() != n + 1 {
+                return Err(ProblemError::Nodes { level, nodes: h.len(), expected: n + 1 });
+            }
+            if let Some((node, p)) = h.iter().enumerate().find(|(_, p)| !(p.x.is_finite() && p.y.is_finite()))
+            {
+                return Err(ProblemError::NotFinite { level, node, x: p.x, y: p.y });
+            }
+        }
         let ds = 1.0 / n as f64;
         let disc = disc(&problem);
         let hist = match problem.initial {
             InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
             InitialHistory::Levels(l) => l,
         };
-        assert!(hist.iter().all(|h| h.len() == n + 1), "history levels must have N+1 nodes");
         let sys = ImplicitSystem::new(disc, problem.model.forcing.is_some());
         let mut s = Stepper {
             model: problem.model,
@@ -381,7 +437,7 @@ impl Stepper {
             t.update(0, 0.0, &s.w, ds, &s.sys.eval.lam);
         }
         s.stretch.clone_from(&s.sys.eval.lam);
-        s
+        Ok(s)
     }
 
     /// The state to restart from at the current level (with [`Stepper::history`],
@@ -445,7 +501,8 @@ impl Stepper {
         }
         let detect_loops = r.loops.is_some();
         let mut s =
-            Stepper::new(Problem { initial: InitialHistory::Levels(levels), ..problem }, opts, detect_loops);
+            Stepper::new(Problem { initial: InitialHistory::Levels(levels), ..problem }, opts, detect_loops)
+                .map_err(|e| RestartMismatch(e.to_string()))?;
         match (&mut s.scheme, r.acceleration) {
             (SchemeState::Alpha(st), Some((a, a_prev))) => st.restore(a, a_prev),
             (SchemeState::Leapfrog(st), Some((a, a_prev))) => st.restore(a, a_prev, s.model.law, &stretch),
@@ -773,17 +830,20 @@ impl Stepper {
         &self.model
     }
 
+    #[cfg(feature = "bench")]
     /// Micro-benchmark hook: sets up the next step's system (history terms, predictor,
     /// loads) without solving it.
     pub fn bench_prepare(&mut self) {
         self.prepare_step(self.step + 1);
     }
 
+    #[cfg(feature = "bench")]
     /// Micro-benchmark hook: one residual evaluation at the prepared predictor.
     pub fn bench_residual(&mut self) -> f64 {
         self.sys.residual(&self.w, Want::Residual)
     }
 
+    #[cfg(feature = "bench")]
     /// Micro-benchmark hook: the forces of the newest level with its velocities (the
     /// leapfrog's one evaluation per step; the residual rows hold minus the accelerations).
     pub fn bench_forces(&mut self) -> f64 {
@@ -796,18 +856,21 @@ impl Stepper {
         self.sys.eval.res[1].x
     }
 
+    #[cfg(feature = "bench")]
     /// Micro-benchmark hook: the Newton matrix at the last evaluated iterate.
     pub fn bench_assemble(&mut self) {
         self.work.newton.forget();
         self.sys.assemble(&self.w);
     }
 
+    #[cfg(feature = "bench")]
     /// Micro-benchmark hook: the twisted block factorisation of the assembled matrix.
     pub fn bench_factor(&mut self) -> bool {
         self.work.newton.forget();
         self.work.newton.bt.factor(&self.sys.jac.diag, &self.sys.jac.lower, &self.sys.jac.upper).is_ok()
     }
 
+    #[cfg(feature = "bench")]
     /// Micro-benchmark hook: the forward and back substitutions with the last factorisation,
     /// on the last residual.
     pub fn bench_substitute(&mut self) -> f64 {
@@ -829,6 +892,7 @@ impl Stepper {
         }
     }
 
+    #[cfg(feature = "bench")]
     /// Residual of the next step's implicit system at an arbitrary iterate `w` (N+1 nodes; the
     /// rows of the unknown nodes: interior, and free ends), with
     /// the exact block-tridiagonal Jacobian as dense rows: for tests (Jacobian against
@@ -914,7 +978,40 @@ mod tests {
         let levels = [nodes(0.0), nodes(-dt), nodes(-2.0 * dt), nodes(-3.0 * dt)];
         let problem = Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme };
         let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
-        Stepper::new(problem, opts, false)
+        Stepper::new(problem, opts, false).expect("a valid problem")
+    }
+
+    #[test]
+    fn a_problem_no_stepper_can_be_built_for_is_refused_by_name() {
+        let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
+        let base = forced_stepper(TimeScheme::Paper);
+        let problem = |cells: usize, dt: f64, initial: InitialHistory| Problem {
+            model: base.model.clone(),
+            cells,
+            dt,
+            initial,
+            scheme: TimeScheme::Paper,
+        };
+        let line = |n: usize| (0..=n).map(|i| V2::new(i as f64 / n as f64, 0.0)).collect::<Vec<_>>();
+        let err = |p: Problem| Stepper::new(p, opts, false).err();
+        assert_eq!(err(problem(1, 1e-3, InitialHistory::Rest(line(1)))), Some(ProblemError::Cells(1)));
+        assert_eq!(err(problem(8, 0.0, InitialHistory::Rest(line(8)))), Some(ProblemError::Step(0.0)));
+        assert!(matches!(
+            err(problem(8, f64::NAN, InitialHistory::Rest(line(8)))),
+            Some(ProblemError::Step(_))
+        ));
+        let short = [line(8), line(8), line(7), line(8)];
+        assert_eq!(
+            err(problem(8, 1e-3, InitialHistory::Levels(short))),
+            Some(ProblemError::Nodes { level: 2, nodes: 8, expected: 9 })
+        );
+        let mut bad = line(8);
+        bad[3].y = f64::INFINITY;
+        assert!(matches!(
+            err(problem(8, 1e-3, InitialHistory::Rest(bad))),
+            Some(ProblemError::NotFinite { level: 0, node: 3, .. })
+        ));
+        assert!(err(problem(8, 1e-3, InitialHistory::Rest(line(8)))).is_none());
     }
 
     /// Fused velocity sums against [`VelocitySums::of`] of the same velocities: the same terms

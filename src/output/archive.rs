@@ -24,6 +24,7 @@ use cablesim_scenes::Scene;
 
 /// What reading an archive may fail with.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ArchiveError {
     /// The file could not be read.
     #[error("reading {path}")]

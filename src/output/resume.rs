@@ -188,12 +188,15 @@ impl ResumePoint {
     /// The stepper at the checkpoint, for `scenario` (built from [`ResumePoint::config`]).
     pub fn stepper(&self, scenario: &Scenario) -> Result<Stepper, ArchiveError> {
         let cfg = &self.config;
-        let fresh = || Stepper::new(scenario.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
-        let Some(c) = &self.checkpoint else { return Ok(fresh()) };
+        let fresh = || {
+            Stepper::new(scenario.problem.clone(), cfg.numerics.inner, cfg.outputs.loops)
+                .map_err(|e| ArchiveError::Inconsistent(format!("the archived scene: {e}")))
+        };
+        let Some(c) = &self.checkpoint else { return fresh() };
         let Some(restart) = &c.restart else {
             // Step 0 of an archive written before checkpoints carried the restart state: the
             // initial level is the scene's own.
-            return Ok(fresh());
+            return fresh();
         };
         let bad = |e: String| ArchiveError::Inconsistent(format!("the checkpoint of step {}: {e}", c.step));
         let n = c.x.len();

@@ -138,7 +138,10 @@ pub fn run(
     sinks: &mut [&mut dyn Sink],
     stop: &AtomicBool,
 ) -> Finished {
-    let stepper = Stepper::new(scenario.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
+    // A validated scene builds a valid problem: each of `ProblemError`'s cases is a key the
+    // scene's check refuses first.
+    let stepper = Stepper::new(scenario.problem.clone(), cfg.numerics.inner, cfg.outputs.loops)
+        .expect("a validated scene builds a valid problem");
     let ctx = context(cfg, name, &scenario, opts);
     let first_err = start(&ctx, &stepper, sinks).err();
     drive(cfg, stepper, scenario, opts, sinks, stop, first_err)

@@ -4,6 +4,7 @@ use crate::record::{Outcome, RunContext, StepRecord};
 
 /// What a sink may fail with.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SinkError {
     /// An I/O error of a file-writing sink.
     #[error("{sink}")]

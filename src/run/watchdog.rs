@@ -6,6 +6,7 @@ use cablesim_scenes::Scene;
 
 /// Why a run stopped early: a failed step, or a breakdown the runner's watchdog saw.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum RunError {
     /// A failure as an archive recorded it (replay: the text is all there is).
     #[error("{0}")]

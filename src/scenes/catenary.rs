@@ -34,6 +34,7 @@ pub struct ElasticCatenary {
 
 /// Why no catenary exists.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum CatenaryError {
     /// The supports are one above the other (no horizontal span).
     #[error("the supports must be apart across gravity (span {0:.3e})")]

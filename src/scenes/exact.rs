@@ -23,6 +23,7 @@ use cablesim_core::model::{Law, V2};
 
 /// Why no exact solution exists for the parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ExactError {
     /// The end speed exceeds the admissibility limit of the law.
     #[error("invalid speed = {speed}: expected 0 < speed < {limit:.6} (c_T(lam1) <= c_L(lam1) for {law})")]

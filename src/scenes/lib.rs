@@ -182,7 +182,8 @@ mod tests {
                 }
                 let problem = build(&s).unwrap().problem;
                 let direct = cablesim_core::stepper::first_step_limit(&problem);
-                let mut stepper = cablesim_core::stepper::Stepper::new(problem, s.numerics.inner, false);
+                let mut stepper =
+                    cablesim_core::stepper::Stepper::new(problem, s.numerics.inner, false).unwrap();
                 let own = stepper.stable_dt().unwrap();
                 assert!(direct.is_finite() && direct > 0.0, "{}: {direct}", b.name);
                 assert_eq!(direct.to_bits(), own.to_bits(), "{} mu {mu:?}: {direct} vs {own}", b.name);

@@ -10,6 +10,7 @@ use crate::spec::Scene;
 
 /// Why a scene could not be read.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SceneError {
     /// The TOML does not parse.
     #[error("{origin}: TOML syntax error at line {line}, column {column}: {message}")]

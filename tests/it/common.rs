@@ -27,7 +27,7 @@ pub fn with_steps(mut s: Scene, steps: u64) -> Scene {
 pub fn run_to_end(cfg: &Scene) -> Stepper {
     let sc = cablesim::scenes::build(cfg).expect("valid config");
     let steps = sc.steps;
-    let mut s = Stepper::new(sc.problem, cfg.numerics.inner, cfg.outputs.loops);
+    let mut s = Stepper::new(sc.problem, cfg.numerics.inner, cfg.outputs.loops).unwrap();
     for _ in 0..steps {
         s.step().unwrap_or_else(|e| panic!("{e}"));
     }
@@ -40,7 +40,7 @@ pub fn mms_error(m: Manufactured, cells: usize, dt: f64, t_end: f64) -> (f64, St
     let sc = mms::scenario(m, cells, dt, steps);
     // 1e-12: above the round-off floor of the residual (~eps (N dt)^2 / eta_1, 2e-13 at
     // N = 1000, dt = 1/40) and far below every discretisation error measured here.
-    let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+    let mut s = Stepper::new(sc.problem, newton(1e-12), false).unwrap();
     for _ in 0..steps {
         s.step().unwrap_or_else(|e| panic!("{e}"));
     }

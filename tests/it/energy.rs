@@ -68,7 +68,7 @@ fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_fu
     let mut cfg = Scene::paper("pressure-impact");
     cfg.outputs.loops = false;
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.numerics.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.numerics.inner, false).unwrap();
     let marks = [2_000u64, 4_000, 10_000, 20_000, 40_000, 100_000];
     let mut at_marks = Vec::new();
     let mut err_at_1 = 0.0;

@@ -68,7 +68,7 @@ fn inviscid_pressure_impact_with_generalized_alpha_stays_bounded_through_near_co
     c.cable.mu = 0.0;
     c.numerics.scheme = ga(0.8);
     let sc = cablesim::scenes::build(&c).unwrap();
-    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, c.numerics.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, c.numerics.inner, false).unwrap();
     let (mut lmin, mut lmax, mut emax) = (f64::INFINITY, 0.0f64, 0.0f64);
     for _ in 0..c.numerics.steps {
         let st = s.step().unwrap_or_else(|e| panic!("{e}"));
@@ -274,7 +274,7 @@ fn a_collapsed_segment_stops_the_first_step_with_a_diagnosis() {
     if let cablesim::core::stepper::InitialHistory::Rest(p) = &mut sc.problem.initial {
         p[101] = p[100]; // cell 100 has zero length
     }
-    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.numerics.inner, false);
+    let mut s = cablesim::core::stepper::Stepper::new(sc.problem, cfg.numerics.inner, false).unwrap();
     let e = s.step().unwrap_err();
     let msg = e.to_string();
     eprintln!("{msg}");

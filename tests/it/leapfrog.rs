@@ -15,7 +15,7 @@ use crate::common::{laws, mirror_error, newton, orders, table};
 fn mms_positions(m: Manufactured, cells: usize, dt: f64, t_end: f64, scheme: TimeScheme) -> Vec<V2> {
     let steps = (t_end / dt).round() as u64;
     let sc = mms::scenario_with(m, cells, dt, steps, scheme);
-    let mut s = Stepper::new(sc.problem, newton(1e-13), false);
+    let mut s = Stepper::new(sc.problem, newton(1e-13), false).unwrap();
     for _ in 0..steps {
         s.step().unwrap_or_else(|e| panic!("{e}"));
     }
@@ -105,7 +105,7 @@ fn the_stability_limit_is_sharp_and_the_guard_stops_a_step_above_it() {
     let energy_after = |frac: f64, steps: u64| {
         let c = transverse(n, frac * limit, steps);
         let sc = cablesim::scenes::build(&c).unwrap();
-        let mut s = Stepper::new(sc.problem, c.numerics.inner, false);
+        let mut s = Stepper::new(sc.problem, c.numerics.inner, false).unwrap();
         s.set_stability_guard(false);
         for _ in 0..steps {
             if s.step().is_err() {
@@ -127,7 +127,7 @@ fn the_stability_limit_is_sharp_and_the_guard_stops_a_step_above_it() {
 
     let c = transverse(n, 1.02 * limit, 10);
     let sc = cablesim::scenes::build(&c).unwrap();
-    let mut s = Stepper::new(sc.problem, c.numerics.inner, false);
+    let mut s = Stepper::new(sc.problem, c.numerics.inner, false).unwrap();
     match s.step() {
         Err(e @ StepError::Unstable { step: 1, .. }) => {
             let msg = e.to_string();
@@ -159,7 +159,7 @@ fn the_guard_follows_viscosity_pressure_and_mooney_rivlin_compression() {
     c.cable.law = Law::MooneyRivlin { beta: 0.6 };
     c.numerics.steps = 6000;
     let sc = cablesim::scenes::build(&c).unwrap();
-    let mut s = Stepper::new(sc.problem, c.numerics.inner, false);
+    let mut s = Stepper::new(sc.problem, c.numerics.inner, false).unwrap();
     let e = loop {
         match s.step() {
             Ok(st) => assert!(st.step < 6000, "Mooney–Rivlin compression must hit the limit"),
@@ -183,7 +183,7 @@ fn inviscid_transverse_impact_at_courant_one_is_accurate_and_conserves_energy() 
     assert_eq!(c.numerics.steps, 320);
     let sc = cablesim::scenes::build(&c).unwrap();
     let reference = sc.reference.clone().unwrap();
-    let mut s = Stepper::new(sc.problem, c.numerics.inner, false);
+    let mut s = Stepper::new(sc.problem, c.numerics.inner, false).unwrap();
     let mut at40 = 0.0;
     for _ in 0..320 {
         let st = s.step().unwrap_or_else(|e| panic!("{e}"));
@@ -232,7 +232,7 @@ fn leapfrog_energy_budget_error_falls_at_second_order_on_the_manufactured_soluti
         .map(|&dt| {
             let steps = (0.5 / dt).round() as u64;
             let sc = mms::scenario_with(m, 100, dt, steps, TimeScheme::Leapfrog);
-            let mut s = Stepper::new(sc.problem, newton(1e-13), false);
+            let mut s = Stepper::new(sc.problem, newton(1e-13), false).unwrap();
             for _ in 0..steps {
                 s.step().unwrap_or_else(|e| panic!("{e}"));
             }

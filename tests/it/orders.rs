@@ -55,7 +55,8 @@ fn generalized_alpha_time_order_is_two() {
                 let sc =
                     mms::scenario_with(m, 1000, dt, steps, TimeScheme::GeneralizedAlpha { rho_inf: rho });
                 let mut s =
-                    cablesim::core::stepper::Stepper::new(sc.problem, crate::common::newton(1e-12), false);
+                    cablesim::core::stepper::Stepper::new(sc.problem, crate::common::newton(1e-12), false)
+                        .unwrap();
                 for _ in 0..steps {
                     s.step().unwrap();
                 }

@@ -106,8 +106,8 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
         let sc = cablesim::scenes::build(&cfg).unwrap();
         let steps = sc.steps;
         assert!(at < steps, "{name}: {at} < {steps}");
-        let mut straight = Stepper::new(sc.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
-        let mut first = Stepper::new(sc.problem.clone(), cfg.numerics.inner, cfg.outputs.loops);
+        let mut straight = Stepper::new(sc.problem.clone(), cfg.numerics.inner, cfg.outputs.loops).unwrap();
+        let mut first = Stepper::new(sc.problem.clone(), cfg.numerics.inner, cfg.outputs.loops).unwrap();
         for _ in 0..at {
             straight.step().unwrap_or_else(|e| panic!("{name}: {e}"));
             first.step().unwrap();
@@ -146,7 +146,7 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
 fn a_restart_that_does_not_fit_the_problem_is_refused_not_used() {
     let cfg = scene("pressure-impact", &["numerics.steps=50"]);
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = Stepper::new(sc.problem.clone(), cfg.numerics.inner, true);
+    let mut s = Stepper::new(sc.problem.clone(), cfg.numerics.inner, true).unwrap();
     for _ in 0..20 {
         s.step().unwrap();
     }

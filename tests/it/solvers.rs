@@ -31,7 +31,7 @@ fn rk_and_newton_agree_to_the_solve_tolerance_step_by_step() {
     let tol = 1e-12;
     let cfg = Scene::paper("pressure-impact");
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = Stepper::new(sc.problem, newton(tol), false);
+    let mut s = Stepper::new(sc.problem, newton(tol), false).unwrap();
     let mut worst = 0.0f64;
     for _ in 0..1000 {
         let mut other = s.clone();
@@ -62,7 +62,7 @@ fn the_lagged_newton_matrix_converges_each_step_to_the_exact_newton_level() {
             tol,
             max_iter: NEWTON_DEFAULT_MAX_ITER,
         };
-        let mut s = Stepper::new(sc.problem, opts, false);
+        let mut s = Stepper::new(sc.problem, opts, false).unwrap();
         let (mut worst, mut updates) = (0.0f64, 0u64);
         for _ in 0..1000 {
             let mut exact = s.clone();
@@ -90,7 +90,7 @@ fn rk_and_newton_runs_converge_to_each_other_as_the_tolerance_shrinks() {
     let cfg = crate::common::with_steps(Scene::paper("pressure-impact"), 400);
     let run = |inner: InnerOptions| {
         let sc = cablesim::scenes::build(&cfg).unwrap();
-        let mut s = Stepper::new(sc.problem, inner, false);
+        let mut s = Stepper::new(sc.problem, inner, false).unwrap();
         for _ in 0..cfg.numerics.steps {
             s.step().unwrap_or_else(|e| panic!("{e}"));
         }
@@ -117,7 +117,7 @@ fn newton_jacobian_matches_finite_differences() {
         cfg.cable.mu = 1e-2;
         cfg.numerics.dt = 1e-2;
         let sc = cablesim::scenes::build(&cfg).unwrap();
-        let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+        let mut s = Stepper::new(sc.problem, newton(1e-12), false).unwrap();
         // Take two steps so the history is not constant, then probe at a perturbed state.
         s.step().unwrap();
         s.step().unwrap();
@@ -163,7 +163,7 @@ fn generalized_alpha_fused_and_standalone_step_set_up_agree_bit_for_bit() {
     let sc = cablesim::scenes::build(&cfg).unwrap();
     // Newton's method proper: a probe replaces a lagged Newton matrix, which would change
     // the probed run's path (to the tolerance) for a reason other than the set-up.
-    let mut fused = Stepper::new(sc.problem, exact_newton(1e-12), false);
+    let mut fused = Stepper::new(sc.problem, exact_newton(1e-12), false).unwrap();
     let mut probed = fused.clone();
     for k in 0..300 {
         if k % 3 == 0 {
@@ -191,7 +191,7 @@ fn the_stretch_reported_is_that_of_the_accepted_level_even_after_a_failed_step()
         cfg.numerics.scheme = scheme;
         let sc = cablesim::scenes::build(&cfg).unwrap();
         let n = cfg.cable.cells;
-        let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+        let mut s = Stepper::new(sc.problem, newton(1e-12), false).unwrap();
         let of_positions = |s: &Stepper| -> Vec<f64> {
             let p = s.positions();
             (0..n).map(|j| ((p[j + 1] - p[j]) * n as f64).norm()).collect()
@@ -226,7 +226,7 @@ fn newton_jacobian_with_a_free_end_matches_finite_differences() {
             cfg.numerics.scheme = cablesim::core::scheme::TimeScheme::GeneralizedAlpha { rho_inf: 0.8 };
         }
         let sc = cablesim::scenes::build(&cfg).unwrap();
-        let mut s = Stepper::new(sc.problem, newton(1e-12), false);
+        let mut s = Stepper::new(sc.problem, newton(1e-12), false).unwrap();
         s.step().unwrap();
         s.step().unwrap();
         let n = cfg.cable.cells;
@@ -270,7 +270,7 @@ fn newton_jacobian_with_a_free_end_matches_finite_differences() {
 fn newton_converges_quadratically_on_the_paper_run() {
     let cfg = Scene::paper("pressure-impact");
     let sc = cablesim::scenes::build(&cfg).unwrap();
-    let mut s = Stepper::new(sc.problem, exact_newton(1e-14), false);
+    let mut s = Stepper::new(sc.problem, exact_newton(1e-14), false).unwrap();
     let (c, floor) = (1e3, 1e-13);
     let (mut checked, mut small) = (0, 0);
     for step in 1..=2000 {

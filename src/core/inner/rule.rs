@@ -79,6 +79,7 @@ pub struct RkSpectrum {
 
 /// Why an inner solve failed (the stepper adds where and when).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub enum InnerFailure {
     /// The stop rule said [`Verdict::Diverged`].
     Diverged {
