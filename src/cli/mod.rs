@@ -178,6 +178,26 @@ impl Outputs {
     }
 }
 
+/// A resumed run's outputs: the progress bar stays off while the records before the
+/// checkpoint are handed over again.
+struct Resuming {
+    outputs: Outputs,
+    quiet: bool,
+}
+
+impl cablesim::output::resume::ResumeOutputs for Resuming {
+    fn sinks(&mut self, reemitting: bool) -> Vec<&mut dyn Sink> {
+        self.outputs.sinks(self.quiet || reemitting)
+    }
+
+    fn sync_archive(&mut self) -> Result<(), run::SinkError> {
+        match &mut self.outputs.files {
+            Some(f) => f.call(|f| f.mcap.as_mut().map_or(Ok(()), McapSink::sync)),
+            None => Ok(()),
+        }
+    }
+}
+
 /// The end of `run` and `resume`: the summary (with `extra`'s changes) to
 /// `OUT/NAME.summary.json` (and `also`), the report, the exit code.
 fn conclude(
@@ -276,7 +296,7 @@ fn resume(
     flush_every: std::time::Duration,
     checkpoint_every: Option<u64>,
 ) -> anyhow::Result<ExitCode> {
-    use cablesim::output::resume::{resume_point, Ended};
+    use cablesim::output::resume::{continue_run, resume_point, resuming_name, Ended};
     let point = resume_point(&a.file).with_context(|| format!("reading {}", a.file.display()))?;
     if let Some(w) = &point.recovery {
         eprintln!("warning: {}: {w}", a.file.display());
@@ -308,17 +328,10 @@ fn resume(
         }
         Ended::Cut | Ended::Stopped(_) => {}
     }
-    let cfg = point.config.clone();
-    let scenario = cablesim::scenes::build(&cfg)?;
-    let stepper = point.stepper(&scenario).with_context(|| format!("restoring {}", a.file.display()))?;
+    let scenario = cablesim::scenes::build(&point.config)?;
     let k = point.step();
     let rrd = dir.join(format!("{stem}.rrd"));
-    let tmp = |p: &std::path::Path| {
-        let mut s = p.as_os_str().to_owned();
-        s.push(".resuming");
-        std::path::PathBuf::from(s)
-    };
-    let (mcap_tmp, rrd_tmp) = (tmp(&a.file), tmp(&rrd));
+    let (mcap_tmp, rrd_tmp) = (resuming_name(&a.file), resuming_name(&rrd));
     let targets = cablesim::output::RerunTargets {
         file: (!a.no_rrd).then(|| rrd_tmp.clone()),
         spawn: false,
@@ -326,7 +339,7 @@ fn resume(
     };
     let mcap = McapSink::new(&mcap_tmp)
         .with_metadata(cablesim::output::topics::key::RESUMED_FROM, format!("{k} ({})", a.file.display()));
-    let mut outputs = Outputs::new(&targets, Some(mcap));
+    let outputs = Outputs::new(&targets, Some(mcap));
     let opts = RunOptions {
         log_every: point.log_every,
         checkpoint_every: checkpoint_every.unwrap_or(point.checkpoint_every),
@@ -342,26 +355,13 @@ fn resume(
             point.last_step
         );
     }
-    {
-        let ctx = point.context(&point.name, &scenario);
-        let mut sinks = outputs.sinks(true);
-        point
-            .reemit(&a.file, &ctx, &stepper, &mut sinks)
-            .with_context(|| format!("re-emitting {}", a.file.display()))?;
-    }
-    // The new archive holds everything up to the checkpoint: make it durable, then put the
-    // new files in place of the old ones (a kill before this point leaves the old files as
-    // they were; a kill after it, a new archive to resume from).  The recording needs no
-    // sync: a later resume rewrites it whole from the archive (and a sync would cut its
-    // chunks where the uninterrupted run's are not cut).
-    if let Some(f) = &mut outputs.files {
-        f.call(|f| f.mcap.as_mut().map_or(Ok(()), McapSink::sync)).context("writing the archive")?;
-    }
-    std::fs::rename(&mcap_tmp, &a.file).with_context(|| format!("replacing {}", a.file.display()))?;
+    let mut files = vec![(mcap_tmp, a.file.clone())];
     if !a.no_rrd {
-        std::fs::rename(&rrd_tmp, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
+        files.push((rrd_tmp, rrd.clone()));
     }
-    let finished = run::resume(&cfg, stepper, scenario, &opts, &mut outputs.sinks(a.quiet), stop);
+    let mut resuming = Resuming { outputs, quiet: a.quiet };
+    let finished = continue_run(&point, &point.name, scenario, &opts, &mut resuming, &files, stop)?;
+    let outputs = resuming.outputs;
     let file = a.file.clone();
     conclude(
         finished,

@@ -18,7 +18,8 @@
 //! The steps after `K` are recomputed, bit for bit what the run would have computed: the files
 //! of a resumed run equal an uninterrupted run's (tests/it/resume.rs).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 use crate::archive::{self, ArchiveError, Record};
 use crate::proto;
@@ -26,9 +27,101 @@ use crate::topics::{self, key};
 use cablesim_core::inner::{InnerSolver, DEFAULT_JACOBIAN_AGE};
 use cablesim_core::model::V2;
 use cablesim_core::stepper::{StepStats, Stepper};
-use cablesim_run::{RunContext, Sink, StateView, Status, StepRecord, CHECKPOINT_EVERY};
+use cablesim_run::{
+    Finished, RunContext, RunOptions, Sink, SinkError, StateView, Status, StepRecord, CHECKPOINT_EVERY,
+};
 use cablesim_scenes::reference::Scenario;
 use cablesim_scenes::Scene;
+
+/// `path` with `.resuming` appended: where a resumed run writes each of its files until its
+/// new archive holds everything up to the checkpoint.
+pub fn resuming_name(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".resuming");
+    PathBuf::from(s)
+}
+
+/// The outputs of a resumed run, as its caller arranged them (the command line's files on
+/// their thread, a study's sinks).
+pub trait ResumeOutputs {
+    /// The sinks to hand records to; `reemitting` while the records before the checkpoint
+    /// are handed over again (a progress bar would count them as new steps).
+    fn sinks(&mut self, reemitting: bool) -> Vec<&mut dyn Sink>;
+    /// Writes everything handed over so far through to the new archive and syncs it.
+    fn sync_archive(&mut self) -> Result<(), SinkError>;
+}
+
+/// Why a resume stopped before its first new step (nothing of the old files replaced).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ResumeError {
+    /// The checkpoint does not restore into a stepper of the archived scene.
+    #[error("restoring {path}")]
+    Restore {
+        /// The archive.
+        path: String,
+        /// Why.
+        #[source]
+        source: ArchiveError,
+    },
+    /// The records before the checkpoint could not be read back.
+    #[error("re-emitting {path}")]
+    Reemit {
+        /// The archive.
+        path: String,
+        /// Why.
+        #[source]
+        source: ArchiveError,
+    },
+    /// The new archive could not be written through.
+    #[error("writing the archive")]
+    Sync(#[source] SinkError),
+    /// A new file could not take the old one's name.
+    #[error("replacing {path}")]
+    Replace {
+        /// The old file.
+        path: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Continues the archived run of `point` under the name `name`:
+/// restores the stepper from the checkpoint, re-emits the records before it into `outputs`,
+/// makes the new archive durable, puts each new file in place of the old one (`files`:
+/// (written, final) pairs, written under [`resuming_name`]s), then runs the remaining steps.
+/// A kill before the renames leaves the old files as they were; after them, a new archive
+/// to resume from.  The command line's `resume` and a study's takeover of a killed run both
+/// go through here.
+pub fn continue_run(
+    point: &ResumePoint,
+    name: &str,
+    scenario: Scenario,
+    opts: &RunOptions,
+    outputs: &mut impl ResumeOutputs,
+    files: &[(PathBuf, PathBuf)],
+    stop: &AtomicBool,
+) -> Result<Finished, ResumeError> {
+    let archive = &point.archive;
+    let path = || archive.display().to_string();
+    let stepper = point.stepper(&scenario).map_err(|source| ResumeError::Restore { path: path(), source })?;
+    {
+        let ctx = point.context(name, &scenario);
+        let mut sinks = outputs.sinks(true);
+        point
+            .reemit(archive, &ctx, &stepper, &mut sinks)
+            .map_err(|source| ResumeError::Reemit { path: path(), source })?;
+    }
+    // The recording needs no sync: a later resume rewrites it whole from the archive (and a
+    // sync would cut its chunks where the uninterrupted run's are not cut).
+    outputs.sync_archive().map_err(ResumeError::Sync)?;
+    for (written, to) in files {
+        std::fs::rename(written, to)
+            .map_err(|source| ResumeError::Replace { path: to.display().to_string(), source })?;
+    }
+    Ok(cablesim_run::resume(&point.config, stepper, scenario, opts, &mut outputs.sinks(false), stop))
+}
 
 /// How the archived run ended, where it says so.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -46,6 +139,8 @@ pub enum Ended {
 /// Where an archived run can continue.
 #[derive(Debug, Clone)]
 pub struct ResumePoint {
+    /// The archive it was read from.
+    pub archive: PathBuf,
     /// The run's scene (validated).
     pub config: Scene,
     /// The run's name (file stem of its outputs).
@@ -138,6 +233,7 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     }
     let started_unix_ns = md.get(key::STARTED).and_then(|v| v.parse().ok()).unwrap_or(0);
     Ok(ResumePoint {
+        archive: path.to_path_buf(),
         config,
         name,
         log_every,

@@ -22,9 +22,9 @@ use std::time::Instant;
 use crate::study::plan::PlannedRun;
 use crate::study::qoi::{QoiSink, RunQoi};
 use crate::study::spec::StudyFile;
-use cablesim_output::resume::{resume_point, Ended, ResumePoint};
+use cablesim_output::resume::{continue_run, resume_point, resuming_name, Ended, ResumeOutputs, ResumePoint};
 use cablesim_output::{McapSink, RerunSink, RerunTargets, StudyRecording, SummarySink};
-use cablesim_run::{RunOptions, Sink, Status};
+use cablesim_run::{RunOptions, Sink, SinkError, Status};
 
 /// The folder of the published runs.
 pub const RUNS: &str = "runs";
@@ -143,12 +143,43 @@ fn take_over_partial(partial: &Path) -> std::io::Result<Takeover> {
     }
 }
 
-/// `path` with `.resuming` appended: where a resumed run's files are written until the
-/// archive holds everything up to the checkpoint.
-fn resuming(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".resuming");
-    PathBuf::from(s)
+/// A study run's sinks: summary and quantities always, recording and archive as its scene
+/// says.
+struct RunSinks {
+    summary: SummarySink,
+    qoi: QoiSink,
+    rerun: RerunSink,
+    archive: McapSink,
+    rrd: bool,
+    mcap: bool,
+}
+
+impl ResumeOutputs for RunSinks {
+    fn sinks(&mut self, _reemitting: bool) -> Vec<&mut dyn Sink> {
+        let mut sinks: Vec<&mut dyn Sink> = vec![&mut self.summary, &mut self.qoi];
+        if self.rrd {
+            sinks.push(&mut self.rerun);
+        }
+        if self.mcap {
+            sinks.push(&mut self.archive);
+        }
+        sinks
+    }
+
+    fn sync_archive(&mut self) -> Result<(), SinkError> {
+        self.archive.sync()
+    }
+}
+
+/// An error with its causes, on one line.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s += &format!(": {c}");
+        cause = c.source();
+    }
+    s
 }
 
 fn sync_file(path: &Path) -> std::io::Result<()> {
@@ -213,10 +244,8 @@ pub fn run_one(
     // A resumed run writes beside the killed run's files until its archive holds everything
     // up to the checkpoint, then takes their names.
     let (rrd_out, mcap_out) =
-        if resumed { (resuming(&rrd), resuming(&mcap)) } else { (rrd.clone(), mcap.clone()) };
-    let mut summary = SummarySink::default();
-    let mut qoi = QoiSink::new(&study.qoi);
-    let mut rerun = RerunSink::for_study(
+        if resumed { (resuming_name(&rrd), resuming_name(&mcap)) } else { (rrd.clone(), mcap.clone()) };
+    let rerun = RerunSink::for_study(
         RerunTargets { file: Some(rrd_out.clone()), spawn: false, connect: None },
         study_recording(study, r),
     );
@@ -224,34 +253,28 @@ pub fn run_one(
     if let Some(p) = &point {
         archive = archive.with_metadata(cablesim_output::topics::key::RESUMED_FROM, p.step().to_string());
     }
+    let mut out = RunSinks {
+        summary: SummarySink::default(),
+        qoi: QoiSink::new(&study.qoi),
+        rerun,
+        archive,
+        rrd: r.scene.outputs.rrd,
+        mcap: r.scene.outputs.mcap,
+    };
     let opts = RunOptions { log_every: r.scene.outputs.log_every, ..RunOptions::default() };
-    let refused = |message: String| ExecError::Refused { id: r.id.clone(), message };
-    macro_rules! sinks {
-        () => {{
-            let mut sinks: Vec<&mut dyn Sink> = vec![&mut summary, &mut qoi];
-            if r.scene.outputs.rrd {
-                sinks.push(&mut rerun);
-            }
-            if r.scene.outputs.mcap {
-                sinks.push(&mut archive);
-            }
-            sinks
-        }};
-    }
     let finished = match &point {
-        None => cablesim_run::run(&r.scene, &r.id, scenario, &opts, &mut sinks!(), stop),
+        None => cablesim_run::run(&r.scene, &r.id, scenario, &opts, &mut out.sinks(false), stop),
         Some(p) => {
-            let stepper = p.stepper(&scenario).map_err(|e| refused(format!("resuming: {e}")))?;
-            let ctx = p.context(&r.id, &scenario);
-            p.reemit(&mcap, &ctx, &stepper, &mut sinks!()).map_err(|e| refused(format!("resuming: {e}")))?;
-            archive.sync().map_err(|e| refused(format!("resuming: {}", e.chain())))?;
-            std::fs::rename(&mcap_out, &mcap).map_err(ioe(&mcap))?;
+            let mut files = vec![(mcap_out.clone(), mcap.clone())];
             if r.scene.outputs.rrd {
-                std::fs::rename(&rrd_out, &rrd).map_err(ioe(&rrd))?;
+                files.push((rrd_out.clone(), rrd.clone()));
             }
-            cablesim_run::resume(&r.scene, stepper, scenario, &opts, &mut sinks!(), stop)
+            continue_run(p, &r.id, scenario, &opts, &mut out, &files, stop).map_err(|e| {
+                ExecError::Refused { id: r.id.clone(), message: format!("resuming: {}", chain(&e)) }
+            })?
         }
     };
+    let RunSinks { summary, qoi, rerun, archive, .. } = out;
     let outcome = finished.outcome;
     let q = qoi.finish_qoi(&r.id, &outcome);
     if !matches!(outcome.status, Status::Completed | Status::Diverged) {
