@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """Run the shell snippets of a Markdown file, as a reader would type them.
 
-Usage: tools/run_snippets.py FILE.md [--bin CABLESIM] [--rerun RERUN] [--keep]
+Usage: tools/run_snippets.py FILE.md [--bin CABLESIM] [--rerun RERUN] [--python PYTHON] [--keep]
 
 Every ```sh block of FILE.md runs, in order, in one bash script (-euo pipefail) in a fresh
 temporary folder holding the repository's examples/, as a new user would in the clone: `cablesim` is the built binary
 (--bin, default $CARGO_TARGET_DIR/release/cablesim), `cargo run --release -- ARGS` is the same
 binary, `cargo run ... --example` runs in the repository, `rerun FILE.rrd` (which would open
 the viewer) becomes `rerun rrd verify FILE.rrd`.  Installing (`cargo install`, `pip install`)
-and `cargo test` are left to CI's own steps.  Exit status: the script's.
+and `cargo test` are left to CI's own steps.  A ```python block runs whole with the external
+readers' interpreter (--python, default the CI's venv).  Exit status: the script's.
 """
 import argparse
 import os
@@ -22,12 +23,14 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
 def blocks(text: str):
-    out, cur = [], None
+    """The file's shell and Python blocks, in order: (language, lines)."""
+    out, cur, lang = [], None, None
     for line in text.splitlines():
-        if cur is None and re.match(r"^```(sh|bash|console)\s*$", line.strip()):
-            cur = []
+        m = re.match(r"^```(sh|bash|console|python)\s*$", line.strip())
+        if cur is None and m:
+            cur, lang = [], "python" if m.group(1) == "python" else "sh"
         elif cur is not None and line.strip() == "```":
-            out.append(cur)
+            out.append((lang, cur))
             cur = None
         elif cur is not None:
             cur.append(line)
@@ -54,18 +57,27 @@ def main():
     ap.add_argument("file")
     target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
     ap.add_argument("--bin", default=os.path.join(target, "release", "cablesim"))
-    ap.add_argument("--rerun", default=os.path.expanduser("~/.cache/cablesim-venv/bin/rerun"))
+    venv = os.environ.get("CABLESIM_VENV", os.path.expanduser("~/.cache/cablesim-venv"))
+    ap.add_argument("--rerun", default=os.path.join(venv, "bin", "rerun"))
+    ap.add_argument("--python", default=os.path.join(venv, "bin", "python"))
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
     a = ap.parse_args()
-    lines = [t for b in blocks(pathlib.Path(a.file).read_text()) for l in b if (t := translate(l))]
-    # The echo shows the translated line; the command itself runs unquoted.
-    script = "set -euo pipefail\n" + "".join(
-        "echo " + "'$ " + l.replace("'", "'\\''") + "'\n" + l + "\n" for l in lines
-    )
+    script, lines = "set -euo pipefail\n", []
+    for lang, block in blocks(pathlib.Path(a.file).read_text()):
+        if lang == "python":
+            # A Python block runs whole, with the external readers' interpreter.
+            script += "echo '$ python (a block of the page)'\n\"$PYTHON\" - <<'CABLESIM_PY'\n" + "\n".join(block) + "\nCABLESIM_PY\n"
+            lines.append("python block")
+            continue
+        for line in block:
+            if l := translate(line):
+                # The echo shows the translated line; the command itself runs unquoted.
+                script += "echo " + "'$ " + l.replace("'", "'\\''") + "'\n" + l + "\n"
+                lines.append(l)
     work = tempfile.mkdtemp(prefix="cablesim-snippets-")
     # A reader runs them in the clone: its example files are there (the outputs are not).
     os.symlink(ROOT / "examples", os.path.join(work, "examples"))
-    env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, REPO=str(ROOT))
+    env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, PYTHON=a.python, REPO=str(ROOT))
     r = subprocess.run(["bash", "-c", script], cwd=work, env=env)
     print(f"{a.file}: {len(lines)} commands {'ran' if r.returncode == 0 else 'FAILED'} in {work}")
     if r.returncode == 0 and not a.keep:

@@ -60,7 +60,7 @@ pub mod outcome_key {
     pub const STATUS: &str = "status";
     /// Steps accepted.
     pub const STEPS: &str = "steps";
-    /// Simulated time of the last accepted level, s.
+    /// Simulated time of the last accepted level.
     pub const TIME: &str = "time";
     /// What stopped it (empty for a completed run).
     pub const ERROR: &str = "error";
@@ -87,7 +87,9 @@ pub mod key {
     pub const STARTED: &str = "started_unix_ns";
     /// The Newton matrix's lag the run used (`numerics.jacobian_age`, resolved).  An
     /// archive without it was written before the lag existed: its Newton runs used the exact
-    /// Jacobian, which a scene without the key would no longer mean.
+    /// Jacobian, which a scene without the key would no longer mean (unless its checkpoints
+    /// carry a Newton matrix: the builds 7d3197e..b2543cd lagged it by the default before
+    /// they archived this key).
     pub const JACOBIAN_AGE: &str = "newton_jacobian_age";
     /// MCAP only: the archive format ([`super::ARCHIVE_FORMAT`]; absent in format 1).
     pub const FORMAT_VERSION: &str = "format_version";
@@ -101,7 +103,7 @@ pub mod key {
     /// archive it was read from.
     pub const RESUMED_FROM: &str = "resumed_from_step";
     /// MCAP only: what every message's log time is offset by, ns since the Unix epoch (the
-    /// run's [`STARTED`]): log time = this + simulated time in ns.  Archives written before
+    /// run's `started_unix_ns`): log time = this + simulated time in ns.  Archives written before
     /// it was archived have log time = simulated time (read as a base of 0).
     pub const LOG_TIME_BASE: &str = "log_time_base_ns";
     /// MCAP only: the reference solution, where the scene has one.
