@@ -4,6 +4,7 @@
 pub mod archive;
 pub mod blueprint;
 pub mod files;
+pub mod inspect;
 pub mod mcap_read;
 pub mod mcap_sink;
 pub mod outcome;

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod figures;
+pub mod kernels;
 pub mod parallel;
 pub mod stability;
 pub mod study;

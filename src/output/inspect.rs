@@ -1,0 +1,161 @@
+//! `cablesim inspect`: an archive's channels, metadata, loop events, outcome and inner
+//! convergence, as a text report, from one pass of the archive reader ([`crate::archive::stream`]).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::archive::{stream, ArchiveError, Record};
+use crate::proto;
+
+/// The `inspect` report of an archive, as text (an unfinished archive's report says what was
+/// recovered; see [`inspect_archive`] for that statement on its own).
+pub fn inspect(path: &Path) -> Result<String, ArchiveError> {
+    Ok(inspect_archive(path)?.text)
+}
+
+/// The `inspect` report, and for an unfinished archive what was recovered.
+#[derive(Debug, Clone)]
+pub struct Inspection {
+    /// The report.
+    pub text: String,
+    /// Where the archive was cut and what was read, `None` when it is complete.
+    pub recovery: Option<String>,
+}
+
+/// The `inspect` report of an archive.
+pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
+    use std::fmt::Write as _;
+    let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
+    let mut iters: Vec<(u64, f64, u32, f64)> = Vec::new(); // step, time, iterations, final residual
+    let mut hist = [0u64; 12];
+    let mut contraction_log_sum = 0.0;
+    let mut contraction_n = 0u64;
+    let mut step_rates: BTreeMap<u64, (f64, u32)> = BTreeMap::new();
+    let mut prev_res: Option<(u64, f64)> = None;
+    let mut events: Vec<proto::LoopEvent> = Vec::new();
+    let read = stream(
+        path,
+        |name, m| meta.push((name.to_string(), m.clone())),
+        |_, _, rec| {
+            match rec {
+                Record::Diagnostics(d) => {
+                    hist[(d.inner_iterations as usize).min(11)] += 1;
+                    iters.push((d.step, d.time, d.inner_iterations, d.final_residual));
+                }
+                Record::Residual(r) => {
+                    if let Some((step, prev)) = prev_res {
+                        if step == r.step && prev > 0.0 && r.residual > 0.0 {
+                            let q = r.residual / prev;
+                            contraction_log_sum += q.ln();
+                            contraction_n += 1;
+                            let e = step_rates.entry(step).or_insert((0.0, 0));
+                            e.0 += q.ln();
+                            e.1 += 1;
+                        }
+                    }
+                    prev_res = Some((r.step, r.residual));
+                }
+                Record::LoopEvent(e) => events.push(e),
+                _ => {}
+            }
+            Ok(())
+        },
+    )?;
+    let channels = &read.channels;
+    let recovery = read.recovery();
+    let mut out = String::new();
+    let _ = writeln!(out, "archive {} (format {})", path.display(), read.format);
+    if let Some(r) = &recovery {
+        let _ = writeln!(out, "recovered: {r}");
+    }
+    for (name, m) in &meta {
+        let _ = writeln!(out, "metadata {name}:");
+        for (k, v) in m {
+            let _ = writeln!(out, "  {k} = {v}");
+        }
+    }
+    let clock = if read.log_time_base > 0 {
+        "log time = log_time_base_ns + simulated time"
+    } else {
+        "log time = simulated time"
+    };
+    let _ = writeln!(out, "channels ({clock}; first t, last t: simulated s):");
+    let _ = writeln!(
+        out,
+        "  {:<18} {:<26} {:>9} {:>12} {:>12}  increasing",
+        "topic", "schema", "messages", "first t", "last t"
+    );
+    for (topic, c) in channels {
+        let _ = writeln!(
+            out,
+            "  {topic:<18} {:<26} {:>9} {:>12.6} {:>12.6}  {}",
+            c.schema,
+            c.count,
+            read.simulated(c.first_ns),
+            read.simulated(c.last_ns),
+            if c.monotonic { "yes" } else { "NO" }
+        );
+    }
+    let formed = events.iter().filter(|e| e.kind == 0).count();
+    let _ =
+        writeln!(out, "loop events: {} ({} formed, {} closed)", events.len(), formed, events.len() - formed);
+    for e in events.iter().take(12) {
+        let _ = writeln!(out, "  {}", crate::style::loop_event_text(&e.to_event()));
+    }
+    if events.len() > 12 {
+        let _ = writeln!(out, "  ... {} more", events.len() - 12);
+    }
+    match &read.outcome {
+        Some(o) => {
+            let _ = writeln!(out, "outcome: {}", o.describe());
+        }
+        None => {
+            let _ = writeln!(out, "outcome: none recorded (the run did not end: killed, or its archive cut)");
+        }
+    }
+    if !iters.is_empty() && iters.iter().all(|x| x.2 == 0) {
+        // An explicit scheme: no inner solve, nothing converged.
+        let _ = writeln!(
+            out,
+            "residual convergence: none ({} steps, an explicit scheme: no inner solver)",
+            iters.len()
+        );
+        return Ok(Inspection { text: out, recovery });
+    }
+    let _ = writeln!(out, "residual convergence:");
+    if !iters.is_empty() {
+        let n = iters.len() as f64;
+        let mean = iters.iter().map(|x| x.2 as f64).sum::<f64>() / n;
+        let max = iters.iter().map(|x| x.2).max().unwrap_or(0);
+        let _ =
+            writeln!(out, "  steps {}; inner iterations per step: mean {mean:.3}, max {max}", iters.len());
+        let _ = write!(out, "  histogram (iterations: steps):");
+        for (k, c) in hist.iter().enumerate() {
+            if *c > 0 {
+                let label = if k == 11 { ">=11".to_string() } else { k.to_string() };
+                let _ = write!(out, " {label}: {c}");
+            }
+        }
+        let _ = writeln!(out);
+    }
+    if contraction_n > 0 {
+        let _ = writeln!(
+            out,
+            "  mean contraction factor per iteration (geometric): {:.4e} over {contraction_n} iterations",
+            (contraction_log_sum / contraction_n as f64).exp()
+        );
+    }
+    let mut worst = iters.clone();
+    worst.sort_by(|a, b| b.2.cmp(&a.2).then(b.3.total_cmp(&a.3)));
+    let _ = writeln!(out, "  worst-converging steps:");
+    let _ = writeln!(
+        out,
+        "  {:>8} {:>12} {:>10} {:>14} {:>14}",
+        "step", "time", "iterations", "final resid", "contraction"
+    );
+    for (step, time, it, res) in worst.iter().take(8) {
+        let rate = step_rates.get(step).map(|(s, n)| (s / *n as f64).exp()).unwrap_or(f64::NAN);
+        let _ = writeln!(out, "  {step:>8} {time:>12.6} {it:>10} {res:>14.3e} {rate:>14.3e}");
+    }
+    Ok(Inspection { text: out, recovery })
+}
