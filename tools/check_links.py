@@ -2,7 +2,7 @@
 """Check the documentation's relative links.
 
 Usage: tools/check_links.py [FILE.md ...]   (default: README.md, ARCHITECTURE.md, docs/*.md,
-bench/results/README.md)
+bench/results/README.md and HISTORY.md)
 
 Every relative link or image `[text](target)` must name a file or folder of the repository,
 and an anchor (`file.md#heading`, `#heading`) a heading of that file (GitHub's and mdBook's
@@ -70,6 +70,7 @@ def main():
         ROOT / "README.md",
         ROOT / "ARCHITECTURE.md",
         ROOT / "bench/results/README.md",
+        ROOT / "bench/results/HISTORY.md",
         *sorted((ROOT / "docs").glob("*.md")),
     ]
     problems = [p for f in files for p in check(f)]

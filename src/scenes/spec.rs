@@ -497,7 +497,7 @@ pub struct Outputs {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ArchiveCompression {
-    /// LZ4 frames: the default: much less CPU than zstd for a somewhat larger file (docs/performance.md,
+    /// LZ4 frames: the default: much less CPU than zstd for a somewhat larger file (bench/results/HISTORY.md,
     /// "What the outputs cost").
     #[default]
     Lz4,
@@ -523,7 +523,7 @@ fn yes() -> bool {
     true
 }
 /// Default shape decimation of the outputs (`outputs.log_every`, `--log-every`), chosen from
-/// the logging-cost measurements in docs/performance.md.
+/// the logging-cost measurements in bench/results/HISTORY.md.
 pub const DEFAULT_LOG_EVERY: u64 = 50;
 
 fn default_log_every() -> u64 {

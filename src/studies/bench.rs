@@ -206,7 +206,7 @@ pub fn impact_config(law: Law, speed: f64, cells: usize, courant: f64, t_end: f6
 pub enum Profile {
     /// A few seconds: checks the command works (CI).
     Short,
-    /// Minutes: the figures of docs/performance.md.
+    /// Minutes: the figures of bench/results/HISTORY.md.
     Full,
 }
 

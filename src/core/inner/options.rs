@@ -49,7 +49,7 @@ pub enum InnerSolver {
 
 /// Default of [`InnerSolver::Newton`]'s `jacobian_age`: CVODE's default for the steps between
 /// Jacobian evaluations, not tuned further (on the paper's run ages 5 and 100 were not
-/// faster beyond the noise in a first sweep; docs/performance.md, "The lagged Newton matrix", measures 20
+/// faster beyond the noise in a first sweep; bench/results/HISTORY.md, "The lagged Newton matrix", measures 20
 /// against the exact Jacobian).
 pub const DEFAULT_JACOBIAN_AGE: u32 = 20;
 

@@ -26,7 +26,7 @@ pub use alpha::AlphaCoefficients;
 pub use paper::{BDF3, ETA};
 
 /// Generalized-alpha's default spectral radius at infinity: mild high-frequency damping
-/// (the value of every generalized-alpha figure in docs/hard-cases.md and docs/performance.md).
+/// (the value of every generalized-alpha figure in docs/hard-cases.md and bench/results/HISTORY.md).
 pub const DEFAULT_RHO_INF: f64 = 0.8;
 
 /// The time integrator.
