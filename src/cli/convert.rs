@@ -111,8 +111,8 @@ pub fn default_name(c: &Scene) -> String {
 }
 
 /// `cablesim run`.
-pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
-    let mut c = scene_of(a)?;
+/// `run`'s flags for the horizon, the cable, the ends and the loads.
+fn horizon_and_physics(a: &RunArgs, c: &mut Scene) -> Result<(), RunRefused> {
     if let Some(v) = a.cells {
         c.cable.cells = v;
     }
@@ -183,17 +183,22 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
         }
     };
     if let Some(v) = a.pressure_half_width {
-        let k = patch(&mut c, "pressure-half-width", v.to_string())?;
+        let k = patch(c, "pressure-half-width", v.to_string())?;
         c.loads.pressure[k].half_width_cells = v;
     }
     if let Some(v) = a.pressure_steps {
-        let k = patch(&mut c, "pressure-steps", v.to_string())?;
+        let k = patch(c, "pressure-steps", v.to_string())?;
         let p = &mut c.loads.pressure[k];
         if p.profile != ProfileKind::Steps {
             return Err(bad("pressure-steps", v, "the patch's profile is not \"steps\"").into());
         }
         p.last_step = Some(v);
     }
+    Ok(())
+}
+
+/// `run`'s flags for the inner solver and the time scheme.
+fn numerics(a: &RunArgs, c: &mut Scene) -> Result<(), RunRefused> {
     match a.inner {
         Some(InnerArg::Newton) if !matches!(c.numerics.inner.solver, InnerSolver::Newton { .. }) => {
             c.numerics.inner.solver = InnerSolver::NEWTON;
@@ -260,6 +265,11 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
         (_, Some(r)) => return Err(bad("rho-inf", r, "applies only to --scheme generalized-alpha").into()),
         _ => {}
     }
+    Ok(())
+}
+
+/// `run`'s flags for what the run writes.
+fn outputs(a: &RunArgs, c: &mut Scene) -> Result<(), RunRefused> {
     if a.no_loops {
         c.outputs.loops = false;
     }
@@ -277,6 +287,14 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
     if let Some(k) = a.log_every {
         c.outputs.log_every = int_in("log-every", k, 1, 1_000_000_000)?;
     }
+    Ok(())
+}
+
+pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
+    let mut c = scene_of(a)?;
+    horizon_and_physics(a, &mut c)?;
+    numerics(a, &mut c)?;
+    outputs(a, &mut c)?;
     if let Some(n) = &a.name {
         if n.is_empty() || n.contains(['/', '\\']) {
             return Err(bad(

@@ -333,70 +333,10 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
             return Err(key(path.clone(), "a value is listed twice (the same run twice)".into()));
         }
     }
-    // The ensemble.
+    // The ensemble, the quantities of interest.
     let e = &file.ensemble;
-    if !(1..=100_000).contains(&e.replicas) {
-        return Err(key(
-            "ensemble.replicas".into(),
-            format!("{}: expected an integer in [1, 100000]", e.replicas),
-        ));
-    }
-    if !(e.epsilon.is_finite() && (0.0..=0.1).contains(&e.epsilon)) {
-        return Err(key(
-            "ensemble.epsilon".into(),
-            format!("{}: expected a finite value in [0, 0.1]", e.epsilon),
-        ));
-    }
-    if e.epsilon > 0.0 && e.perturb.is_empty() {
-        return Err(key("ensemble.perturb".into(), "epsilon > 0 needs the keys to perturb".into()));
-    }
-    let base_value: toml::Value = toml::from_str::<toml::Table>(&base_text)
-        .map(toml::Value::Table)
-        .map_err(|e| key("study.scene".into(), format!("the resolved scene does not read back: {e}")))?;
-    for (i, p) in e.perturb.iter().enumerate() {
-        match lookup(&base_value, p) {
-            Some(toml::Value::Float(_)) => {}
-            Some(v) => {
-                return Err(key(
-                    format!("ensemble.perturb[{i}]"),
-                    format!("{p:?} is {v}, not a floating-point scene key"),
-                ))
-            }
-            None => {
-                return Err(key(format!("ensemble.perturb[{i}]"), format!("{p:?} is not a key of the scene")))
-            }
-        }
-        if e.perturb[..i].contains(p) {
-            return Err(key(format!("ensemble.perturb[{i}]"), format!("{p:?} is listed twice")));
-        }
-    }
-    // Quantities of interest.
-    for (i, w) in file.qoi.windows.iter().enumerate() {
-        let at = |f: &str| format!("qoi.windows[{i}].{f}");
-        if w.name.is_empty()
-            || !w.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-        {
-            return Err(key(at("name"), format!("{:?}: expected a name of [a-z0-9_]", w.name)));
-        }
-        if file.qoi.windows[..i].iter().any(|o| o.name == w.name) {
-            return Err(key(at("name"), format!("{:?} is used twice", w.name)));
-        }
-        if !(w.start.is_finite() && w.start >= 0.0) {
-            return Err(key(at("start"), format!("{}: expected a finite time >= 0", w.start)));
-        }
-        if !(w.end.is_finite() && w.end > w.start) {
-            return Err(key(at("end"), format!("{}: expected a finite time > start = {}", w.end, w.start)));
-        }
-    }
-    let lb = file.qoi.lookback;
-    if !(lb.is_finite() && lb > 0.0 && lb <= 1000.0) {
-        return Err(key("qoi.lookback".into(), format!("{lb}: expected a finite time in (0, 1000]")));
-    }
-    for (i, t) in file.qoi.energy_at.iter().enumerate() {
-        if !(t.is_finite() && *t >= 0.0) {
-            return Err(key(format!("qoi.energy_at[{i}]"), format!("{t}: expected a finite time >= 0")));
-        }
-    }
+    check_ensemble(e, &base_text, &key)?;
+    check_qoi(&file.qoi, &key)?;
     // The points: the product of the axes, each point's scene checked as a whole.
     let total_points: u64 = axes.iter().map(|a| a.len() as u64).product();
     let runs = total_points.saturating_mul(e.replicas);
@@ -427,6 +367,92 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
     }
     // Plots.
     let varied: Vec<&str> = seen.keys().copied().collect();
+    check_plots(&file, &varied, &key)?;
+    Ok(Study { file, text: text.to_string(), base_text, points })
+}
+
+/// The study's `[ensemble]`: replicas, epsilon and the keys it perturbs (each a float key of
+/// the resolved base scene, listed once).
+fn check_ensemble(
+    e: &Ensemble,
+    base_text: &str,
+    key: &impl Fn(String, String) -> StudyError,
+) -> Result<(), StudyError> {
+    if !(1..=100_000).contains(&e.replicas) {
+        return Err(key(
+            "ensemble.replicas".into(),
+            format!("{}: expected an integer in [1, 100000]", e.replicas),
+        ));
+    }
+    if !(e.epsilon.is_finite() && (0.0..=0.1).contains(&e.epsilon)) {
+        return Err(key(
+            "ensemble.epsilon".into(),
+            format!("{}: expected a finite value in [0, 0.1]", e.epsilon),
+        ));
+    }
+    if e.epsilon > 0.0 && e.perturb.is_empty() {
+        return Err(key("ensemble.perturb".into(), "epsilon > 0 needs the keys to perturb".into()));
+    }
+    let base_value: toml::Value = toml::from_str::<toml::Table>(base_text)
+        .map(toml::Value::Table)
+        .map_err(|e| key("study.scene".into(), format!("the resolved scene does not read back: {e}")))?;
+    for (i, p) in e.perturb.iter().enumerate() {
+        match lookup(&base_value, p) {
+            Some(toml::Value::Float(_)) => {}
+            Some(v) => {
+                return Err(key(
+                    format!("ensemble.perturb[{i}]"),
+                    format!("{p:?} is {v}, not a floating-point scene key"),
+                ))
+            }
+            None => {
+                return Err(key(format!("ensemble.perturb[{i}]"), format!("{p:?} is not a key of the scene")))
+            }
+        }
+        if e.perturb[..i].contains(p) {
+            return Err(key(format!("ensemble.perturb[{i}]"), format!("{p:?} is listed twice")));
+        }
+    }
+    Ok(())
+}
+
+/// The study's `[qoi]`: window names and times, the lookback, the energy sampling times.
+fn check_qoi(q: &QoiSpec, key: &impl Fn(String, String) -> StudyError) -> Result<(), StudyError> {
+    for (i, w) in q.windows.iter().enumerate() {
+        let at = |f: &str| format!("qoi.windows[{i}].{f}");
+        if w.name.is_empty()
+            || !w.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+        {
+            return Err(key(at("name"), format!("{:?}: expected a name of [a-z0-9_]", w.name)));
+        }
+        if q.windows[..i].iter().any(|o| o.name == w.name) {
+            return Err(key(at("name"), format!("{:?} is used twice", w.name)));
+        }
+        if !(w.start.is_finite() && w.start >= 0.0) {
+            return Err(key(at("start"), format!("{}: expected a finite time >= 0", w.start)));
+        }
+        if !(w.end.is_finite() && w.end > w.start) {
+            return Err(key(at("end"), format!("{}: expected a finite time > start = {}", w.end, w.start)));
+        }
+    }
+    let lb = q.lookback;
+    if !(lb.is_finite() && lb > 0.0 && lb <= 1000.0) {
+        return Err(key("qoi.lookback".into(), format!("{lb}: expected a finite time in (0, 1000]")));
+    }
+    for (i, t) in q.energy_at.iter().enumerate() {
+        if !(t.is_finite() && *t >= 0.0) {
+            return Err(key(format!("qoi.energy_at[{i}]"), format!("{t}: expected a finite time >= 0")));
+        }
+    }
+    Ok(())
+}
+
+/// The study's plots: each y column a quantity, each x a varied key or `"window"`.
+fn check_plots(
+    file: &StudyFile,
+    varied: &[&str],
+    key: &impl Fn(String, String) -> StudyError,
+) -> Result<(), StudyError> {
     let columns = qoi_columns(&file.qoi);
     for (i, p) in file.plots.iter().enumerate() {
         let ys = p.y.names();
@@ -466,7 +492,7 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
             }
         }
     }
-    Ok(Study { file, text: text.to_string(), base_text, points })
+    Ok(())
 }
 
 /// The message of a scene error for a study key: the scene's own (it names the scene key).
