@@ -8,7 +8,8 @@ temporary folder holding the repository's examples/, as a new user would in the 
 (--bin, default $CARGO_TARGET_DIR/release/cablesim), `cargo run --release -- ARGS` is the same
 binary, `cargo run ... --example` runs in the repository, `rerun FILE.rrd` (which would open
 the viewer) becomes `rerun rrd verify FILE.rrd`.  Installing (`cargo install`, `pip install`)
-and `cargo test` are left to CI's own steps.  A ```python block runs whole with the external
+and `cargo test` are left to CI's own steps, and so is a block whose first line is
+`# ci: skip (why)`.  A ```python block runs whole with the external
 readers' interpreter (--python, default the CI's venv).  Exit status: the script's.
 """
 import argparse
@@ -48,8 +49,9 @@ def translate(line: str):
         return f'(cd "$REPO" && cargo run --release --locked {m.group(1)})'
     s = re.sub(r"^cargo run --release -- ", '"$CABLESIM" ', s)
     s = re.sub(r"^cablesim ", '"$CABLESIM" ', s)
-    s = re.sub(r"^rerun (\S+\.rrd)", r'"$RERUN" rrd verify \1', s)
-    return s
+    if re.match(r"^rerun \S+\.rrd", s):
+        return re.sub(r"^rerun ", '"$RERUN" rrd verify ', s)
+    return re.sub(r"^rerun ", '"$RERUN" ', s)
 
 
 def main():
@@ -64,6 +66,10 @@ def main():
     a = ap.parse_args()
     script, lines = "set -euo pipefail\n", []
     for lang, block in blocks(pathlib.Path(a.file).read_text()):
+        first = next((l.strip() for l in block if l.strip()), "")
+        if first.startswith("# ci: skip"):
+            script += "echo " + "'skipped: " + first.replace("'", "") + "'\n"
+            continue
         if lang == "python":
             # A Python block runs whole, with the external readers' interpreter.
             script += "echo '$ python (a block of the page)'\n\"$PYTHON\" - <<'CABLESIM_PY'\n" + "\n".join(block) + "\nCABLESIM_PY\n"
