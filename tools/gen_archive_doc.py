@@ -12,6 +12,8 @@ import pathlib
 import re
 import sys
 
+from docgen import write_or_check
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 TOPICS = (ROOT / "src/output/topics.rs").read_text()
 PROTO = (ROOT / "src/output/proto/mod.rs").read_text()
@@ -192,14 +194,7 @@ loop events, outcome and convergence without any of this.
 
 
 def main():
-    text = render()
-    if "--check" in sys.argv:
-        if not OUT.exists() or OUT.read_text() != text:
-            sys.exit("docs/archive.md is not what tools/gen_archive_doc.py writes: run it and commit the result")
-        print("docs/archive.md is current")
-        return
-    OUT.write_text(text)
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    write_or_check(OUT, render(), ROOT, "tools/gen_archive_doc.py")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,8 @@ import json
 import pathlib
 import sys
 
+from docgen import write_or_check
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 RES = ROOT / "bench/results"
 OUT = ROOT / "docs/performance.md"
@@ -165,14 +167,7 @@ A change is measured side by side with the binary before it (`bench/ab_pairs.py`
 
 
 def main():
-    text = render()
-    if "--check" in sys.argv:
-        if not OUT.exists() or OUT.read_text() != text:
-            sys.exit("docs/performance.md is not what tools/gen_performance_doc.py writes: run it and commit the result")
-        print("docs/performance.md is current")
-        return
-    OUT.write_text(text)
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    write_or_check(OUT, render(), ROOT, "tools/gen_performance_doc.py")
 
 
 if __name__ == "__main__":
