@@ -188,6 +188,48 @@ with open("recordings/short.mcap", "rb") as f:
     print("last shape: step", last.step, "t =", last.time, "nodes", len(last.x))
 ```
 
+From JavaScript or TypeScript on Node.js, with the npm packages of MCAP's reference reader
+(`@mcap/core`, `@mcap/nodejs`, `@mcap/support` for the LZ4 and zstd chunks) and `protobufjs`
+to decode the embedded schemas; the CRCs are checked as the messages are read:
+
+```sh
+npm install @mcap/core@2.2.2 @mcap/nodejs@1.0.2 @mcap/support@1.1.0 protobufjs@8.8.1
+```
+
+```js
+const { McapIndexedReader } = require("@mcap/core");
+const { FileHandleReadable } = require("@mcap/nodejs");
+const { loadDecompressHandlers } = require("@mcap/support");
+const protobuf = require("protobufjs");
+const descriptor = require("protobufjs/ext/descriptor");
+const fs = require("fs/promises");
+
+(async () => {
+  const handle = await fs.open("recordings/short.mcap", "r");
+  const reader = await McapIndexedReader.Initialize({
+    readable: new FileHandleReadable(handle),
+    decompressHandlers: await loadDecompressHandlers(),
+  });
+  for await (const m of reader.readMetadata({ name: "cablesim.outcome" })) {
+    console.log("outcome", m.metadata.get("status"), "after", m.metadata.get("steps"), "steps");
+  }
+  const types = new Map();
+  for (const schema of reader.schemasById.values()) {
+    const root = protobuf.Root.fromDescriptor(descriptor.FileDescriptorSet.decode(schema.data));
+    types.set(schema.id, root.lookupType(schema.name));
+  }
+  let steps = 0, lamMin = Infinity;
+  for await (const m of reader.readMessages({ topics: ["/diagnostics"], validateCrcs: true })) {
+    const channel = reader.channelsById.get(m.channelId);
+    const d = types.get(channel.schemaId).decode(m.data);
+    steps += 1;
+    lamMin = Math.min(lamMin, d.lambda_min);
+  }
+  console.log(steps, "steps; smallest stretch", lamMin);
+  await handle.close();
+})();
+```
+
 `cablesim inspect recordings/short.mcap` prints the same archive's channels, metadata,
 loop events, outcome and convergence without any of this.
 """

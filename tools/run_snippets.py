@@ -10,7 +10,8 @@ binary, `cargo run ... --example` runs in the repository, `rerun FILE.rrd` (whic
 the viewer) becomes `rerun rrd verify FILE.rrd`.  Installing (`cargo install`, `pip install`)
 and `cargo test` are left to CI's own steps, and so is a block whose first line is
 `# ci: skip (why)`.  A ```python block runs whole with the external
-readers' interpreter (--python, default the CI's venv).  Exit status: the script's.
+readers' interpreter (--python, default the CI's venv), a ```js block with Node.js and the
+packages in --node-modules (default $CABLESIM_NODE/node_modules).  Exit status: the script's.
 """
 import argparse
 import os
@@ -27,9 +28,9 @@ def blocks(text: str):
     """The file's shell and Python blocks, in order: (language, lines)."""
     out, cur, lang = [], None, None
     for line in text.splitlines():
-        m = re.match(r"^```(sh|bash|console|python)\s*$", line.strip())
+        m = re.match(r"^```(sh|bash|console|python|js|javascript)\s*$", line.strip())
         if cur is None and m:
-            cur, lang = [], "python" if m.group(1) == "python" else "sh"
+            cur, lang = [], {"python": "python", "js": "js", "javascript": "js"}.get(m.group(1), "sh")
         elif cur is not None and line.strip() == "```":
             out.append((lang, cur))
             cur = None
@@ -42,7 +43,7 @@ def translate(line: str):
     s = line.strip()
     if not s or s.startswith("#"):
         return None
-    if re.match(r"^(cargo install|pip install|cargo test)\b", s):
+    if re.match(r"^(cargo install|pip install|npm install|cargo test)\b", s):
         return f"echo 'skipped (CI installs and tests in its own steps): {s}'"
     m = re.match(r"^cargo run --release (-p \S+ --example .*)$", s)
     if m:
@@ -62,6 +63,8 @@ def main():
     venv = os.environ.get("CABLESIM_VENV", os.path.expanduser("~/.cache/cablesim-venv"))
     ap.add_argument("--rerun", default=os.path.join(venv, "bin", "rerun"))
     ap.add_argument("--python", default=os.path.join(venv, "bin", "python"))
+    node = os.environ.get("CABLESIM_NODE", os.path.expanduser("~/.cache/cablesim-node"))
+    ap.add_argument("--node-modules", default=os.path.join(node, "node_modules"))
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
     a = ap.parse_args()
     script, lines = "set -euo pipefail\n", []
@@ -69,6 +72,11 @@ def main():
         first = next((l.strip() for l in block if l.strip()), "")
         if first.startswith("# ci: skip"):
             script += "echo " + "'skipped: " + first.replace("'", "") + "'\n"
+            continue
+        if lang == "js":
+            # A JavaScript block runs whole with Node.js, its packages from --node-modules.
+            script += "echo '$ node (a block of the page)'\nnode - <<'CABLESIM_JS'\n" + "\n".join(block) + "\nCABLESIM_JS\n"
+            lines.append("js block")
             continue
         if lang == "python":
             # A Python block runs whole, with the external readers' interpreter.
@@ -83,7 +91,8 @@ def main():
     work = tempfile.mkdtemp(prefix="cablesim-snippets-")
     # A reader runs them in the clone: its example files are there (the outputs are not).
     os.symlink(ROOT / "examples", os.path.join(work, "examples"))
-    env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, PYTHON=a.python, REPO=str(ROOT))
+    env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, PYTHON=a.python, REPO=str(ROOT),
+               NODE_PATH=a.node_modules)
     r = subprocess.run(["bash", "-c", script], cwd=work, env=env)
     print(f"{a.file}: {len(lines)} commands {'ran' if r.returncode == 0 else 'FAILED'} in {work}")
     if r.returncode == 0 and not a.keep:
