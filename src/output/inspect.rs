@@ -26,35 +26,15 @@ pub struct Inspection {
 pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     use std::fmt::Write as _;
     let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
-    let mut iters: Vec<(u64, f64, u32, f64)> = Vec::new(); // step, time, iterations, final residual
-    let mut hist = [0u64; 12];
-    let mut contraction_log_sum = 0.0;
-    let mut contraction_n = 0u64;
-    let mut step_rates: BTreeMap<u64, (f64, u32)> = BTreeMap::new();
-    let mut prev_res: Option<(u64, f64)> = None;
+    let mut conv = Convergence::default();
     let mut events: Vec<proto::LoopEvent> = Vec::new();
     let read = stream(
         path,
         |name, m| meta.push((name.to_string(), m.clone())),
         |_, _, rec| {
             match rec {
-                Record::Diagnostics(d) => {
-                    hist[(d.inner_iterations as usize).min(11)] += 1;
-                    iters.push((d.step, d.time, d.inner_iterations, d.final_residual));
-                }
-                Record::Residual(r) => {
-                    if let Some((step, prev)) = prev_res {
-                        if step == r.step && prev > 0.0 && r.residual > 0.0 {
-                            let q = r.residual / prev;
-                            contraction_log_sum += q.ln();
-                            contraction_n += 1;
-                            let e = step_rates.entry(step).or_insert((0.0, 0));
-                            e.0 += q.ln();
-                            e.1 += 1;
-                        }
-                    }
-                    prev_res = Some((r.step, r.residual));
-                }
+                Record::Diagnostics(d) => conv.step(&d),
+                Record::Residual(r) => conv.iteration(&r),
                 Record::LoopEvent(e) => events.push(e),
                 _ => {}
             }
@@ -113,49 +93,93 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
             let _ = writeln!(out, "outcome: none recorded (the run did not end: killed, or its archive cut)");
         }
     }
-    if !iters.is_empty() && iters.iter().all(|x| x.2 == 0) {
-        // An explicit scheme: no inner solve, nothing converged.
-        let _ = writeln!(
-            out,
-            "residual convergence: none ({} steps, an explicit scheme: no inner solver)",
-            iters.len()
-        );
-        return Ok(Inspection { text: out, recovery });
+    conv.write(&mut out);
+    Ok(Inspection { text: out, recovery })
+}
+
+/// The inner solver's convergence over a run: iterations per step, their histogram, the
+/// contraction of the residual per iteration (overall and per step).
+#[derive(Default)]
+struct Convergence {
+    /// Step, time, iterations, final residual.
+    iters: Vec<(u64, f64, u32, f64)>,
+    hist: [u64; 12],
+    contraction_log_sum: f64,
+    contraction_n: u64,
+    step_rates: BTreeMap<u64, (f64, u32)>,
+    prev_res: Option<(u64, f64)>,
+}
+
+impl Convergence {
+    fn step(&mut self, d: &proto::StepDiagnostics) {
+        self.hist[(d.inner_iterations as usize).min(11)] += 1;
+        self.iters.push((d.step, d.time, d.inner_iterations, d.final_residual));
     }
-    let _ = writeln!(out, "residual convergence:");
-    if !iters.is_empty() {
-        let n = iters.len() as f64;
-        let mean = iters.iter().map(|x| x.2 as f64).sum::<f64>() / n;
-        let max = iters.iter().map(|x| x.2).max().unwrap_or(0);
-        let _ =
-            writeln!(out, "  steps {}; inner iterations per step: mean {mean:.3}, max {max}", iters.len());
-        let _ = write!(out, "  histogram (iterations: steps):");
-        for (k, c) in hist.iter().enumerate() {
-            if *c > 0 {
-                let label = if k == 11 { ">=11".to_string() } else { k.to_string() };
-                let _ = write!(out, " {label}: {c}");
+
+    fn iteration(&mut self, r: &proto::InnerResidual) {
+        if let Some((step, prev)) = self.prev_res {
+            if step == r.step && prev > 0.0 && r.residual > 0.0 {
+                let q = r.residual / prev;
+                self.contraction_log_sum += q.ln();
+                self.contraction_n += 1;
+                let e = self.step_rates.entry(step).or_insert((0.0, 0));
+                e.0 += q.ln();
+                e.1 += 1;
             }
         }
-        let _ = writeln!(out);
+        self.prev_res = Some((r.step, r.residual));
     }
-    if contraction_n > 0 {
+
+    /// The report's `residual convergence` section.
+    fn write(&self, out: &mut String) {
+        use std::fmt::Write as _;
+        if !self.iters.is_empty() && self.iters.iter().all(|x| x.2 == 0) {
+            // An explicit scheme: no inner solve, nothing converged.
+            let _ = writeln!(
+                out,
+                "residual convergence: none ({} steps, an explicit scheme: no inner solver)",
+                self.iters.len()
+            );
+            return;
+        }
+        let _ = writeln!(out, "residual convergence:");
+        if !self.iters.is_empty() {
+            let n = self.iters.len() as f64;
+            let mean = self.iters.iter().map(|x| x.2 as f64).sum::<f64>() / n;
+            let max = self.iters.iter().map(|x| x.2).max().unwrap_or(0);
+            let _ = writeln!(
+                out,
+                "  steps {}; inner iterations per step: mean {mean:.3}, max {max}",
+                self.iters.len()
+            );
+            let _ = write!(out, "  histogram (iterations: steps):");
+            for (k, c) in self.hist.iter().enumerate() {
+                if *c > 0 {
+                    let label = if k == 11 { ">=11".to_string() } else { k.to_string() };
+                    let _ = write!(out, " {label}: {c}");
+                }
+            }
+            let _ = writeln!(out);
+        }
+        if self.contraction_n > 0 {
+            let _ = writeln!(
+                out,
+                "  mean contraction factor per iteration (geometric): {:.4e} over {} iterations",
+                (self.contraction_log_sum / self.contraction_n as f64).exp(),
+                self.contraction_n
+            );
+        }
+        let mut worst = self.iters.clone();
+        worst.sort_by(|a, b| b.2.cmp(&a.2).then(b.3.total_cmp(&a.3)));
+        let _ = writeln!(out, "  worst-converging steps:");
         let _ = writeln!(
             out,
-            "  mean contraction factor per iteration (geometric): {:.4e} over {contraction_n} iterations",
-            (contraction_log_sum / contraction_n as f64).exp()
+            "  {:>8} {:>12} {:>10} {:>14} {:>14}",
+            "step", "time", "iterations", "final resid", "contraction"
         );
+        for (step, time, it, res) in worst.iter().take(8) {
+            let rate = self.step_rates.get(step).map(|(s, n)| (s / *n as f64).exp()).unwrap_or(f64::NAN);
+            let _ = writeln!(out, "  {step:>8} {time:>12.6} {it:>10} {res:>14.3e} {rate:>14.3e}");
+        }
     }
-    let mut worst = iters.clone();
-    worst.sort_by(|a, b| b.2.cmp(&a.2).then(b.3.total_cmp(&a.3)));
-    let _ = writeln!(out, "  worst-converging steps:");
-    let _ = writeln!(
-        out,
-        "  {:>8} {:>12} {:>10} {:>14} {:>14}",
-        "step", "time", "iterations", "final resid", "contraction"
-    );
-    for (step, time, it, res) in worst.iter().take(8) {
-        let rate = step_rates.get(step).map(|(s, n)| (s / *n as f64).exp()).unwrap_or(f64::NAN);
-        let _ = writeln!(out, "  {step:>8} {time:>12.6} {it:>10} {res:>14.3e} {rate:>14.3e}");
-    }
-    Ok(Inspection { text: out, recovery })
 }
