@@ -474,22 +474,58 @@ pub(crate) fn initial_stats(s: &proto::CableState) -> StepStats {
     StepStats::of_level(s.step, s.time, &s.stretch, Default::default(), s.loop_ranges.len() / 2)
 }
 
-/// Rebuilds the Rerun recording of a run from its archive alone: the archive's messages
-/// become the run's records again and drive the same sink the run used, so the recording
-/// has the same entities, timelines and values as the direct one.
-pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, ArchiveError> {
-    let md = run_metadata(path)?;
+/// Hands one archived step, gathered from its messages, to the replay's sink (a step that
+/// ended on a flush without a logged shape defers its state to the run's finish).
+fn emit_step(
+    sink: &mut RerunSink,
+    g: &mut Gathered,
+    report: &mut ReplayReport,
+    deferred: &mut Option<proto::CableState>,
+    log_every: u64,
+    has_reference: bool,
+) -> Result<(), ArchiveError> {
+    let mut g = std::mem::take(g);
+    let Some(d) = g.diag else { return Ok(()) };
+    if d.flushed && g.state.is_some() && !d.step.is_multiple_of(log_every) {
+        *deferred = g.state.take();
+    }
+    let pv = g.state.as_ref().map(positions).transpose()?;
+    let state = shape_view(g.state.as_ref(), pv.as_ref());
+    let rec = StepRecord {
+        stats: d.to_stats(),
+        residuals: &g.residuals,
+        loop_events: &g.events,
+        state,
+        log_shape: state.is_some(),
+        checkpoint: false,
+        flush: d.flushed,
+        reference_error: match (&g.state, has_reference) {
+            (Some(s), true) => Some(s.reference_l1),
+            _ => None,
+        },
+    };
+    report.steps += 1;
+    report.loop_events += g.events.len() as u64;
+    report.shapes += u64::from(state.is_some());
+    sink.step(&rec)?;
+    Ok(())
+}
+
+/// What a replay tells its sink at the start: the archived run's own name, cadences and
+/// start time.
+fn archived_context<'a>(
+    md: &BTreeMap<String, String>,
+    cfg: &'a Scene,
+    name: &'a str,
+    scenario: &cablesim_scenes::Scenario,
+) -> Result<RunContext<'a>, ArchiveError> {
     let get = |k: &str| md.get(k).cloned().unwrap_or_default();
-    let cfg: Scene = config_of(&md)?;
-    let scenario = cablesim_scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
     let log_every: u64 = get(key::LOG_EVERY).parse().map_err(|_| {
         ArchiveError::Config(format!("log_every = {:?} is not an integer", get(key::LOG_EVERY)))
     })?;
-    let name = get(key::NAME);
-    let has_reference = scenario.reference.is_some();
-    let ctx = RunContext {
-        config: &cfg,
-        name: &name,
+    Ok(RunContext {
+        config: cfg,
+        name,
         reference: scenario.reference.clone(),
         steps: scenario.steps,
         log_every,
@@ -499,7 +535,21 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             .unwrap_or(cablesim_run::CHECKPOINT_EVERY),
         // Archives written before the start time was archived replay with the epoch.
         started_unix_ns: get(key::STARTED).parse().unwrap_or(0),
-    };
+    })
+}
+
+/// Rebuilds the Rerun recording of a run from its archive alone: the archive's messages
+/// become the run's records again and drive the same sink the run used, so the recording
+/// has the same entities, timelines and values as the direct one.
+pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, ArchiveError> {
+    let md = run_metadata(path)?;
+    let get = |k: &str| md.get(k).cloned().unwrap_or_default();
+    let cfg: Scene = config_of(&md)?;
+    let scenario = cablesim_scenes::build(&cfg).map_err(|e| ArchiveError::Config(e.to_string()))?;
+    let name = get(key::NAME);
+    let has_reference = scenario.reference.is_some();
+    let ctx = archived_context(&md, &cfg, &name, &scenario)?;
+    let log_every = ctx.log_every;
     let mut sink = RerunSink::new(targets.clone());
     let mut report = ReplayReport::default();
     let mut started = false;
@@ -508,44 +558,13 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     // run's finish, after that step's flush: it is replayed by the finish too, so that the
     // chunks are cut where the run cut them.
     let mut deferred: Option<proto::CableState> = None;
-    let emit = |sink: &mut RerunSink,
-                g: &mut Gathered,
-                report: &mut ReplayReport,
-                deferred: &mut Option<proto::CableState>|
-     -> Result<(), ArchiveError> {
-        let mut g = std::mem::take(g);
-        let Some(d) = g.diag else { return Ok(()) };
-        if d.flushed && g.state.is_some() && !d.step.is_multiple_of(log_every) {
-            *deferred = g.state.take();
-        }
-        let pv = g.state.as_ref().map(positions).transpose()?;
-        let state = shape_view(g.state.as_ref(), pv.as_ref());
-        let rec = StepRecord {
-            stats: d.to_stats(),
-            residuals: &g.residuals,
-            loop_events: &g.events,
-            state,
-            log_shape: state.is_some(),
-            checkpoint: false,
-            flush: d.flushed,
-            reference_error: match (&g.state, has_reference) {
-                (Some(s), true) => Some(s.reference_l1),
-                _ => None,
-            },
-        };
-        report.steps += 1;
-        report.loop_events += g.events.len() as u64;
-        report.shapes += u64::from(state.is_some());
-        sink.step(&rec)?;
-        Ok(())
-    };
     let read = stream(
         path,
         |_, _| {},
         |_, _, rec| {
             match rec {
                 Record::Diagnostics(d) => {
-                    emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
+                    emit_step(&mut sink, &mut pending, &mut report, &mut deferred, log_every, has_reference)?;
                     pending.diag = Some(d);
                 }
                 Record::Residual(r) => pending.residuals.push(r.residual),
@@ -579,7 +598,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
                     pending.state = Some(s);
                 }
                 Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
-                    emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
+                    emit_step(&mut sink, &mut pending, &mut report, &mut deferred, log_every, has_reference)?;
                 }
                 Record::Checkpoint(c) => report.final_checkpoint = Some(c),
                 Record::Log(_) | Record::Scene(_) => {}
@@ -587,7 +606,7 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             Ok(())
         },
     )?;
-    emit(&mut sink, &mut pending, &mut report, &mut deferred)?;
+    emit_step(&mut sink, &mut pending, &mut report, &mut deferred, log_every, has_reference)?;
     if !started {
         return Err(match read.ending.describe(read.size) {
             Some(why) if !read.ending.data_complete() => {
