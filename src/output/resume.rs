@@ -110,7 +110,7 @@ pub fn continue_run(
         let ctx = point.context(name, &scenario);
         let mut sinks = outputs.sinks(true);
         point
-            .reemit(archive, &ctx, &stepper, &mut sinks)
+            .reemit(&ctx, &stepper, &mut sinks)
             .map_err(|source| ResumeError::Reemit { path: path(), source })?;
     }
     // The recording needs no sync: a later resume rewrites it whole from the archive (and a
@@ -319,12 +319,11 @@ impl ResumePoint {
     }
 
     /// Hands `sinks` the run's records from the start to the checkpoint, rebuilt from the
-    /// archive at `path` with the flags the run gave them: `start` with the initial level,
+    /// point's archive with the flags the run gave them: `start` with the initial level,
     /// then `step` for each step up to the checkpoint's.  Without a checkpoint, `start` with
     /// the initial level of `stepper` (fresh).
     pub fn reemit(
         &self,
-        path: &Path,
         ctx: &RunContext,
         stepper: &Stepper,
         sinks: &mut [&mut dyn Sink],
@@ -342,7 +341,7 @@ impl ResumePoint {
             self.checkpoint.as_ref().and_then(|c| c.restart.as_ref()).and_then(|r| r.initial_energy.clone());
         let mut done = false;
         archive::stream(
-            path,
+            &self.archive,
             |_, _| {},
             |_, _, rec| {
                 if done {

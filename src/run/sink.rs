@@ -26,17 +26,22 @@ pub enum SinkError {
     },
 }
 
+/// An error with its causes on one line, `error: cause: cause ...`.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s += ": ";
+        s += &c.to_string();
+        cause = c.source();
+    }
+    s
+}
+
 impl SinkError {
     /// The error with its causes, `sink: cause: cause ...`.
     pub fn chain(&self) -> String {
-        let mut s = self.to_string();
-        let mut e: Option<&dyn std::error::Error> = std::error::Error::source(self);
-        while let Some(c) = e {
-            s += ": ";
-            s += &c.to_string();
-            e = c.source();
-        }
-        s
+        error_chain(self)
     }
 }
 

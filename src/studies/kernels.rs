@@ -135,7 +135,7 @@ pub fn kernels(steps_before: u64) -> Result<KernelTimes, RunFailure> {
     });
     let leapfrog_step_ns = time_steps(b, r, &lf);
     // The ratio side by side: each round one batch of force evaluations and right after it
-    // one batch of steps, so that a slow phase of the machine (this VM's speed moves by 1.5x
+    // one batch of steps, so that a slow phase of the machine (a shared VM's speed drifts
     // between processes) hits both alike.
     let ratios: Vec<f64> = (0..b)
         .map(|_| {

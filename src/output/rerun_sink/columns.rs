@@ -5,8 +5,8 @@ use super::*;
 
 /// Shapes sent in one batch of columns (or fewer, when a flush cuts the batch short): one
 /// `send_columns` per entity and batch instead of three `log` calls per shape, each of which
-/// the SDK serialises, sizes and batches row by row (measured on the main job: the shapes'
-/// logging cost 0.6 s of CPU as rows).  128 is the row count the file's batcher cut those
+/// the SDK serialises, sizes and batches row by row (as rows, the shapes were most of the
+/// logging's CPU on the main job: `bench/results/HISTORY.md`).  128 is the row count the file's batcher cut those
 /// rows into, so the recording keeps its chunk count (the web viewer's load time follows it).
 pub(super) const SHAPE_BATCH: usize = 128;
 

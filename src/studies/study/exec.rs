@@ -24,6 +24,7 @@ use crate::study::qoi::{QoiSink, RunQoi};
 use crate::study::spec::StudyFile;
 use cablesim_output::resume::{continue_run, resume_point, resuming_name, Ended, ResumeOutputs, ResumePoint};
 use cablesim_output::{McapSink, RerunSink, RerunTargets, StudyRecording, SummarySink};
+use cablesim_run::sink::error_chain;
 use cablesim_run::{RunOptions, Sink, SinkError, Status};
 
 /// The folder of the published runs.
@@ -171,17 +172,6 @@ impl ResumeOutputs for RunSinks {
     }
 }
 
-/// An error with its causes, on one line.
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        s += &format!(": {c}");
-        cause = c.source();
-    }
-    s
-}
-
 fn sync_file(path: &Path) -> std::io::Result<()> {
     File::open(path)?.sync_all()
 }
@@ -270,7 +260,7 @@ pub fn run_one(
                 files.push((rrd_out.clone(), rrd.clone()));
             }
             continue_run(p, &r.id, scenario, &opts, &mut out, &files, stop).map_err(|e| {
-                ExecError::Refused { id: r.id.clone(), message: format!("resuming: {}", chain(&e)) }
+                ExecError::Refused { id: r.id.clone(), message: format!("resuming: {}", error_chain(&e)) }
             })?
         }
     };
