@@ -3,12 +3,18 @@
 
 Usage: tools/check_links.py [FILE.md ...]   (default: README.md, ARCHITECTURE.md, docs/*.md,
 bench/results/README.md and HISTORY.md)
+       tools/check_links.py --html BOOK        (the built book: every relative src and href)
 
 Every relative link or image `[text](target)` must name a file or folder of the repository,
 and an anchor (`file.md#heading`, `#heading`) a heading of that file (GitHub's and mdBook's
 slug: lower case, punctuation dropped, spaces to hyphens).  The README and the book must not
 name a path outside the repository (`shared/`, `../shared`).  Exit 1 with every problem
 listed; 0 otherwise.
+
+With --html, the pages mdBook built: every relative `src` and `href` must name a file, as a
+reader of the book opens it (mdBook turns links to .md files into .html; a link to a file
+outside docs/ resolves only where the book's folder sits beside it, which `book/` at the
+repository's top does).
 """
 import pathlib
 import re
@@ -65,7 +71,24 @@ def check(path: pathlib.Path) -> list:
     return problems
 
 
+def check_html(book: pathlib.Path) -> list:
+    problems = []
+    for page in sorted(book.rglob("*.html")):
+        for target in re.findall(r'(?:src|href)="([^"#?]+)[^"]*"', page.read_text(errors="replace")):
+            if re.match(r"^[a-z][a-z0-9+.-]*:|^/", target):
+                continue
+            if not (page.parent / target).exists():
+                problems.append(f"{page.relative_to(book)}: {target}: no such file")
+    return sorted(set(problems))
+
+
 def main():
+    if sys.argv[1:2] == ["--html"]:
+        problems = check_html(pathlib.Path(sys.argv[2]).resolve())
+        for p in problems:
+            print(p)
+        print(f"{sys.argv[2]}: {len(problems)} broken links in the built book")
+        sys.exit(1 if problems else 0)
     files = [pathlib.Path(a).resolve() for a in sys.argv[1:]] or [
         ROOT / "README.md",
         ROOT / "ARCHITECTURE.md",

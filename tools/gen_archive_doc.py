@@ -230,6 +230,28 @@ const fs = require("fs/promises");
 })();
 ```
 
+From the command line, with an MCAP CLI.  The official one (`mcap`, a Go program from the
+[mcap releases](https://github.com/foxglove/mcap/releases)) is in no package registry; the
+PyPI package `pymcap-cli` has the same subcommands, and these lines run in CI with it.  With
+the official CLI, write `mcap` for `pymcap-cli`:
+
+```sh
+pip install pymcap-cli==0.34.0
+pymcap-cli info recordings/short.mcap
+pymcap-cli doctor recordings/short.mcap
+pymcap-cli list metadata recordings/short.mcap
+pymcap-cli get metadata recordings/short.mcap --name cablesim.outcome
+pymcap-cli get metadata recordings/short.mcap --name cablesim.run
+```
+
+`info` lists the channels with their message counts and the chunks' compression; `doctor`
+checks the file against the MCAP specification; `get metadata` prints a record as JSON.
+`doctor` passes every archive, with notes of severity "info" only: the `cablesim` profile is
+not one of the well-known ones, and log times within a chunk are not monotonic (a step's
+inner-iteration residuals are stamped 1 ns apart after its time, so a loop event of that step,
+written after them, is a few ns earlier; the specification allows this, and readers order by
+log time).
+
 `cablesim inspect recordings/short.mcap` prints the same archive's channels, metadata,
 loop events, outcome and convergence without any of this.
 """

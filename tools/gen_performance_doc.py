@@ -54,8 +54,8 @@ the error the peer reaches, with every scheme the peer offers that is stable, an
 fastest configuration at that error is the one beaten.  Timings are whole processes unless
 said otherwise; each figure below names the commit and the command that produced it, and the
 history of the experiments behind the code's choices is in
-[`bench/results/README.md`](../bench/results/README.md) and
-[`bench/results/HISTORY.md`](../bench/results/HISTORY.md).
+[`bench/results/`](../bench/results/) (its `README.md` lists what each file measured, and
+`HISTORY.md` tells the experiments).
 
 ## The protocol
 

@@ -92,7 +92,8 @@ def main():
     # A reader runs them in the clone: its example files are there (the outputs are not).
     os.symlink(ROOT / "examples", os.path.join(work, "examples"))
     env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, PYTHON=a.python, REPO=str(ROOT),
-               NODE_PATH=a.node_modules)
+               NODE_PATH=a.node_modules,
+               PATH=os.path.dirname(a.python) + os.pathsep + os.environ.get("PATH", ""))
     r = subprocess.run(["bash", "-c", script], cwd=work, env=env)
     print(f"{a.file}: {len(lines)} commands {'ran' if r.returncode == 0 else 'FAILED'} in {work}")
     if r.returncode == 0 and not a.keep:
