@@ -17,10 +17,10 @@ use crate::mcap_read::{self, Ending, ScanError, LIMITS};
 use crate::outcome::RecordedOutcome;
 use crate::proto;
 use crate::rerun_sink::{RerunSink, RerunTargets};
+use crate::steps::{initial_record, initial_stats, read_steps, shape_record, Cadence, Item};
 use crate::topics::{self, key, schema};
 use cablesim_core::model::V2;
-use cablesim_core::stepper::StepStats;
-use cablesim_run::{Outcome, RunContext, RunError, Sink, StateView, Status, StepRecord};
+use cablesim_run::{Outcome, OwnedRecord, RunContext, RunError, Sink, Status};
 use cablesim_scenes::Scene;
 
 /// What reading an archive may fail with.
@@ -423,15 +423,6 @@ pub struct ReplayReport {
     pub recovery: Option<String>,
 }
 
-/// One archived step, gathered from its messages.
-#[derive(Default)]
-struct Gathered {
-    diag: Option<proto::StepDiagnostics>,
-    residuals: Vec<f64>,
-    events: Vec<cablesim_core::loops::LoopEvent>,
-    state: Option<proto::CableState>,
-}
-
 /// The positions of an archived state, checked against its own arrays.
 pub(crate) fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), ArchiveError> {
     let n = s.x.len();
@@ -449,66 +440,6 @@ pub(crate) fn positions(s: &proto::CableState) -> Result<(Vec<V2>, Vec<V2>), Arc
     let p = s.x.iter().zip(&s.y).map(|(&x, &y)| V2::new(x, y)).collect();
     let v = s.vx.iter().zip(&s.vy).map(|(&x, &y)| V2::new(x, y)).collect();
     Ok((p, v))
-}
-
-/// The view of an archived shape (a state with its positions and velocities decoded), for
-/// a replayed record.
-fn shape_view<'a>(
-    s: Option<&'a proto::CableState>,
-    pv: Option<&'a (Vec<V2>, Vec<V2>)>,
-) -> Option<StateView<'a>> {
-    let (s, (p, v)) = (s?, pv?);
-    Some(StateView {
-        positions: p,
-        velocities: v,
-        stretch: &s.stretch,
-        loop_ranges: &s.loop_ranges,
-        history: None,
-        restart: None,
-    })
-}
-
-/// The figures of an archived initial state (it has no diagnostics of its own; its
-/// energies are not archived in a plain state).
-pub(crate) fn initial_stats(s: &proto::CableState) -> StepStats {
-    StepStats::of_level(s.step, s.time, &s.stretch, Default::default(), s.loop_ranges.len() / 2)
-}
-
-/// Hands one archived step, gathered from its messages, to the replay's sink (a step that
-/// ended on a flush without a logged shape defers its state to the run's finish).
-fn emit_step(
-    sink: &mut RerunSink,
-    g: &mut Gathered,
-    report: &mut ReplayReport,
-    deferred: &mut Option<proto::CableState>,
-    log_every: u64,
-    has_reference: bool,
-) -> Result<(), ArchiveError> {
-    let mut g = std::mem::take(g);
-    let Some(d) = g.diag else { return Ok(()) };
-    if d.flushed && g.state.is_some() && !d.step.is_multiple_of(log_every) {
-        *deferred = g.state.take();
-    }
-    let pv = g.state.as_ref().map(positions).transpose()?;
-    let state = shape_view(g.state.as_ref(), pv.as_ref());
-    let rec = StepRecord {
-        stats: d.to_stats(),
-        residuals: &g.residuals,
-        loop_events: &g.events,
-        state,
-        log_shape: state.is_some(),
-        checkpoint: false,
-        flush: d.flushed,
-        reference_error: match (&g.state, has_reference) {
-            (Some(s), true) => Some(s.reference_l1),
-            _ => None,
-        },
-    };
-    report.steps += 1;
-    report.loop_events += g.events.len() as u64;
-    report.shapes += u64::from(state.is_some());
-    sink.step(&rec)?;
-    Ok(())
 }
 
 /// What a replay tells its sink at the start: the archived run's own name, cadences and
@@ -549,72 +480,53 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     let name = get(key::NAME);
     let has_reference = scenario.reference.is_some();
     let ctx = archived_context(&md, &cfg, &name, &scenario)?;
-    let log_every = ctx.log_every;
+    let cadence = Cadence { log_every: ctx.log_every, checkpoint_every: ctx.checkpoint_every };
     let mut sink = RerunSink::new(targets.clone());
     let mut report = ReplayReport::default();
-    let mut started = false;
-    let mut pending = Gathered::default();
-    // The last shape of a run that ended on a step without a logged shape was logged by the
-    // run's finish, after that step's flush: it is replayed by the finish too, so that the
-    // chunks are cut where the run cut them.
+    // The last shape of a run whose last step the decimation did not log was logged by the
+    // run's finish, after that step: it is replayed by the finish too, so that the chunks
+    // are cut where the run cut them.
     let mut deferred: Option<proto::CableState> = None;
-    let read = stream(
+    let read = read_steps(
         path,
         |_, _| {},
-        |_, _, rec| {
-            match rec {
-                Record::Diagnostics(d) => {
-                    emit_step(&mut sink, &mut pending, &mut report, &mut deferred, log_every, has_reference)?;
-                    pending.diag = Some(d);
-                }
-                Record::Residual(r) => pending.residuals.push(r.residual),
-                Record::LoopEvent(e) => pending.events.push(e.to_event()),
-                Record::State(s) if !started => {
-                    let (p, v) = positions(&s)?;
-                    let initial = StepRecord {
-                        stats: initial_stats(&s),
-                        residuals: &[],
-                        loop_events: &[],
-                        state: Some(StateView {
-                            positions: &p,
-                            velocities: &v,
-                            stretch: &s.stretch,
-                            loop_ranges: &s.loop_ranges,
-                            history: None,
-                            restart: None,
-                        }),
-                        log_shape: true,
-                        checkpoint: false,
-                        flush: false,
-                        reference_error: has_reference.then_some(s.reference_l1),
-                    };
-                    sink.start(&ctx, &initial)?;
-                    started = true;
+        |item| {
+            match item {
+                Item::Initial { state, checkpoint } => {
+                    sink.start(&ctx, &initial_record(&state, checkpoint.as_ref(), has_reference)?.view())?;
                     report.shapes += 1;
-                    report.final_state = Some(s);
+                    report.final_state = Some(state);
+                    report.final_checkpoint = checkpoint;
                 }
-                Record::State(s) => {
-                    report.final_state = Some(s.clone());
-                    pending.state = Some(s);
+                Item::Step(s) => {
+                    let r = s.record(cadence, has_reference)?;
+                    report.steps += 1;
+                    report.loop_events += r.loop_events.len() as u64;
+                    report.shapes += u64::from(r.log_shape);
+                    sink.step(&r.view())?;
+                    if let Some(f) = s.finish_state(cadence) {
+                        deferred = Some(f.clone());
+                    }
+                    if s.state.is_some() {
+                        report.final_state = s.state;
+                    }
+                    if s.checkpoint.is_some() {
+                        report.final_checkpoint = s.checkpoint;
+                    }
                 }
-                Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
-                    emit_step(&mut sink, &mut pending, &mut report, &mut deferred, log_every, has_reference)?;
-                }
-                Record::Checkpoint(c) => report.final_checkpoint = Some(c),
-                Record::Log(_) | Record::Scene(_) => {}
+                Item::End => {}
             }
-            Ok(())
+            Ok(true)
         },
     )?;
-    emit_step(&mut sink, &mut pending, &mut report, &mut deferred, log_every, has_reference)?;
-    if !started {
+    let Some(final_state) = report.final_state.as_ref() else {
         return Err(match read.ending.describe(read.size) {
             Some(why) if !read.ending.data_complete() => {
                 ArchiveError::CutEarly { what: "initial state", why }
             }
             _ => ArchiveError::Inconsistent("the archive holds no initial state".into()),
         });
-    }
+    };
     report.recovery = read.recovery();
     // The outcome as the run recorded it; an archive cut short has none.
     let recorded = read.outcome.clone().unwrap_or_else(|| {
@@ -626,32 +538,23 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
             typed: false,
         }
     });
-    let last = report.final_state.as_ref().map_or((0, 0.0), |s| (s.step, s.time));
     let status = recorded.status;
     let error = matches!(status, Status::Diverged | Status::OutputFailed)
         .then(|| RunError::Recorded(recorded.message));
     let o = Outcome {
         status,
-        steps: last.0,
-        time: last.1,
+        steps: final_state.step,
+        time: final_state.time,
         wall_seconds: 0.0,
         error,
         energy: Default::default(),
         loops: Vec::new(),
     };
-    let pv = deferred.as_ref().map(positions).transpose()?;
-    let last_shape = shape_view(deferred.as_ref(), pv.as_ref());
-    report.shapes += u64::from(last_shape.is_some());
-    let last = StepRecord {
-        stats: initial_stats(report.final_state.as_ref().expect("started")),
-        residuals: &[],
-        loop_events: &[],
-        state: last_shape,
-        log_shape: last_shape.is_some(),
-        checkpoint: false,
-        flush: false,
-        reference_error: deferred.as_ref().filter(|_| has_reference).map(|s| s.reference_l1),
+    let last = match &deferred {
+        Some(s) => shape_record(s, has_reference)?,
+        None => OwnedRecord { stats: initial_stats(final_state), ..Default::default() },
     };
-    sink.finish(&o, &last)?;
+    report.shapes += u64::from(last.log_shape);
+    sink.finish(&o, &last.view())?;
     Ok(report)
 }

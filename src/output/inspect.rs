@@ -1,11 +1,13 @@
 //! `cablesim inspect`: an archive's channels, metadata, loop events, outcome and inner
-//! convergence, as a text report, from one pass of the archive reader ([`crate::archive::stream`]).
+//! convergence, as a text report, from one pass of the archive reader ([`crate::steps::read_steps`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::archive::{stream, ArchiveError, Record};
+use crate::archive::ArchiveError;
 use crate::proto;
+use crate::steps::{read_steps, Item};
+use cablesim_core::loops::{LoopEvent, LoopEventKind};
 
 /// The `inspect` report of an archive, as text (an unfinished archive's report says what was
 /// recovered; see [`inspect_archive`] for that statement on its own).
@@ -27,18 +29,17 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     use std::fmt::Write as _;
     let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
     let mut conv = Convergence::default();
-    let mut events: Vec<proto::LoopEvent> = Vec::new();
-    let read = stream(
+    let mut events: Vec<LoopEvent> = Vec::new();
+    let read = read_steps(
         path,
         |name, m| meta.push((name.to_string(), m.clone())),
-        |_, _, rec| {
-            match rec {
-                Record::Diagnostics(d) => conv.step(&d),
-                Record::Residual(r) => conv.iteration(&r),
-                Record::LoopEvent(e) => events.push(e),
-                _ => {}
+        |item| {
+            if let Item::Step(s) = item {
+                conv.step(&s.diag);
+                conv.residuals(s.step(), &s.residuals);
+                events.extend(s.events);
             }
-            Ok(())
+            Ok(true)
         },
     )?;
     let channels = &read.channels;
@@ -76,11 +77,11 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
             if c.monotonic { "yes" } else { "NO" }
         );
     }
-    let formed = events.iter().filter(|e| e.kind == 0).count();
+    let formed = events.iter().filter(|e| e.kind == LoopEventKind::Formed).count();
     let _ =
         writeln!(out, "loop events: {} ({} formed, {} closed)", events.len(), formed, events.len() - formed);
     for e in events.iter().take(12) {
-        let _ = writeln!(out, "  {}", crate::style::loop_event_text(&e.to_event()));
+        let _ = writeln!(out, "  {}", crate::style::loop_event_text(e));
     }
     if events.len() > 12 {
         let _ = writeln!(out, "  ... {} more", events.len() - 12);
@@ -116,10 +117,17 @@ impl Convergence {
         self.iters.push((d.step, d.time, d.inner_iterations, d.final_residual));
     }
 
-    fn iteration(&mut self, r: &proto::InnerResidual) {
+    /// The residuals of step `step`'s inner iterations, in order.
+    fn residuals(&mut self, step: u64, residuals: &[f64]) {
+        for &r in residuals {
+            self.iteration(step, r);
+        }
+    }
+
+    fn iteration(&mut self, r_step: u64, residual: f64) {
         if let Some((step, prev)) = self.prev_res {
-            if step == r.step && prev > 0.0 && r.residual > 0.0 {
-                let q = r.residual / prev;
+            if step == r_step && prev > 0.0 && residual > 0.0 {
+                let q = residual / prev;
                 self.contraction_log_sum += q.ln();
                 self.contraction_n += 1;
                 let e = self.step_rates.entry(step).or_insert((0.0, 0));
@@ -127,7 +135,7 @@ impl Convergence {
                 e.1 += 1;
             }
         }
-        self.prev_res = Some((r.step, r.residual));
+        self.prev_res = Some((r_step, residual));
     }
 
     /// The report's `residual convergence` section.

@@ -15,6 +15,7 @@ pub mod recover;
 pub mod replace;
 pub mod rerun_sink;
 pub mod resume;
+pub mod steps;
 pub mod style;
 pub mod summary;
 pub mod topics;

@@ -21,15 +21,13 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-use crate::archive::{self, ArchiveError, Record};
+use crate::archive::{self, ArchiveError};
 use crate::proto;
-use crate::topics::{self, key};
+use crate::steps::{self, Cadence, Item};
+use crate::topics::key;
 use cablesim_core::inner::{InnerSolver, DEFAULT_JACOBIAN_AGE};
-use cablesim_core::model::V2;
-use cablesim_core::stepper::{StepStats, Stepper};
-use cablesim_run::{
-    Finished, RunContext, RunOptions, Sink, SinkError, StateView, Status, StepRecord, CHECKPOINT_EVERY,
-};
+use cablesim_core::stepper::Stepper;
+use cablesim_run::{Finished, RunContext, RunOptions, Sink, SinkError, Status, CHECKPOINT_EVERY};
 use cablesim_scenes::reference::Scenario;
 use cablesim_scenes::Scene;
 
@@ -185,19 +183,23 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     let mut best: Option<proto::CableState> = None;
     let mut last_step = 0;
     let mut lagged = false;
-    let read = archive::stream(
+    let read = steps::read_steps(
         path,
         |_, _| {},
-        |_, _, rec| {
-            match rec {
-                Record::Checkpoint(c) if c.restart.is_some() || c.step == 0 => {
-                    lagged |= c.restart.as_ref().is_some_and(|r| r.jacobian_level.is_some());
-                    best = Some(c)
+        |item| {
+            let checkpoint = match item {
+                Item::Initial { checkpoint, .. } => checkpoint,
+                Item::Step(s) => {
+                    last_step = s.step();
+                    s.checkpoint
                 }
-                Record::Diagnostics(d) => last_step = d.step,
-                _ => {}
+                Item::End => None,
+            };
+            if let Some(c) = checkpoint.filter(|c| c.restart.is_some() || c.step == 0) {
+                lagged |= c.restart.as_ref().is_some_and(|r| r.jacobian_level.is_some());
+                best = Some(c);
             }
-            Ok(())
+            Ok(true)
         },
     )?;
     let recovery = read.recovery();
@@ -244,15 +246,6 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
         last_step,
         recovery,
     })
-}
-
-/// The three older levels of a checkpoint (`history`, 6 values per node, checked to be
-/// that long by the reader).
-fn older_levels(h: &[f64], nodes: usize) -> [Vec<V2>; 3] {
-    let level = |k: usize| {
-        h[2 * k * nodes..2 * (k + 1) * nodes].chunks_exact(2).map(|p| V2::new(p[0], p[1])).collect()
-    };
-    [level(0), level(1), level(2)]
 }
 
 impl ResumePoint {
@@ -304,7 +297,7 @@ impl ResumePoint {
             )));
         }
         let (positions, vel) = archive::positions(c)?;
-        let [h1, h2, h3] = older_levels(&c.history, n);
+        let [h1, h2, h3] = steps::older_levels(&c.history, n);
         let levels = [positions, h1, h2, h3];
         let r = restart.to_restart(c.step, c.dt).map_err(bad)?;
         if r.loops.is_some() != cfg.outputs.loops {
@@ -334,74 +327,44 @@ impl ResumePoint {
         }
         let until = self.step();
         let has_reference = ctx.reference.is_some();
-        let mut started = false;
-        let mut emitted = 0u64;
-        let mut pending = Pending::default();
-        let restart_initial =
-            self.checkpoint.as_ref().and_then(|c| c.restart.as_ref()).and_then(|r| r.initial_energy.clone());
-        let mut done = false;
-        archive::stream(
+        let cadence = Cadence { log_every: ctx.log_every, checkpoint_every: self.checkpoint_every };
+        // The run's initial energy, as the checkpoint the run continues from carries it.
+        let initial_energy = match self.checkpoint.as_ref().and_then(|c| c.restart.as_ref()) {
+            Some(r) => r
+                .initial_energy
+                .as_ref()
+                .map(|e| e.to_snapshot())
+                .transpose()
+                .map_err(ArchiveError::Inconsistent)?,
+            None => None,
+        };
+        let (mut started, mut emitted) = (false, 0u64);
+        steps::read_steps(
             &self.archive,
             |_, _| {},
-            |_, _, rec| {
-                if done {
-                    return Ok(());
+            |item| match item {
+                Item::Initial { state, checkpoint } => {
+                    let mut r = steps::initial_record(&state, checkpoint.as_ref(), has_reference)?;
+                    if let Some(e) = initial_energy {
+                        r.stats.energy = e;
+                    }
+                    for k in sinks.iter_mut() {
+                        k.start(ctx, &r.view())?;
+                    }
+                    started = true;
+                    Ok(until > 0)
                 }
-                match rec {
-                    Record::Checkpoint(c) if !started => pending.checkpoint = Some(c),
-                    Record::State(s) if !started => {
-                        // The initial level: the start writes its checkpoint, then its state.
-                        let c = pending.checkpoint.take().unwrap_or_else(|| s.clone());
-                        let mut st = archive::initial_stats(&s);
-                        if let Some(e) = &restart_initial {
-                            st.energy = e.to_snapshot().map_err(ArchiveError::Inconsistent)?;
-                        }
-                        let rec =
-                            pending_record(&c, Some(&s), st, &[], &[], true, true, false, has_reference)?;
-                        with_record(&rec, |r| {
-                            for k in sinks.iter_mut() {
-                                k.start(ctx, r)?;
-                            }
-                            Ok(())
-                        })?;
-                        started = true;
-                        if until == 0 {
-                            done = true;
-                        }
+                Item::Step(s) if s.step() <= until => {
+                    let r = s.record(cadence, has_reference)?;
+                    for k in sinks.iter_mut() {
+                        k.step(&r.view())?;
                     }
-                    Record::Diagnostics(d) => {
-                        if let Some(p) = pending.take() {
-                            self.emit(p, ctx, sinks, has_reference)?;
-                            emitted += 1;
-                        }
-                        if d.step > until {
-                            done = true;
-                        } else {
-                            pending.diag = Some(d);
-                        }
-                    }
-                    Record::Residual(r) if pending.diag.is_some() => pending.residuals.push(r.residual),
-                    Record::LoopEvent(e) if pending.diag.is_some() => pending.events.push(e.to_event()),
-                    Record::State(s) if pending.diag.is_some() => pending.state = Some(s),
-                    Record::Checkpoint(c) if pending.diag.is_some() => pending.checkpoint = Some(c),
-                    Record::Log(l) if l.name == topics::OUTCOME_LOG_NAME => {
-                        if let Some(p) = pending.take() {
-                            self.emit(p, ctx, sinks, has_reference)?;
-                            emitted += 1;
-                        }
-                        done = true;
-                    }
-                    _ => {}
+                    emitted += 1;
+                    Ok(s.step() < until)
                 }
-                Ok(())
+                Item::Step(_) | Item::End => Ok(false),
             },
         )?;
-        if !done {
-            if let Some(p) = pending.take() {
-                self.emit(p, ctx, sinks, has_reference)?;
-                emitted += 1;
-            }
-        }
         if !started || emitted != until {
             return Err(ArchiveError::Inconsistent(format!(
                 "the archive holds {emitted} steps before its checkpoint of step {until}"
@@ -409,172 +372,4 @@ impl ResumePoint {
         }
         Ok(emitted)
     }
-
-    /// One step's record with the flags the run gave it: the shape on the decimation's steps,
-    /// a checkpoint on the flushed steps and every `checkpoint_every` steps (a state or a
-    /// checkpoint the run's finish wrote at its last step is not a step's).
-    fn emit(
-        &self,
-        p: Pending,
-        ctx: &RunContext,
-        sinks: &mut [&mut dyn Sink],
-        has_reference: bool,
-    ) -> Result<(), ArchiveError> {
-        let Some(d) = p.diag else { return Ok(()) };
-        let k = d.step;
-        let log_shape = k.is_multiple_of(ctx.log_every) && p.state.is_some();
-        let checkpoint = (d.flushed || k.is_multiple_of(self.checkpoint_every)) && p.checkpoint.is_some();
-        let base = match (&p.state, &p.checkpoint) {
-            (Some(s), _) if log_shape => Some(s),
-            (_, Some(c)) if checkpoint => Some(c),
-            _ => None,
-        };
-        let stats = d.to_stats();
-        let cp = if checkpoint { p.checkpoint.as_ref() } else { None };
-        let rec = match base {
-            Some(b) => pending_record(
-                cp.unwrap_or(b),
-                if log_shape { p.state.as_ref() } else { None },
-                stats,
-                &p.residuals,
-                &p.events,
-                log_shape,
-                checkpoint,
-                d.flushed,
-                has_reference,
-            )?,
-            None => Owned {
-                stats,
-                residuals: p.residuals,
-                events: p.events,
-                state: None,
-                log_shape: false,
-                checkpoint: false,
-                flush: d.flushed,
-                reference_error: None,
-            },
-        };
-        with_record(&rec, |r| {
-            for s in sinks.iter_mut() {
-                s.step(r)?;
-            }
-            Ok(())
-        })
-    }
-}
-
-/// One archived step, gathered from its messages.
-#[derive(Default)]
-struct Pending {
-    diag: Option<proto::StepDiagnostics>,
-    residuals: Vec<f64>,
-    events: Vec<cablesim_core::loops::LoopEvent>,
-    state: Option<proto::CableState>,
-    checkpoint: Option<proto::CableState>,
-}
-
-impl Pending {
-    fn take(&mut self) -> Option<Pending> {
-        self.diag.is_some().then(|| std::mem::take(self))
-    }
-}
-
-/// An owned state: positions, velocities, stretches, loop ranges, and for a checkpoint its
-/// older levels and restart state.
-struct OwnedState {
-    positions: Vec<V2>,
-    velocities: Vec<V2>,
-    stretch: Vec<f64>,
-    loop_ranges: Vec<u32>,
-    history: Option<Vec<Vec<V2>>>,
-    restart: Option<cablesim_core::stepper::Restart>,
-}
-
-/// An owned record (what [`StepRecord`] borrows).
-struct Owned {
-    stats: StepStats,
-    residuals: Vec<f64>,
-    events: Vec<cablesim_core::loops::LoopEvent>,
-    state: Option<OwnedState>,
-    log_shape: bool,
-    checkpoint: bool,
-    flush: bool,
-    reference_error: Option<f64>,
-}
-
-/// The record of an archived level: its arrays from `base` (the checkpoint where it is one),
-/// its reference error from the logged `state`.
-#[allow(clippy::too_many_arguments)]
-fn pending_record(
-    base: &proto::CableState,
-    state: Option<&proto::CableState>,
-    stats: StepStats,
-    residuals: &[f64],
-    events: &[cablesim_core::loops::LoopEvent],
-    log_shape: bool,
-    checkpoint: bool,
-    flush: bool,
-    has_reference: bool,
-) -> Result<Owned, ArchiveError> {
-    let n = base.x.len();
-    let (positions, velocities) = archive::positions(base)?;
-    let (history, restart) = if checkpoint && base.history.len() == 6 * n {
-        let h = &base.history;
-        let levels = older_levels(h, n).to_vec();
-        let r = match &base.restart {
-            Some(r) => Some(r.to_restart(base.step, base.dt).map_err(|e| {
-                ArchiveError::Inconsistent(format!("the checkpoint of step {}: {e}", base.step))
-            })?),
-            None => None,
-        };
-        (Some(levels), r)
-    } else {
-        (None, None)
-    };
-    Ok(Owned {
-        stats,
-        residuals: residuals.to_vec(),
-        events: events.to_vec(),
-        state: Some(OwnedState {
-            positions,
-            velocities,
-            stretch: base.stretch.clone(),
-            loop_ranges: base.loop_ranges.clone(),
-            history,
-            restart,
-        }),
-        log_shape,
-        checkpoint,
-        flush,
-        reference_error: match (state, has_reference) {
-            (Some(s), true) => Some(s.reference_l1),
-            _ => None,
-        },
-    })
-}
-
-/// Calls `f` with the record `o` borrows as.
-fn with_record(
-    o: &Owned,
-    f: impl FnOnce(&StepRecord) -> Result<(), cablesim_run::SinkError>,
-) -> Result<(), ArchiveError> {
-    let state = o.state.as_ref().map(|s| StateView {
-        positions: &s.positions,
-        velocities: &s.velocities,
-        stretch: &s.stretch,
-        loop_ranges: &s.loop_ranges,
-        history: s.history.as_deref(),
-        restart: s.restart.as_ref(),
-    });
-    let rec = StepRecord {
-        stats: o.stats,
-        residuals: &o.residuals,
-        loop_events: &o.events,
-        state,
-        log_shape: o.log_shape,
-        checkpoint: o.checkpoint,
-        flush: o.flush,
-        reference_error: o.reference_error,
-    };
-    f(&rec).map_err(ArchiveError::Sink)
 }

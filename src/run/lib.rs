@@ -11,7 +11,7 @@ pub mod threaded;
 pub mod watchdog;
 
 pub use memory::Recorder;
-pub use record::{Outcome, RunContext, StateView, Status, StepRecord};
+pub use record::{Outcome, OwnedRecord, OwnedState, RunContext, StateView, Status, StepRecord};
 pub use runner::{
     context, resume, run, start, Finished, RunOptions, CHECKPOINT_EVERY, DEFAULT_FLUSH_EVERY,
     DEFAULT_LOG_EVERY,

@@ -65,6 +65,123 @@ impl StepRecord<'_> {
     }
 }
 
+/// An owned copy of a [`StateView`]: what a record's state is when it must outlive the
+/// step (a batch handed to a thread, a step read back from an archive).
+#[derive(Debug, Clone, Default)]
+pub struct OwnedState {
+    /// Node positions (N+1).
+    pub positions: Vec<V2>,
+    /// Node velocities (N+1).
+    pub velocities: Vec<V2>,
+    /// Cell stretches (N).
+    pub stretch: Vec<f64>,
+    /// Live loops as node ranges (see [`StateView::loop_ranges`]).
+    pub loop_ranges: Vec<u32>,
+    /// The three older levels, on checkpoints.
+    pub history: Option<Vec<Vec<V2>>>,
+    /// The rest of the stepper's state, on checkpoints.
+    pub restart: Option<Restart>,
+}
+
+impl OwnedState {
+    /// Copies `s` into this state's buffers (reused: refilling allocates nothing once the
+    /// buffers are the size of the cable, but for a checkpoint's older levels).
+    pub fn fill(&mut self, s: &StateView) {
+        copy(&mut self.positions, s.positions);
+        copy(&mut self.velocities, s.velocities);
+        copy(&mut self.stretch, s.stretch);
+        copy(&mut self.loop_ranges, s.loop_ranges);
+        self.history = s.history.map(<[Vec<V2>]>::to_vec);
+        self.restart = s.restart.cloned();
+    }
+
+    /// The view this copy borrows as.
+    pub fn view(&self) -> StateView<'_> {
+        StateView {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            stretch: &self.stretch,
+            loop_ranges: &self.loop_ranges,
+            history: self.history.as_deref(),
+            restart: self.restart.as_ref(),
+        }
+    }
+}
+
+/// An owned copy of a [`StepRecord`]: the one owned form of a record, used by the threaded
+/// sink's batches and by the archive's reader.
+#[derive(Debug, Clone, Default)]
+pub struct OwnedRecord {
+    /// See [`StepRecord::stats`].
+    pub stats: StepStats,
+    /// See [`StepRecord::residuals`].
+    pub residuals: Vec<f64>,
+    /// See [`StepRecord::loop_events`].
+    pub loop_events: Vec<LoopEvent>,
+    /// See [`StepRecord::state`].
+    pub state: Option<OwnedState>,
+    /// See [`StepRecord::log_shape`].
+    pub log_shape: bool,
+    /// See [`StepRecord::checkpoint`].
+    pub checkpoint: bool,
+    /// See [`StepRecord::flush`].
+    pub flush: bool,
+    /// See [`StepRecord::reference_error`].
+    pub reference_error: Option<f64>,
+}
+
+impl OwnedRecord {
+    /// A copy of `r`, with its state.
+    pub fn of(r: &StepRecord) -> Self {
+        let mut o = OwnedRecord::default();
+        o.fill_but_state(r);
+        o.state = r.state.map(|s| {
+            let mut c = OwnedState::default();
+            c.fill(&s);
+            c
+        });
+        o
+    }
+
+    /// Copies `r` into this record's buffers (reused), but for its state, which is left
+    /// `None` (a holder of many records may keep their states apart: see
+    /// [`OwnedRecord::view_with`]).
+    pub fn fill_but_state(&mut self, r: &StepRecord) {
+        self.stats = r.stats;
+        copy(&mut self.residuals, r.residuals);
+        copy(&mut self.loop_events, r.loop_events);
+        self.state = None;
+        self.log_shape = r.log_shape;
+        self.checkpoint = r.checkpoint;
+        self.flush = r.flush;
+        self.reference_error = r.reference_error;
+    }
+
+    /// The record this copy borrows as.
+    pub fn view(&self) -> StepRecord<'_> {
+        self.view_with(self.state.as_ref().map(OwnedState::view))
+    }
+
+    /// The record this copy borrows as, with `state` in place of its own.
+    pub fn view_with<'a>(&'a self, state: Option<StateView<'a>>) -> StepRecord<'a> {
+        StepRecord {
+            stats: self.stats,
+            residuals: &self.residuals,
+            loop_events: &self.loop_events,
+            state,
+            log_shape: self.log_shape,
+            checkpoint: self.checkpoint,
+            flush: self.flush,
+            reference_error: self.reference_error,
+        }
+    }
+}
+
+fn copy<T: Copy>(to: &mut Vec<T>, from: &[T]) {
+    to.clear();
+    to.extend_from_slice(from);
+}
+
 /// What every sink is told at the start.
 pub struct RunContext<'a> {
     /// The validated configuration.

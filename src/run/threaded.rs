@@ -17,11 +17,8 @@ use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use crate::record::{Outcome, RunContext, StateView, StepRecord};
+use crate::record::{Outcome, OwnedRecord, OwnedState, RunContext, StepRecord};
 use crate::sink::{Sink, SinkError};
-use cablesim_core::loops::LoopEvent;
-use cablesim_core::model::V2;
-use cablesim_core::stepper::{Restart, StepStats};
 
 /// Records handed to the thread at a time (one wake-up of the thread per batch), or fewer
 /// once [`HAND_OVER_AFTER`] has passed since the last batch.  A record flagged for flushing
@@ -41,98 +38,19 @@ pub const HAND_OVER_AFTER: std::time::Duration = std::time::Duration::from_milli
 /// Records between two reads of the clock for [`HAND_OVER_AFTER`].
 const CLOCK_EVERY: usize = 16;
 
-/// One record, owned: the copy the solver's thread makes.  Its buffers are reused from
-/// batch to batch, so a run in steady state allocates nothing here.
-#[derive(Debug)]
-struct Owned {
-    stats: StepStats,
-    residuals: Vec<f64>,
-    loop_events: Vec<LoopEvent>,
-    /// The record's state: an index into its batch's [`Batch::states`].
-    state: Option<usize>,
-    log_shape: bool,
-    checkpoint: bool,
-    flush: bool,
-    reference_error: Option<f64>,
-}
-
-/// A state's copy.  A batch keeps as many as its records hold, not one per record: a
-/// state per record slot, filled wherever a shape step happened to fall in a batch, grew
-/// to a state in every slot of each batch in flight over a run, all of it faulted in page by
-/// page on the solver's thread (`bench/results/`, "state pool").
-#[derive(Debug, Default)]
-struct StateCopy {
-    positions: Vec<V2>,
-    velocities: Vec<V2>,
-    stretch: Vec<f64>,
-    loop_ranges: Vec<u32>,
-    history: Option<Vec<Vec<V2>>>,
-    restart: Option<Restart>,
-}
-
-impl StateCopy {
-    fn fill(&mut self, s: &StateView) {
-        copy(&mut self.positions, s.positions);
-        copy(&mut self.velocities, s.velocities);
-        copy(&mut self.stretch, s.stretch);
-        copy(&mut self.loop_ranges, s.loop_ranges);
-        self.history = s.history.map(<[Vec<V2>]>::to_vec);
-        self.restart = s.restart.cloned();
-    }
-
-    fn view(&self) -> StateView<'_> {
-        StateView {
-            positions: &self.positions,
-            velocities: &self.velocities,
-            stretch: &self.stretch,
-            loop_ranges: &self.loop_ranges,
-            history: self.history.as_deref(),
-            restart: self.restart.as_ref(),
-        }
-    }
-}
-
-impl Owned {
-    fn new(r: &StepRecord) -> Self {
-        Owned {
-            stats: r.stats,
-            residuals: Vec::new(),
-            loop_events: Vec::new(),
-            state: None,
-            log_shape: false,
-            checkpoint: false,
-            flush: false,
-            reference_error: None,
-        }
-    }
-
-    /// Copies `r` into this record's buffers, but for the state.
-    fn fill(&mut self, r: &StepRecord) {
-        self.stats = r.stats;
-        self.residuals.clear();
-        self.residuals.extend_from_slice(r.residuals);
-        self.loop_events.clear();
-        self.loop_events.extend_from_slice(r.loop_events);
-        self.log_shape = r.log_shape;
-        self.checkpoint = r.checkpoint;
-        self.flush = r.flush;
-        self.reference_error = r.reference_error;
-        self.state = None;
-    }
-}
-
-fn copy<T: Copy>(to: &mut Vec<T>, from: &[T]) {
-    to.clear();
-    to.extend_from_slice(from);
-}
-
+/// A batch keeps as many state copies as its records hold, not one per record: a state
+/// per record slot, filled wherever a shape step happened to fall in a batch, grew to a
+/// state in every slot of each batch in flight over a run, all of it faulted in page by
+/// page on the solver's thread (`bench/results/`, "state pool").  The records' own `state`
+/// stays `None`; `state_of` points into `states`.
 /// Records in use: the first `len` of `records`, their states the first `n_states` of
 /// `states` (the rest are spare buffers).
 #[derive(Debug, Default)]
 struct Batch {
-    records: Vec<Owned>,
+    records: Vec<OwnedRecord>,
+    state_of: Vec<Option<usize>>,
     len: usize,
-    states: Vec<StateCopy>,
+    states: Vec<OwnedState>,
     n_states: usize,
 }
 
@@ -147,19 +65,20 @@ impl Batch {
     /// Appends a copy of `r`; its state only where `with_state`.
     fn push(&mut self, r: &StepRecord, with_state: bool) {
         if self.records.len() == self.len {
-            self.records.push(Owned::new(r));
+            self.records.push(OwnedRecord::default());
+            self.state_of.push(None);
         }
-        let o = &mut self.records[self.len];
-        o.fill(r);
-        self.len += 1;
+        self.records[self.len].fill_but_state(r);
+        self.state_of[self.len] = None;
         if let (true, Some(s)) = (with_state, r.state) {
             if self.states.len() == self.n_states {
-                self.states.push(StateCopy::default());
+                self.states.push(OwnedState::default());
             }
             self.states[self.n_states].fill(&s);
-            o.state = Some(self.n_states);
+            self.state_of[self.len] = Some(self.n_states);
             self.n_states += 1;
         }
+        self.len += 1;
     }
 
     /// Empties the batch (its buffers are kept).
@@ -170,17 +89,7 @@ impl Batch {
 
     /// Record `i` again, borrowing this copy.
     fn view(&self, i: usize) -> StepRecord<'_> {
-        let o = &self.records[i];
-        StepRecord {
-            stats: o.stats,
-            residuals: &o.residuals,
-            loop_events: &o.loop_events,
-            state: o.state.map(|k| self.states[k].view()),
-            log_shape: o.log_shape,
-            checkpoint: o.checkpoint,
-            flush: o.flush,
-            reference_error: o.reference_error,
-        }
+        self.records[i].view_with(self.state_of[i].map(|k| self.states[k].view()))
     }
 }
 
@@ -411,7 +320,10 @@ impl<S: Sink + Send + 'static> Drop for Threaded<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::record::StateView;
     use cablesim_core::energy::EnergySnapshot;
+    use cablesim_core::model::V2;
+    use cablesim_core::stepper::StepStats;
 
     fn stats(step: u64) -> StepStats {
         StepStats {

@@ -131,7 +131,7 @@ pub enum StepError {
 }
 
 /// Figures of one accepted step.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct StepStats {
     /// Step number (1 for the first step).
     pub step: u64,
