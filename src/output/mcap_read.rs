@@ -201,33 +201,10 @@ pub fn scan<E>(
                     Ok(inner) => inner,
                     Err(reason) => return cut(pos, false, reason),
                 };
-                let sub = Cursor { buf: &inner };
-                let mut p = 0;
-                // Records of a chunk are all checked before any is delivered: a damaged
-                // chunk is dropped whole.
-                let mut framed = Vec::new();
-                while p < inner.len() {
-                    match frame(&sub, p, limits) {
-                        Ok((o, b, n)) => {
-                            framed.push((o, b));
-                            p = n;
-                        }
-                        Err(reason) => return cut(pos, false, format!("inside the chunk: {reason}")),
-                    }
-                }
-                let mut parsed = Vec::with_capacity(framed.len());
-                for (o, b) in framed {
-                    match mcap::read::parse_record(o, b) {
-                        Ok(r) => parsed.push(r),
-                        Err(e) => {
-                            return cut(
-                                pos,
-                                false,
-                                format!("a record (opcode 0x{o:02x}) in the chunk does not parse: {e}"),
-                            )
-                        }
-                    }
-                }
+                let parsed = match chunk_parsed(&inner, limits) {
+                    Ok(parsed) => parsed,
+                    Err(reason) => return cut(pos, false, reason),
+                };
                 let n_msg = parsed.iter().filter(|r| matches!(r, Record::Message { .. })).count() as u64;
                 if messages + n_msg > limits.messages {
                     return cut(pos, false, format!("the {}-message limit is reached", limits.messages));
@@ -258,6 +235,26 @@ pub fn scan<E>(
         }
         pos = next;
     }
+}
+
+/// The records of a decompressed chunk, all framed and parsed before any is delivered (a
+/// damaged chunk is dropped whole), or why they are not.
+fn chunk_parsed<'a>(inner: &'a [u8], limits: &Limits) -> Result<Vec<Record<'a>>, String> {
+    let sub = Cursor { buf: inner };
+    let mut p = 0;
+    let mut framed = Vec::new();
+    while p < inner.len() {
+        let (o, b, n) = frame(&sub, p, limits).map_err(|reason| format!("inside the chunk: {reason}"))?;
+        framed.push((o, b));
+        p = n;
+    }
+    framed
+        .into_iter()
+        .map(|(o, b)| {
+            mcap::read::parse_record(o, b)
+                .map_err(|e| format!("a record (opcode 0x{o:02x}) in the chunk does not parse: {e}"))
+        })
+        .collect()
 }
 
 /// The decompressed, CRC-checked records of a chunk.

@@ -244,44 +244,7 @@ impl RerunLogger {
             }
             rec.send_property(STUDY_PROPERTIES, &props).map_err(err)?;
         }
-        // Series styling (static).
-        for (path, name, color) in SERIES_STYLE {
-            // Only the entities the scene logs (a static style alone makes an entity).
-            let logged = match path {
-                "loops/count" => layout.loops,
-                "energy/W_b" => layout.end_work,
-                "reference/l1_error" => layout.reference,
-                "solver/log10_residual" => layout.residuals,
-                "solver/iterations" | "solver/log10_final_residual" => layout.solver,
-                _ => true,
-            };
-            if !logged {
-                continue;
-            }
-            if path == "solver/log10_residual" {
-                rec.log_static(path, &rerun::SeriesPoints::new().with_names([name]).with_colors([color]))
-                    .map_err(err)?;
-            } else {
-                rec.log_static(path, &rerun::SeriesLines::new().with_names([name]).with_colors([color]))
-                    .map_err(err)?;
-            }
-        }
-        // The paper draws y up; Rerun's 2D views draw y down: the cable (and what hangs below
-        // it) is mirrored by its transform, its positions stay the paper's.
-        rec.log_static("cable", &rerun::Transform3D::from_scale([1.0, -1.0, 1.0])).map_err(err)?;
-        if layout.solver {
-            rec.log_static("solver/convergence", &rerun::BarChart::update_fields().with_color(0x4527A0FFu32))
-                .map_err(err)?;
-        }
-        if layout.loops {
-            rec.log_static(
-                "loops/state",
-                &rerun::StateConfiguration::new()
-                    .with_values(["none", "looping"])
-                    .with_colors([0x9E9E9EFFu32, 0xE53935FFu32]),
-            )
-            .map_err(err)?;
-        }
+        log_statics(&rec, &layout)?;
         Ok(RerunLogger {
             rec,
             _replaced: replaced,
@@ -553,6 +516,51 @@ impl RerunSink {
         let lg = self.logger.as_mut().expect("started");
         lg.shape(r.step(), r.time(), s.positions, s.stretch, s.loop_ranges, reference)
     }
+}
+
+/// The recording's static entries: the series' names and colours (only for the entities the
+/// scene logs), the cable's y-up transform, the convergence chart's colour and the loop
+/// state's values.
+fn log_statics(rec: &rerun::RecordingStream, layout: &Layout) -> Result<(), SinkError> {
+    // Series styling (static).
+    for (path, name, color) in SERIES_STYLE {
+        // Only the entities the scene logs (a static style alone makes an entity).
+        let logged = match path {
+            "loops/count" => layout.loops,
+            "energy/W_b" => layout.end_work,
+            "reference/l1_error" => layout.reference,
+            "solver/log10_residual" => layout.residuals,
+            "solver/iterations" | "solver/log10_final_residual" => layout.solver,
+            _ => true,
+        };
+        if !logged {
+            continue;
+        }
+        if path == "solver/log10_residual" {
+            rec.log_static(path, &rerun::SeriesPoints::new().with_names([name]).with_colors([color]))
+                .map_err(err)?;
+        } else {
+            rec.log_static(path, &rerun::SeriesLines::new().with_names([name]).with_colors([color]))
+                .map_err(err)?;
+        }
+    }
+    // The paper draws y up; Rerun's 2D views draw y down: the cable (and what hangs below
+    // it) is mirrored by its transform, its positions stay the paper's.
+    rec.log_static("cable", &rerun::Transform3D::from_scale([1.0, -1.0, 1.0])).map_err(err)?;
+    if layout.solver {
+        rec.log_static("solver/convergence", &rerun::BarChart::update_fields().with_color(0x4527A0FFu32))
+            .map_err(err)?;
+    }
+    if layout.loops {
+        rec.log_static(
+            "loops/state",
+            &rerun::StateConfiguration::new()
+                .with_values(["none", "looping"])
+                .with_colors([0x9E9E9EFFu32, 0xE53935FFu32]),
+        )
+        .map_err(err)?;
+    }
+    Ok(())
 }
 
 impl Sink for RerunSink {

@@ -173,159 +173,174 @@ pub fn log_schema() -> Vec<u8> {
 /// Schema of the project's messages (one file declares them all; each message's schema
 /// record carries the same set).
 pub fn cablesim_schema() -> Vec<u8> {
+    let mut messages = state_messages();
+    messages.extend(step_messages());
+    FileDescriptorSet { file: vec![file("cablesim/messages.proto", "cablesim", &[], messages)] }
+        .encode_to_vec()
+}
+
+fn dbl(name: &str, n: i32) -> FieldDescriptorProto {
+    fld(name, n, Type::Double, None)
+}
+
+fn u32f(name: &str, n: i32) -> FieldDescriptorProto {
+    fld(name, n, Type::Uint32, None)
+}
+
+fn step_field() -> FieldDescriptorProto {
+    fld("step", 1, Type::Uint64, None)
+}
+
+/// The state and restart messages (in the file's order: first).
+fn state_messages() -> Vec<DescriptorProto> {
     use Type::*;
-    let d = |n: &str, k: i32| fld(n, k, Double, None);
-    let u32f = |n: &str, k: i32| fld(n, k, Uint32, None);
-    let step = || fld("step", 1, Uint64, None);
-    FileDescriptorSet {
-        file: vec![file(
-            "cablesim/messages.proto",
-            "cablesim",
-            &[],
+    vec![
+        msg(
+            "CableState",
             vec![
-                msg(
-                    "CableState",
-                    vec![
-                        step(),
-                        d("time", 2),
-                        rep(d("x", 3)),
-                        rep(d("y", 4)),
-                        rep(d("vx", 5)),
-                        rep(d("vy", 6)),
-                        rep(d("stretch", 7)),
-                        rep(d("history", 8)),
-                        d("dt", 9),
-                        rep(u32f("loop_ranges", 10)),
-                        d("reference_l1", 11),
-                        fld("restart", 12, Message, Some(".cablesim.RestartState")),
-                    ],
-                ),
-                msg(
-                    "Powers",
-                    vec![
-                        d("kinetic", 1),
-                        d("elastic", 2),
-                        d("dissipation", 3),
-                        d("pressure", 4),
-                        d("boundary", 5),
-                        d("source", 6),
-                    ],
-                ),
-                msg(
-                    "Energy",
-                    vec![
-                        d("kinetic", 1),
-                        d("elastic", 2),
-                        d("total", 3),
-                        d("dissipated", 4),
-                        d("pressure_work", 5),
-                        d("boundary_work", 6),
-                        d("source_work", 7),
-                        d("budget_error", 8),
-                    ],
-                ),
-                msg(
-                    "LiveLoop",
-                    vec![
-                        u32f("id", 1),
-                        u32f("seg_a", 2),
-                        u32f("seg_b", 3),
-                        d("s_start", 4),
-                        d("s_end", 5),
-                        d("x", 6),
-                        d("y", 7),
-                    ],
-                ),
-                msg(
-                    "LoopLife",
-                    vec![
-                        u32f("id", 1),
-                        fld("formed_step", 2, Uint64, None),
-                        d("formed_time", 3),
-                        fld("closed", 4, Bool, None),
-                        fld("closed_step", 5, Uint64, None),
-                        d("closed_time", 6),
-                        d("s_start", 7),
-                        d("s_end", 8),
-                        d("x", 9),
-                        d("y", 10),
-                        d("max_s_length", 11),
-                        d("max_area", 12),
-                        d("min_stretch", 13),
-                    ],
-                ),
-                msg(
-                    "RestartState",
-                    vec![
-                        rep(d("acceleration", 1)),
-                        rep(d("acceleration_prev", 2)),
-                        fld("generalized_alpha", 3, Bool, None),
-                        d("e0", 4),
-                        fld("prev", 5, Message, Some(".cablesim.Powers")),
-                        fld("prev2", 6, Message, Some(".cablesim.Powers")),
-                        fld("energy", 7, Message, Some(".cablesim.Energy")),
-                        fld("initial_energy", 8, Message, Some(".cablesim.Energy")),
-                        fld("loops_on", 9, Bool, None),
-                        rep(fld("live_loops", 10, Message, Some(".cablesim.LiveLoop"))),
-                        u32f("next_loop_id", 11),
-                        rep(fld("loops", 12, Message, Some(".cablesim.LoopLife"))),
-                        fld("has_last", 13, Bool, None),
-                        d("lambda_min", 14),
-                        u32f("lambda_min_cell", 15),
-                        d("lambda_max", 16),
-                        fld("total_residual_evals", 17, Uint64, None),
-                        fld("total_inner_iterations", 18, Uint64, None),
-                        u32f("last_inner_iterations", 19),
-                        u32f("last_residual_evals", 20),
-                        d("last_final_residual", 21),
-                        d("last_dt_star", 22),
-                        fld("jacobian_level", 23, Uint64, None),
-                        rep(d("jacobian_iterate", 24)),
-                    ],
-                ),
-                msg(
-                    "StepDiagnostics",
-                    vec![
-                        step(),
-                        d("time", 2),
-                        d("lambda_min", 3),
-                        d("lambda_max", 4),
-                        u32f("lambda_min_cell", 5),
-                        d("kinetic", 6),
-                        d("elastic", 7),
-                        d("total_energy", 8),
-                        d("dissipated", 9),
-                        d("pressure_work", 10),
-                        d("boundary_work", 11),
-                        d("source_work", 12),
-                        d("budget_error", 13),
-                        u32f("inner_iterations", 14),
-                        u32f("residual_evals", 15),
-                        d("final_residual", 16),
-                        d("dt_star", 17),
-                        u32f("loops", 18),
-                        fld("flushed", 19, Bool, None),
-                    ],
-                ),
-                msg("InnerResidual", vec![step(), d("time", 2), u32f("iteration", 3), d("residual", 4)]),
-                msg(
-                    "LoopEvent",
-                    vec![
-                        step(),
-                        d("time", 2),
-                        u32f("kind", 3),
-                        u32f("id", 4),
-                        d("s_start", 5),
-                        d("s_end", 6),
-                        d("x", 7),
-                        d("y", 8),
-                        u32f("loops_now", 9),
-                    ],
-                ),
+                step_field(),
+                dbl("time", 2),
+                rep(dbl("x", 3)),
+                rep(dbl("y", 4)),
+                rep(dbl("vx", 5)),
+                rep(dbl("vy", 6)),
+                rep(dbl("stretch", 7)),
+                rep(dbl("history", 8)),
+                dbl("dt", 9),
+                rep(u32f("loop_ranges", 10)),
+                dbl("reference_l1", 11),
+                fld("restart", 12, Message, Some(".cablesim.RestartState")),
             ],
-        )],
-    }
-    .encode_to_vec()
+        ),
+        msg(
+            "Powers",
+            vec![
+                dbl("kinetic", 1),
+                dbl("elastic", 2),
+                dbl("dissipation", 3),
+                dbl("pressure", 4),
+                dbl("boundary", 5),
+                dbl("source", 6),
+            ],
+        ),
+        msg(
+            "Energy",
+            vec![
+                dbl("kinetic", 1),
+                dbl("elastic", 2),
+                dbl("total", 3),
+                dbl("dissipated", 4),
+                dbl("pressure_work", 5),
+                dbl("boundary_work", 6),
+                dbl("source_work", 7),
+                dbl("budget_error", 8),
+            ],
+        ),
+        msg(
+            "LiveLoop",
+            vec![
+                u32f("id", 1),
+                u32f("seg_a", 2),
+                u32f("seg_b", 3),
+                dbl("s_start", 4),
+                dbl("s_end", 5),
+                dbl("x", 6),
+                dbl("y", 7),
+            ],
+        ),
+        msg(
+            "LoopLife",
+            vec![
+                u32f("id", 1),
+                fld("formed_step", 2, Uint64, None),
+                dbl("formed_time", 3),
+                fld("closed", 4, Bool, None),
+                fld("closed_step", 5, Uint64, None),
+                dbl("closed_time", 6),
+                dbl("s_start", 7),
+                dbl("s_end", 8),
+                dbl("x", 9),
+                dbl("y", 10),
+                dbl("max_s_length", 11),
+                dbl("max_area", 12),
+                dbl("min_stretch", 13),
+            ],
+        ),
+        msg(
+            "RestartState",
+            vec![
+                rep(dbl("acceleration", 1)),
+                rep(dbl("acceleration_prev", 2)),
+                fld("generalized_alpha", 3, Bool, None),
+                dbl("e0", 4),
+                fld("prev", 5, Message, Some(".cablesim.Powers")),
+                fld("prev2", 6, Message, Some(".cablesim.Powers")),
+                fld("energy", 7, Message, Some(".cablesim.Energy")),
+                fld("initial_energy", 8, Message, Some(".cablesim.Energy")),
+                fld("loops_on", 9, Bool, None),
+                rep(fld("live_loops", 10, Message, Some(".cablesim.LiveLoop"))),
+                u32f("next_loop_id", 11),
+                rep(fld("loops", 12, Message, Some(".cablesim.LoopLife"))),
+                fld("has_last", 13, Bool, None),
+                dbl("lambda_min", 14),
+                u32f("lambda_min_cell", 15),
+                dbl("lambda_max", 16),
+                fld("total_residual_evals", 17, Uint64, None),
+                fld("total_inner_iterations", 18, Uint64, None),
+                u32f("last_inner_iterations", 19),
+                u32f("last_residual_evals", 20),
+                dbl("last_final_residual", 21),
+                dbl("last_dt_star", 22),
+                fld("jacobian_level", 23, Uint64, None),
+                rep(dbl("jacobian_iterate", 24)),
+            ],
+        ),
+    ]
+}
+
+/// The per-step messages: diagnostics, residuals, loop events.
+fn step_messages() -> Vec<DescriptorProto> {
+    vec![
+        msg(
+            "StepDiagnostics",
+            vec![
+                step_field(),
+                dbl("time", 2),
+                dbl("lambda_min", 3),
+                dbl("lambda_max", 4),
+                u32f("lambda_min_cell", 5),
+                dbl("kinetic", 6),
+                dbl("elastic", 7),
+                dbl("total_energy", 8),
+                dbl("dissipated", 9),
+                dbl("pressure_work", 10),
+                dbl("boundary_work", 11),
+                dbl("source_work", 12),
+                dbl("budget_error", 13),
+                u32f("inner_iterations", 14),
+                u32f("residual_evals", 15),
+                dbl("final_residual", 16),
+                dbl("dt_star", 17),
+                u32f("loops", 18),
+                fld("flushed", 19, Type::Bool, None),
+            ],
+        ),
+        msg("InnerResidual", vec![step_field(), dbl("time", 2), u32f("iteration", 3), dbl("residual", 4)]),
+        msg(
+            "LoopEvent",
+            vec![
+                step_field(),
+                dbl("time", 2),
+                u32f("kind", 3),
+                u32f("id", 4),
+                dbl("s_start", 5),
+                dbl("s_end", 6),
+                dbl("x", 7),
+                dbl("y", 8),
+                u32f("loops_now", 9),
+            ],
+        ),
+    ]
 }
 
 #[cfg(test)]
@@ -438,24 +453,8 @@ mod tests {
         sets.iter().flat_map(|s| messages(s)).collect()
     }
 
-    #[test]
-    fn the_cablesim_messages_match_their_descriptor() {
-        let all = all_of(&[cablesim_schema()]);
-        let state = CableState {
-            step: 3,
-            time: 0.5,
-            x: vec![1.0, 2.0],
-            y: vec![1.0, 2.0],
-            vx: vec![1.0, 2.0],
-            vy: vec![1.0, 2.0],
-            stretch: vec![1.0],
-            history: vec![1.0, 2.0],
-            dt: 1e-3,
-            loop_ranges: vec![1, 2],
-            reference_l1: 1e-4,
-            restart: None,
-        };
-        check_partial(&all, ".cablesim.CableState", &state.encode_to_vec(), &["restart"]);
+    /// A restart state with every field set.
+    fn sample_restart() -> RestartState {
         let one = Some(1.0);
         let p = Powers {
             kinetic: one,
@@ -490,7 +489,7 @@ mod tests {
             max_area: one,
             min_stretch: one,
         };
-        let restart = RestartState {
+        RestartState {
             acceleration: vec![1.0, 2.0],
             acceleration_prev: vec![1.0, 2.0],
             generalized_alpha: true,
@@ -523,7 +522,28 @@ mod tests {
             last_dt_star: one,
             jacobian_level: Some(1),
             jacobian_iterate: vec![1.0, 1.0],
+        }
+    }
+
+    #[test]
+    fn the_cablesim_messages_match_their_descriptor() {
+        let all = all_of(&[cablesim_schema()]);
+        let state = CableState {
+            step: 3,
+            time: 0.5,
+            x: vec![1.0, 2.0],
+            y: vec![1.0, 2.0],
+            vx: vec![1.0, 2.0],
+            vy: vec![1.0, 2.0],
+            stretch: vec![1.0],
+            history: vec![1.0, 2.0],
+            dt: 1e-3,
+            loop_ranges: vec![1, 2],
+            reference_l1: 1e-4,
+            restart: None,
         };
+        check_partial(&all, ".cablesim.CableState", &state.encode_to_vec(), &["restart"]);
+        let restart = sample_restart();
         // A negative zero comes back as itself (explicit presence).
         let z = RestartState { e0: Some(-0.0), ..restart.clone() };
         let back = RestartState::decode(&z.encode_to_vec()[..]).unwrap();

@@ -271,40 +271,7 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
     let scene_at = |sets: &[String]| scene_load::parse(&base_text, "the base scene", None, sets);
     // Every key of the grid and of the zips, each value on its own: a key that is no scene
     // key, or a value out of its range, is named here with its study key path.
-    let mut seen: BTreeMap<&str, String> = BTreeMap::new();
-    let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
-    for (k, vals) in &file.grid {
-        let path = format!("grid.{}", quoted(k));
-        if vals.is_empty() {
-            return Err(key(path, "empty list: give at least one value".into()));
-        }
-        if let Some(first) = seen.insert(k, path.clone()) {
-            return Err(key(path, format!("the key is also varied at {first}")));
-        }
-        axes.push(vals.iter().map(|v| vec![(k.clone(), v.clone())]).collect());
-    }
-    for (g, group) in file.zip.iter().enumerate() {
-        if group.is_empty() {
-            return Err(key(format!("zip[{g}]"), "empty table: give at least one key".into()));
-        }
-        let len = group.values().next().map_or(0, Vec::len);
-        for (k, vals) in group {
-            let path = format!("zip[{g}].{}", quoted(k));
-            if vals.is_empty() {
-                return Err(key(path, "empty list: give at least one value".into()));
-            }
-            if vals.len() != len {
-                return Err(key(
-                    path,
-                    format!("{} values where the group's other lists have {len}", vals.len()),
-                ));
-            }
-            if let Some(first) = seen.insert(k, path.clone()) {
-                return Err(key(path, format!("the key is also varied at {first}")));
-            }
-        }
-        axes.push((0..len).map(|i| group.iter().map(|(k, v)| (k.clone(), v[i].clone())).collect()).collect());
-    }
+    let (seen, axes) = axes_of(&file, &key)?;
     let mut alone: BTreeMap<(String, String), (String, String)> = BTreeMap::new();
     for (k, path) in &seen {
         let vals: Vec<&toml::Value> = file
@@ -369,6 +336,56 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
     let varied: Vec<&str> = seen.keys().copied().collect();
     check_plots(&file, &varied, &key)?;
     Ok(Study { file, text: text.to_string(), base_text, points })
+}
+
+/// A study point's values: (scene key, value) pairs.
+type Values = Vec<(String, toml::Value)>;
+
+/// The varied keys with their study key paths, and the axes (see [`axes_of`]).
+type Axes<'f> = (BTreeMap<&'f str, String>, Vec<Vec<Values>>);
+
+/// The axes of the study's product: one per grid key (its values one by one), one per zip
+/// group (its lists side by side); with the study key path of every varied scene key.  A
+/// key varied twice, an empty list and zip lists of unequal lengths are refused.
+fn axes_of<'f>(
+    file: &'f StudyFile,
+    key: &impl Fn(String, String) -> StudyError,
+) -> Result<Axes<'f>, StudyError> {
+    let mut seen: BTreeMap<&str, String> = BTreeMap::new();
+    let mut axes: Vec<Vec<Values>> = Vec::new();
+    for (k, vals) in &file.grid {
+        let path = format!("grid.{}", quoted(k));
+        if vals.is_empty() {
+            return Err(key(path, "empty list: give at least one value".into()));
+        }
+        if let Some(first) = seen.insert(k, path.clone()) {
+            return Err(key(path, format!("the key is also varied at {first}")));
+        }
+        axes.push(vals.iter().map(|v| vec![(k.clone(), v.clone())]).collect());
+    }
+    for (g, group) in file.zip.iter().enumerate() {
+        if group.is_empty() {
+            return Err(key(format!("zip[{g}]"), "empty table: give at least one key".into()));
+        }
+        let len = group.values().next().map_or(0, Vec::len);
+        for (k, vals) in group {
+            let path = format!("zip[{g}].{}", quoted(k));
+            if vals.is_empty() {
+                return Err(key(path, "empty list: give at least one value".into()));
+            }
+            if vals.len() != len {
+                return Err(key(
+                    path,
+                    format!("{} values where the group's other lists have {len}", vals.len()),
+                ));
+            }
+            if let Some(first) = seen.insert(k, path.clone()) {
+                return Err(key(path, format!("the key is also varied at {first}")));
+            }
+        }
+        axes.push((0..len).map(|i| group.iter().map(|(k, v)| (k.clone(), v[i].clone())).collect()).collect());
+    }
+    Ok((seen, axes))
 }
 
 /// The study's `[ensemble]`: replicas, epsilon and the keys it perturbs (each a float key of
