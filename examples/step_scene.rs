@@ -10,8 +10,7 @@
 use std::path::Path;
 use std::process::ExitCode;
 
-use cablesim_core::stepper::Stepper;
-use cablesim_scenes::{build, load, Scene};
+use cablesim_scenes::prelude::*;
 
 fn main() -> ExitCode {
     match run() {

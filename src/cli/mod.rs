@@ -210,7 +210,7 @@ fn conclude(
     report: impl FnOnce(&cablesim::output::RunSummary),
 ) -> anyhow::Result<ExitCode> {
     let outcome = finished.outcome;
-    let counts = outputs.mcap().map(|m| m.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect());
+    let counts = outputs.mcap().map(|m| m.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect());
     let mut summary = outputs.summary.summary.context("summary was not produced")?;
     // A sink that failed while finishing changed the outcome after the summary took it.
     summary.status = outcome.status;

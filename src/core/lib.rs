@@ -14,3 +14,13 @@ pub mod rng;
 pub mod scheme;
 pub mod stepper;
 pub mod system;
+
+/// What a program that steps a cable needs, in one import: `use cablesim_core::prelude::*;`.
+pub mod prelude {
+    pub use crate::energy::EnergySnapshot;
+    pub use crate::inner::{InnerOptions, InnerSolver};
+    pub use crate::loops::{LoopEvent, LoopEventKind, LoopRecord};
+    pub use crate::model::{CableModel, Law, V2};
+    pub use crate::scheme::TimeScheme;
+    pub use crate::stepper::{Problem, ProblemError, Restart, StepError, StepStats, Stepper};
+}

@@ -126,9 +126,9 @@ pub struct CrossingFinder {
     fill: Vec<u32>,
     chains: Vec<Chain>,
     /// Crossings found by the last call.
-    pub crossings: Vec<Crossing>,
+    crossings: Vec<Crossing>,
     /// Segment pairs tested exactly by the last call (a cost counter).
-    pub pairs_tested: usize,
+    pairs_tested: usize,
 }
 
 #[inline]
@@ -158,6 +158,16 @@ pub fn segment_intersection(p0: V2, p1: V2, q0: V2, q1: V2) -> Option<(f64, f64)
 }
 
 impl CrossingFinder {
+    /// Crossings found by the last call.
+    pub fn crossings(&self) -> &[Crossing] {
+        &self.crossings
+    }
+
+    /// Segment pairs tested exactly by the last call (a cost counter).
+    pub fn pairs_tested(&self) -> usize {
+        self.pairs_tested
+    }
+
     /// Finds all crossings of the polyline `pts` (node `i` at material coordinate `i * ds`).
     pub fn find(&mut self, pts: &[V2], ds: f64) -> &[Crossing] {
         self.find_with(pts, ds, Strategy::Auto)
@@ -542,9 +552,9 @@ pub struct LoopTracker {
     taken: Vec<bool>,
     next_id: u32,
     /// Events of the last update.
-    pub events: Vec<LoopEvent>,
+    events: Vec<LoopEvent>,
     /// Records of every loop so far, indexed by id.
-    pub records: Vec<LoopRecord>,
+    records: Vec<LoopRecord>,
 }
 
 /// Shoelace area of the closed polygon crossing -> nodes -> crossing.
@@ -601,6 +611,16 @@ impl LoopState {
 }
 
 impl LoopTracker {
+    /// Events of the last update.
+    pub fn events(&self) -> &[LoopEvent] {
+        &self.events
+    }
+
+    /// Records of every loop so far, indexed by id.
+    pub fn records(&self) -> &[LoopRecord] {
+        &self.records
+    }
+
     /// The state to restart from.
     pub fn state(&self) -> LoopState {
         LoopState {

@@ -560,7 +560,7 @@ impl Stepper {
     }
     /// Loop events detected by the last step.
     pub fn loop_events(&self) -> &[LoopEvent] {
-        self.loops.as_ref().map(|t| t.events.as_slice()).unwrap_or(&[])
+        self.loops.as_ref().map(|t| t.events()).unwrap_or(&[])
     }
     /// The loop tracker, when loop detection is on.
     pub fn loop_tracker(&self) -> Option<&LoopTracker> {

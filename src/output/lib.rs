@@ -3,21 +3,21 @@
 
 pub mod archive;
 pub mod blueprint;
-pub mod files;
-pub mod inspect;
+mod files;
+mod inspect;
 pub mod mcap_read;
-pub mod mcap_sink;
+mod mcap_sink;
 pub mod outcome;
 pub mod plot;
-pub mod progress;
+mod progress;
 pub mod proto;
 pub mod recover;
-pub mod replace;
-pub mod rerun_sink;
+mod replace;
+mod rerun_sink;
 pub mod resume;
 pub mod steps;
-pub mod style;
-pub mod summary;
+mod style;
+mod summary;
 pub mod topics;
 
 pub use files::FileSinks;

@@ -231,7 +231,7 @@ pub struct McapSink {
     /// Messages archived per topic (for summaries and tests).  Counted as they are handed
     /// to the writer thread; emptied when the archive could not be completed, since an
     /// unfinished file has no summary to check them against.
-    pub counts: BTreeMap<&'static str, u64>,
+    counts: BTreeMap<&'static str, u64>,
     /// The deletion of the earlier run's file, if there was one.
     replaced: crate::replace::Replaced,
     /// Scratch space of the scene's encoding.
@@ -268,6 +268,13 @@ pub(crate) fn stamp(unix_ns: u64) -> prost_types::Timestamp {
 }
 
 impl McapSink {
+    /// Messages archived per topic, counted as they are handed to the writer thread; empty
+    /// when the archive could not be completed (an unfinished file has no summary to check
+    /// them against).
+    pub fn counts(&self) -> &BTreeMap<&'static str, u64> {
+        &self.counts
+    }
+
     /// A sink writing `path`.
     pub fn new(path: &Path) -> Self {
         McapSink {

@@ -475,7 +475,7 @@ impl RerunLogger {
 
 /// A run of a study: the study's application id (so `rerun DIR/runs/*/*.rrd` opens the
 /// runs side by side) and the run's parameters, sent as the recording property
-/// [`STUDY_PROPERTIES`].
+/// `study`.
 #[derive(Debug, Clone)]
 pub struct StudyRecording {
     /// The application id.

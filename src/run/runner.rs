@@ -294,7 +294,7 @@ fn drive(
         wall_seconds: start.elapsed().as_secs_f64(),
         error,
         energy: stepper.energy(),
-        loops: stepper.loop_tracker().map(|t| t.records.clone()).unwrap_or_default(),
+        loops: stepper.loop_tracker().map(|t| t.records().to_vec()).unwrap_or_default(),
     };
     {
         let k = stepper.step_count();

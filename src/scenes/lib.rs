@@ -20,6 +20,15 @@ pub use load::SceneError;
 pub use reference::{Reference, Scenario};
 pub use spec::{Scene, DEFAULT_LOG_EVERY};
 
+/// The core's prelude and what turns a scene file into its problem, in one import:
+/// `use cablesim_scenes::prelude::*;` (see `examples/step_scene.rs`).
+pub mod prelude {
+    pub use crate::build;
+    pub use crate::load;
+    pub use crate::{Reference, Scenario, Scene, SceneError};
+    pub use cablesim_core::prelude::*;
+}
+
 /// A built-in scene: its file, embedded.
 #[derive(Debug, Clone, Copy)]
 pub struct Builtin {

@@ -135,7 +135,7 @@ fn a_stepper_restored_from_a_checkpoint_continues_bit_for_bit_for_every_scheme_a
         }
         assert_eq!(fingerprint(&resumed), fingerprint(&straight), "{name}: final state");
         if name.starts_with("pressure-impact") {
-            let loops = straight.loop_tracker().map_or(0, |t| t.records.len());
+            let loops = straight.loop_tracker().map_or(0, |t| t.records().len());
             assert!(loops > 0, "{name}: the case crosses loop formation ({loops} loops)");
         }
     }

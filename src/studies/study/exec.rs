@@ -279,7 +279,7 @@ pub fn run_one(
     s.error = outcome.error.as_ref().map(|e| e.to_string());
     s.resumed_from_step = point.as_ref().map(ResumePoint::step);
     if r.scene.outputs.mcap {
-        s.archive_messages = archive.counts.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        s.archive_messages = archive.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect();
     }
     // The deletions of what a resumed run replaced in the partial folder are waited for
     // before the folder is published (their paths name it).
