@@ -11,8 +11,10 @@
 //!
 //! * [`studies`] (`cablesim-studies`): many-run studies (validation, sweeps, figures,
 //!   benchmarks, stability, studies at scale);
-//! * [`output`] (`cablesim-output`): the run's observers (Rerun, MCAP, summary, progress,
-//!   plots) and the archive's readers (inspect, replay, recover, resume);
+//! * [`output`] (`cablesim-output`): the Rerun recording and its layout, replay, the
+//!   summary, progress and plots (and the archive crate's modules, re-exported);
+//! * [`archive`] (`cablesim-archive`): the MCAP archive's writer and readers (the steps read
+//!   back as records, inspect, recover, resume), without Rerun;
 //! * [`run`] (`cablesim-run`): the run loop, its per-step record and the sink trait every
 //!   output implements;
 //! * [`scenes`] (`cablesim-scenes`): the catalogue of scenes, the validated run
@@ -21,6 +23,7 @@
 //!   solvers and the stepper that composes them.  No I/O: it depends on nalgebra, serde and
 //!   thiserror only.
 
+pub use cablesim_archive as archive;
 pub use cablesim_core as core;
 pub use cablesim_output as output;
 pub use cablesim_run as run;

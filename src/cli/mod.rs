@@ -50,7 +50,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 return Ok(refused(e));
             }
             let (rrd, targets) = convert::replay(&a);
-            let r = cablesim::output::archive::replay(&a.file, &targets)
+            let r = cablesim::output::replay::replay(&a.file, &targets)
                 .with_context(|| format!("replaying {}", a.file.display()))?;
             if let Some(w) = &r.recovery {
                 eprintln!("warning: {}: {w}", a.file.display());

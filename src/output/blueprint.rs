@@ -46,7 +46,7 @@ use rerun::{
     AsComponents, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, SerializedComponentBatch,
 };
 
-use crate::topics::APPLICATION_ID;
+use cablesim_archive::topics::APPLICATION_ID;
 
 /// What the scene logs and the extent of what it logged, the inputs of the layout.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,8 +1,8 @@
 //! The run's two files, the Rerun recording and the MCAP archive, as one sink: the command
 //! line runs it on one output thread ([`cablesim_run::Threaded`]), beside the solver.
 
-use crate::mcap_sink::McapSink;
 use crate::rerun_sink::RerunSink;
+use cablesim_archive::McapSink;
 use cablesim_run::{Outcome, RunContext, Sink, SinkError, StepRecord};
 
 /// The recording and the archive of a run (either may be off).

@@ -1,27 +1,19 @@
-//! The outputs (the I/O edge of the library): the run summary, the progress bar, the file
-//! writers (all implement [`cablesim_run::Sink`]), archive reading, and plots.
+//! The outputs besides the archive: the Rerun recording and its layout ([`RerunSink`],
+//! [`blueprint`]), `replay` (an archive into a recording), the run summary, the progress bar,
+//! both files as one sink ([`FileSinks`]) and plots.  The archive crate's modules are
+//! re-exported under their names, so `cablesim_output::archive` is
+//! `cablesim_archive::archive`.
 
-pub mod archive;
 pub mod blueprint;
 mod files;
-mod inspect;
-pub mod mcap_read;
-mod mcap_sink;
-pub mod outcome;
 pub mod plot;
 mod progress;
-pub mod proto;
-pub mod recover;
-mod replace;
+pub mod replay;
 mod rerun_sink;
-pub mod resume;
-pub mod steps;
-mod style;
 mod summary;
-pub mod topics;
 
+pub use cablesim_archive::{archive, mcap_read, outcome, proto, recover, resume, steps, topics, McapSink};
 pub use files::FileSinks;
-pub use mcap_sink::McapSink;
 pub use progress::ProgressSink;
 pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording};
 pub use summary::{RunSummary, SummarySink};

@@ -28,8 +28,8 @@ use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 use std::sync::Arc;
 
 use crate::blueprint::{self, Layout};
-use crate::style::{loop_event_text, run_properties, stretch_rgb8};
-use crate::topics::APPLICATION_ID;
+use cablesim_archive::style::{loop_event_text, run_properties, stretch_rgb8};
+use cablesim_archive::topics::APPLICATION_ID;
 use cablesim_core::loops::LoopEvent;
 use cablesim_core::model::V2;
 use cablesim_core::stepper::StepStats;
@@ -147,7 +147,7 @@ const SERIES_STYLE: [(&str, &str, u32); 13] = [
 struct RerunLogger {
     rec: RecordingStream,
     /// The deletion of the earlier run's file, if there was one.
-    _replaced: crate::replace::Replaced,
+    _replaced: cablesim_archive::replace::Replaced,
     layout: Layout,
     steps: Vec<i64>,
     times: Vec<f64>,
@@ -219,10 +219,10 @@ impl RerunLogger {
             url = Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        let mut replaced = crate::replace::Replaced::default();
+        let mut replaced = cablesim_archive::replace::Replaced::default();
         if let Some(f) = &targets.file {
-            replaced =
-                crate::replace::make_way(f).map_err(|source| SinkError::Io { sink: "rerun", source })?;
+            replaced = cablesim_archive::replace::make_way(f)
+                .map_err(|source| SinkError::Io { sink: "rerun", source })?;
             sinks.push(Box::new(FileSink::new(f).map_err(err)?));
         }
         if let Some(u) = url {

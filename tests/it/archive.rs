@@ -88,7 +88,7 @@ fn replay_rebuilds_the_direct_recording_and_the_final_state_bit_for_bit() {
     let stepper = finished.stepper;
 
     let replayed = dir.join("run.replay.rrd");
-    let report = cablesim::output::archive::replay(
+    let report = cablesim::output::replay::replay(
         &mcap,
         &RerunTargets { file: Some(replayed.clone()), ..Default::default() },
     )
@@ -277,7 +277,7 @@ fn the_archive_is_lz4_by_default_and_zstd_on_request_with_the_same_messages() {
     );
     assert_eq!(channel_rows(&a), channel_rows(&b));
     assert!(!channel_rows(&a).is_empty());
-    let replay = |f: &Path| cablesim::output::archive::replay(f, &RerunTargets::default()).unwrap();
+    let replay = |f: &Path| cablesim::output::replay::replay(f, &RerunTargets::default()).unwrap();
     let (ra, rb) = (replay(&lz4), replay(&zstd));
     assert_eq!(ra.steps, 3000);
     assert_eq!(ra.final_state, rb.final_state);

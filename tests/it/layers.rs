@@ -7,27 +7,15 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The layers, lowest first, and the crates each may use besides the layers below it.
-const LAYERS: [(&str, &[&str]); 5] = [
+const LAYERS: [(&str, &[&str]); 6] = [
     ("cablesim-core", &["nalgebra", "serde", "thiserror"]),
     ("cablesim-scenes", &["serde", "serde_path_to_error", "thiserror", "toml"]),
     ("cablesim-run", &["serde", "thiserror"]),
     (
-        "cablesim-output",
-        &[
-            "crc32fast",
-            "indicatif",
-            "lz4",
-            "mcap",
-            "plotters",
-            "prost",
-            "prost-types",
-            "rerun",
-            "serde",
-            "serde_json",
-            "thiserror",
-            "zstd",
-        ],
+        "cablesim-archive",
+        &["crc32fast", "lz4", "mcap", "prost", "prost-types", "serde", "serde_json", "thiserror", "zstd"],
     ),
+    ("cablesim-output", &["indicatif", "plotters", "rerun", "serde", "serde_json", "thiserror"]),
     (
         "cablesim-studies",
         &[
@@ -102,6 +90,9 @@ fn the_check_sees_an_upward_dependency_and_an_io_crate_in_the_core() {
     assert_eq!(against_the_layering("cablesim-run", &run), ["cablesim-output"]);
     let studies = ["cablesim-output".to_string(), "cablesim-scenes".to_string()];
     assert!(against_the_layering("cablesim-studies", &studies).is_empty());
+    // The archive below the Rerun crate: a reader of archives builds no viewer.
+    let archive = ["cablesim-run".to_string(), "rerun".to_string(), "cablesim-output".to_string()];
+    assert_eq!(against_the_layering("cablesim-archive", &archive), ["rerun", "cablesim-output"]);
 }
 
 #[test]

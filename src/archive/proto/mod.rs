@@ -47,6 +47,7 @@ pub struct Color {
 /// `foxglove.LinePrimitive` (type 0 = LINE_STRIP).
 #[derive(Clone, PartialEq, prost::Message)]
 pub struct LinePrimitive {
+    /// The primitive's kind: 0, a line strip (the only one written).
     #[prost(int32, tag = "1")]
     pub r#type: i32,
     /// Line width, px.
