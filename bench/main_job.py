@@ -39,8 +39,10 @@ def quartiles(v):
 
 
 def git(*args):
+    # The repository of this script, wherever it is run from.
+    root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
     try:
-        return subprocess.run(["git", *args], capture_output=True, text=True, check=True).stdout.strip()
+        return subprocess.run(["git", "-C", root, *args], capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return None
 

@@ -154,11 +154,18 @@ transverse impact, the pressure impact and the manufactured solution, error agai
 ## Rerunning these
 
 ```sh
+# ci: short: CABLESIM_BIN=$CABLESIM $HOME/.cache/cablesim-venv/bin/python bench/peers/compare.py --quick --cells 50,100 --repeats 1 --out peers.json
 CABLESIM_BIN=$CARGO_TARGET_DIR/release/cablesim $HOME/.cache/cablesim-venv/bin/python bench/peers/compare.py --cells 400,720,800,1600 --repeats 3
+# ci: short: CABLESIM_BIN=$CABLESIM python3 bench/main_job.py --rounds 1 --kernel-runs 1 --out main_job.json
 CABLESIM_BIN=$CARGO_TARGET_DIR/release/cablesim python3 bench/main_job.py --rounds 5 --kernel-runs 5
+# ci: short: cablesim bench work-precision --out work-precision
 cablesim bench work-precision --full --out bench/results/work-precision
+# ci: short: python3 tools/gen_performance_doc.py --check
 python3 tools/gen_performance_doc.py
 ```
+
+(The `# ci: short:` lines are what CI runs in place of the command below each: the same
+scripts on short settings, so that every command of this page is known to work.)
 
 A change is measured side by side with the binary before it (`bench/ab_pairs.py`,
 [contributing](contributing.md)), never against figures taken at another time.

@@ -9,7 +9,10 @@ temporary folder holding the repository's examples/, as a new user would in the 
 binary, `cargo run ... --example` runs in the repository, `rerun FILE.rrd` (which would open
 the viewer) becomes `rerun rrd verify FILE.rrd`.  Installing (`cargo install`, `pip install`)
 and `cargo test` are left to CI's own steps, and so is a block whose first line is
-`# ci: skip (why)`.  A ```python block runs whole with the external
+`# ci: skip (why)`.  A line `# ci: short: COMMAND` runs COMMAND in place of the command after
+it (a benchmark on short settings, its output in the temporary folder).  The repository's
+bench/ and tools/ are there too, read-only in spirit: a short command writes its results
+into the folder, never into bench/results/.  A ```python block runs whole with the external
 readers' interpreter (--python, default the CI's venv), a ```js block with Node.js and the
 packages in --node-modules (default $CABLESIM_NODE/node_modules).  Exit status: the script's.
 """
@@ -83,14 +86,21 @@ def main():
             script += "echo '$ python (a block of the page)'\n\"$PYTHON\" - <<'CABLESIM_PY'\n" + "\n".join(block) + "\nCABLESIM_PY\n"
             lines.append("python block")
             continue
+        short = None
         for line in block:
+            if m := re.match(r"^\s*# ci: short: (.+)$", line):
+                short = m.group(1)
+                continue
+            if short is not None and line.strip() and not line.strip().startswith("#"):
+                line, short = short, None
             if l := translate(line):
                 # The echo shows the translated line; the command itself runs unquoted.
                 script += "echo " + "'$ " + l.replace("'", "'\\''") + "'\n" + l + "\n"
                 lines.append(l)
     work = tempfile.mkdtemp(prefix="cablesim-snippets-")
     # A reader runs them in the clone: its example files are there (the outputs are not).
-    os.symlink(ROOT / "examples", os.path.join(work, "examples"))
+    for d in ("examples", "bench", "tools"):
+        os.symlink(ROOT / d, os.path.join(work, d))
     env = dict(os.environ, CABLESIM=os.path.abspath(a.bin), RERUN=a.rerun, PYTHON=a.python, REPO=str(ROOT),
                NODE_PATH=a.node_modules,
                PATH=os.path.dirname(a.python) + os.pathsep + os.environ.get("PATH", ""))

@@ -649,7 +649,7 @@ def plot(result: dict, png: str) -> str | None:
     ax.set_ylabel(f"L1 profile error at t = {result['t_end']} against the exact solution")
     git = result.get("git", {})
     ax.set_title(f"Hooke transverse impact, V = {result['speed']}: error against time, lines = Pareto fronts\n"
-                 f"cablesim {git.get('commit', '?')[:10]}{' (dirty)' if git.get('dirty') else ''}, "
+                 f"cablesim {(git.get('commit') or '?')[:10]}{' (dirty)' if git.get('dirty') else ''}, "
                  f"{result['date']}{', quick profile' if result.get('quick') else ''}", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -684,7 +684,7 @@ def main(argv=None) -> int:
     cells = tuple(int(c) for c in args.cells.split(",")) if args.cells else prof["cells"]
     if any(c < 2 for c in cells):
         ap.error("--cells: every N must be >= 2")
-    root = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+    root = os.path.realpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", ".."))
     out = os.path.abspath(args.out or os.path.join(root, "bench", "results",
                                                    "peers-quick.json" if args.quick else "peers.json"))
     p = exact_params(V)
