@@ -267,10 +267,25 @@ fn run_scene(
     flush_every: std::time::Duration,
     checkpoint_every: u64,
 ) -> anyhow::Result<ExitCode> {
+    // Built before anything is written or replaced: a scene whose static start has no
+    // equilibrium is refused with its files untouched.
+    let scenario = match cablesim::scenes::build(&req.cfg) {
+        Ok(s) => s,
+        Err(e) => return Ok(refused(e)),
+    };
+    if let (Some(e), false) = (&scenario.equilibrium, req.quiet) {
+        println!(
+            "static start: the equilibrium in {} Newton updates ({} load fraction{}), stretch {:.4} .. {:.4}",
+            e.iterations,
+            e.load_steps,
+            if e.load_steps == 1 { "" } else { "s" },
+            e.stretch_range.0,
+            e.stretch_range.1
+        );
+    }
     std::fs::create_dir_all(&req.out)
         .with_context(|| format!("creating output folder {}", req.out.display()))?;
     drop_stale_files(&req)?;
-    let scenario = cablesim::scenes::build(&req.cfg)?;
     let stop = signals::stop_flag()?;
     let mut outputs = Outputs::new(&req.rerun, req.mcap.as_deref().map(McapSink::new));
     let opts = RunOptions { log_every: req.log_every, checkpoint_every, flush_every: Some(flush_every) };

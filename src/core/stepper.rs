@@ -71,7 +71,7 @@ impl std::fmt::Debug for Stepper {
 }
 
 /// The grid and residual constants of `problem`.
-fn disc(problem: &Problem) -> Disc {
+pub(crate) fn disc(problem: &Problem) -> Disc {
     let n = problem.cells;
     // Residual `mass w + cin - L(w, kb w + vh)`: the paper's scheme solves for W^{n+1};
     // generalized-alpha for the intermediate configuration y = x_{n+1-alpha_f}, whose

@@ -181,6 +181,7 @@ impl Scene {
             problem: Problem { model, cells: n, dt, initial, scheme: self.numerics.scheme },
             steps,
             reference,
+            equilibrium: None,
         }
     }
 }

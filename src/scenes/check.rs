@@ -212,6 +212,30 @@ impl Scene {
         if let Some(v) = i.velocity {
             finite2("initial.velocity", v)?;
         }
+        if let Some(e) = &i.equilibrium {
+            if i.velocity.is_some() || i.velocities.is_some() {
+                return Err(bad(
+                    "initial.equilibrium",
+                    "given",
+                    "a static equilibrium is a start at rest: remove initial.velocity / initial.velocities",
+                ));
+            }
+            if self.manufactured.is_some() {
+                return Err(bad(
+                    "initial.equilibrium",
+                    "given",
+                    "a manufactured scene starts on its own solution",
+                ));
+            }
+            check_range("initial.equilibrium.tol", e.tol, 0.0, 1e-3, true)?;
+            if !(1..=1000).contains(&e.max_iter) {
+                return Err(bad(
+                    "initial.equilibrium.max_iter",
+                    e.max_iter,
+                    "expected an integer in [1, 1000]",
+                ));
+            }
+        }
         if let Some(v) = &i.velocities {
             if v.len() != self.cable.cells + 1 {
                 return Err(bad(

@@ -156,7 +156,21 @@ impl Scene {
 /// Builds the scenario of a scene (validated here first).
 pub fn build(scene: &Scene) -> Result<Scenario, ConfigError> {
     scene.validate()?;
-    Ok(scene.scenario())
+    let mut s = scene.scenario();
+    if let Some(e) = &scene.initial.equilibrium {
+        use cablesim_core::equilibrium::{static_equilibrium, EquilibriumOptions};
+        let opts = EquilibriumOptions { tol: e.tol, max_iter: e.max_iter, ..Default::default() };
+        let eq = static_equilibrium(&s.problem, &opts).map_err(|err| {
+            config::bad(
+                "initial.equilibrium",
+                format!("{{ tol = {:e}, max_iter = {} }}", e.tol, e.max_iter),
+                err,
+            )
+        })?;
+        s.problem.initial = cablesim_core::stepper::InitialHistory::Rest(eq.positions.clone());
+        s.equilibrium = Some(eq);
+    }
+    Ok(s)
 }
 
 #[cfg(test)]

@@ -123,6 +123,7 @@ pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme:
         problem: Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme },
         steps,
         reference: Some(m),
+        equilibrium: None,
     }
 }
 

@@ -32,6 +32,8 @@ pub struct Scenario {
     pub steps: u64,
     /// Reference solution, where the scene has one.
     pub reference: Option<Arc<dyn Reference>>,
+    /// How the static start was reached, for a scene with `[initial.equilibrium]`.
+    pub equilibrium: Option<cablesim_core::equilibrium::Equilibrium>,
 }
 
 /// Material coordinate of node `i` of `n` cells.

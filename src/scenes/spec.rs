@@ -147,6 +147,30 @@ pub struct Initial {
     /// A CSV file of vx,vy rows (`N+1`), read into `velocities` when resolved.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub velocity_csv: Option<String>,
+    /// Start at rest in the static equilibrium reached from the shape above under the loads
+    /// of the first step (`[initial.equilibrium]`; see `cablesim_core::equilibrium`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equilibrium: Option<EquilibriumSpec>,
+}
+
+/// `[initial.equilibrium]`: how the static equilibrium a run starts from is solved for.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EquilibriumSpec {
+    /// Converged when a full Newton update moves no node by more than this (cable lengths).
+    #[serde(default = "default_equilibrium_tol")]
+    pub tol: f64,
+    /// Newton updates per load fraction.
+    #[serde(default = "default_equilibrium_max_iter")]
+    pub max_iter: u32,
+}
+
+fn default_equilibrium_tol() -> f64 {
+    1e-12
+}
+
+fn default_equilibrium_max_iter() -> u32 {
+    50
 }
 
 /// What an end does.

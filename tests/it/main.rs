@@ -5,6 +5,7 @@ mod common;
 mod archive;
 mod cli;
 mod energy;
+mod equilibrium;
 mod hard_cases;
 mod hostile;
 mod layers;

@@ -529,3 +529,37 @@ fn a_csv_header_is_words_and_a_bad_first_row_is_an_error() {
         }
     }
 }
+
+/// The hanging cable started from its static equilibrium (`[initial.equilibrium]`): Newton on
+/// the static residual from the scene's arc, no time stepping.  The start is the discrete
+/// equilibrium itself, so its error against the exact elastic catenary is the grid's alone,
+/// second order, and the damped settling of the test above reaches the same shape: measured
+/// (25, 50, 100 cells) errors 2.34e-4, 5.87e-5, 1.47e-5, as the settled runs; the settled
+/// shapes within 1e-9 of it (their remaining transient).
+#[test]
+fn the_hanging_cable_starts_on_its_discrete_catenary_and_the_settled_run_agrees() {
+    use cablesim::core::stepper::InitialHistory;
+    let (mut errs, mut gaps) = (Vec::new(), Vec::new());
+    for n in [25, 50, 100] {
+        let mut s = Scene::paper("hanging-cable");
+        s.cable.cells = n;
+        let (settled, _) = final_state(&s);
+        s.initial.equilibrium = Some(cablesim::scenes::spec::EquilibriumSpec { tol: 1e-12, max_iter: 50 });
+        let sc = cablesim::scenes::build(&s).unwrap();
+        let InitialHistory::Rest(p) = &sc.problem.initial else { panic!("a start at rest") };
+        let r = sc.reference.clone().expect("the catenary is the scene's reference");
+        errs.push(max_error(r.as_ref(), p, 0.0));
+        gaps.push(p.iter().zip(&settled).map(|(a, b)| (a - b).amax()).fold(0.0, f64::max));
+    }
+    let orders = crate::common::orders(&errs);
+    let table = crate::common::table("cells", &[25.0, 50.0, 100.0], &errs);
+    eprintln!("{table}\ngaps to the settled runs: {gaps:?}");
+    // Second order to within 0.02: the static solve has no transient to blur it.
+    for o in &orders {
+        assert!((o - 2.0).abs() < 0.02, "{table}");
+    }
+    assert!(errs[2] < 1.5e-5, "{table}");
+    for g in &gaps {
+        assert!(*g < 1e-9, "settled and static shapes differ by {gaps:?}");
+    }
+}
