@@ -344,7 +344,7 @@ impl ResumePoint {
             |_, _| {},
             |item| match item {
                 Item::Initial { state, checkpoint } => {
-                    let mut r = steps::initial_record(&state, checkpoint.as_ref(), has_reference)?;
+                    let mut r = steps::initial_record(&state, checkpoint.as_ref(), has_reference, true)?;
                     if let Some(e) = initial_energy {
                         r.stats.energy = e;
                     }
@@ -355,7 +355,7 @@ impl ResumePoint {
                     Ok(until > 0)
                 }
                 Item::Step(s) if s.step() <= until => {
-                    let r = s.record(cadence, has_reference)?;
+                    let r = s.record(cadence, has_reference, true)?;
                     for k in sinks.iter_mut() {
                         k.step(&r.view())?;
                     }

@@ -138,8 +138,16 @@ impl ArchivedStep {
 
     /// The record the runner handed its sinks at this step: the shape on the decimation's
     /// steps, the checkpoint on the flushed steps and every `checkpoint_every` steps (a state
-    /// or a checkpoint the run's finish wrote after its last step is not the step's).
-    pub fn record(&self, cadence: Cadence, has_reference: bool) -> Result<OwnedRecord, ArchiveError> {
+    /// or a checkpoint the run's finish wrote after its last step is not the step's).  A
+    /// checkpoint's older levels and restart state are decoded only with `restart` (a
+    /// resume needs them; a replay into the viewer does not, and reads an archive whose
+    /// restart states it could not decode).
+    pub fn record(
+        &self,
+        cadence: Cadence,
+        has_reference: bool,
+        restart: bool,
+    ) -> Result<OwnedRecord, ArchiveError> {
         let k = self.diag.step;
         let shape = self.state.as_ref().filter(|_| k.is_multiple_of(cadence.log_every));
         let checkpoint = self
@@ -151,7 +159,10 @@ impl ArchivedStep {
             residuals: self.residuals.clone(),
             loop_events: self.events.clone(),
             // A checkpoint carries the same level as the shape, and its older levels.
-            state: checkpoint.or(shape).map(|b| owned_state(b, checkpoint.is_some())).transpose()?,
+            state: checkpoint
+                .or(shape)
+                .map(|b| owned_state(b, restart && checkpoint.is_some()))
+                .transpose()?,
             log_shape: shape.is_some(),
             checkpoint: checkpoint.is_some(),
             flush: self.diag.flushed,
@@ -168,19 +179,22 @@ impl ArchivedStep {
 
 /// The record the runner handed its sinks' `start`: the initial level, its shape logged and
 /// flagged a checkpoint as the start flags it, its arrays from the checkpoint where the start
-/// archived one (with its older levels and the initial energy).
+/// archived one (with its older levels and the initial energy, with `restart`: see
+/// [`ArchivedStep::record`]).
 pub fn initial_record(
     state: &proto::CableState,
     checkpoint: Option<&proto::CableState>,
     has_reference: bool,
+    restart: bool,
 ) -> Result<OwnedRecord, ArchiveError> {
     let mut stats = initial_stats(state);
-    if let Some(e) = checkpoint.and_then(|c| c.restart.as_ref()).and_then(|r| r.initial_energy.as_ref()) {
+    let restart_state = checkpoint.and_then(|c| c.restart.as_ref()).filter(|_| restart);
+    if let Some(e) = restart_state.and_then(|r| r.initial_energy.as_ref()) {
         stats.energy = e.to_snapshot().map_err(ArchiveError::Inconsistent)?;
     }
     Ok(OwnedRecord {
         stats,
-        state: Some(owned_state(checkpoint.unwrap_or(state), true)?),
+        state: Some(owned_state(checkpoint.unwrap_or(state), restart)?),
         log_shape: true,
         checkpoint: true,
         reference_error: has_reference.then_some(state.reference_l1),

@@ -116,6 +116,9 @@ pub fn static_equilibrium(
         InitialHistory::Levels(l) => l[0].clone(),
     };
     let mut solver = Newton::new(d.unknowns());
+    let hooke = matches!(problem.model.law, Law::Hooke);
+    // Without a load there is nothing to continue in: the first failure is the answer.
+    let loaded = full.any();
     let (mut reached, mut increment) = (0.0f64, 1.0f64);
     let (mut iterations, mut load_steps, mut halvings) = (0u32, 0u32, 0u32);
     let mut last_update = 0.0;
@@ -123,38 +126,70 @@ pub fn static_equilibrium(
         let fraction = (reached + increment).min(1.0);
         scale_loads(&full, fraction, &mut sys.loads);
         let mut trial = x.clone();
-        match solver.solve(&mut sys, &mut trial, opts) {
+        // A root in compression (Hooke) is not one a run can start from: the fraction counts
+        // as failed, and a smaller one may lead to the tensioned root.
+        let outcome = solver.solve(&mut sys, &mut trial, opts).and_then(|(its, update)| {
+            let (lo, cell, _) = stretch_range(&d, &trial);
+            if hooke && lo < 1.0 - COMPRESSION_SLACK {
+                Err(Failure::Compressed { stretch: lo, cell })
+            } else {
+                Ok((its, update))
+            }
+        });
+        match outcome {
             Ok((its, update)) => {
                 iterations += its;
                 load_steps += 1;
                 last_update = update;
                 x = trial;
                 reached = fraction;
-                // A converged fraction lets the next increment grow back.
+                // A converged fraction lets the next increment grow back, and the halvings
+                // count again from zero (they bound consecutive failures).
                 increment = (increment * 2.0).min(1.0);
+                halvings = 0;
             }
-            Err(reason) => {
+            Err(failure) => {
                 halvings += 1;
-                if halvings > opts.max_halvings {
-                    return Err(EquilibriumError::NotConverged { fraction, reached, increment, reason });
+                if !loaded || halvings > opts.max_halvings {
+                    return Err(match failure {
+                        Failure::Compressed { stretch, cell } => {
+                            EquilibriumError::Compressed { stretch, cell }
+                        }
+                        Failure::Other(reason) => {
+                            EquilibriumError::NotConverged { fraction, reached, increment, reason }
+                        }
+                    });
                 }
                 increment *= 0.5;
             }
         }
     }
+    let (lo, _, hi) = stretch_range(&d, &x);
+    Ok(Equilibrium { positions: x, iterations, load_steps, last_update, stretch_range: (lo, hi) })
+}
+
+/// Below 1 by more than this, a Hooke cell is compressed (a free end's last cell carries no
+/// tension: its stretch is 1 to round-off).
+const COMPRESSION_SLACK: f64 = 1e-9;
+
+/// Smallest stretch, its cell, and the largest stretch of positions `x`.
+fn stretch_range(d: &crate::system::Disc, x: &[V2]) -> (f64, usize, f64) {
     let mut lam = vec![0.0; d.n];
-    crate::system::stretches(&d, &x, &mut lam);
+    crate::system::stretches(d, x, &mut lam);
     let (cell, lo) =
         lam.iter()
             .copied()
             .enumerate()
             .fold((0, f64::INFINITY), |m, (j, l)| if l < m.1 { (j, l) } else { m });
-    let hi = lam.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    // A free end's last cell carries no tension: its stretch is 1 to round-off.
-    if matches!(problem.model.law, Law::Hooke) && lo < 1.0 - 1e-9 {
-        return Err(EquilibriumError::Compressed { stretch: lo, cell });
-    }
-    Ok(Equilibrium { positions: x, iterations, load_steps, last_update, stretch_range: (lo, hi) })
+    (lo, cell, lam.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+}
+
+/// Why one load fraction failed.
+enum Failure {
+    /// Newton converged, to a compressed root.
+    Compressed { stretch: f64, cell: usize },
+    /// Newton did not converge: why.
+    Other(String),
 }
 
 /// `full` scaled by `s` into `to` (pressure, body force and gravity; the ranges kept).
@@ -183,39 +218,57 @@ impl Newton {
     }
 
     /// Solves from `x` in place: the updates taken and the last one's largest node move, or
-    /// why it failed.
+    /// why it failed.  Converged at an exact equilibrium (a zero residual, or one at `tol` in
+    /// position units where the matrix is singular, needs no update), or when a full update
+    /// moves no node by more than `tol`: after `max_iter` updates, one more solve measures
+    /// the last one.
     fn solve(
         &mut self,
         sys: &mut ImplicitSystem,
         x: &mut [V2],
         opts: &EquilibriumOptions,
-    ) -> Result<(u32, f64), String> {
+    ) -> Result<(u32, f64), Failure> {
         let (lo, hi) = (sys.disc.lo, sys.disc.hi);
         let mut rho = sys.residual(x, Want::Residual);
-        for it in 1..=opts.max_iter {
+        for it in 0..=opts.max_iter {
+            if rho == 0.0 {
+                return Ok((it, 0.0));
+            }
             if !rho.is_finite() {
-                return Err(format!("the residual is not finite after {} updates", it - 1));
+                return Err(Failure::Other(format!("the residual is not finite after {it} updates")));
             }
             sys.assemble(x);
             self.delta.copy_from_slice(&sys.eval.res[lo..hi + 1]);
             if let Err(e) =
                 self.bt.factor_solve(&sys.jac.diag, &sys.jac.lower, &sys.jac.upper, &mut self.delta)
             {
-                return Err(format!(
+                // A singular matrix at a shape whose residual is already at the tolerance (in
+                // position units) is an equilibrium there: a cable at rest at its natural
+                // length, unloaded, has no transverse stiffness and needs no update.
+                if rho <= opts.tol {
+                    return Ok((it, 0.0));
+                }
+                return Err(Failure::Other(format!(
                     "the stiffness matrix is singular at node {}: no transverse stiffness where the \
                      cells carry no tension",
                     e.row + lo
-                ));
+                )));
             }
             let update = self.delta.iter().fold(0.0f64, |m, d| m.max(d.x.abs()).max(d.y.abs()));
             if !update.is_finite() {
-                return Err("the Newton update is not finite".into());
+                return Err(Failure::Other("the Newton update is not finite".into()));
+            }
+            if update <= opts.tol {
+                for i in lo..hi + 1 {
+                    x[i] -= self.delta[i - lo];
+                }
+                return Ok((it + 1, update));
+            }
+            if it == opts.max_iter {
+                break;
             }
             for i in lo..hi + 1 {
                 x[i] -= self.delta[i - lo];
-            }
-            if update <= opts.tol {
-                return Ok((it, update));
             }
             // Backtracking: halve the update (up to 10 times) while the residual grows.
             let rho_old = rho;
@@ -229,6 +282,9 @@ impl Newton {
                 rho = sys.residual(x, Want::Residual);
             }
         }
-        Err(format!("no convergence in {} updates (position-equivalent residual {rho:.3e})", opts.max_iter))
+        Err(Failure::Other(format!(
+            "no convergence in {} updates (position-equivalent residual {rho:.3e})",
+            opts.max_iter
+        )))
     }
 }

@@ -83,13 +83,16 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
         |item| {
             match item {
                 Item::Initial { state, checkpoint } => {
-                    sink.start(&ctx, &initial_record(&state, checkpoint.as_ref(), has_reference)?.view())?;
+                    sink.start(
+                        &ctx,
+                        &initial_record(&state, checkpoint.as_ref(), has_reference, false)?.view(),
+                    )?;
                     report.shapes += 1;
                     report.final_state = Some(state);
                     report.final_checkpoint = checkpoint;
                 }
                 Item::Step(s) => {
-                    let r = s.record(cadence, has_reference)?;
+                    let r = s.record(cadence, has_reference, false)?;
                     report.steps += 1;
                     report.loop_events += r.loop_events.len() as u64;
                     report.shapes += u64::from(r.log_shape);

@@ -174,3 +174,39 @@ fn a_scene_without_equilibrium_exits_2_and_leaves_the_earlier_files() {
         assert_eq!(&std::fs::read(dir.join(f)).unwrap(), b, "{f} changed");
     }
 }
+
+/// The continuation's hard cases, from a review: a cable barely taut under a large follower
+/// pressure, whose full-load Newton solve lands on a compressed root (stretch 0.49), passes it
+/// by smaller load fractions to the tensioned one; a solve allowed few updates per fraction
+/// still gets there (its halvings bound consecutive failures, and the update that shows
+/// convergence is measured after the last one allowed); a cable at rest at its natural
+/// length with no load is its own equilibrium, although its matrix is singular.
+#[test]
+fn the_continuation_passes_compressed_roots_and_an_exact_start_needs_no_update() {
+    let patch = |p: f64, n: usize| {
+        format!(
+            "[[loads.pressure]]\nmagnitude = {p}\ncenter = 0.5\nhalf_width_cells = {}\nprofile = \"always\"",
+            n / 2 - 1
+        )
+    };
+    let lam_min = |x: &[V2]| {
+        x.windows(2).map(|w| (w[1] - w[0]).norm() * (x.len() - 1) as f64).fold(f64::INFINITY, f64::min)
+    };
+    let taut = scene(
+        200,
+        "shape = \"straight\"\nfrom = [-0.5001, 0.0]\nto = [0.5001, 0.0]",
+        FIXED,
+        &patch(1.0, 200),
+    );
+    let x = start(&taut).unwrap_or_else(|e| panic!("{e}"));
+    // Laplace with a circle through the supports: T = p R > 0, so every cell stretched.
+    assert!(lam_min(&x) > 1.0, "compressed: {}", lam_min(&x));
+    let few =
+        scene(200, "shape = \"straight\"\nfrom = [-0.501, 0.0]\nto = [0.501, 0.0]", FIXED, &patch(20.0, 200))
+            .replace("[initial.equilibrium]\n", "[initial.equilibrium]\nmax_iter = 6\n");
+    let x = start(&few).unwrap_or_else(|e| panic!("{e}"));
+    assert!(lam_min(&x) > 1.0, "compressed: {}", lam_min(&x));
+    let natural = scene(20, "shape = \"straight\"\nfrom = [-0.5, 0.0]\nto = [0.5, 0.0]", FIXED, "");
+    let x = start(&natural).unwrap_or_else(|e| panic!("{e}"));
+    assert!((lam_min(&x) - 1.0).abs() < 1e-12);
+}
