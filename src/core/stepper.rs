@@ -533,6 +533,24 @@ impl Stepper {
     pub fn time(&self) -> f64 {
         self.step as f64 * self.dt
     }
+    /// An estimate of the last step's local error in the positions (the largest over the
+    /// nodes, in cable lengths): for generalized-alpha `|beta - 1/6| dt^2 |a_{n+1} - a_n|`,
+    /// for the leapfrog `dt^2 |a_{n+1} - a_n| / 6`, from the accelerations each carries
+    /// (no extra work in the step).  `None` before the first step and for the paper's
+    /// 5-level formula (its estimate needs a level the stepper does not keep).
+    pub fn local_error_estimate(&self) -> Option<f64> {
+        let (a, a_prev, c) = match &self.scheme {
+            SchemeState::Alpha(s) => s.error_terms(),
+            SchemeState::Leapfrog(s) => s.error_terms(),
+            SchemeState::Paper => return None,
+        };
+        if self.step == 0 {
+            return None;
+        }
+        let jump = a.iter().zip(a_prev).fold(0.0f64, |m, (x, y)| m.max((x - y).amax()));
+        Some(c * self.dt * self.dt * jump)
+    }
+
     /// Positions of the newest accepted level (N+1 nodes).
     pub fn positions(&self) -> &[V2] {
         &self.hist[0]

@@ -6,6 +6,7 @@ mod archive;
 mod cli;
 mod energy;
 mod equilibrium;
+mod error_estimate;
 mod hard_cases;
 mod hostile;
 mod layers;

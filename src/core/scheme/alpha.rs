@@ -121,6 +121,13 @@ impl AlphaState {
         (self.a.clone(), self.a_prev.clone())
     }
 
+    /// The newest level's acceleration, the one before it, and the constant of the local
+    /// position error `|beta - 1/6| dt^2 |a_{n+1} - a_n|` (the Newmark family's third-order
+    /// term: `x(t+dt) - x_{n+1} = (1/6 - beta) dt^3 x'''`).
+    pub(crate) fn error_terms(&self) -> (&[V2], &[V2], f64) {
+        (&self.a, &self.a_prev, (self.c.beta - 1.0 / 6.0).abs())
+    }
+
     /// Continues from archived accelerations: the next step sets its nodes up afresh (the
     /// same arithmetic as the finish that would have prepared them, so the same bits).
     pub(crate) fn restore(&mut self, a: Vec<V2>, a_prev: Vec<V2>) {

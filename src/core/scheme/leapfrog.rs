@@ -135,6 +135,13 @@ impl LeapfrogState {
         (self.a.clone(), self.a_prev.clone())
     }
 
+    /// The newest level's acceleration, the one before it, and the constant of the local
+    /// position error `dt^2 |a_{n+1} - a_n| / 6` (velocity Verlet drops the `dt^3 x'''/6` of
+    /// the Taylor series; `a_{n+1} - a_n = dt x''' + O(dt^2)`).
+    pub(crate) fn error_terms(&self) -> (&[V2], &[V2], f64) {
+        (&self.a, &self.a_prev, 1.0 / 6.0)
+    }
+
     /// Continues from archived accelerations and the newest level's stretches.
     pub(crate) fn restore(&mut self, a: Vec<V2>, a_prev: Vec<V2>, law: Law, lam: &[f64]) {
         self.a = a;
