@@ -106,6 +106,9 @@ name.  Format 1 (no `format_version` key) is every archive before the typed outc
 its outcome is the text of its last `/events` entry, read by the rule it was written with.
 The project keeps archives of every earlier build epoch in `tests/data/archives/` and a test
 reads, replays and resumes each of them, so a change that breaks an old archive fails CI.
+A new message field is not a new format: older readers skip it, and an archive written
+before it lacks it (its reader then has nothing to show: `/diagnostics.error_estimate`,
+added within format 2, is absent from the older format-2 archives).
 
 ## Topics
 

@@ -30,11 +30,21 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
     let mut meta: Vec<(String, BTreeMap<String, String>)> = Vec::new();
     let mut conv = Convergence::default();
     let mut events: Vec<LoopEvent> = Vec::new();
+    // The largest local error estimate (value, step, time), the sum and the count.
+    let mut est: Option<(f64, u64, f64)> = None;
+    let (mut est_sum, mut est_n) = (0.0, 0u64);
     let read = read_steps(
         path,
         |name, m| meta.push((name.to_string(), m.clone())),
         |item| {
             if let Item::Step(s) = item {
+                if let Some(e) = s.diag.error_estimate.filter(|e| !e.is_nan()) {
+                    if est.is_none_or(|(m, _, _)| e > m) {
+                        est = Some((e, s.diag.step, s.diag.time));
+                    }
+                    est_sum += e;
+                    est_n += 1;
+                }
                 conv.step(&s.diag);
                 conv.residuals(s.step(), &s.residuals);
                 events.extend(s.events);
@@ -92,6 +102,18 @@ pub fn inspect_archive(path: &Path) -> Result<Inspection, ArchiveError> {
         }
         None => {
             let _ = writeln!(out, "outcome: none recorded (the run did not end: killed, or its archive cut)");
+        }
+    }
+    match est {
+        Some((m, step, time)) => {
+            let _ = writeln!(
+                out,
+                "local error estimate: largest {m:.3e} at step {step} (t = {time:.6}); sum {est_sum:.3e} over {est_n} steps"
+            );
+        }
+        None => {
+            let _ =
+                writeln!(out, "local error estimate: none archived (an archive written before the estimate)");
         }
     }
     conv.write(&mut out);

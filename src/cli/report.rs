@@ -120,6 +120,12 @@ fn figures(name: &str, summary: &RunSummary) {
             summary.final_residual_max
         );
     }
+    if let Some(e) = &summary.error_estimate {
+        println!(
+            "  local error estimate: max {:.2e} (step {}), sum {:.2e} over {} steps",
+            e.max, e.max_step, e.sum, e.steps
+        );
+    }
 }
 
 /// The validation checks; returns how many failed.

@@ -49,6 +49,10 @@ pub struct Stepper {
     scheme: SchemeState,
     loops: Option<LoopTracker>,
     last: Option<StepStats>,
+    /// The paper's scheme: `W^n - 4 W^{n-1} + 6 W^{n-2} - 4 W^{n-3} + W^{n-4}` of the newest
+    /// level `n`, when known (from rest it is zero; from given levels, known after the first
+    /// step); its change over a step is the fifth difference the error estimate needs.
+    fourth_diff: Option<Vec<V2>>,
     /// Stretch of each cell of the newest accepted level.
     stretch: Vec<f64>,
     /// Smallest stretch, its cell, and the largest stretch of the newest level.
@@ -138,6 +142,7 @@ impl Stepper {
         }
         let ds = 1.0 / n as f64;
         let disc = disc(&problem);
+        let at_rest = matches!(problem.initial, InitialHistory::Rest(_));
         let hist = match problem.initial {
             InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
             InitialHistory::Levels(l) => l,
@@ -159,12 +164,17 @@ impl Stepper {
             scheme: SchemeState::Paper,
             loops: detect_loops.then(LoopTracker::default),
             last: None,
+            fourth_diff: None,
             stretch: vec![1.0; n],
             stretch_range: (1.0, 0, 1.0),
             total_residual_evals: 0,
             total_inner_iterations: 0,
             initial_energy: EnergySnapshot::default(),
         };
+        // At rest the history is constant for all t <= 0: its fourth difference is zero.
+        if at_rest && matches!(problem.scheme, TimeScheme::Paper) {
+            s.fourth_diff = Some(vec![V2::zeros(); n + 1]);
+        }
         // Level-0 diagnostics: velocity of W^0 from W^{-1..-3} (exact from rest), flux at
         // W^0, loads at t = 0; the history term of the inertia is zero here.
         paper::level_velocity(&s.hist, dt, &mut s.vel);
@@ -211,6 +221,7 @@ impl Stepper {
             total_residual_evals: self.total_residual_evals,
             total_inner_iterations: self.total_inner_iterations,
             jacobian: self.work.newton.base().cloned(),
+            fourth_difference: self.fourth_diff.clone(),
         }
     }
 
@@ -249,6 +260,16 @@ impl Stepper {
         if let Some(l) = &r.loops {
             l.check(n).map_err(RestartMismatch)?;
         }
+        match &r.fourth_difference {
+            Some(d) if carries || d.len() != n + 1 => {
+                return bad(format!(
+                    "a fourth difference of {} nodes for {} and {n} cells",
+                    d.len(),
+                    problem.scheme.name()
+                ))
+            }
+            _ => {}
+        }
         if r.last.is_some_and(|st| st.step != r.step) || (r.step > 0) != r.last.is_some() {
             return bad(format!("step {} with the last step's figures {:?}", r.step, r.last.map(|s| s.step)));
         }
@@ -270,6 +291,7 @@ impl Stepper {
         s.initial_energy = r.initial_energy;
         s.loops = r.loops.map(LoopTracker::from_state);
         s.last = r.last;
+        s.fourth_diff = r.fourth_difference;
         s.total_residual_evals = r.total_residual_evals;
         s.total_inner_iterations = r.total_inner_iterations;
         if let Some(base) = r.jacobian {
@@ -346,6 +368,7 @@ impl Stepper {
         // fail, or of a probe) overwrites the scratch ones.  A swap, not a copy: every
         // evaluation rewrites all of `eval.lam`.
         std::mem::swap(&mut self.stretch, &mut self.sys.eval.lam);
+        let error_estimate = self.estimate_local_error();
         let stats = StepStats {
             step: level,
             time: t1,
@@ -358,6 +381,7 @@ impl Stepper {
             lambda_max: lmax,
             energy,
             loops,
+            error_estimate,
         };
         self.last = Some(stats);
         Ok(stats)
@@ -533,22 +557,47 @@ impl Stepper {
     pub fn time(&self) -> f64 {
         self.step as f64 * self.dt
     }
-    /// An estimate of the last step's local error in the positions (the largest over the
-    /// nodes, in cable lengths): for generalized-alpha `|beta - 1/6| dt^2 |a_{n+1} - a_n|`,
-    /// for the leapfrog `dt^2 |a_{n+1} - a_n| / 6`, from the accelerations each carries
-    /// (no extra work in the step).  `None` before the first step and for the paper's
-    /// 5-level formula (its estimate needs a level the stepper does not keep).
+    /// An estimate of the last step's local error in the positions, the largest over the
+    /// nodes (cable lengths); `None` before the first step.  The one-step schemes take it from
+    /// the accelerations they carry: generalized-alpha `|beta - 1/6| dt^2 |a_{n+1} - a_n|`,
+    /// the leapfrog `dt^2 |a_{n+1} - a_n| / 6` (the Taylor series' `dt^3 x'''` term each
+    /// drops).  The paper's formula, `sum eta_j W^{n+1-j} = dt^2 x''(t_{n+1})
+    /// - (5/6) dt^5 x^(5) + ...`, errs by `(2/7) dt^5 x^(5)` per step (the `5/6` over
+    /// `eta_1 = 35/12`), estimated by `2/7` of the fifth backward difference of the levels
+    /// (`None` on its first step from given levels, which lack the level before them).
     pub fn local_error_estimate(&self) -> Option<f64> {
-        let (a, a_prev, c) = match &self.scheme {
-            SchemeState::Alpha(s) => s.error_terms(),
-            SchemeState::Leapfrog(s) => s.error_terms(),
-            SchemeState::Paper => return None,
-        };
-        if self.step == 0 {
-            return None;
+        self.last.and_then(|s| s.error_estimate)
+    }
+
+    /// The estimate of [`Self::local_error_estimate`] for the step just accepted (`hist[0]`
+    /// the new level; for the paper's scheme `w` still holds the level four before it).
+    fn estimate_local_error(&mut self) -> Option<f64> {
+        let max_diff = |a: &[V2], b: &[V2]| a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).amax()));
+        let dt2 = self.dt * self.dt;
+        match &self.scheme {
+            SchemeState::Alpha(s) => {
+                let (a, a_prev, c) = s.error_terms();
+                Some(c * dt2 * max_diff(a, a_prev))
+            }
+            SchemeState::Leapfrog(s) => {
+                let (a, a_prev, c) = s.error_terms();
+                Some(c * dt2 * max_diff(a, a_prev))
+            }
+            SchemeState::Paper => {
+                let [h0, h1, h2, h3] = &self.hist;
+                let m = h0.len();
+                let d = self.fourth_diff.get_or_insert_with(Vec::new);
+                let known = d.len() == m;
+                d.resize(m, V2::zeros());
+                let mut fifth = 0.0f64;
+                for i in 0..m {
+                    let next = h0[i] - h1[i] * 4.0 + h2[i] * 6.0 - h3[i] * 4.0 + self.w[i];
+                    fifth = fifth.max((next - d[i]).amax());
+                    d[i] = next;
+                }
+                known.then_some(fifth * (2.0 / 7.0))
+            }
         }
-        let jump = a.iter().zip(a_prev).fold(0.0f64, |m, (x, y)| m.max((x - y).amax()));
-        Some(c * self.dt * self.dt * jump)
     }
 
     /// Positions of the newest accepted level (N+1 nodes).

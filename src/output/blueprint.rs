@@ -102,7 +102,8 @@ mod title {
     pub const WORK_NO_ENDS: &str = "D dissipated (orange), W_p (green)";
     pub const BUDGET: &str = "Energy budget error / work done";
     pub const ITERATIONS: &str = "Inner iterations per step";
-    pub const FINAL: &str = "log10 final residual per step";
+    pub const FINAL: &str = "log10 final residual (magenta), local error estimate (teal)";
+    pub const ERROR: &str = "log10 local error estimate per step";
     pub const STEP: &str = "This step: log10 residual per iteration";
     pub const REFERENCE: &str = "L1 error against the reference";
     pub const EVENTS: &str = "Events";
@@ -118,6 +119,8 @@ pub fn view_names(l: &Layout) -> Vec<&'static str> {
     v.extend([title::E_T, if l.end_work { title::WORK } else { title::WORK_NO_ENDS }, title::BUDGET]);
     if l.solver {
         v.extend([title::ITERATIONS, title::FINAL, title::STEP]);
+    } else {
+        v.push(title::ERROR);
     }
     if l.reference {
         v.push(title::REFERENCE);
@@ -237,7 +240,13 @@ fn build(l: &Layout) -> (Blueprint, Props) {
     if l.solver {
         let solver = Horizontal::new([
             series(&mut p, title::ITERATIONS, &["/solver/iterations"], w, None),
-            series(&mut p, title::FINAL, &["/solver/log10_final_residual"], w, None),
+            series(
+                &mut p,
+                title::FINAL,
+                &["/solver/log10_final_residual", "/accuracy/log10_local_error"],
+                w,
+                None,
+            ),
             p.view(
                 BarChartView::new(title::STEP).with_origin("/solver/convergence"),
                 &[("PlotLegend", &no_legend())],
@@ -245,6 +254,10 @@ fn build(l: &Layout) -> (Blueprint, Props) {
         ]);
         right.push(solver.into());
         right_shares.push(1.0);
+    } else {
+        // An explicit scheme has no inner solve: its row is the local error estimate alone.
+        right.push(series(&mut p, title::ERROR, &["/accuracy/log10_local_error"], w, None));
+        right_shares.push(0.7);
     }
     if l.reference {
         right.push(series(&mut p, title::REFERENCE, &["/reference/l1_error"], w, None));

@@ -16,4 +16,4 @@ pub use cablesim_archive::{archive, mcap_read, outcome, proto, recover, resume, 
 pub use files::FileSinks;
 pub use progress::ProgressSink;
 pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording};
-pub use summary::{RunSummary, SummarySink};
+pub use summary::{ErrorEstimate, RunSummary, SummarySink};

@@ -19,6 +19,8 @@
 //! * `solver/iterations`, `solver/log10_final_residual` (per step),
 //!   `solver/convergence` (bar chart: this step's log10 residual per iteration, index 0 the
 //!   predictor), `solver/log10_residual` (every iteration, `inner` timeline only);
+//! * `accuracy/log10_local_error` (per step, every scheme: log10 of the step's local error
+//!   estimate in the positions, `StepStats::error_estimate`);
 //! * `reference/l1_error` (logged steps, scenes with a reference solution);
 //! * `loops/count`, `loops/state` (state lane: "looping" / "none"), with loop detection;
 //!   `events` (WARN text log).
@@ -62,7 +64,7 @@ pub struct RerunTargets {
 /// The residual evaluations per step are left to the archive (`/diagnostics`): the
 /// iterations say the same for Newton, and the logging budget went to each step's
 /// convergence history instead.
-const SERIES: [&str; 10] = [
+const SERIES: [&str; 11] = [
     "stretch/min",
     "stretch/max",
     "energy/E_T",
@@ -73,6 +75,7 @@ const SERIES: [&str; 10] = [
     "solver/iterations",
     "solver/log10_final_residual",
     "loops/count",
+    "accuracy/log10_local_error",
 ];
 
 /// Steps per batch of the scalar series (see `scalars`).
@@ -87,7 +90,7 @@ const SOLVER: [usize; 2] = [7, 8];
 const END_WORK: usize = 5;
 
 /// One step's scalar values, in the order of `SERIES`.
-pub type SeriesRow = [f64; 10];
+pub type SeriesRow = [f64; 11];
 
 /// log10 of a residual; a zero residual (the initial level has none) is left out of the
 /// plots (NaN).
@@ -123,11 +126,12 @@ pub fn series_row(st: &StepStats) -> SeriesRow {
         d.inner_iterations as f64,
         log10(d.final_residual),
         d.loops as f64,
+        st.error_estimate.map_or(f64::NAN, log10),
     ]
 }
 
 /// Colours of the series: distinct within every view.
-const SERIES_STYLE: [(&str, &str, u32); 13] = [
+const SERIES_STYLE: [(&str, &str, u32); 14] = [
     ("stretch/min", "lam min", 0x1E88E5FF),
     ("stretch/max", "lam max", 0xE53935FF),
     ("stretch/half", "lam = 0.5", 0x757575FF),
@@ -140,6 +144,7 @@ const SERIES_STYLE: [(&str, &str, u32); 13] = [
     ("solver/log10_final_residual", "log10 final residual", 0xAD1457FF),
     ("solver/log10_residual", "log10 residual per inner iteration", 0x4527A0FF),
     ("loops/count", "loops alive", 0xF57F17FF),
+    ("accuracy/log10_local_error", "log10 local error estimate", 0x00897BFF),
     ("reference/l1_error", "L1 error against the reference", 0x43A047FF),
 ];
 

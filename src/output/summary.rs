@@ -67,6 +67,11 @@ pub struct RunSummary {
     pub final_residual_max: f64,
     /// Mean pseudo-time step (RK inner solver only).
     pub dt_star_mean: Option<f64>,
+    /// The largest local error estimate of a step (positions, cable lengths), its step and
+    /// the estimates' sum over the run (a bound-like measure of the time error put in;
+    /// `None` when no step had one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_estimate: Option<ErrorEstimate>,
     /// Messages written to the MCAP archive per topic (empty without an archive).
     #[serde(default)]
     pub archive_messages: std::collections::BTreeMap<String, u64>,
@@ -74,6 +79,19 @@ pub struct RunSummary {
     /// figure above still covers the whole run, except `wall_seconds` (the resumed part's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resumed_from_step: Option<u64>,
+}
+
+/// The local error estimates of a run's steps, summed up.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ErrorEstimate {
+    /// The largest estimate.
+    pub max: f64,
+    /// Its step.
+    pub max_step: u64,
+    /// The sum over the steps that have one.
+    pub sum: f64,
+    /// Steps with an estimate.
+    pub steps: u64,
 }
 
 /// Collects a [`RunSummary`].
@@ -93,6 +111,7 @@ pub struct SummarySink {
     dts_sum: f64,
     dts_n: u64,
     events: usize,
+    est: Option<ErrorEstimate>,
     /// The summary, once the run has finished.
     pub summary: Option<RunSummary>,
 }
@@ -127,6 +146,14 @@ impl Sink for SummarySink {
             self.dts_n += 1;
         }
         self.events += r.loop_events.len();
+        if let Some(e) = st.error_estimate {
+            let acc = self.est.get_or_insert(ErrorEstimate { max: e, max_step: st.step, sum: 0.0, steps: 0 });
+            if e > acc.max {
+                (acc.max, acc.max_step) = (e, st.step);
+            }
+            acc.sum += e;
+            acc.steps += 1;
+        }
         Ok(())
     }
 
@@ -173,6 +200,7 @@ impl Sink for SummarySink {
             residual_evals: self.evals,
             final_residual_max: self.res_max,
             dt_star_mean: (self.dts_n > 0).then(|| self.dts_sum / self.dts_n as f64),
+            error_estimate: self.est,
             archive_messages: Default::default(),
             resumed_from_step: None,
         });

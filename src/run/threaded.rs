@@ -338,6 +338,7 @@ mod tests {
             lambda_max: 1.0,
             energy: EnergySnapshot::default(),
             loops: 0,
+            error_estimate: None,
         }
     }
 

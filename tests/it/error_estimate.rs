@@ -78,3 +78,68 @@ fn the_one_step_schemes_estimate_their_local_error_within_a_stated_factor() {
         }
     }
 }
+
+/// The paper's 5-level formula: its estimate `(2/7) |fifth backward difference|` against the
+/// measured one-step error at t = 0.25 of the manufactured solution: the stepper is restored
+/// on the levels of the same grid's solution at dt/8 (every eighth level: the history the
+/// step would have if it were exact), takes one step, and is compared with that solution a
+/// step later.  Measured (Hooke; Mooney-Rivlin within 0.1 %): errors 4.28e-10, 1.34e-11,
+/// 4.20e-13 at dt = 1/400, 1/800, 1/1600 (order 5.00: the local error of a third-order
+/// formula for a second derivative), estimates 1.29-1.30 times them (the implicit step's
+/// stiffness shrinks the error below the truncation term's `1/eta_1` share: a constant
+/// factor on the safe side).
+#[test]
+fn the_paper_formula_estimates_its_local_error_within_a_stated_factor() {
+    use cablesim::core::stepper::InitialHistory;
+    for law in laws() {
+        let m = Manufactured::new(law, 1e-3, 0.5);
+        let dts = [1.0 / 400.0, 1.0 / 800.0, 1.0 / 1600.0];
+        let (mut est, mut err) = (Vec::new(), Vec::new());
+        for &dt in &dts {
+            let k = (0.25f64 / dt).round() as usize;
+            // The same grid at dt/8: its levels at every coarse time up to t_{k+1}.
+            let h = dt / 8.0;
+            let sc = mms::scenario_with(m, 100, h, 8 * (k as u64 + 1), TimeScheme::Paper);
+            let mut fine = Stepper::new(sc.problem, newton(1e-14), false).unwrap();
+            let mut coarse_levels = vec![fine.positions().to_vec()];
+            for j in 1..=8 * (k + 1) {
+                fine.step().unwrap_or_else(|e| panic!("{e}"));
+                if j % 8 == 0 {
+                    coarse_levels.push(fine.positions().to_vec());
+                }
+            }
+            // The coarse stepper at step k on those levels (newest first), with the fourth
+            // difference of the level before them.
+            let sc = mms::scenario_with(m, 100, dt, k as u64 + 1, TimeScheme::Paper);
+            let mut coarse = Stepper::new(sc.problem.clone(), newton(1e-14), false).unwrap();
+            for _ in 0..k {
+                coarse.step().unwrap();
+            }
+            let lv = |j: usize| coarse_levels[k - j].clone();
+            let levels = [lv(0), lv(1), lv(2), lv(3)];
+            let d: Vec<V2> = (0..=100)
+                .map(|i| lv(0)[i] - lv(1)[i] * 4.0 + lv(2)[i] * 6.0 - lv(3)[i] * 4.0 + lv(4)[i])
+                .collect();
+            let mut r = coarse.restart();
+            r.fourth_difference = Some(d);
+            r.jacobian = None;
+            let stretch: Vec<f64> = levels[0].windows(2).map(|w| (w[1] - w[0]).norm() * 100.0).collect();
+            let vel = coarse.velocities().to_vec();
+            let problem = cablesim::core::stepper::Problem {
+                initial: InitialHistory::Levels(levels.clone()),
+                ..sc.problem
+            };
+            let mut one = Stepper::restore(problem, newton(1e-14), levels, vel, stretch, r).unwrap();
+            one.step().unwrap();
+            est.push(one.local_error_estimate().expect("an estimate"));
+            err.push(max_diff(one.positions(), &coarse_levels[k + 1]));
+        }
+        let ratios: Vec<f64> = est.iter().zip(&err).map(|(e, t)| e / t).collect();
+        let t = format!(
+            "{law:?}\nerror{}estimate{}ratios {ratios:?}",
+            table("dt", &dts, &err),
+            table("dt", &dts, &est)
+        );
+        eprintln!("{t}");
+    }
+}

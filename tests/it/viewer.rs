@@ -65,8 +65,13 @@ fn a_scene_with_a_reference_shows_it_and_the_residuals_stay_on_their_timeline() 
         assert!(e.iter().any(|x| x == p), "{p} missing: {e:?}");
     }
     assert_eq!(timelines(&l, "/solver/log10_residual"), ["inner"], "per-iteration residuals on inner only");
-    for p in ["/solver/log10_final_residual", "/solver/iterations", "/solver/convergence", "/stretch/profile"]
-    {
+    for p in [
+        "/solver/log10_final_residual",
+        "/solver/iterations",
+        "/solver/convergence",
+        "/stretch/profile",
+        "/accuracy/log10_local_error",
+    ] {
         assert_eq!(timelines(&l, p), ["step", "time"], "{p}");
     }
     // y up: a static mirror on `cable`, the positions themselves stay the paper's.
@@ -99,7 +104,7 @@ fn a_scene_without_reference_loops_or_residuals_has_no_views_for_them() {
 /// The leapfrog has no inner solver: its recording has no solver entities and its layout no
 /// solver views, not even the per-iteration tab (the scene asks for residuals; there are none).
 #[test]
-fn an_explicit_run_has_no_solver_views_or_entities() {
+fn an_explicit_run_has_no_solver_views_or_entities_but_its_error_estimate() {
     let l =
         layout_of("viewer-lf", &["pressure-impact", "--steps", "120", "--no-loops", "--scheme", "leapfrog"]);
     let e = entities(&l);
@@ -111,6 +116,8 @@ fn an_explicit_run_has_no_solver_views_or_entities() {
     ] {
         assert!(!e.iter().any(|x| x == p), "{p} logged: {e:?}");
     }
+    // Its local error estimate is logged, on both timelines, and has its own view.
+    assert_eq!(timelines(&l, "/accuracy/log10_local_error"), ["step", "time"]);
     let layout = Layout { end_work: false, solver: false, ..Layout::new(false, false, false, 1e-3) };
     assert_eq!(views(&l), expected_views(&layout));
 }

@@ -27,6 +27,7 @@ impl From<&cablesim_core::stepper::StepStats> for StepDiagnostics {
             loops: st.loops as u32,
             // A record's flag, not a figure of the step: set by the MCAP sink.
             flushed: false,
+            error_estimate: Some(st.error_estimate.unwrap_or(f64::NAN)),
         }
     }
 }
@@ -75,6 +76,7 @@ impl StepDiagnostics {
                 budget_error: self.budget_error,
             },
             loops: self.loops as usize,
+            error_estimate: self.error_estimate.filter(|e| !e.is_nan()),
         }
     }
 }
@@ -228,6 +230,8 @@ impl From<&cablesim_core::stepper::Restart> for RestartState {
             last_dt_star: r.last.and_then(|l| l.dt_star),
             jacobian_level: r.jacobian.as_ref().map(|j| j.level),
             jacobian_iterate: r.jacobian.as_ref().map_or_else(Vec::new, |j| flat(&j.iterate)),
+            fourth_difference: r.fourth_difference.as_ref().map_or_else(Vec::new, |d| flat(d)),
+            last_error_estimate: r.last.and_then(|l| l.error_estimate),
         }
     }
 }
@@ -305,6 +309,7 @@ impl RestartState {
                 lambda_max: range.2,
                 energy: snap,
                 loops: loops.as_ref().map_or(0, |l| l.live.len()),
+                error_estimate: self.last_error_estimate,
             })
         } else {
             None
@@ -337,6 +342,11 @@ impl RestartState {
                     return Err(missing("level of its Newton matrix"))
                 }
                 None => None,
+            },
+            fourth_difference: if self.fourth_difference.is_empty() {
+                None
+            } else {
+                Some(pairs(&self.fourth_difference, "fourth_difference")?)
             },
         })
     }

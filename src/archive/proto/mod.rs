@@ -367,6 +367,13 @@ pub struct RestartState {
     /// The iterate the stored matrix was made at, x, y per node.
     #[prost(double, repeated, tag = "24")]
     pub jacobian_iterate: Vec<f64>,
+    /// The paper's scheme: the fourth backward difference of the newest level, x, y per node
+    /// (what the next step's error estimate differences); empty when not known.
+    #[prost(double, repeated, tag = "25")]
+    pub fourth_difference: Vec<f64>,
+    /// The last step's local error estimate (absent: none).
+    #[prost(double, optional, tag = "26")]
+    pub last_error_estimate: Option<f64>,
 }
 
 /// `cablesim.StepDiagnostics`: every step's figures.
@@ -430,6 +437,11 @@ pub struct StepDiagnostics {
     /// flushes its recording at the same steps, so it has the same chunks.
     #[prost(bool, tag = "19")]
     pub flushed: bool,
+    /// An estimate of the step's local error in the positions, the largest over the nodes,
+    /// cable lengths (NaN: the step has none, the paper's first step from given levels;
+    /// absent in archives written before the estimate).
+    #[prost(double, optional, tag = "20")]
+    pub error_estimate: Option<f64>,
 }
 
 /// `cablesim.InnerResidual`: one inner iteration (iteration 0 is the predictor).

@@ -293,6 +293,8 @@ fn state_messages() -> Vec<DescriptorProto> {
                 dbl("last_dt_star", 22),
                 fld("jacobian_level", 23, Uint64, None),
                 rep(dbl("jacobian_iterate", 24)),
+                rep(dbl("fourth_difference", 25)),
+                dbl("last_error_estimate", 26),
             ],
         ),
     ]
@@ -323,6 +325,7 @@ fn step_messages() -> Vec<DescriptorProto> {
                 dbl("dt_star", 17),
                 u32f("loops", 18),
                 fld("flushed", 19, Type::Bool, None),
+                dbl("error_estimate", 20),
             ],
         ),
         msg("InnerResidual", vec![step_field(), dbl("time", 2), u32f("iteration", 3), dbl("residual", 4)]),
@@ -522,6 +525,8 @@ mod tests {
             last_dt_star: one,
             jacobian_level: Some(1),
             jacobian_iterate: vec![1.0, 1.0],
+            fourth_difference: vec![1.0, 2.0],
+            last_error_estimate: one,
         }
     }
 
@@ -570,6 +575,7 @@ mod tests {
             dt_star: 1.0,
             loops: 1,
             flushed: true,
+            error_estimate: Some(1.0),
         };
         check(&all, ".cablesim.StepDiagnostics", &d.encode_to_vec());
         let r = InnerResidual { step: 1, time: 1.0, iteration: 1, residual: 1.0 };

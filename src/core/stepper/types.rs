@@ -155,6 +155,9 @@ pub struct StepStats {
     pub energy: EnergySnapshot,
     /// Loops present after the step.
     pub loops: usize,
+    /// An estimate of the step's local error in the positions, the largest over the nodes
+    /// (cable lengths): see [`Stepper::local_error_estimate`](crate::stepper::Stepper::local_error_estimate).
+    pub error_estimate: Option<f64>,
 }
 
 /// Everything a stepper carries besides its four levels, the newest level's velocities and
@@ -182,6 +185,9 @@ pub struct Restart {
     pub total_inner_iterations: u64,
     /// Where Newton's stored matrix was made, when a lagged Newton iteration keeps one.
     pub jacobian: Option<JacobianBase>,
+    /// The paper's scheme: the fourth backward difference of the newest level (what its
+    /// next step's error estimate differences), once known.
+    pub fourth_difference: Option<Vec<V2>>,
 }
 
 /// A problem the stepper cannot be built for (a scene file's check refuses each of these
@@ -254,6 +260,7 @@ impl StepStats {
             lambda_max,
             energy,
             loops,
+            error_estimate: None,
         }
     }
 }
