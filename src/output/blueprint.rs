@@ -102,7 +102,7 @@ mod title {
     pub const WORK_NO_ENDS: &str = "D dissipated (orange), W_p (green)";
     pub const BUDGET: &str = "Energy budget error / work done";
     pub const ITERATIONS: &str = "Inner iterations per step";
-    pub const FINAL: &str = "log10 final residual (magenta), local error estimate (teal)";
+    pub const FINAL: &str = "log10 residual (pink), error (teal)";
     pub const ERROR: &str = "log10 local error estimate per step";
     pub const STEP: &str = "This step: log10 residual per iteration";
     pub const REFERENCE: &str = "L1 error against the reference";
