@@ -219,15 +219,23 @@ fn conclude(
         summary.archive_messages = c;
     }
     extra(&mut summary);
-    summary.write_json(json)?;
-    if let Some(p) = also {
-        summary.write_json(p)?;
-    }
-    if !quiet {
+    // A full disk fails the outputs and then, most likely, the summary too: the diagnosis
+    // below names what is on disk either way.
+    let written = summary.write_json(json).and_then(|()| also.map_or(Ok(()), |p| summary.write_json(p)));
+    if !quiet && written.is_ok() {
         report(&summary);
     }
-    if let Some(e) = finished.sink_error {
-        eprintln!("error: output failed: {:#}", anyhow::Error::from(e));
+    let summary_error = written.err();
+    if finished.sink_error.is_some() || summary_error.is_some() {
+        if let Some(e) = finished.sink_error {
+            eprintln!("error: output failed: {:#}", anyhow::Error::from(e));
+        } else if let (Status::OutputFailed, Some(e)) = (outcome.status, &outcome.error) {
+            eprintln!("error: run stopped: {e}");
+        }
+        if let Some(e) = summary_error {
+            eprintln!("error: {:#}", anyhow::Error::from(e));
+        }
+        eprint!("{}", what_is_on_disk(json));
         return Ok(ExitCode::from(1));
     }
     Ok(match outcome.status {
@@ -243,6 +251,40 @@ fn conclude(
             ExitCode::from(130)
         }
     })
+}
+
+/// After an output failed (a full disk, most often): what the run's archive and recording
+/// beside the summary `json` hold, and how to continue.
+fn what_is_on_disk(json: &std::path::Path) -> String {
+    let name = json.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_suffix(".summary.json"));
+    let Some(name) = name else { return String::new() };
+    let dir = json.parent().unwrap_or(std::path::Path::new("."));
+    let (mcap, rrd) = (dir.join(format!("{name}.mcap")), dir.join(format!("{name}.rrd")));
+    let mut out = String::new();
+    if mcap.is_file() {
+        match cablesim::archive::resume::resume_point(&mcap) {
+            Ok(p) => out += &format!(
+                "  the archive {} is readable up to step {} (`cablesim inspect` reads it); once there is room, \
+                 `cablesim resume {}` continues the run from its checkpoint of step {}\n",
+                mcap.display(),
+                p.last_step,
+                mcap.display(),
+                p.step()
+            ),
+            Err(e) => out += &format!(
+                "  the archive {} holds nothing a resume can continue from ({e}): run the scene again once there is room\n",
+                mcap.display()
+            ),
+        }
+    }
+    if rrd.is_file() {
+        out += &format!(
+            "  the recording {} holds the steps flushed before the failure (`rerun rrd verify` reads it); a resume \
+             rewrites it whole\n",
+            rrd.display()
+        );
+    }
+    out
 }
 
 /// A run's files (`NAME.rrd`, `NAME.mcap`, `NAME.summary.json`) are one set, replaced

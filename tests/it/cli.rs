@@ -379,3 +379,37 @@ fn a_rerun_into_the_same_folder_replaces_its_files_and_leaves_nothing_behind() {
     left.sort();
     assert_eq!(left, ["r.mcap", "r.rrd", "r.summary.json"]);
 }
+
+/// A run whose disk fills up: the output fails, and so does the summary; the message names
+/// the archive and recording on disk, the step the archive is readable to and the checkpoint
+/// `resume` continues from, and the resume, once there is room, completes the run.  The disk
+/// is a 40 MB tmpfs (the main job writes about 75 MB); mounting needs root, which CI has.
+#[test]
+fn a_full_disk_names_what_is_on_disk_and_resume_continues_once_there_is_room() {
+    let dir = tempdir("disk-full");
+    let mnt = dir.join("small");
+    std::fs::create_dir_all(&mnt).unwrap();
+    let mount = |opts: &str| {
+        Command::new("mount").args(["-t", "tmpfs", "-o", opts, "tmpfs"]).arg(&mnt).status().unwrap().success()
+    };
+    assert!(mount("size=40m"), "mounting a tmpfs (the test needs root)");
+    let out =
+        cablesim().args(["run", "pressure-impact", "--name", "full", "--out"]).arg(&mnt).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let remount =
+        Command::new("mount").args(["-o", "remount,size=200m"]).arg(&mnt).status().unwrap().success();
+    let resumed = cablesim().arg("resume").arg(mnt.join("full.mcap")).arg("--quiet").output().unwrap();
+    let summary = std::fs::read_to_string(mnt.join("full.summary.json"));
+    let _ = Command::new("umount").arg(&mnt).status();
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("No space left on device") && !err.contains("panicked"), "{err}");
+    assert!(err.contains("full.mcap is readable up to step") && err.contains("cablesim resume"), "{err}");
+    assert!(
+        err.contains("continues the run from its checkpoint of step") && err.contains("full.rrd"),
+        "{err}"
+    );
+    assert!(remount);
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let v: serde_json::Value = serde_json::from_str(&summary.unwrap()).unwrap();
+    assert_eq!((v["status"].as_str(), v["steps"].as_u64()), (Some("completed"), Some(100_000)), "{v}");
+}
