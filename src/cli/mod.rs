@@ -253,6 +253,73 @@ fn conclude(
     })
 }
 
+/// An exclusive advisory lock on a run's files, held while the process writes them:
+/// `DIR/.NAME.lock`, removed by its holder when it is done (so a run's folder holds its three
+/// files and nothing else).  Two `run` or `resume` processes of one name in one folder (two
+/// terminals, two jobs of a script) would write the same files; the second is refused before
+/// it writes anything.  The lock dies with its process (a killed run leaves the empty file,
+/// which the next run takes).  A lock is only held once the path still names the locked file
+/// after locking: a process that opened the file just before its holder removed it would
+/// otherwise hold a lock on a removed file beside a third process holding the new one.
+struct RunLock {
+    file: std::fs::File,
+    path: std::path::PathBuf,
+}
+
+impl RunLock {
+    fn path(dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+        dir.join(format!(".{name}.lock"))
+    }
+
+    /// The lock, or `None` when another process holds it.
+    fn take(dir: &std::path::Path, name: &str) -> anyhow::Result<Option<RunLock>> {
+        use std::os::fd::AsRawFd as _;
+        use std::os::unix::fs::MetadataExt as _;
+        let path = Self::path(dir, name);
+        loop {
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .truncate(false)
+                .write(true)
+                .open(&path)
+                .with_context(|| format!("creating the lock {}", path.display()))?;
+            // SAFETY: flock on a file descriptor this function owns; no memory is shared.
+            if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+                let e = std::io::Error::last_os_error();
+                if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+                    return Ok(None);
+                }
+                return Err(anyhow::Error::from(e).context(format!("locking {}", path.display())));
+            }
+            let held = file.metadata()?;
+            match std::fs::metadata(&path) {
+                Ok(m) if (m.dev(), m.ino()) == (held.dev(), held.ino()) => {
+                    return Ok(Some(RunLock { file, path }))
+                }
+                // Removed (or replaced) by the holder that just finished: lock the new file.
+                _ => continue,
+            }
+        }
+    }
+
+    fn held(dir: &std::path::Path, name: &str) -> String {
+        format!(
+            "another cablesim process is writing the run {name:?} in {} (it holds {}): wait for it to end, or give \
+             this run another --name; nothing written",
+            dir.display(),
+            Self::path(dir, name).display()
+        )
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        // Removed while still locked, then released as the file closes.
+        let _ = std::fs::remove_file(&self.path);
+        let _ = &self.file;
+    }
+}
+
 /// After an output failed (a full disk, most often): what the run's archive and recording
 /// beside the summary `json` hold, and how to continue.
 fn what_is_on_disk(json: &std::path::Path) -> String {
@@ -327,6 +394,9 @@ fn run_scene(
     }
     std::fs::create_dir_all(&req.out)
         .with_context(|| format!("creating output folder {}", req.out.display()))?;
+    let Some(_lock) = RunLock::take(&req.out, &req.name)? else {
+        return Ok(refused(RunLock::held(&req.out, &req.name)));
+    };
     drop_stale_files(&req)?;
     let stop = signals::stop_flag()?;
     let mut outputs = Outputs::new(&req.rerun, req.mcap.as_deref().map(McapSink::new));
@@ -361,6 +431,9 @@ fn resume(
     let dir = a.file.parent().map(std::path::Path::to_path_buf).unwrap_or_default();
     let stem = a.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let json = dir.join(format!("{stem}.summary.json"));
+    let Some(_lock) = RunLock::take(&dir, &stem)? else {
+        return Ok(refused(RunLock::held(&dir, &stem)));
+    };
     match &point.ended {
         // The summary is the run's last file (it takes the archive's message counts): a run
         // killed after its archive was complete but before the summary was written is

@@ -413,3 +413,52 @@ fn a_full_disk_names_what_is_on_disk_and_resume_continues_once_there_is_room() {
     let v: serde_json::Value = serde_json::from_str(&summary.unwrap()).unwrap();
     assert_eq!((v["status"].as_str(), v["steps"].as_u64()), (Some("completed"), Some(100_000)), "{v}");
 }
+
+/// Two `cablesim run` processes of one name in one folder: the second is refused (exit 2,
+/// naming the lock), writes nothing, and the first completes with its files whole; a run
+/// of another name in the same folder is not held up.
+#[test]
+fn a_second_run_of_the_same_name_is_refused_while_the_first_writes() {
+    let dir = tempdir("same-name");
+    let slow = [
+        "run",
+        "pressure-impact",
+        "--cells",
+        "4000",
+        "--steps",
+        "20000",
+        "--quiet",
+        "--name",
+        "twin",
+        "--out",
+    ];
+    let mut first = cablesim().args(slow).arg(&dir).spawn().unwrap();
+    // The first holds the lock once its archive exists (the lock is taken before it).
+    let t0 = std::time::Instant::now();
+    while !dir.join("twin.mcap").exists() {
+        assert!(t0.elapsed().as_secs() < 60, "the first run wrote no archive");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let second = cablesim()
+        .args(["run", "pressure-impact", "--steps", "100", "--quiet", "--name", "twin", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let other = cablesim()
+        .args(["run", "pressure-impact", "--steps", "100", "--quiet", "--name", "other", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let status = first.wait().unwrap();
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("another cablesim process is writing the run \"twin\"") && err.contains(".twin.lock"),
+        "{err}"
+    );
+    assert!(other.status.success(), "{}", String::from_utf8_lossy(&other.stderr));
+    assert!(status.success());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("twin.summary.json")).unwrap()).unwrap();
+    assert_eq!((v["status"].as_str(), v["steps"].as_u64()), (Some("completed"), Some(20000)), "{v}");
+}
