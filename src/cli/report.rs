@@ -89,13 +89,27 @@ fn figures(name: &str, summary: &RunSummary) {
         summary.lambda_max_step,
         summary.loops.len()
     );
-    println!(
-        "  E_T {:.6e} -> {:.6e};  D {:.4e}  W_p {:.4e}  W_b {:.4e};  budget error {:.2e} (max {:.2e}, {:.2e} relative)",
+    // Energies below the round-off of the run's largest are printed as zero (a cable at rest
+    // has E_T(0) = 3e-27 from the rounding of its stretches, fixed ends do W_b = -2e-31 of
+    // work): they are not data.  The summary JSON keeps the computed values.
+    let scale = [
         summary.initial_energy,
-        summary.final_energy,
+        summary.max_energy,
         summary.dissipated,
         summary.pressure_work,
         summary.boundary_work,
+        summary.source_work,
+    ]
+    .iter()
+    .fold(0.0f64, |m, x| m.max(x.abs()));
+    let shown = |x: f64| if x.abs() < ROUND_OFF * scale { 0.0 } else { x };
+    println!(
+        "  E_T {:.6e} -> {:.6e};  D {:.4e}  W_p {:.4e}  W_b {:.4e};  budget error {:.2e} (max {:.2e}, {:.2e} relative)",
+        shown(summary.initial_energy),
+        shown(summary.final_energy),
+        shown(summary.dissipated),
+        shown(summary.pressure_work),
+        shown(summary.boundary_work),
         summary.energy_budget_error,
         summary.energy_budget_error_max,
         summary.energy_budget_error_relative
@@ -127,6 +141,10 @@ fn figures(name: &str, summary: &RunSummary) {
         );
     }
 }
+
+/// Relative to the run's largest energy, what the terminal report prints as zero: about 45
+/// ulps, the rounding of sums over the nodes of terms of that size.
+const ROUND_OFF: f64 = 1e-14;
 
 /// The validation checks; returns how many failed.
 pub fn checks(checks: &[Check]) -> usize {
