@@ -72,11 +72,23 @@ pub fn resumed(archive: &Path, recording: Option<&Path>, from: u64, summary: &Ru
 
 /// The figures of a run's summary.
 fn figures(name: &str, summary: &RunSummary) {
+    // A step the leapfrog's stability guard refused did not diverge: it was not taken (the
+    // error below names the limit and the step that would satisfy it).
+    let refused =
+        summary.error.as_deref().is_some_and(|e| e.contains("exceeds the leapfrog's stability limit"));
+    let what = if refused {
+        format!(
+            "Refused step {} (above the leapfrog's stability limit) after {} steps",
+            summary.steps + 1,
+            summary.steps
+        )
+    } else {
+        format!("{:?} after {} steps", summary.status, summary.steps)
+    };
     println!(
-        "{}: {:?} after {} steps (t = {:.4}) in {:.2} s ({:.0} steps/s)",
+        "{}: {} (t = {:.4}) in {:.2} s ({:.0} steps/s)",
         name,
-        summary.status,
-        summary.steps,
+        what,
         summary.time,
         summary.wall_seconds,
         summary.steps as f64 / summary.wall_seconds.max(1e-9)
@@ -101,7 +113,7 @@ fn figures(name: &str, summary: &RunSummary) {
         summary.source_work,
     ]
     .iter()
-    .fold(0.0f64, |m, x| m.max(x.abs()));
+    .fold(ENERGY_FLOOR, |m, x| m.max(x.abs()));
     let shown = |x: f64| if x.abs() < ROUND_OFF * scale { 0.0 } else { x };
     println!(
         "  E_T {:.6e} -> {:.6e};  D {:.4e}  W_p {:.4e}  W_b {:.4e};  budget error {:.2e} (max {:.2e}, {:.2e} relative)",
@@ -145,6 +157,9 @@ fn figures(name: &str, summary: &RunSummary) {
 /// Relative to the run's largest energy, what the terminal report prints as zero: about 45
 /// ulps, the rounding of sums over the nodes of terms of that size.
 const ROUND_OFF: f64 = 1e-14;
+/// The energy scale below which a run's energies are all round-off (a cable at rest, a run
+/// refused at its first step): the watchdog's floor.
+const ENERGY_FLOOR: f64 = cablesim::run::watchdog::ENERGY_SCALE_FLOOR;
 
 /// The validation checks; returns how many failed.
 pub fn checks(checks: &[Check]) -> usize {

@@ -462,3 +462,37 @@ fn a_second_run_of_the_same_name_is_refused_while_the_first_writes() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("twin.summary.json")).unwrap()).unwrap();
     assert_eq!((v["status"].as_str(), v["steps"].as_u64()), (Some("completed"), Some(20000)), "{v}");
 }
+
+/// A step the leapfrog's guard refuses is reported as refused, not as a divergence, and a
+/// run whose energies are all round-off (no step taken) prints them as zero; exit 1 with the
+/// limit and the step that would satisfy it.
+#[test]
+fn a_refused_first_step_says_refused_and_prints_no_round_off() {
+    let dir = tempdir("refused");
+    let out = cablesim()
+        .args([
+            "run",
+            "pressure-impact",
+            "--scheme",
+            "leapfrog",
+            "--courant",
+            "2",
+            "--no-rrd",
+            "--no-mcap",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stdout.contains("Refused step 1 (above the leapfrog's stability limit) after 0 steps"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("E_T 0.000000e0 -> 0.000000e0"), "{stdout}");
+    assert!(
+        stderr.contains("exceeds the leapfrog's stability limit") && stderr.contains("--courant below 1"),
+        "{stderr}"
+    );
+}
