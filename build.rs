@@ -1,17 +1,16 @@
 //! Link options of the `cablesim` binary; nothing else.
 //!
-//! Linux: the binary is linked as a position-dependent executable (`-no-pie`).  As a PIE its
-//! tens of thousands of relative relocations were applied by the dynamic loader at every
-//! start (most of the instructions of `cablesim --version`) and their pages copied on write;
-//! linked at a fixed address it needs none (`bench/results/`, "position-dependent binary").
-//! The price: the executable's own image is not placed at a random address (its libraries,
-//! stack and heap still are).  Packed relative relocations (`-z pack-relative-relocs`) keep
-//! the PIE but still write every relocated page.  The test binaries stay PIE (the option is
-//! for binaries only).
+//! Linux: the binary is a position-independent executable (its image placed at a random
+//! address, like its libraries, stack and heap: it parses files from anywhere through C
+//! libraries), with its relative relocations packed (`-z pack-relative-relocs`, DT_RELR):
+//! tens of thousands of them, applied by the dynamic loader at every start, take a few
+//! hundred bytes as bitmaps instead of 735 KB of `.rela.dyn`.  The start-up cost against
+//! the position-dependent link it replaces is measured side by side in `bench/results/`
+//! ("address randomisation").
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
-        println!("cargo:rustc-link-arg-bins=-no-pie");
+        println!("cargo:rustc-link-arg-bins=-Wl,-z,pack-relative-relocs");
     }
 }

@@ -496,3 +496,14 @@ fn a_refused_first_step_says_refused_and_prints_no_round_off() {
         "{stderr}"
     );
 }
+
+/// The binary keeps the address randomisation of its own image: it parses files from
+/// anywhere through C libraries (zstd, lz4), so it is linked position-independent (ELF type
+/// ET_DYN, 3; a `-no-pie` link is ET_EXEC, 2), its relocations packed (`build.rs`).
+#[cfg(target_os = "linux")]
+#[test]
+fn the_binary_is_position_independent() {
+    let elf = std::fs::read(env!("CARGO_BIN_EXE_cablesim")).unwrap();
+    assert_eq!(&elf[..4], b"\x7fELF");
+    assert_eq!(u16::from_le_bytes([elf[16], elf[17]]), 3, "not a PIE (ET_DYN)");
+}
