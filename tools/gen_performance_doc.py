@@ -82,7 +82,10 @@ history of the experiments behind the code's choices is in
   step-loop timer; every scheme ({', '.join(f"{k} at Courant {', '.join(str(c) for c in v)}" for k, v in peers['settings']['cablesim_courants'].items())};
   Newton tolerance {peers['settings']['cablesim_tol']}); {peers['repeats']} repeats, interleaved across all tools in a
   shuffled order (seed {peers['seed']}).  A process that does nothing
-  (`cablesim --version`) takes {ms(peers['cablesim_process_floor']['median'])} here.
+  (`cablesim --version`) takes {ms(peers['cablesim_process_floor']['median'])} here; the binary is a
+  position-independent executable (address randomisation), whose relocations cost every
+  start about 0.3 ms against a `-no-pie` link, 9 % of an 800-cell run's whole process (side
+  by side: `bench/results/start_pie.json`).
 * **Equal error**: the target is {eq['target_label']}; each tool's fastest configuration whose
   error is at or below it is compared.
 
