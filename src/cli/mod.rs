@@ -262,7 +262,7 @@ fn conclude(
 /// after locking: a process that opened the file just before its holder removed it would
 /// otherwise hold a lock on a removed file beside a third process holding the new one.
 struct RunLock {
-    file: std::fs::File,
+    _file: std::fs::File,
     path: std::path::PathBuf,
 }
 
@@ -294,7 +294,7 @@ impl RunLock {
             let held = file.metadata()?;
             match std::fs::metadata(&path) {
                 Ok(m) if (m.dev(), m.ino()) == (held.dev(), held.ino()) => {
-                    return Ok(Some(RunLock { file, path }))
+                    return Ok(Some(RunLock { _file: file, path }))
                 }
                 // Removed (or replaced) by the holder that just finished: lock the new file.
                 _ => continue,
@@ -316,7 +316,6 @@ impl Drop for RunLock {
     fn drop(&mut self) {
         // Removed while still locked, then released as the file closes.
         let _ = std::fs::remove_file(&self.path);
-        let _ = &self.file;
     }
 }
 

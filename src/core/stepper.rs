@@ -586,9 +586,8 @@ impl Stepper {
             SchemeState::Paper => {
                 let [h0, h1, h2, h3] = &self.hist;
                 let m = h0.len();
-                let d = self.fourth_diff.get_or_insert_with(Vec::new);
-                let known = d.len() == m;
-                d.resize(m, V2::zeros());
+                let known = self.fourth_diff.is_some();
+                let d = self.fourth_diff.get_or_insert_with(|| vec![V2::zeros(); m]);
                 let mut fifth = 0.0f64;
                 for i in 0..m {
                     let next = h0[i] - h1[i] * 4.0 + h2[i] * 6.0 - h3[i] * 4.0 + self.w[i];

@@ -315,8 +315,8 @@ pub fn robust_axis(values: &[f32], floor: Option<f64>, zero: bool) -> Option<(f6
         return None;
     }
     // The two order statistics and the extremes by selection, not a sort: this runs once
-    // the run has finished, on the output thread, over every step (a sort of the main job's
-    // 100,000 values, twice, was a visible serial pause at the end of the run).
+    // the run has finished, on the output thread, over every step (a sort was a visible
+    // serial pause at the end of the run: `bench/results/README.md`, "robust axis").
     let at = |p: f64| ((v.len() - 1) as f64 * p) as usize;
     let (i01, i99) = (at(0.01), at(0.99));
     let (below, &mut q99, above) = v.select_nth_unstable_by(i99, f32::total_cmp);

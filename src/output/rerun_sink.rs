@@ -306,9 +306,8 @@ impl RerunLogger {
         }
         // 4096 steps per `send_columns` batch (the row count `rerun rrd optimize` compacts
         // to): the web viewer's load time follows the recording's chunk count, not its bytes
-        // (docs/viewer.md: the main job's recording with batches of 1,000 steps, 1,245
-        // chunks, had its last step in the viewer 36-40 s after opening it; compacted to 76
-        // chunks, 20 s).  A flush (`--flush-every`) still cuts a batch short.
+        // (measured: `bench/results/HISTORY.md`, "The viewer's responsiveness").  A flush
+        // (`--flush-every`) still cuts a batch short.
         if self.steps.len() >= SERIES_BATCH {
             self.flush_series()?;
         }
