@@ -572,7 +572,17 @@ impl Stepper {
     /// The estimate of [`Self::local_error_estimate`] for the step just accepted (`hist[0]`
     /// the new level; for the paper's scheme `w` still holds the level four before it).
     fn estimate_local_error(&mut self) -> Option<f64> {
-        let max_diff = |a: &[V2], b: &[V2]| a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).amax()));
+        // Two running maxima by comparison (a `select`, where `f64::max` would order the
+        // reduction): vectorised.
+        let max_diff = |a: &[V2], b: &[V2]| {
+            let (mut mx, mut my) = (0.0f64, 0.0f64);
+            for (p, q) in a.iter().zip(b) {
+                let (x, y) = ((p.x - q.x).abs(), (p.y - q.y).abs());
+                mx = if x > mx { x } else { mx };
+                my = if y > my { y } else { my };
+            }
+            mx.max(my)
+        };
         let dt2 = self.dt * self.dt;
         match &self.scheme {
             SchemeState::Alpha(s) => {
@@ -588,13 +598,18 @@ impl Stepper {
                 let m = h0.len();
                 let known = self.fourth_diff.is_some();
                 let d = self.fourth_diff.get_or_insert_with(|| vec![V2::zeros(); m]);
-                let mut fifth = 0.0f64;
-                for i in 0..m {
-                    let next = h0[i] - h1[i] * 4.0 + h2[i] * 6.0 - h3[i] * 4.0 + self.w[i];
-                    fifth = fifth.max((next - d[i]).amax());
-                    d[i] = next;
+                // Zipped slices, the maxima as above: one pass, vectorised.
+                let (mut mx, mut my) = (0.0f64, 0.0f64);
+                let levels = h0[..m].iter().zip(&h1[..m]).zip(&h2[..m]).zip(&h3[..m]).zip(&self.w[..m]);
+                for (((((a, b), c), e), w), d) in levels.zip(d.iter_mut()) {
+                    let next = a - b * 4.0 + c * 6.0 - e * 4.0 + w;
+                    let jump = next - *d;
+                    let (x, y) = (jump.x.abs(), jump.y.abs());
+                    mx = if x > mx { x } else { mx };
+                    my = if y > my { y } else { my };
+                    *d = next;
                 }
-                known.then_some(fifth * (2.0 / 7.0))
+                known.then_some(mx.max(my) * (2.0 / 7.0))
             }
         }
     }
