@@ -448,7 +448,8 @@ impl McapSink {
             vy: v.iter().map(|q| q.y).collect(),
             stretch: lam.to_vec(),
             history,
-            dt: self.dt,
+            // The level's step: the scene's, or an adaptive run's last.
+            dt: if r.stats.dt > 0.0 { r.stats.dt } else { self.dt },
             loop_ranges: loop_ranges.to_vec(),
             reference_l1: if checkpoint { 0.0 } else { r.reference_error.unwrap_or(0.0) },
             restart: if checkpoint { restart.map(proto::RestartState::from) } else { None },

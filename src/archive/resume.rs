@@ -220,7 +220,16 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
             Status::Diverged => Ended::Diverged(o.message),
         },
     };
-    if let Some(c) = &best {
+    if let Some(c) = best.as_ref().filter(|_| config.numerics.adaptive.is_some()) {
+        // An adaptive run's checkpoint: its controller keeps the time the state says.
+        let kept = c.restart.as_ref().and_then(|r| r.controller.as_ref()).and_then(|k| k.time);
+        if kept != Some(c.time) {
+            return Err(ArchiveError::Inconsistent(format!(
+                "the checkpoint of step {} at time {} has the step controller's time {kept:?}",
+                c.step, c.time
+            )));
+        }
+    } else if let Some(c) = &best {
         let dt = config.numerics.dt;
         let expected = c.step as f64 * dt;
         if c.dt != dt || (c.time - expected).abs() > 1e-9 * expected.max(1.0) {
@@ -327,7 +336,11 @@ impl ResumePoint {
         }
         let until = self.step();
         let has_reference = ctx.reference.is_some();
-        let cadence = Cadence { log_every: ctx.log_every, checkpoint_every: self.checkpoint_every };
+        let cadence = Cadence {
+            log_every: ctx.log_every,
+            checkpoint_every: self.checkpoint_every,
+            dt: ctx.config.numerics.dt,
+        };
         // The run's initial energy, as the checkpoint the run continues from carries it.
         let initial_energy = match self.checkpoint.as_ref().and_then(|c| c.restart.as_ref()) {
             Some(r) => r

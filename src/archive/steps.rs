@@ -39,6 +39,8 @@ pub struct ArchivedStep {
 }
 
 /// What [`read_steps`] hands its callback, in the order the run wrote it.
+// One `Initial` per archive, moved once: its size against a step's costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Item {
     /// The initial level: its state, and the checkpoint the start wrote before it (none in
@@ -62,6 +64,8 @@ pub struct Cadence {
     pub log_every: u64,
     /// Checkpoints were written every this many steps, and at every flushed step.
     pub checkpoint_every: u64,
+    /// The scene's step (what a step of an archive written before adaptive steps took).
+    pub dt: f64,
 }
 
 /// Reads an archive as [`Item`]s (see the module's documentation); `on_meta` sees each
@@ -155,7 +159,7 @@ impl ArchivedStep {
             .as_ref()
             .filter(|_| self.diag.flushed || k.is_multiple_of(cadence.checkpoint_every));
         Ok(OwnedRecord {
-            stats: self.diag.to_stats(),
+            stats: self.diag.to_stats(cadence.dt),
             residuals: self.residuals.clone(),
             loop_events: self.events.clone(),
             // A checkpoint carries the same level as the shape, and its older levels.
@@ -206,7 +210,7 @@ pub fn initial_record(
 /// the finish's): its step, time, stretches and loops (its energies are not archived in a
 /// plain state).
 pub fn initial_stats(s: &proto::CableState) -> StepStats {
-    StepStats::of_level(s.step, s.time, &s.stretch, Default::default(), s.loop_ranges.len() / 2)
+    StepStats::of_level(s.step, s.time, s.dt, &s.stretch, Default::default(), s.loop_ranges.len() / 2)
 }
 
 /// A plain record of an archived level without diagnostics: its shape, no inner iterations.

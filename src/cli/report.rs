@@ -152,6 +152,12 @@ fn figures(name: &str, summary: &RunSummary) {
             e.max, e.max_step, e.sum, e.steps
         );
     }
+    if let Some(z) = &summary.step_sizes {
+        println!(
+            "  adaptive steps: dt {:.3e} (step {}) .. {:.3e} (step {}), mean {:.3e}; {} attempts rejected",
+            z.min, z.min_step, z.max, z.max_step, z.mean, z.rejected
+        );
+    }
 }
 
 /// Relative to the run's largest energy, what the terminal report prints as zero: about 45

@@ -78,9 +78,17 @@ pub struct EnergyBudget {
     pub snap: EnergySnapshot,
 }
 
-fn am3(dt: f64, new: f64, cur: f64, old: Option<f64>) -> f64 {
+/// The integral over a step of length `dt` of the quadratic through the powers of the new,
+/// the current and the previous level (Adams–Moulton 3): `dt (5 new + 8 cur - old) / 12` for
+/// equal steps; for a previous step `dt_prev` (`r = dt / dt_prev`) the weights
+/// `(2r + 3) / (6 (1 + r))`, `(r + 3) / 6` and `-r^2 / (6 (1 + r))`, which are those at r = 1.
+fn am3(dt: f64, dt_prev: f64, new: f64, cur: f64, old: Option<f64>) -> f64 {
     match old {
-        Some(o) => dt * (5.0 * new + 8.0 * cur - o) / 12.0,
+        Some(o) if dt == dt_prev => dt * (5.0 * new + 8.0 * cur - o) / 12.0,
+        Some(o) => {
+            let r = dt / dt_prev;
+            dt * ((2.0 * r + 3.0) * new + (r + 3.0) * (1.0 + r) * cur - r * r * o) / (6.0 * (1.0 + r))
+        }
         None => 0.5 * dt * (new + cur),
     }
 }
@@ -95,15 +103,23 @@ impl EnergyBudget {
             EnergySnapshot { kinetic: p.kinetic, elastic: p.elastic, total: self.e0, ..Default::default() };
     }
 
-    /// Adds one step of length `dt` ending at a level with powers `p`.
+    /// Adds one step of length `dt` ending at a level with powers `p` (the step before it of
+    /// the same length).
     pub fn advance(&mut self, dt: f64, p: Powers) -> EnergySnapshot {
+        self.advance_after(dt, dt, p)
+    }
+
+    /// Adds one step of length `dt` after one of length `dt_prev`, ending at a level with
+    /// powers `p`.
+    pub fn advance_after(&mut self, dt: f64, dt_prev: f64, p: Powers) -> EnergySnapshot {
         let o = self.prev2;
         let c = self.prev;
         let s = &mut self.snap;
-        s.dissipated += am3(dt, p.dissipation, c.dissipation, o.map(|o| o.dissipation));
-        s.pressure_work += am3(dt, p.pressure, c.pressure, o.map(|o| o.pressure));
-        s.boundary_work += am3(dt, p.boundary, c.boundary, o.map(|o| o.boundary));
-        s.source_work += am3(dt, p.source, c.source, o.map(|o| o.source));
+        let h = (dt, dt_prev);
+        s.dissipated += am3(h.0, h.1, p.dissipation, c.dissipation, o.map(|o| o.dissipation));
+        s.pressure_work += am3(h.0, h.1, p.pressure, c.pressure, o.map(|o| o.pressure));
+        s.boundary_work += am3(h.0, h.1, p.boundary, c.boundary, o.map(|o| o.boundary));
+        s.source_work += am3(h.0, h.1, p.source, c.source, o.map(|o| o.source));
         s.kinetic = p.kinetic;
         s.elastic = p.elastic;
         s.total = p.kinetic + p.elastic;

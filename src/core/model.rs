@@ -220,6 +220,15 @@ pub enum LoadProfile {
 }
 
 impl LoadProfile {
+    /// The times where the factor jumps or bends (an adaptive run's steps land on them).
+    pub fn breakpoints(&self) -> Vec<f64> {
+        match self {
+            LoadProfile::Times { start, end } | LoadProfile::Ramp { start, end } => vec![*start, *end],
+            LoadProfile::Table(rows) => rows.iter().map(|r| r.0).collect(),
+            LoadProfile::Steps { .. } | LoadProfile::Always => Vec::new(),
+        }
+    }
+
     /// The factor at level `level`, time `t`.
     pub fn factor(&self, level: u64, t: f64) -> f64 {
         match self {

@@ -14,9 +14,13 @@ use crate::scheme::leapfrog::{self, LeapfrogState};
 use crate::scheme::{alpha::AlphaState, paper, TimeScheme};
 use crate::system::{Disc, ImplicitSystem, Want};
 
+mod adaptive;
+mod estimate;
 mod types;
+use adaptive::Adapt;
 pub use types::{
-    stretch_range, InitialHistory, Problem, ProblemError, Restart, RestartMismatch, StepError, StepStats,
+    stretch_range, AdaptiveOptions, ControllerState, InitialHistory, Problem, ProblemError, Restart,
+    RestartMismatch, StepError, StepStats,
 };
 
 /// The state a time scheme carries besides the levels: nothing for the paper's scheme, the
@@ -34,9 +38,18 @@ enum SchemeState {
 pub struct Stepper {
     model: CableModel,
     sys: ImplicitSystem,
+    /// The step size: the spacing of the levels in `hist`.
     dt: f64,
     opts: InnerOptions,
     step: u64,
+    /// Time of the newest accepted level.
+    time: f64,
+    /// Length of the last step (the energy quadrature's ratio); `dt` before the first.
+    dt_prev: f64,
+    /// The step size was changed by hand ([`Stepper::set_dt`]): times are sums of steps.
+    varied: bool,
+    /// An adaptive run's controller and the copies a rejected step restores.
+    adapt: Option<Box<Adapt>>,
     /// `hist[k]` = W^{n-k}.
     hist: [Vec<V2>; 4],
     /// Current iterate / accepted new level.
@@ -142,6 +155,7 @@ impl Stepper {
         }
         let ds = 1.0 / n as f64;
         let disc = disc(&problem);
+        let adapt = problem.adaptive.clone().map(|o| Box::new(Adapt::new(o, dt, n)));
         let at_rest = matches!(problem.initial, InitialHistory::Rest(_));
         let hist = match problem.initial {
             InitialHistory::Rest(p) => [p.clone(), p.clone(), p.clone(), p],
@@ -154,6 +168,10 @@ impl Stepper {
             dt,
             opts,
             step: 0,
+            time: 0.0,
+            dt_prev: dt,
+            varied: false,
+            adapt,
             w: hist[0].clone(),
             hist,
             vel: vec![V2::zeros(); n + 1],
@@ -222,6 +240,17 @@ impl Stepper {
             total_inner_iterations: self.total_inner_iterations,
             jacobian: self.work.newton.base().cloned(),
             fourth_difference: self.fourth_diff.clone(),
+            controller: match &self.adapt {
+                Some(a) => Some(a.state),
+                // A step size changed by hand: the time and the last step, for the restore.
+                None if self.varied => Some(ControllerState {
+                    time: self.time,
+                    dt_next: self.dt,
+                    dt_last: self.dt_prev,
+                    ..Default::default()
+                }),
+                None => None,
+            },
         }
     }
 
@@ -273,16 +302,35 @@ impl Stepper {
         if r.last.is_some_and(|st| st.step != r.step) || (r.step > 0) != r.last.is_some() {
             return bad(format!("step {} with the last step's figures {:?}", r.step, r.last.map(|s| s.step)));
         }
+        if r.controller.is_none() && problem.adaptive.is_some() {
+            return bad("no step controller for a run with adaptive steps".into());
+        }
+        // The levels' spacing: an adaptive run's last step (its first step's before any).
+        let spacing = match r.controller {
+            Some(c) if c.dt_last > 0.0 => c.dt_last,
+            _ => problem.dt,
+        };
         let detect_loops = r.loops.is_some();
-        let mut s =
-            Stepper::new(Problem { initial: InitialHistory::Levels(levels), ..problem }, opts, detect_loops)
-                .map_err(|e| RestartMismatch(e.to_string()))?;
+        let restored = Problem { initial: InitialHistory::Levels(levels), dt: spacing, ..problem };
+        let mut s = Stepper::new(restored, opts, detect_loops).map_err(|e| RestartMismatch(e.to_string()))?;
         match (&mut s.scheme, r.acceleration) {
             (SchemeState::Alpha(st), Some((a, a_prev))) => st.restore(a, a_prev),
             (SchemeState::Leapfrog(st), Some((a, a_prev))) => st.restore(a, a_prev, s.model.law, &stretch),
             _ => {}
         }
         s.step = r.step;
+        match (&mut s.adapt, r.controller) {
+            (Some(a), Some(c)) => {
+                a.state = c;
+                s.time = c.time;
+            }
+            (None, Some(c)) => {
+                s.varied = true;
+                s.time = c.time;
+            }
+            _ => s.time = r.step as f64 * s.dt,
+        }
+        s.dt_prev = s.dt;
         s.w.clone_from(&s.hist[0]);
         s.vel = velocities;
         s.stretch = stretch;
@@ -305,10 +353,13 @@ impl Stepper {
                 ));
             }
             s.work.fit(&s.sys);
-            // The loads of that level, at the time its system took them (prepare_step).
+            // The loads of that level, at the time its system took them (prepare_step; an
+            // archive from before adaptive steps does not say: the level's at the fixed step).
+            let level_time = base.level as f64 * s.dt;
             let t = match &s.scheme {
-                SchemeState::Alpha(st) => st.load_time(base.level, s.dt),
-                SchemeState::Paper | SchemeState::Leapfrog(_) => base.level as f64 * s.dt,
+                _ if !base.time.is_nan() => base.time,
+                SchemeState::Alpha(st) => st.load_time(level_time, s.dt),
+                SchemeState::Paper | SchemeState::Leapfrog(_) => level_time,
             };
             s.work.newton.rebuild(&mut s.sys, &s.model, t, base).map_err(RestartMismatch)?;
         }
@@ -320,21 +371,57 @@ impl Stepper {
         self.initial_energy
     }
 
-    /// Advances one step.  On error the state is left at the last accepted level.
+    /// Advances one step (an adaptive run: one accepted step, after the rejected attempts
+    /// it took).  On error the state is left at the last accepted level.
     pub fn step(&mut self) -> Result<StepStats, StepError> {
+        if self.adapt.is_some() {
+            return self.step_adaptive();
+        }
         let level = self.step + 1;
-        let t1 = level as f64 * self.dt;
+        let t1 = self.next_time();
+        let (st, sums) = self.attempt(level, t1)?;
+        Ok(self.commit(level, t1, st, sums))
+    }
+
+    /// Changes the step size for the steps that follow (a driver's own step control; an
+    /// adaptive run's controller does this itself).  The paper's scheme re-spaces its history
+    /// to the new step (the quartic through its five newest levels: an error of the order of
+    /// its own local error), generalized-alpha and the leapfrog simply take it.  Times are
+    /// then the sums of the steps.  Refused: a step that is not finite and positive.
+    pub fn set_dt(&mut self, dt: f64) -> Result<(), ProblemError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ProblemError::Step(dt));
+        }
+        if dt != self.dt {
+            self.varied = true;
+            self.resize(dt);
+        }
+        Ok(())
+    }
+
+    /// Computes the new level of step `level` (to time `t1`, of length `self.dt`) into `w`
+    /// and `vel` without accepting it: the levels, the budget, the loops and the stretches of
+    /// the newest level are untouched.
+    fn attempt(
+        &mut self,
+        level: u64,
+        t1: f64,
+    ) -> Result<(inner::InnerStats, Option<VelocitySums>), StepError> {
         self.residuals.clear();
         // The leapfrog's step and the paper's scheme's finish also return the new level's
         // velocity sums (`level_powers`).
-        let (st, sums) = if let SchemeState::Leapfrog(lf) = &mut self.scheme {
+        if let SchemeState::Leapfrog(lf) = &mut self.scheme {
             // One force evaluation, no inner solve: no iterations, no residual history.
             let x = &self.hist[0];
-            let stepped = lf.step(level, self.dt, &self.model, x, &mut self.vel, &mut self.sys, &mut self.w);
+            let stepped =
+                lf.step(level, t1, self.dt, &self.model, x, &mut self.vel, &mut self.sys, &mut self.w);
             let sums = stepped.map_err(|e| self.unstable(e, level, t1))?;
-            (inner::InnerStats { iterations: 0, residual_evals: 1, residual: 0.0, dt_star: None }, Some(sums))
+            Ok((
+                inner::InnerStats { iterations: 0, residual_evals: 1, residual: 0.0, dt_star: None },
+                Some(sums),
+            ))
         } else {
-            self.prepare_step(level);
+            self.prepare_step(level, t1);
             let solved = inner::solve(
                 &self.opts,
                 &mut self.sys,
@@ -345,18 +432,31 @@ impl Stepper {
             );
             let st = solved.map_err(|f| self.step_error(f, level, t1))?;
             let sums = self.finish_level(level, t1);
-            (st, sums)
-        };
+            Ok((st, sums))
+        }
+    }
+
+    /// Accepts the level [`Self::attempt`] computed: the budget, the levels, the loops, the
+    /// stretches and the error estimate.
+    fn commit(
+        &mut self,
+        level: u64,
+        t1: f64,
+        st: inner::InnerStats,
+        sums: Option<VelocitySums>,
+    ) -> StepStats {
         self.total_residual_evals += st.residual_evals as u64;
         self.total_inner_iterations += st.iterations as u64;
 
         let (powers, (lmin, at, lmax)) = level_powers(&self.sys, &self.w, &self.vel, sums);
         self.stretch_range = (lmin, at, lmax);
-        let energy = self.budget.advance(self.dt, powers);
+        let energy = self.budget.advance_after(self.dt, self.dt_prev, powers);
+        self.dt_prev = self.dt;
         // Accept: rotate the history so hist[0] = W^{n+1}; `w` takes the oldest buffer.
         self.hist.rotate_right(1);
         std::mem::swap(&mut self.hist[0], &mut self.w);
         self.step = level;
+        self.time = t1;
         let loops = match &mut self.loops {
             Some(tr) => {
                 tr.update(level, t1, &self.hist[0], self.sys.disc.ds, &self.sys.eval.lam);
@@ -372,6 +472,8 @@ impl Stepper {
         let stats = StepStats {
             step: level,
             time: t1,
+            dt: self.dt,
+            rejected: 0,
             inner_iterations: st.iterations,
             residual_evals: st.residual_evals,
             final_residual: st.residual,
@@ -384,15 +486,23 @@ impl Stepper {
             error_estimate,
         };
         self.last = Some(stats);
-        Ok(stats)
+        stats
+    }
+
+    /// The time of the next level at the current step size.
+    fn next_time(&self) -> f64 {
+        if self.adapt.is_some() || self.varied {
+            self.time + self.dt
+        } else {
+            (self.step + 1) as f64 * self.dt
+        }
     }
 
     /// Sets up the residual of the next level: history terms, predictor, prescribed ends,
     /// loads.
-    fn prepare_step(&mut self, level: u64) {
+    fn prepare_step(&mut self, level: u64, t1: f64) {
         let n = self.sys.disc.n;
         let dt = self.dt;
-        let t1 = level as f64 * dt;
         match &mut self.scheme {
             SchemeState::Paper => {
                 paper::prepare(&mut self.sys, &self.hist, &mut self.w, dt);
@@ -412,8 +522,16 @@ impl Stepper {
                 self.sys.set_loads(&self.model, level, t1);
             }
             SchemeState::Alpha(st) => {
-                let t_af =
-                    st.prepare(level, dt, &self.model, &self.hist[0], &self.vel, &mut self.sys, &mut self.w);
+                let t_af = st.prepare(
+                    level,
+                    t1,
+                    dt,
+                    &self.model,
+                    &self.hist[0],
+                    &self.vel,
+                    &mut self.sys,
+                    &mut self.w,
+                );
                 self.sys.set_loads(&self.model, level, t_af);
             }
         }
@@ -432,7 +550,17 @@ impl Stepper {
                     let [h0, _, _, h3] = &mut self.hist;
                     (&*h0, h3)
                 };
-                st.finish(level, self.dt, &self.model, x, next, &mut self.sys, &mut self.w, &mut self.vel);
+                st.finish(
+                    level,
+                    t1,
+                    self.dt,
+                    &self.model,
+                    x,
+                    next,
+                    &mut self.sys,
+                    &mut self.w,
+                    &mut self.vel,
+                );
                 // Stretch of the new level and flux of its end cells (elastic + viscous with
                 // v_{n+1}), loads at t_{n+1}, for the diagnostics and the energy budget.
                 self.sys.set_loads(&self.model, level, t1);
@@ -472,7 +600,7 @@ impl Stepper {
     /// the implicit schemes).
     pub fn stable_dt(&mut self) -> Option<f64> {
         let level = self.step + 1;
-        let t1 = level as f64 * self.dt;
+        let t1 = self.next_time();
         match &self.scheme {
             SchemeState::Leapfrog(l) => {
                 self.sys.set_loads(&self.model, level, t1);
@@ -555,7 +683,20 @@ impl Stepper {
     }
     /// Time of the newest accepted level.
     pub fn time(&self) -> f64 {
-        self.step as f64 * self.dt
+        self.time
+    }
+    /// An adaptive run's step controller (`None`: fixed steps).
+    pub fn controller(&self) -> Option<&ControllerState> {
+        self.adapt.as_ref().map(|a| &a.state)
+    }
+    /// An adaptive run's options.
+    pub fn adaptive(&self) -> Option<&AdaptiveOptions> {
+        self.adapt.as_ref().map(|a| &a.opts)
+    }
+    /// Whether the run has reached its horizon (an adaptive run's `t_end`; a fixed-step run
+    /// ends by its step count, which its driver keeps).
+    pub fn at_horizon(&self) -> bool {
+        self.adapt.as_ref().is_some_and(|a| self.time >= a.opts.t_end)
     }
     /// An estimate of the last step's local error in the positions, the largest over the
     /// nodes (cable lengths); `None` before the first step.  The one-step schemes take it from
@@ -567,51 +708,6 @@ impl Stepper {
     /// (`None` on its first step from given levels, which lack the level before them).
     pub fn local_error_estimate(&self) -> Option<f64> {
         self.last.and_then(|s| s.error_estimate)
-    }
-
-    /// The estimate of [`Self::local_error_estimate`] for the step just accepted (`hist[0]`
-    /// the new level; for the paper's scheme `w` still holds the level four before it).
-    fn estimate_local_error(&mut self) -> Option<f64> {
-        // Two running maxima by comparison (a `select`, where `f64::max` would order the
-        // reduction): vectorised.
-        let max_diff = |a: &[V2], b: &[V2]| {
-            let (mut mx, mut my) = (0.0f64, 0.0f64);
-            for (p, q) in a.iter().zip(b) {
-                let (x, y) = ((p.x - q.x).abs(), (p.y - q.y).abs());
-                mx = if x > mx { x } else { mx };
-                my = if y > my { y } else { my };
-            }
-            mx.max(my)
-        };
-        let dt2 = self.dt * self.dt;
-        match &self.scheme {
-            SchemeState::Alpha(s) => {
-                let (a, a_prev, c) = s.error_terms();
-                Some(c * dt2 * max_diff(a, a_prev))
-            }
-            SchemeState::Leapfrog(s) => {
-                let (a, a_prev, c) = s.error_terms();
-                Some(c * dt2 * max_diff(a, a_prev))
-            }
-            SchemeState::Paper => {
-                let [h0, h1, h2, h3] = &self.hist;
-                let m = h0.len();
-                let known = self.fourth_diff.is_some();
-                let d = self.fourth_diff.get_or_insert_with(|| vec![V2::zeros(); m]);
-                // Zipped slices, the maxima as above: one pass, vectorised.
-                let (mut mx, mut my) = (0.0f64, 0.0f64);
-                let levels = h0[..m].iter().zip(&h1[..m]).zip(&h2[..m]).zip(&h3[..m]).zip(&self.w[..m]);
-                for (((((a, b), c), e), w), d) in levels.zip(d.iter_mut()) {
-                    let next = a - b * 4.0 + c * 6.0 - e * 4.0 + w;
-                    let jump = next - *d;
-                    let (x, y) = (jump.x.abs(), jump.y.abs());
-                    mx = if x > mx { x } else { mx };
-                    my = if y > my { y } else { my };
-                    *d = next;
-                }
-                known.then_some(mx.max(my) * (2.0 / 7.0))
-            }
-        }
     }
 
     /// Positions of the newest accepted level (N+1 nodes).
@@ -668,7 +764,7 @@ impl Stepper {
     /// Micro-benchmark hook: sets up the next step's system (history terms, predictor,
     /// loads) without solving it.
     pub fn bench_prepare(&mut self) {
-        self.prepare_step(self.step + 1);
+        self.prepare_step(self.step + 1, self.next_time());
     }
 
     #[cfg(feature = "bench")]
@@ -734,7 +830,7 @@ impl Stepper {
     pub fn probe_next_residual(&mut self, w: &[V2]) -> (Vec<V2>, nalgebra::DMatrix<f64>) {
         let (lo, hi) = (self.sys.disc.lo, self.sys.disc.hi);
         let level = self.step + 1;
-        self.prepare_step(level);
+        self.prepare_step(level, self.next_time());
         self.sys.residual(w, Want::Residual);
         // The probe's matrix replaces the one a lagged Newton iteration keeps.
         self.work.newton.forget();
@@ -810,7 +906,8 @@ mod tests {
             right: EndMotion::Fixed(V2::new(1.05, 0.0)),
         };
         let levels = [nodes(0.0), nodes(-dt), nodes(-2.0 * dt), nodes(-3.0 * dt)];
-        let problem = Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme };
+        let problem =
+            Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme, adaptive: None };
         let opts = InnerOptions { solver: InnerSolver::NEWTON, tol: 1e-12, max_iter: 30 };
         Stepper::new(problem, opts, false).expect("a valid problem")
     }
@@ -825,6 +922,7 @@ mod tests {
             dt,
             initial,
             scheme: TimeScheme::Paper,
+            adaptive: None,
         };
         let line = |n: usize| (0..=n).map(|i| V2::new(i as f64 / n as f64, 0.0)).collect::<Vec<_>>();
         let err = |p: Problem| Stepper::new(p, opts, false).err();
@@ -870,7 +968,9 @@ mod tests {
             // The scheme's step on a copy (the stepper's own keeps the sums to itself).
             let mut c = s.clone();
             let SchemeState::Leapfrog(lf) = &mut c.scheme else { panic!("not the leapfrog") };
-            let fused = lf.step(level, c.dt, &c.model, &c.hist[0], &mut c.vel, &mut c.sys, &mut c.w).unwrap();
+            let t1 = level as f64 * c.dt;
+            let fused =
+                lf.step(level, t1, c.dt, &c.model, &c.hist[0], &mut c.vel, &mut c.sys, &mut c.w).unwrap();
             assert_sums_close(fused, &c.vel);
             s.step().unwrap();
             assert_eq!(s.velocities(), &c.vel[..], "the copy's step is the stepper's");

@@ -33,6 +33,8 @@ pub(crate) struct Loads {
     pub(crate) body: Option<Vec<V2>>,
     /// Uniform body force (gravity).
     pub(crate) gravity: Option<V2>,
+    /// The time they were set for.
+    pub(crate) time: f64,
 }
 
 impl Loads {
@@ -421,6 +423,7 @@ impl ImplicitSystem {
                 p: vec![0.0; n + 1],
                 body: body_force.then(|| z.clone()),
                 gravity: None,
+                time: 0.0,
             },
             eval: Eval {
                 res: z,
@@ -478,6 +481,7 @@ impl ImplicitSystem {
     /// duration, the smooth forcing at every level.
     pub(crate) fn set_loads(&mut self, model: &CableModel, level: u64, t: f64) {
         let n = self.disc.n;
+        self.loads.time = t;
         self.loads.pressure = None;
         self.loads.gravity = model.gravity;
         if !model.pressure.is_empty() {

@@ -71,6 +71,8 @@ pub struct Layout {
     /// An inner solver runs (an implicit scheme): its iterations, final residuals and each
     /// step's convergence are logged and shown; the explicit leapfrog has none.
     pub solver: bool,
+    /// The steps are chosen from a tolerance: their size is logged and shown.
+    pub adaptive: bool,
 }
 
 impl Layout {
@@ -86,6 +88,7 @@ impl Layout {
             dt,
             end_work: true,
             solver: true,
+            adaptive: false,
         }
     }
 }
@@ -104,6 +107,7 @@ mod title {
     pub const ITERATIONS: &str = "Inner iterations per step";
     pub const FINAL: &str = "log10 residual (pink), error (teal)";
     pub const ERROR: &str = "log10 local error estimate per step";
+    pub const STEP_SIZE: &str = "log10 step size dt (adaptive)";
     pub const STEP: &str = "This step: log10 residual per iteration";
     pub const REFERENCE: &str = "L1 error against the reference";
     pub const EVENTS: &str = "Events";
@@ -121,6 +125,9 @@ pub fn view_names(l: &Layout) -> Vec<&'static str> {
         v.extend([title::ITERATIONS, title::FINAL, title::STEP]);
     } else {
         v.push(title::ERROR);
+    }
+    if l.adaptive {
+        v.push(title::STEP_SIZE);
     }
     if l.reference {
         v.push(title::REFERENCE);
@@ -238,7 +245,7 @@ fn build(l: &Layout) -> (Blueprint, Props) {
         vec![Horizontal::new(stretch_row).with_column_shares(shares).into(), energy.into()];
     let mut right_shares = vec![1.0, 1.0];
     if l.solver {
-        let solver = Horizontal::new([
+        let mut views = vec![
             series(&mut p, title::ITERATIONS, &["/solver/iterations"], w, None),
             series(
                 &mut p,
@@ -251,12 +258,20 @@ fn build(l: &Layout) -> (Blueprint, Props) {
                 BarChartView::new(title::STEP).with_origin("/solver/convergence"),
                 &[("PlotLegend", &no_legend())],
             ),
-        ]);
-        right.push(solver.into());
+        ];
+        if l.adaptive {
+            views.push(series(&mut p, title::STEP_SIZE, &["/accuracy/log10_dt"], w, None));
+        }
+        right.push(Horizontal::new(views).into());
         right_shares.push(1.0);
     } else {
-        // An explicit scheme has no inner solve: its row is the local error estimate alone.
-        right.push(series(&mut p, title::ERROR, &["/accuracy/log10_local_error"], w, None));
+        // An explicit scheme has no inner solve: its row is the local error estimate (and
+        // the step size of adaptive steps).
+        let mut views = vec![series(&mut p, title::ERROR, &["/accuracy/log10_local_error"], w, None)];
+        if l.adaptive {
+            views.push(series(&mut p, title::STEP_SIZE, &["/accuracy/log10_dt"], w, None));
+        }
+        right.push(Horizontal::new(views).into());
         right_shares.push(0.7);
     }
     if l.reference {

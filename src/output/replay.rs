@@ -70,7 +70,11 @@ pub fn replay(path: &Path, targets: &RerunTargets) -> Result<ReplayReport, Archi
     let name = get(key::NAME);
     let has_reference = scenario.reference.is_some();
     let ctx = archived_context(&md, &cfg, &name, &scenario)?;
-    let cadence = Cadence { log_every: ctx.log_every, checkpoint_every: ctx.checkpoint_every };
+    let cadence = Cadence {
+        log_every: ctx.log_every,
+        checkpoint_every: ctx.checkpoint_every,
+        dt: ctx.config.numerics.dt,
+    };
     let mut sink = RerunSink::new(targets.clone());
     let mut report = ReplayReport::default();
     // The last shape of a run whose last step the decimation did not log was logged by the

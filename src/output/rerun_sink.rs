@@ -64,7 +64,7 @@ pub struct RerunTargets {
 /// The residual evaluations per step are left to the archive (`/diagnostics`): the
 /// iterations say the same for Newton, and the logging budget went to each step's
 /// convergence history instead.
-const SERIES: [&str; 11] = [
+const SERIES: [&str; 12] = [
     "stretch/min",
     "stretch/max",
     "energy/E_T",
@@ -76,6 +76,7 @@ const SERIES: [&str; 11] = [
     "solver/log10_final_residual",
     "loops/count",
     "accuracy/log10_local_error",
+    "accuracy/log10_dt",
 ];
 
 /// Steps per batch of the scalar series (see `scalars`).
@@ -88,9 +89,11 @@ const SOLVER: [usize; 2] = [7, 8];
 /// Index of `energy/W_b` in [`SERIES`] (not logged when neither end is prescribed to move:
 /// fixed and free ends do no work).
 const END_WORK: usize = 5;
+/// Index of `accuracy/log10_dt` in [`SERIES`] (logged only for adaptive steps).
+const STEP_SIZE: usize = 11;
 
 /// One step's scalar values, in the order of `SERIES`.
-pub type SeriesRow = [f64; 11];
+pub type SeriesRow = [f64; 12];
 
 /// log10 of a residual; a zero residual (the initial level has none) is left out of the
 /// plots (NaN).
@@ -127,11 +130,12 @@ pub fn series_row(st: &StepStats) -> SeriesRow {
         log10(d.final_residual),
         d.loops as f64,
         st.error_estimate.map_or(f64::NAN, log10),
+        log10(st.dt),
     ]
 }
 
 /// Colours of the series: distinct within every view.
-const SERIES_STYLE: [(&str, &str, u32); 14] = [
+const SERIES_STYLE: [(&str, &str, u32); 15] = [
     ("stretch/min", "lam min", 0x1E88E5FF),
     ("stretch/max", "lam max", 0xE53935FF),
     ("stretch/half", "lam = 0.5", 0x757575FF),
@@ -145,6 +149,7 @@ const SERIES_STYLE: [(&str, &str, u32); 14] = [
     ("solver/log10_residual", "log10 residual per inner iteration", 0x4527A0FF),
     ("loops/count", "loops alive", 0xF57F17FF),
     ("accuracy/log10_local_error", "log10 local error estimate", 0x00897BFF),
+    ("accuracy/log10_dt", "log10 step size", 0x5D4037FF),
     ("reference/l1_error", "L1 error against the reference", 0x43A047FF),
 ];
 
@@ -535,6 +540,7 @@ fn log_statics(rec: &rerun::RecordingStream, layout: &Layout) -> Result<(), Sink
             "reference/l1_error" => layout.reference,
             "solver/log10_residual" => layout.residuals,
             "solver/iterations" | "solver/log10_final_residual" => layout.solver,
+            "accuracy/log10_dt" => layout.adaptive,
             _ => true,
         };
         if !logged {
@@ -577,6 +583,7 @@ impl Sink for RerunSink {
         let layout = Layout {
             end_work: moves(ends.left.kind) || moves(ends.right.kind),
             solver,
+            adaptive: ctx.config.numerics.adaptive.is_some(),
             // An explicit scheme has no inner iterations to log.
             ..Layout::new(ctx.reference.is_some(), o.loops, o.residuals && solver, ctx.config.numerics.dt)
         };

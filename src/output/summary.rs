@@ -72,6 +72,9 @@ pub struct RunSummary {
     /// `None` when no step had one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error_estimate: Option<ErrorEstimate>,
+    /// An adaptive run's steps: their sizes and the attempts rejected (`None`: fixed steps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_sizes: Option<StepSizes>,
     /// Messages written to the MCAP archive per topic (empty without an archive).
     #[serde(default)]
     pub archive_messages: std::collections::BTreeMap<String, u64>,
@@ -94,6 +97,24 @@ pub struct ErrorEstimate {
     pub steps: u64,
 }
 
+/// The sizes of an adaptive run's accepted steps.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepSizes {
+    /// The smallest step and its step number.
+    pub min: f64,
+    /// Its step.
+    pub min_step: u64,
+    /// The largest step.
+    pub max: f64,
+    /// Its step.
+    pub max_step: u64,
+    /// The mean step (time over steps).
+    pub mean: f64,
+    /// Attempts rejected in all (estimate above the tolerance, failed inner solve, the
+    /// leapfrog's stability limit).
+    pub rejected: u64,
+}
+
 /// Collects a [`RunSummary`].
 #[derive(Debug, Default)]
 pub struct SummarySink {
@@ -112,6 +133,8 @@ pub struct SummarySink {
     dts_n: u64,
     events: usize,
     est: Option<ErrorEstimate>,
+    sizes: Option<StepSizes>,
+    adaptive: bool,
     /// The summary, once the run has finished.
     pub summary: Option<RunSummary>,
 }
@@ -120,6 +143,7 @@ impl Sink for SummarySink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         self.name = ctx.name.to_string();
         self.config = Some(ctx.config.clone());
+        self.adaptive = ctx.config.numerics.adaptive.is_some();
         self.lmin = (initial.stats.lambda_min, 0);
         self.lmax = (initial.stats.lambda_max, 0);
         self.e0 = initial.stats.energy.total;
@@ -153,6 +177,23 @@ impl Sink for SummarySink {
             }
             acc.sum += e;
             acc.steps += 1;
+        }
+        if self.adaptive {
+            let z = self.sizes.get_or_insert(StepSizes {
+                min: st.dt,
+                min_step: st.step,
+                max: st.dt,
+                max_step: st.step,
+                mean: 0.0,
+                rejected: 0,
+            });
+            if st.dt < z.min {
+                (z.min, z.min_step) = (st.dt, st.step);
+            }
+            if st.dt > z.max {
+                (z.max, z.max_step) = (st.dt, st.step);
+            }
+            z.rejected += st.rejected as u64;
         }
         Ok(())
     }
@@ -201,6 +242,7 @@ impl Sink for SummarySink {
             final_residual_max: self.res_max,
             dt_star_mean: (self.dts_n > 0).then(|| self.dts_sum / self.dts_n as f64),
             error_estimate: self.est,
+            step_sizes: self.sizes.map(|z| StepSizes { mean: o.time / steps as f64, ..z }),
             archive_messages: Default::default(),
             resumed_from_step: None,
         });

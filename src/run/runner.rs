@@ -80,6 +80,7 @@ fn level_stats(s: &Stepper) -> StepStats {
     StepStats::of_level(
         s.step_count(),
         s.time(),
+        s.dt(),
         s.stretch(),
         s.energy(),
         s.loop_tracker().map_or(0, |t| t.count()),
@@ -235,7 +236,15 @@ fn drive(
     let mut error = None;
     let mut flushed = Instant::now();
     if first_err.is_none() {
-        'steps: for _ in stepper.step_count()..scenario.steps {
+        'steps: loop {
+            // A fixed-step run ends by its step count, an adaptive one at its horizon.
+            let done = match stepper.adaptive() {
+                Some(_) => stepper.at_horizon(),
+                None => stepper.step_count() >= scenario.steps,
+            };
+            if done {
+                break;
+            }
             if stop.load(Ordering::Relaxed) {
                 status = Status::Interrupted;
                 break;

@@ -329,6 +329,8 @@ mod tests {
         StepStats {
             step,
             time: step as f64 * 1e-3,
+            dt: 1e-3,
+            rejected: 0,
             inner_iterations: 0,
             residual_evals: 0,
             final_residual: 0.0,

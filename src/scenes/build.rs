@@ -10,7 +10,7 @@ use crate::mms::{scenario_with, Manufactured};
 use crate::reference::{Reference, Scenario};
 use crate::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
 use cablesim_core::model::{CableModel, EndMotion, LoadProfile, PressurePatch, V2};
-use cablesim_core::stepper::{InitialHistory, Problem};
+use cablesim_core::stepper::{AdaptiveOptions, InitialHistory, Problem};
 
 fn v2(p: [f64; 2]) -> V2 {
     V2::new(p[0], p[1])
@@ -104,12 +104,36 @@ fn end_motion(e: &End, start: V2) -> EndMotion {
 }
 
 impl Scene {
+    /// The step controller's options of an adaptive scene: its tolerance and bounds, its
+    /// horizon, and the breakpoints of its loads before it.
+    pub fn adaptive_options(&self, model: &CableModel) -> Option<AdaptiveOptions> {
+        let a = self.numerics.adaptive?;
+        let t_end = self.numerics.horizon();
+        let mut breakpoints: Vec<f64> = model
+            .pressure
+            .iter()
+            .flat_map(|p| p.profile.breakpoints())
+            .filter(|&t| t > 0.0 && t < t_end)
+            .collect();
+        breakpoints.sort_by(f64::total_cmp);
+        breakpoints.dedup();
+        Some(AdaptiveOptions {
+            tol: a.tol,
+            dt_min: a.dt_min(self.numerics.dt),
+            dt_max: a.dt_max(t_end),
+            t_end,
+            breakpoints,
+        })
+    }
+
     /// Builds the scenario of a validated scene.
     pub fn scenario(&self) -> Scenario {
         let (n, dt, steps) = (self.cable.cells, self.numerics.dt, self.numerics.steps);
         if let Some(m) = &self.manufactured {
             let sol = Manufactured { spec: *m, law: self.cable.law, mu: self.cable.mu };
-            return scenario_with(sol, n, dt, steps, self.numerics.scheme);
+            let mut s = scenario_with(sol, n, dt, steps, self.numerics.scheme);
+            s.problem.adaptive = self.adaptive_options(&s.problem.model);
+            return s;
         }
         let pos = initial_positions(self);
         let initial = match (&self.initial.velocity, &self.initial.velocities) {
@@ -177,8 +201,9 @@ impl Scene {
                     .map(|c| Arc::new(c) as Arc<dyn Reference>)
             }
         };
+        let adaptive = self.adaptive_options(&model);
         Scenario {
-            problem: Problem { model, cells: n, dt, initial, scheme: self.numerics.scheme },
+            problem: Problem { model, cells: n, dt, initial, scheme: self.numerics.scheme, adaptive },
             steps,
             reference,
             equilibrium: None,

@@ -136,6 +136,27 @@ impl Scene {
                 check_range("numerics.dt_star", v, 0.0, 1.0, true)?;
             }
         }
+        if let Some(a) = nu.adaptive {
+            // Positions are O(1) cable lengths: a local error above 1e-2 is no accuracy at all,
+            // one below 1e-14 is under the rounding of a step.
+            check_range("numerics.adaptive.tol", a.tol, 1e-14, 1e-2, false)?;
+            let t_end = nu.horizon();
+            let (lo, hi) = (a.dt_min(nu.dt), a.dt_max(t_end));
+            if !(lo.is_finite() && lo > 0.0 && lo <= nu.dt) {
+                return Err(bad(
+                    "numerics.adaptive.dt_min",
+                    lo,
+                    format!("expected 0 < dt_min <= numerics.dt = {}", nu.dt),
+                ));
+            }
+            if !(hi.is_finite() && hi >= nu.dt) {
+                return Err(bad(
+                    "numerics.adaptive.dt_max",
+                    hi,
+                    format!("expected a finite dt_max >= numerics.dt = {}", nu.dt),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -361,6 +382,15 @@ impl Scene {
             only("end", p.end.is_some(), &[ProfileKind::Times, ProfileKind::Ramp])?;
             only("table", p.table.is_some(), &[ProfileKind::Table])?;
             match p.profile {
+                ProfileKind::Steps if self.numerics.adaptive.is_some() => {
+                    return Err(bad(
+                        k("profile"),
+                        "steps",
+                        "a load defined in steps means nothing under numerics.adaptive (the controller \
+                         chooses the steps): give profile = \"times\" with start and end (the paper's \
+                         first 10 steps at dt = 5e-4 are start = 0, end = 5e-3)",
+                    ));
+                }
                 ProfileKind::Steps => {
                     let first = need(&k("first_step"), p.first_step, &what)?;
                     let last = need(&k("last_step"), p.last_step, &what)?;

@@ -51,8 +51,9 @@ macro_rules! builtin {
 }
 
 /// The built-in scenes, in the order `cablesim scenes` lists them.
-pub const CATALOGUE: [Builtin; 7] = [
+pub const CATALOGUE: [Builtin; 8] = [
     builtin!("pressure-impact"),
+    builtin!("pressure-impact-resolved"),
     builtin!("transverse-impact"),
     builtin!("mms"),
     builtin!("hanging-cable"),

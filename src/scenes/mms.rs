@@ -120,7 +120,14 @@ pub fn scenario_with(m: Manufactured, cells: usize, dt: f64, steps: u64, scheme:
         right: EndMotion::Fixed(V2::new(1.0 + m.spec.eps, 0.0)),
     };
     Scenario {
-        problem: Problem { model, cells, dt, initial: InitialHistory::Levels(levels), scheme },
+        problem: Problem {
+            model,
+            cells,
+            dt,
+            initial: InitialHistory::Levels(levels),
+            scheme,
+            adaptive: None,
+        },
         steps,
         reference: Some(m),
         equilibrium: None,

@@ -353,6 +353,35 @@ pub struct NumericsFile {
     dt_star: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     rk_alpha: Option<[f64; 4]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    adaptive: Option<AdaptiveSpec>,
+}
+
+/// `[numerics.adaptive]`: steps chosen by a controller from a tolerance on the local error
+/// estimate; `numerics.dt` is then the first step and `numerics.t_end` the horizon.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveSpec {
+    /// The largest local position error per step, cable lengths: in (0, 1e-2].
+    pub tol: f64,
+    /// The smallest step before the run stops as collapsed (default `dt * 1e-6`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    /// The largest step (default: none but the horizon and, for the leapfrog, its stability
+    /// limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+}
+
+impl AdaptiveSpec {
+    /// The smallest step of a run whose first step is `dt`.
+    pub fn dt_min(&self, dt: f64) -> f64 {
+        self.dt_min.unwrap_or(dt * 1e-6)
+    }
+    /// The largest step of a run to `t_end`.
+    pub fn dt_max(&self, t_end: f64) -> f64 {
+        self.dt_max.unwrap_or(t_end)
+    }
 }
 
 fn paper() -> SchemeName {
@@ -380,11 +409,26 @@ pub struct Numerics {
     pub scheme: TimeScheme,
     /// Inner solver and stopping rule.
     pub inner: InnerOptions,
+    /// Steps from a tolerance (`None`: every step is `dt`).
+    pub adaptive: Option<AdaptiveSpec>,
+}
+
+impl Numerics {
+    /// The horizon: `t_end` where the file gave it (an adaptive run always has one), else
+    /// the steps at `dt`.
+    pub fn horizon(&self) -> f64 {
+        self.t_end.unwrap_or(self.steps as f64 * self.dt)
+    }
 }
 
 impl TryFrom<NumericsFile> for Numerics {
     type Error = String;
     fn try_from(f: NumericsFile) -> Result<Self, String> {
+        if f.adaptive.is_some() && f.t_end.is_none() {
+            return Err("numerics.adaptive needs numerics.t_end: the horizon in time (the controller \
+                        chooses the steps)"
+                .into());
+        }
         let steps = match (f.steps, f.t_end) {
             (Some(_), Some(_)) => return Err("give steps or t_end, not both".into()),
             (None, None) => return Err("missing steps (or t_end)".into()),
@@ -435,6 +479,7 @@ impl TryFrom<NumericsFile> for Numerics {
             t_end: f.t_end,
             scheme,
             inner: InnerOptions { solver, tol: f.tol, max_iter },
+            adaptive: f.adaptive,
         })
     }
 }
@@ -443,7 +488,16 @@ impl PartialEq for Numerics {
     /// The run's numerics: the horizon's origin (`t_end` or `steps` in the file) is not part
     /// of them.
     fn eq(&self, o: &Self) -> bool {
-        self.dt == o.dt && self.steps == o.steps && self.scheme == o.scheme && self.inner == o.inner
+        // An adaptive run's horizon is its t_end (its steps are an estimate).
+        let horizon = match (self.adaptive, o.adaptive) {
+            (None, None) => self.steps == o.steps,
+            _ => self.t_end == o.t_end,
+        };
+        self.dt == o.dt
+            && horizon
+            && self.scheme == o.scheme
+            && self.inner == o.inner
+            && self.adaptive == o.adaptive
     }
 }
 
@@ -474,10 +528,15 @@ impl From<Numerics> for NumericsFile {
                 Some(alpha),
             ),
         };
+        // An adaptive run is written with its horizon in time.
+        let (steps, t_end) = match n.adaptive {
+            Some(_) => (None, n.t_end),
+            None => (Some(n.steps), None),
+        };
         NumericsFile {
             dt: n.dt,
-            steps: Some(n.steps),
-            t_end: None,
+            steps,
+            t_end,
             scheme,
             rho_inf,
             inner,
@@ -486,6 +545,7 @@ impl From<Numerics> for NumericsFile {
             jacobian_age,
             dt_star,
             rk_alpha,
+            adaptive: n.adaptive,
         }
     }
 }

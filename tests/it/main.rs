@@ -2,6 +2,7 @@
 
 mod common;
 
+mod adaptive;
 mod archive;
 mod cli;
 mod energy;

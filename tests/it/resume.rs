@@ -40,7 +40,7 @@ const COMBOS: [(&str, &str); 5] = [
 ];
 
 /// Every bit of a stepper's state that the next steps and the outputs depend on.
-fn fingerprint(s: &Stepper) -> (Vec<u64>, String) {
+pub(crate) fn fingerprint(s: &Stepper) -> (Vec<u64>, String) {
     let mut bits = Vec::new();
     for level in s.history() {
         bits.extend(level.iter().flat_map(|q| [q.x.to_bits(), q.y.to_bits()]));
@@ -54,7 +54,11 @@ fn fingerprint(s: &Stepper) -> (Vec<u64>, String) {
 
 /// Takes the checkpoint of a stepper the way the archive stores it: the restart state
 /// through its protobuf encoding, the levels as the archive's flat arrays.
-fn through_the_archive(s: &Stepper, problem: cablesim::core::stepper::Problem, cfg: &Scene) -> Stepper {
+pub(crate) fn through_the_archive(
+    s: &Stepper,
+    problem: cablesim::core::stepper::Problem,
+    cfg: &Scene,
+) -> Stepper {
     let bytes = proto::RestartState::from(&s.restart()).encode_to_vec();
     let r = proto::RestartState::decode(&bytes[..]).unwrap().to_restart(s.step_count(), s.dt()).unwrap();
     Stepper::restore(

@@ -28,6 +28,8 @@ impl From<&cablesim_core::stepper::StepStats> for StepDiagnostics {
             // A record's flag, not a figure of the step: set by the MCAP sink.
             flushed: false,
             error_estimate: Some(st.error_estimate.unwrap_or(f64::NAN)),
+            dt: Some(st.dt),
+            rejected: st.rejected,
         }
     }
 }
@@ -53,11 +55,13 @@ impl From<&cablesim_core::loops::LoopEvent> for LoopEvent {
 
 impl StepDiagnostics {
     /// Back to the step figures (the inverse of `From<&StepStats>`; a zero `dt_star` is
-    /// no pseudo-time step).
-    pub fn to_stats(&self) -> cablesim_core::stepper::StepStats {
+    /// no pseudo-time step; `dt` where the message has no step size).
+    pub fn to_stats(&self, dt: f64) -> cablesim_core::stepper::StepStats {
         cablesim_core::stepper::StepStats {
             step: self.step,
             time: self.time,
+            dt: self.dt.unwrap_or(dt),
+            rejected: self.rejected,
             inner_iterations: self.inner_iterations,
             residual_evals: self.residual_evals,
             final_residual: self.final_residual,
@@ -232,7 +236,30 @@ impl From<&cablesim_core::stepper::Restart> for RestartState {
             jacobian_iterate: r.jacobian.as_ref().map_or_else(Vec::new, |j| flat(&j.iterate)),
             fourth_difference: r.fourth_difference.as_ref().map_or_else(Vec::new, |d| flat(d)),
             last_error_estimate: r.last.and_then(|l| l.error_estimate),
+            last_rejected: r.last.map_or(0, |l| l.rejected),
+            controller: r.controller.map(|c| Controller {
+                time: Some(c.time),
+                dt_next: Some(c.dt_next),
+                dt_last: Some(c.dt_last),
+                ratio_last: Some(c.ratio_last),
+                hold: c.hold,
+                rejected: c.rejected,
+            }),
+            jacobian_time: r.jacobian.as_ref().map(|j| j.time).filter(|t| !t.is_nan()),
         }
+    }
+}
+
+impl Controller {
+    fn to_state(&self) -> Result<cablesim_core::stepper::ControllerState, String> {
+        Ok(cablesim_core::stepper::ControllerState {
+            time: num(self.time, "controller time")?,
+            dt_next: num(self.dt_next, "controller dt_next")?,
+            dt_last: num(self.dt_last, "controller dt_last")?,
+            ratio_last: num(self.ratio_last, "controller ratio_last")?,
+            hold: self.hold,
+            rejected: self.rejected,
+        })
     }
 }
 
@@ -295,11 +322,14 @@ impl RestartState {
             self.lambda_min_cell as usize,
             num(self.lambda_max, "lambda_max")?,
         );
+        let controller = self.controller.as_ref().map(Controller::to_state).transpose()?;
         // The last step's figures: its energies and stretch range are the level's.
         let last = if self.has_last {
             Some(cablesim_core::stepper::StepStats {
                 step,
-                time: step as f64 * dt,
+                time: controller.map_or(step as f64 * dt, |c| c.time),
+                dt,
+                rejected: self.last_rejected,
                 inner_iterations: self.last_inner_iterations,
                 residual_evals: self.last_residual_evals,
                 final_residual: num(self.last_final_residual, "last final residual")?,
@@ -336,6 +366,7 @@ impl RestartState {
             jacobian: match self.jacobian_level {
                 Some(level) => Some(cablesim_core::inner::newton::JacobianBase {
                     level,
+                    time: self.jacobian_time.unwrap_or(f64::NAN),
                     iterate: pairs(&self.jacobian_iterate, "jacobian_iterate")?,
                 }),
                 None if !self.jacobian_iterate.is_empty() => {
@@ -348,6 +379,7 @@ impl RestartState {
             } else {
                 Some(pairs(&self.fourth_difference, "fourth_difference")?)
             },
+            controller,
         })
     }
 }

@@ -374,6 +374,39 @@ pub struct RestartState {
     /// The last step's local error estimate (absent: none).
     #[prost(double, optional, tag = "26")]
     pub last_error_estimate: Option<f64>,
+    /// An adaptive run's step controller (absent: fixed steps).
+    #[prost(message, optional, tag = "27")]
+    pub controller: Option<Controller>,
+    /// The time the stored Newton matrix's loads were taken at (absent in archives written
+    /// before adaptive steps: the level's time at the fixed step).
+    #[prost(double, optional, tag = "28")]
+    pub jacobian_time: Option<f64>,
+    /// The last step's rejected attempts.
+    #[prost(uint32, tag = "29")]
+    pub last_rejected: u32,
+}
+
+/// `cablesim.Controller`: an adaptive run's step controller at a checkpoint.
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct Controller {
+    /// Time of the level.
+    #[prost(double, optional, tag = "1")]
+    pub time: Option<f64>,
+    /// The step proposed next.
+    #[prost(double, optional, tag = "2")]
+    pub dt_next: Option<f64>,
+    /// The last accepted step (0 before the first).
+    #[prost(double, optional, tag = "3")]
+    pub dt_last: Option<f64>,
+    /// The last accepted step's estimate over the tolerance.
+    #[prost(double, optional, tag = "4")]
+    pub ratio_last: Option<f64>,
+    /// Steps to keep before the next change (the paper's scheme).
+    #[prost(uint32, tag = "5")]
+    pub hold: u32,
+    /// Steps rejected so far.
+    #[prost(uint64, tag = "6")]
+    pub rejected: u64,
 }
 
 /// `cablesim.StepDiagnostics`: every step's figures.
@@ -442,6 +475,12 @@ pub struct StepDiagnostics {
     /// absent in archives written before the estimate).
     #[prost(double, optional, tag = "20")]
     pub error_estimate: Option<f64>,
+    /// The step's size (absent in archives written before adaptive steps: the scene's dt).
+    #[prost(double, optional, tag = "21")]
+    pub dt: Option<f64>,
+    /// Attempts of the step rejected before it was accepted (adaptive steps).
+    #[prost(uint32, tag = "22")]
+    pub rejected: u32,
 }
 
 /// `cablesim.InnerResidual`: one inner iteration (iteration 0 is the predictor).

@@ -174,6 +174,7 @@ pub fn log_schema() -> Vec<u8> {
 /// record carries the same set).
 pub fn cablesim_schema() -> Vec<u8> {
     let mut messages = state_messages();
+    messages.push(controller_message());
     messages.extend(step_messages());
     FileDescriptorSet { file: vec![file("cablesim/messages.proto", "cablesim", &[], messages)] }
         .encode_to_vec()
@@ -192,6 +193,22 @@ fn step_field() -> FieldDescriptorProto {
 }
 
 /// The state and restart messages (in the file's order: first).
+/// `cablesim.Controller`, an adaptive run's step controller in a checkpoint.
+fn controller_message() -> DescriptorProto {
+    use Type::*;
+    msg(
+        "Controller",
+        vec![
+            dbl("time", 1),
+            dbl("dt_next", 2),
+            dbl("dt_last", 3),
+            dbl("ratio_last", 4),
+            u32f("hold", 5),
+            fld("rejected", 6, Uint64, None),
+        ],
+    )
+}
+
 fn state_messages() -> Vec<DescriptorProto> {
     use Type::*;
     vec![
@@ -295,6 +312,9 @@ fn state_messages() -> Vec<DescriptorProto> {
                 rep(dbl("jacobian_iterate", 24)),
                 rep(dbl("fourth_difference", 25)),
                 dbl("last_error_estimate", 26),
+                fld("controller", 27, Message, Some(".cablesim.Controller")),
+                dbl("jacobian_time", 28),
+                u32f("last_rejected", 29),
             ],
         ),
     ]
@@ -326,6 +346,8 @@ fn step_messages() -> Vec<DescriptorProto> {
                 u32f("loops", 18),
                 fld("flushed", 19, Type::Bool, None),
                 dbl("error_estimate", 20),
+                dbl("dt", 21),
+                u32f("rejected", 22),
             ],
         ),
         msg("InnerResidual", vec![step_field(), dbl("time", 2), u32f("iteration", 3), dbl("residual", 4)]),
@@ -527,6 +549,16 @@ mod tests {
             jacobian_iterate: vec![1.0, 1.0],
             fourth_difference: vec![1.0, 2.0],
             last_error_estimate: one,
+            controller: Some(Controller {
+                time: one,
+                dt_next: one,
+                dt_last: one,
+                ratio_last: one,
+                hold: 1,
+                rejected: 1,
+            }),
+            jacobian_time: one,
+            last_rejected: 1,
         }
     }
 
@@ -576,6 +608,8 @@ mod tests {
             loops: 1,
             flushed: true,
             error_estimate: Some(1.0),
+            dt: Some(1e-3),
+            rejected: 1,
         };
         check(&all, ".cablesim.StepDiagnostics", &d.encode_to_vec());
         let r = InnerResidual { step: 1, time: 1.0, iteration: 1, residual: 1.0 };
@@ -593,7 +627,7 @@ mod tests {
         };
         check(&all, ".cablesim.LoopEvent", &e.encode_to_vec());
         // The inverse conversion keeps every figure.
-        assert_eq!(StepDiagnostics::from(&d.to_stats()), StepDiagnostics { flushed: false, ..d });
+        assert_eq!(StepDiagnostics::from(&d.to_stats(0.0)), StepDiagnostics { flushed: false, ..d });
     }
 
     #[test]

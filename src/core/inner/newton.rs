@@ -42,6 +42,9 @@ fn worth_keeping(rho: f64, rho_old: f64, tol: f64) -> bool {
 pub struct JacobianBase {
     /// Level whose solve assembled the matrix.
     pub level: u64,
+    /// The time its loads were taken at (NaN: not recorded, an archive written before
+    /// adaptive steps; then the level's time at the run's fixed step).
+    pub time: f64,
     /// The iterate (all N+1 nodes) it was assembled at.
     pub iterate: Vec<V2>,
 }
@@ -93,6 +96,7 @@ impl NewtonWork {
             ));
         }
         sys.set_loads(model, base.level, t);
+        let base = JacobianBase { time: t, ..base };
         stretches(&sys.disc, &base.iterate, &mut sys.eval.lam[..n]);
         sys.assemble(&base.iterate);
         self.bt
@@ -118,10 +122,11 @@ impl NewtonWork {
         self.base = keep.then(|| match self.base.take() {
             Some(mut b) => {
                 b.level = level;
+                b.time = sys.loads.time;
                 b.iterate.copy_from_slice(w);
                 b
             }
-            None => JacobianBase { level, iterate: w.to_vec() },
+            None => JacobianBase { level, time: sys.loads.time, iterate: w.to_vec() },
         });
         Ok(())
     }

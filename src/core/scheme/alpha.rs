@@ -141,13 +141,15 @@ impl AlphaState {
         self.rho_inf
     }
 
-    /// Sets up step `level` from the newest level `x` (velocities `vel`): history terms in
-    /// `sys`, the predicted unknown in `w` (ends included).  Returns the time of the
-    /// intermediate configuration, where the forces are evaluated.
+    /// Sets up step `level` (to time `t1`, of length `dt`) from the newest level `x`
+    /// (velocities `vel`): history terms in `sys`, the predicted unknown in `w` (ends
+    /// included).  Returns the time of the intermediate configuration, where the forces are
+    /// evaluated.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn prepare(
         &mut self,
         level: u64,
+        t1: f64,
         dt: f64,
         model: &CableModel,
         x: &[V2],
@@ -158,7 +160,6 @@ impl AlphaState {
         let n = sys.disc.n;
         let c = self.c;
         let af1 = 1.0 - c.alpha_f;
-        let t1 = level as f64 * dt;
         // The finish of the previous step has usually prepared the nodes already (consumed
         // here: a retried step sets them up afresh).
         if self.prepared.take() != Some(level) {
@@ -174,13 +175,33 @@ impl AlphaState {
         if !model.right.is_free() {
             w[n] = model.right.position(t1) * af1 + model.right.position(t0) * c.alpha_f;
         }
-        self.load_time(level, dt)
+        self.load_time(t1, dt)
     }
 
-    /// The time the loads of level `level`'s system act at, `t_{n+1-alpha_f}`.
-    pub(crate) fn load_time(&self, level: u64, dt: f64) -> f64 {
-        let t0 = level as f64 * dt - dt;
+    /// The time the loads of the system of a step to `t1` of length `dt` act at,
+    /// `t_{n+1-alpha_f}`.
+    pub(crate) fn load_time(&self, t1: f64, dt: f64) -> f64 {
+        let t0 = t1 - dt;
         t0 + (1.0 - self.c.alpha_f) * dt
+    }
+
+    /// Copies the accelerations into `a` and `a_prev` (what a rejected step restores).
+    pub(crate) fn save(&self, a: &mut Vec<V2>, a_prev: &mut Vec<V2>) {
+        a.clone_from(&self.a);
+        a_prev.clone_from(&self.a_prev);
+    }
+
+    /// Back to the accelerations [`Self::save`] copied; the next step prepares afresh.
+    pub(crate) fn restore_saved(&mut self, a: &[V2], a_prev: &[V2]) {
+        self.a.copy_from_slice(a);
+        self.a_prev.copy_from_slice(a_prev);
+        self.prepared = None;
+    }
+
+    /// Forgets the nodes the last finish prepared for the next step (the step size changed,
+    /// or the step was rejected).
+    pub(crate) fn unprepare(&mut self) {
+        self.prepared = None;
     }
 
     /// Turns the converged intermediate configuration in `w` into the new level x_{n+1}
@@ -191,6 +212,7 @@ impl AlphaState {
     pub(crate) fn finish(
         &mut self,
         level: u64,
+        t1: f64,
         dt: f64,
         model: &CableModel,
         x: &[V2],
@@ -200,7 +222,6 @@ impl AlphaState {
         vel: &mut [V2],
     ) {
         let n = sys.disc.n;
-        let t1 = level as f64 * dt;
         let k = AlphaStep::new(self.c, dt);
         let (left, right) = (model.left.position(t1), model.right.position(t1));
         let (free_left, free_right) = (model.left.is_free(), model.right.is_free());

@@ -184,6 +184,7 @@ impl LeapfrogState {
     pub(crate) fn step(
         &mut self,
         level: u64,
+        t1: f64,
         dt: f64,
         model: &CableModel,
         x: &[V2],
@@ -191,7 +192,6 @@ impl LeapfrogState {
         sys: &mut ImplicitSystem,
         w: &mut [V2],
     ) -> Result<VelocitySums, Exceeded> {
-        let t1 = level as f64 * dt;
         sys.set_loads(model, level, t1);
         self.check(dt, model.mu, sys)?;
         let n = sys.disc.n;
@@ -251,6 +251,21 @@ impl LeapfrogState {
             sys.end_fluxes(w, vel);
         }
         Ok(sums)
+    }
+
+    /// Copies the accelerations into `a` and `a_prev` and returns the wave speed bound
+    /// (what a rejected step restores).
+    pub(crate) fn save(&self, a: &mut Vec<V2>, a_prev: &mut Vec<V2>) -> f64 {
+        a.clone_from(&self.a);
+        a_prev.clone_from(&self.a_prev);
+        self.c2_max
+    }
+
+    /// Back to what [`Self::save`] copied.
+    pub(crate) fn restore_saved(&mut self, a: &[V2], a_prev: &[V2], c2_max: f64) {
+        self.a.copy_from_slice(a);
+        self.a_prev.copy_from_slice(a_prev);
+        self.c2_max = c2_max;
     }
 
     /// Turns the guard off (to measure the limit) or on.

@@ -66,9 +66,96 @@ pub(crate) fn level_velocity(hist: &[Vec<V2>; 4], dt: f64, vel: &mut [V2]) {
     }
 }
 
+/// The Lagrange weights at `x` of the polynomial through the values at `0, 1, .., m - 1`.
+fn lagrange(m: usize, x: f64) -> [f64; 5] {
+    let mut w = [0.0; 5];
+    for (j, wj) in w.iter_mut().enumerate().take(m) {
+        let mut l = 1.0;
+        for k in 0..m {
+            if k != j {
+                l *= (x - k as f64) / (j as f64 - k as f64);
+            }
+        }
+        *wj = l;
+    }
+    w
+}
+
+/// Re-spaces the history from step `dt` to step `r dt` (a change of step size): the levels
+/// `W^{n-k}`, k = 1, 2, 3, become the values at `t_n - k r dt` of the polynomial through the
+/// levels at the old spacing.  With the fourth difference of the newest level known (it
+/// gives `W^{n-4}`) the polynomial is the quartic through five levels, whose error
+/// `O(dt^5 x^(5))` is the order of the formula's own local error, and the fourth difference
+/// is re-spaced with them; without it (the first step from given levels), the cubic
+/// through four.  The newest level is kept as it is.
+pub(crate) fn respace(hist: &mut [Vec<V2>; 4], fourth: Option<&mut Vec<V2>>, r: f64) {
+    let m = hist[0].len();
+    let points = if fourth.is_some() { 5 } else { 4 };
+    let weights: [[f64; 5]; 4] = std::array::from_fn(|k| lagrange(points, (k + 1) as f64 * r));
+    let [h0, h1, h2, h3] = hist;
+    match fourth {
+        Some(d) => {
+            for i in 0..m {
+                let (a, b, c, e) = (h0[i], h1[i], h2[i], h3[i]);
+                let old = [a, b, c, e, d[i] - (a - b * 4.0 + c * 6.0 - e * 4.0)];
+                let at = |k: usize| (0..5).fold(V2::zeros(), |s, j| s + old[j] * weights[k][j]);
+                let (n1, n2, n3, n4) = (at(0), at(1), at(2), at(3));
+                (h1[i], h2[i], h3[i]) = (n1, n2, n3);
+                d[i] = a - n1 * 4.0 + n2 * 6.0 - n3 * 4.0 + n4;
+            }
+        }
+        None => {
+            for i in 0..m {
+                let old = [h0[i], h1[i], h2[i], h3[i]];
+                let at = |k: usize| (0..4).fold(V2::zeros(), |s, j| s + old[j] * weights[k][j]);
+                (h1[i], h2[i], h3[i]) = (at(0), at(1), at(2));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Re-spacing is exact for the polynomials it interpolates: a quartic path with the
+    /// fourth difference known, a cubic without, at a halving and a doubling of the step;
+    /// and the fourth difference comes out as the new spacing's.  Exact to rounding: values
+    /// of order 1, weights below 2^5 in size at r = 2, so a few ulps of 16.
+    #[test]
+    fn respacing_reproduces_the_polynomials_it_interpolates() {
+        let quartic =
+            |t: f64| V2::new(1.0 + t - 2.0 * t * t + 0.5 * t.powi(3) + 0.25 * t.powi(4), 0.3 * t.powi(4));
+        let cubic = |t: f64| V2::new(0.5 - t + 0.7 * t.powi(3), 2.0 * t * t);
+        for r in [0.5, 2.0, 0.8125] {
+            let (dt, tn) = (0.1, 0.3);
+            let levels = |f: &dyn Fn(f64) -> V2, h: f64| -> [Vec<V2>; 4] {
+                std::array::from_fn(|k| vec![f(tn - k as f64 * h)])
+            };
+            let fourth = |f: &dyn Fn(f64) -> V2, h: f64| {
+                vec![
+                    f(tn) - f(tn - h) * 4.0 + f(tn - 2.0 * h) * 6.0 - f(tn - 3.0 * h) * 4.0 + f(tn - 4.0 * h),
+                ]
+            };
+            let mut h = levels(&quartic, dt);
+            let mut d = fourth(&quartic, dt);
+            respace(&mut h, Some(&mut d), r);
+            let want = levels(&quartic, r * dt);
+            for k in 0..4 {
+                assert!((h[k][0] - want[k][0]).norm() < 1e-14, "quartic, r = {r}, level {k}");
+            }
+            // The new fourth difference takes `W^{n-4}` at 4 r old steps back: at r = 2 an
+            // extrapolation to x = 8 with Lagrange weights up to 70, on values of order 1,
+            // then a difference with coefficients up to 6: rounding of a few 1e-13.
+            assert!((d[0] - fourth(&quartic, r * dt)[0]).norm() < 1e-12, "fourth difference, r = {r}");
+            let mut h = levels(&cubic, dt);
+            respace(&mut h, None, r);
+            let want = levels(&cubic, r * dt);
+            for k in 0..4 {
+                assert!((h[k][0] - want[k][0]).norm() < 1e-14, "cubic, r = {r}, level {k}");
+            }
+        }
+    }
 
     #[test]
     fn eta_is_a_third_order_second_derivative() {

@@ -29,6 +29,46 @@ pub struct Problem {
     pub initial: InitialHistory,
     /// Time integrator.
     pub scheme: TimeScheme,
+    /// Steps chosen from a tolerance (`None`: every step is `dt`).
+    pub adaptive: Option<AdaptiveOptions>,
+}
+
+/// Steps chosen by a controller from a tolerance on the local error estimate
+/// ([`StepStats::error_estimate`]): `dt` of the problem is the first step's size.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdaptiveOptions {
+    /// The largest local position error a step may make, cable lengths (the error estimate's
+    /// units): a step above it is rejected and retried smaller.
+    pub tol: f64,
+    /// Below this step the run stops with [`StepError::StepCollapsed`].
+    pub dt_min: f64,
+    /// No step is longer than this (the leapfrog's stability limit caps it further).
+    pub dt_max: f64,
+    /// The run's horizon: the last step lands on it exactly.
+    pub t_end: f64,
+    /// Times a step lands on exactly (where a load switches on or off, or bends), besides
+    /// `t_end`; ascending.
+    pub breakpoints: Vec<f64>,
+}
+
+/// The step controller's state (a checkpoint carries it: a resumed adaptive run continues
+/// bit for bit).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ControllerState {
+    /// Time of the newest level (the sum of the steps, breakpoints landed on exactly).
+    pub time: f64,
+    /// The step the controller proposes next (before a breakpoint or the horizon clip it).
+    pub dt_next: f64,
+    /// Length of the last accepted step (0 before the first): the energy quadrature's ratio.
+    pub dt_last: f64,
+    /// The last accepted step's estimate over the tolerance (0 before the first): the
+    /// controller's proportional term.
+    pub ratio_last: f64,
+    /// The paper's scheme: steps to take before the next change of step size.
+    pub hold: u32,
+    /// Steps rejected so far (estimate above the tolerance, an inner solve that failed, a
+    /// step above the leapfrog's stability limit).
+    pub rejected: u64,
 }
 
 /// Why a step failed.  Every variant carries where and when, so a run can stop with a
@@ -99,6 +139,24 @@ pub enum StepError {
         /// The stretch lambda there.
         stretch: f64,
     },
+    /// An adaptive run's step fell below its minimum: the estimate would not come under
+    /// the tolerance at any allowed step.
+    #[error(
+        "step {step} (t = {time:.6}): the step size collapsed to dt = {dt:.3e}, below \
+         numerics.adaptive.dt_min = {dt_min:.3e}: {reason}"
+    )]
+    StepCollapsed {
+        /// The step that failed (1-based).
+        step: u64,
+        /// The time of the level it started from.
+        time: f64,
+        /// The step the controller asked for.
+        dt: f64,
+        /// The minimum.
+        dt_min: f64,
+        /// What forced it down (the estimate against the tolerance, or the failure).
+        reason: String,
+    },
     /// The explicit step exceeds its stability limit (see [`crate::scheme::leapfrog::stable_dt`]).
     #[error(
         "step {step} (t = {time:.6}): dt = {dt:.4e} exceeds the leapfrog's stability limit \
@@ -137,6 +195,10 @@ pub struct StepStats {
     pub step: u64,
     /// Simulation time of the new level.
     pub time: f64,
+    /// The step's size (the level's `dt` for a level no step produced).
+    pub dt: f64,
+    /// Attempts of this step rejected before it was accepted (adaptive steps; 0 otherwise).
+    pub rejected: u32,
     /// Inner iterations (RK cycles or Newton updates) taken.
     pub inner_iterations: u32,
     /// Residual evaluations taken (RK: 4 per cycle plus the check).
@@ -188,6 +250,8 @@ pub struct Restart {
     /// The paper's scheme: the fourth backward difference of the newest level (what its
     /// next step's error estimate differences), once known.
     pub fourth_difference: Option<Vec<V2>>,
+    /// An adaptive run's step controller.
+    pub controller: Option<ControllerState>,
 }
 
 /// A problem the stepper cannot be built for (a scene file's check refuses each of these
@@ -246,11 +310,20 @@ pub fn stretch_range(stretch: &[f64]) -> (f64, usize, f64) {
 impl StepStats {
     /// The figures of a level that no step produced (the initial level, or a level read
     /// back): no inner iterations, the stretch range of `stretch`.
-    pub fn of_level(step: u64, time: f64, stretch: &[f64], energy: EnergySnapshot, loops: usize) -> Self {
+    pub fn of_level(
+        step: u64,
+        time: f64,
+        dt: f64,
+        stretch: &[f64],
+        energy: EnergySnapshot,
+        loops: usize,
+    ) -> Self {
         let (lambda_min, lambda_min_cell, lambda_max) = stretch_range(stretch);
         StepStats {
             step,
             time,
+            dt,
+            rejected: 0,
             inner_iterations: 0,
             residual_evals: 0,
             final_residual: 0.0,

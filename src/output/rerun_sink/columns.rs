@@ -92,6 +92,7 @@ impl RerunLogger {
             for (k, path) in SERIES.iter().enumerate() {
                 if (k == LOOPS_COUNT && !self.layout.loops)
                     || (k == END_WORK && !self.layout.end_work)
+                    || (k == STEP_SIZE && !self.layout.adaptive)
                     || (SOLVER.contains(&k) && !self.layout.solver)
                 {
                     continue;
