@@ -31,6 +31,8 @@ import sys
 import tempfile
 import time
 
+from main_job import git
+
 CONFIGS = {
     "paper, fixed dt = 5e-4 (the main job)": ["pressure-impact"],
     "paper, fixed dt/4 = 1.25e-4": ["pressure-impact", "--set", "numerics.dt=1.25e-4", "--set",
@@ -39,14 +41,6 @@ CONFIGS = {
     "leapfrog, fixed dt = 5e-4": ["pressure-impact", "--scheme", "leapfrog"],
     "leapfrog, adaptive tol 1e-7": ["pressure-impact-resolved", "--scheme", "leapfrog"],
 }
-
-
-def git(*args):
-    root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
-    try:
-        return subprocess.run(["git", "-C", root, *args], capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
 
 
 def figures(summary):

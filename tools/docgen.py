@@ -13,3 +13,14 @@ def write_or_check(out: pathlib.Path, text: str, root: pathlib.Path, script: str
         return
     out.write_text(text)
     print(f"wrote {rel}")
+
+
+def around(out: pathlib.Path, begin: str, end: str, root: pathlib.Path) -> tuple:
+    """The chapter's text before its generated block's `begin` marker and after its `end`
+    marker (exits naming the chapter if it lacks them)."""
+    text = out.read_text()
+    if begin not in text or end not in text:
+        sys.exit(f"{out.relative_to(root)} lacks the generated block's markers")
+    head, rest = text.split(begin, 1)
+    return head, rest.split(end, 1)[1]
+

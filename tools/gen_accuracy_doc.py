@@ -12,7 +12,7 @@ this would write (CI runs it so).
 import json
 import pathlib
 
-from docgen import write_or_check
+from docgen import around, write_or_check
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 RESULT = ROOT / "bench/results/resolved_main_job.json"
@@ -45,9 +45,7 @@ def table(d: dict) -> str:
 
 def main() -> None:
     d = json.loads(RESULT.read_text())
-    text = OUT.read_text()
-    head, rest = text.split(BEGIN)
-    _, tail = rest.split(END)
+    head, tail = around(OUT, BEGIN, END, ROOT)
     write_or_check(OUT, head + BEGIN + table(d) + END + tail, ROOT, "tools/gen_accuracy_doc.py")
 
 

@@ -18,7 +18,7 @@ import subprocess
 import sys
 import tempfile
 
-from docgen import write_or_check
+from docgen import around, write_or_check
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 RESULT = ROOT / "bench/results/validation.json"
@@ -94,11 +94,7 @@ def render() -> str:
     if not RESULT.exists():
         sys.exit("tools/gen_validation_doc.py: bench/results/validation.json is missing")
     doc = json.loads(RESULT.read_text())
-    text = OUT.read_text()
-    if BEGIN not in text or END not in text:
-        sys.exit(f"{OUT.relative_to(ROOT)} lacks the generated block's markers")
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
+    head, tail = around(OUT, BEGIN, END, ROOT)
     return head + render_block(doc) + tail
 
 

@@ -240,17 +240,7 @@ impl Stepper {
             total_inner_iterations: self.total_inner_iterations,
             jacobian: self.work.newton.base().cloned(),
             fourth_difference: self.fourth_diff.clone(),
-            controller: match &self.adapt {
-                Some(a) => Some(a.state),
-                // A step size changed by hand: the time and the last step, for the restore.
-                None if self.varied => Some(ControllerState {
-                    time: self.time,
-                    dt_next: self.dt,
-                    dt_last: self.dt_prev,
-                    ..Default::default()
-                }),
-                None => None,
-            },
+            controller: self.controller(),
         }
     }
 
@@ -380,7 +370,7 @@ impl Stepper {
         let level = self.step + 1;
         let t1 = self.next_time();
         let (st, sums) = self.attempt(level, t1)?;
-        Ok(self.commit(level, t1, st, sums))
+        Ok(self.commit(level, t1, st, sums, None))
     }
 
     /// Changes the step size for the steps that follow (a driver's own step control; an
@@ -437,13 +427,15 @@ impl Stepper {
     }
 
     /// Accepts the level [`Self::attempt`] computed: the budget, the levels, the loops, the
-    /// stretches and the error estimate.
+    /// stretches and the error estimate (`estimated`: already made, by an adaptive step's
+    /// acceptance test).
     fn commit(
         &mut self,
         level: u64,
         t1: f64,
         st: inner::InnerStats,
         sums: Option<VelocitySums>,
+        estimated: Option<Option<f64>>,
     ) -> StepStats {
         self.total_residual_evals += st.residual_evals as u64;
         self.total_inner_iterations += st.iterations as u64;
@@ -468,7 +460,7 @@ impl Stepper {
         // fail, or of a probe) overwrites the scratch ones.  A swap, not a copy: every
         // evaluation rewrites all of `eval.lam`.
         std::mem::swap(&mut self.stretch, &mut self.sys.eval.lam);
-        let error_estimate = self.estimate_local_error();
+        let error_estimate = estimated.unwrap_or_else(|| self.estimate_local_error());
         let stats = StepStats {
             step: level,
             time: t1,
@@ -685,9 +677,17 @@ impl Stepper {
     pub fn time(&self) -> f64 {
         self.time
     }
-    /// An adaptive run's step controller (`None`: fixed steps).
-    pub fn controller(&self) -> Option<&ControllerState> {
-        self.adapt.as_ref().map(|a| &a.state)
+    /// The step controller's state: an adaptive run's, or the time and last step of a run
+    /// whose step was changed by hand ([`Self::set_dt`]); `None` for fixed steps.
+    pub fn controller(&self) -> Option<ControllerState> {
+        let (time, dt_last) = (self.time, if self.step > 0 { self.dt_prev } else { 0.0 });
+        match &self.adapt {
+            Some(a) => Some(ControllerState { time, dt_last, ..a.state }),
+            None if self.varied => {
+                Some(ControllerState { time, dt_next: self.dt, dt_last, ..Default::default() })
+            }
+            None => None,
+        }
     }
     /// An adaptive run's options.
     pub fn adaptive(&self) -> Option<&AdaptiveOptions> {

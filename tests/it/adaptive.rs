@@ -133,8 +133,8 @@ fn cablesim() -> Command {
 }
 
 /// The resolved main job (the paper's load in time, tolerance 1e-7) closes the energy budget
-/// to under 1 % of the pressure work over the whole run, where the fixed-step main job
-/// misses it by 8 %: the claim (bench/results/resolved_main_job.json has the table).
+/// to under 1 % of the pressure work over the whole run, which the fixed-step main job does
+/// not (bench/results/resolved_main_job.json has the table).
 #[test]
 fn the_resolved_main_job_closes_its_energy_budget_to_one_percent() {
     let dir = tempdir("resolved");

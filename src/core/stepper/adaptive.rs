@@ -42,6 +42,9 @@ pub(super) struct Adapt {
     saved_a: Vec<V2>,
     saved_a_prev: Vec<V2>,
     saved_c2: f64,
+    /// The paper's scheme: the attempted level's fourth difference (the stored one's
+    /// successor once the step is accepted).
+    next_fourth: Vec<V2>,
 }
 
 impl Adapt {
@@ -54,6 +57,7 @@ impl Adapt {
             saved_a: Vec::new(),
             saved_a_prev: Vec::new(),
             saved_c2: 0.0,
+            next_fourth: vec![V2::zeros(); n + 1],
         }
     }
 }
@@ -157,7 +161,8 @@ impl Stepper {
         };
         let a = self.adapt.as_deref().expect("an adaptive stepper");
         let tol = a.opts.tol;
-        let ratio = self.candidate_error().map(|e| e / tol);
+        let estimate = self.candidate_error();
+        let ratio = estimate.map(|e| e / tol);
         // Above the tolerance, or not a number (a blown-up step).
         if let Some(r) = ratio.filter(|r| r.is_nan() || *r > 1.0) {
             self.roll_back();
@@ -172,7 +177,17 @@ impl Stepper {
             );
             return Ok(Tried::Retry(f * h, why));
         }
-        let stats = self.commit(level, t1, st, sums);
+        // The paper's scheme: the attempted level's fourth difference becomes the stored one
+        // (without one stored the commit's estimate starts it).
+        let known = match (&self.scheme, &mut self.fourth_diff, self.adapt.as_deref_mut()) {
+            (SchemeState::Paper, Some(d), Some(a)) => {
+                std::mem::swap(d, &mut a.next_fourth);
+                true
+            }
+            (SchemeState::Paper, ..) => false,
+            _ => true,
+        };
+        let stats = self.commit(level, t1, st, sums, known.then_some(estimate));
         self.control(h, clipped, retried, ratio);
         Ok(Tried::Accepted(stats))
     }
@@ -190,11 +205,8 @@ impl Stepper {
     fn control(&mut self, h: f64, clipped: bool, retried: bool, ratio: Option<f64>) {
         let q = self.order();
         let paper = matches!(self.scheme, SchemeState::Paper);
-        let time = self.time;
         let a = self.adapt.as_deref_mut().expect("an adaptive stepper");
         let s = &mut a.state;
-        s.time = time;
-        s.dt_last = h;
         let Some(r) = ratio else {
             // No estimate (the paper's first step from given levels): keep the step.
             if !clipped {
@@ -288,13 +300,15 @@ impl Stepper {
     /// The error estimate of the attempted level in `w` before it is accepted: what
     /// [`Stepper::local_error_estimate`] will say once it is (the same operations in the same
     /// order, so the same bits).
-    fn candidate_error(&self) -> Option<f64> {
+    fn candidate_error(&mut self) -> Option<f64> {
         match &self.scheme {
             SchemeState::Alpha(_) | SchemeState::Leapfrog(_) => self.one_step_estimate(),
             SchemeState::Paper => {
                 let d = self.fourth_diff.as_ref()?;
+                let a = self.adapt.as_deref_mut().expect("an adaptive stepper");
                 let [h0, h1, h2, h3] = &self.hist;
-                Some(fifth_difference([&self.w, h0, h1, h2, h3], Fourth::Read(d)) * (2.0 / 7.0))
+                let levels = [&self.w[..], h0, h1, h2, h3];
+                Some(fifth_difference(levels, Fourth::Beside(d, &mut a.next_fourth)) * (2.0 / 7.0))
             }
         }
     }

@@ -4,10 +4,11 @@
 use super::{SchemeState, Stepper};
 use crate::model::V2;
 
-/// The stored fourth difference of the newest level: read, or replaced by the next one.
+/// The stored fourth difference of the newest level: replaced by the next one, or read and
+/// the next one written beside it (an attempted step, accepted by swapping the two).
 pub(super) enum Fourth<'a> {
-    Read(&'a [V2]),
     Update(&'a mut [V2]),
+    Beside(&'a [V2], &'a mut [V2]),
 }
 
 /// The largest component of `Delta^4(levels) - d`, the change of the fourth difference
@@ -26,9 +27,11 @@ pub(super) fn fifth_difference(levels: [&[V2]; 5], d: Fourth) -> f64 {
     };
     let nodes = a.iter().zip(b).zip(c).zip(e).zip(w);
     match d {
-        Fourth::Read(d) => {
-            for (((((a, b), c), e), w), d) in nodes.zip(&d[..m]) {
-                step(a - b * 4.0 + c * 6.0 - e * 4.0 + w, *d);
+        Fourth::Beside(d, out) => {
+            for ((((((a, b), c), e), w), d), out) in nodes.zip(&d[..m]).zip(&mut out[..m]) {
+                let next = a - b * 4.0 + c * 6.0 - e * 4.0 + w;
+                step(next, *d);
+                *out = next;
             }
         }
         Fourth::Update(d) => {
