@@ -6,7 +6,7 @@ WHAT IT MEASURES
       * the paper's scheme at the paper's dt = 5e-4 (`cablesim run pressure-impact`, the main
         job), and at dt/4 with the same physical load (40 steps of 1.25e-4);
       * the paper's scheme with adaptive steps (`cablesim run pressure-impact-resolved`:
-        the load given in time, numerics.adaptive.tol = 1e-7);
+        the load given in time, numerics.adaptive.tol = 1e-8; and at 1e-7);
       * the leapfrog at the main job's dt and with adaptive steps, for comparison.
     Every configuration runs once per round, in a seeded shuffled order (interleaved: slow
     phases of this shared VM hit all alike).  Per configuration: the budget error (largest
@@ -37,9 +37,10 @@ CONFIGS = {
     "paper, fixed dt = 5e-4 (the main job)": ["pressure-impact"],
     "paper, fixed dt/4 = 1.25e-4": ["pressure-impact", "--set", "numerics.dt=1.25e-4", "--set",
                                     "numerics.steps=400000", "--set", "loads.pressure.0.last_step=40"],
-    "paper, adaptive tol 1e-7": ["pressure-impact-resolved"],
+    "paper, adaptive tol 1e-8 (resolved main job)": ["pressure-impact-resolved"],
+    "paper, adaptive tol 1e-7": ["pressure-impact-resolved", "--set", "numerics.adaptive.tol=1e-7"],
     "leapfrog, fixed dt = 5e-4": ["pressure-impact", "--scheme", "leapfrog"],
-    "leapfrog, adaptive tol 1e-7": ["pressure-impact-resolved", "--scheme", "leapfrog"],
+    "leapfrog, adaptive tol 1e-8": ["pressure-impact-resolved", "--scheme", "leapfrog"],
 }
 
 

@@ -107,7 +107,7 @@ mod title {
     pub const ITERATIONS: &str = "Inner iterations per step";
     pub const FINAL: &str = "log10 residual (pink), error (teal)";
     pub const ERROR: &str = "log10 local error estimate per step";
-    pub const STEP_SIZE: &str = "log10 step size dt (adaptive)";
+    pub const STEP_SIZE: &str = "log10 dt (adaptive)";
     pub const STEP: &str = "This step: log10 residual per iteration";
     pub const REFERENCE: &str = "L1 error against the reference";
     pub const EVENTS: &str = "Events";

@@ -94,7 +94,7 @@ fn mms_run(scheme: &str, tol: Option<f64>, dt: f64) -> (Vec<cablesim::core::mode
 /// accumulates its local errors as steps^2 / 2 (measured at fixed dt = 1e-3: a local error of
 /// 7.8e-12 over 500 steps gives 9.7e-7), so its global error goes as tol^(3/5), x15.8; the
 /// one-step schemes' between steps x tol (x21.5) and steps^2 x tol (x4.6).  Measured: paper
-/// x11.9 with x2.16 the steps, generalized-alpha x12.2 and x4.62, the leapfrog x6.7 and x4.64
+/// x12.7 with x2.06 the steps, generalized-alpha x12.2 and x4.62, the leapfrog x6.7 and x4.64
 /// (at tolerances 100x tighter: at 1e-7 its stability limit, not the tolerance, sets its step).
 /// Bands: a factor 2 around the paper's law, the one-step schemes' two laws, x1.5 the steps.
 #[test]
@@ -132,7 +132,7 @@ fn cablesim() -> Command {
     Command::new(env!("CARGO_BIN_EXE_cablesim"))
 }
 
-/// The resolved main job (the paper's load in time, tolerance 1e-7) closes the energy budget
+/// The resolved main job (the paper's load in time, tolerance 1e-8) closes the energy budget
 /// to under 1 % of the pressure work over the whole run, which the fixed-step main job does
 /// not (bench/results/resolved_main_job.json has the table).
 #[test]

@@ -1,6 +1,10 @@
 //! Adaptive steps: a step is tried, its local error estimate compared with the tolerance,
 //! and the step accepted or rolled back and retried smaller; after an accepted step a PI
-//! controller (Gustafsson's, in Hairer and Wanner's form) proposes the next.  Steps land
+//! controller (Gustafsson's, in Hairer and Wanner's form) proposes the next for the one-step
+//! schemes, the elementary `(tol / err)^(1/q)` for the paper's formula (whose deadband and
+//! hold already smooth the sequence: with the PI's damping on top, a steady estimate two
+//! decades under the tolerance proposes `0.9 * 100^(0.3/q) = 1.19` < 1.25 and the step never
+//! grows).  Steps land
 //! exactly on the load breakpoints and on the horizon.  The paper's 5-level formula changes
 //! its step by re-spacing its history ([`paper::respace`]), at most every few steps and only
 //! by a worthwhile factor (a multistep formula's usual deadband); the one-step schemes take
@@ -215,8 +219,13 @@ impl Stepper {
             return;
         };
         let r = r.max(1e-10);
-        let pi = if s.ratio_last > 0.0 { s.ratio_last.powf(K_P / q) } else { 1.0 };
-        let mut f = (SAFETY * r.powf(-K_I / q) * pi).clamp(SHRINK_MIN, GROW_MAX);
+        let f = if paper {
+            SAFETY * r.powf(-1.0 / q)
+        } else {
+            let pi = if s.ratio_last > 0.0 { s.ratio_last.powf(K_P / q) } else { 1.0 };
+            SAFETY * r.powf(-K_I / q) * pi
+        };
+        let mut f = f.clamp(SHRINK_MIN, GROW_MAX);
         if retried {
             f = f.min(1.0);
         }
