@@ -19,5 +19,6 @@ pub mod resume;
 pub mod steps;
 pub mod style;
 pub mod topics;
+pub mod wall_checkpoint;
 
 pub use mcap_sink::McapSink;

@@ -4,7 +4,7 @@
 //! | topic | message | when | simulated time in the message |
 //! |---|---|---|---|
 //! | `/cable/state` | `cablesim.CableState` | every logged step, the initial and the final level | `time` |
-//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels and the restart state | initial, every `--checkpoint-every` steps (10,000), every flushed step, final | `time` |
+//! | `/cable/checkpoint` | `cablesim.CableState` with the older levels and the restart state | initial, every `--checkpoint-every` steps (10,000), final | `time` |
 //! | `/cable/scene` | `foxglove.SceneUpdate` | every logged step (Foxglove 3D panel) | – (entity `timestamp` = log time) |
 //! | `/diagnostics` | `cablesim.StepDiagnostics` | every step | `time` |
 //! | `/solver/residual` | `cablesim.InnerResidual` | every inner iteration (log time + iteration ns) | `time` |
@@ -35,8 +35,11 @@
 //! the runner flags for flushing ([`StepRecord::flush`], at least every `--flush-every` of
 //! wall time), and the closed chunk is written through to the file; so a process killed at
 //! any moment leaves an archive whose complete chunks hold everything up to about that long
-//! before the kill (`cablesim recover` finishes it).  The flag is archived
-//! (`StepDiagnostics.flushed`) so a replay flushes its recording at the same steps.
+//! before the kill (`cablesim recover` finishes it).  The flushed step's restart state goes
+//! to the wall-time checkpoint beside the archive ([`crate::wall_checkpoint`]), not into
+//! it: the archive's messages do not depend on when the flushes fell
+//! (`StepDiagnostics.flushed` is false in the archives this build writes; older ones set it
+//! and hold a checkpoint at each flushed step).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -95,7 +98,20 @@ impl Messages {
 /// once that is done ([`McapSink::sync`]).
 /// A batch of messages, the order to flush after it, who waits for it, and a metadata
 /// record to write after its messages (the run's outcome, with the last batch).
-type Batch = (Messages, bool, Option<SyncSender<()>>, Option<mcap::records::Metadata>);
+struct Batch {
+    messages: Messages,
+    flush: bool,
+    done: Option<SyncSender<()>>,
+    meta: Option<mcap::records::Metadata>,
+    /// The wall-time checkpoint to write once the flushed chunk is in the file.
+    side: Option<Vec<u8>>,
+}
+
+impl Batch {
+    fn of(messages: Messages, flush: bool) -> Self {
+        Batch { messages, flush, done: None, meta: None, side: None }
+    }
+}
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
 
@@ -112,11 +128,12 @@ struct WriterThread {
 }
 
 impl WriterThread {
-    fn spawn(mut w: McapWriter) -> std::io::Result<Self> {
+    fn spawn(mut w: McapWriter, side_path: PathBuf) -> std::io::Result<Self> {
         let (tx, rx) = sync_channel::<Batch>(QUEUE);
         let (spent_tx, spent) = channel::<Messages>();
         let handle = std::thread::Builder::new().name("cablesim-mcap".into()).spawn(move || {
-            let written = rx.into_iter().try_for_each(|(mut batch, flush, done, meta)| {
+            let written = rx.into_iter().try_for_each(|b| {
+                let Batch { messages: mut batch, flush, done, meta, side } = b;
                 let mut start = 0;
                 for &(h, end) in &batch.headers {
                     w.write_to_known_channel(&h, &batch.bytes[start..end])?;
@@ -128,6 +145,10 @@ impl WriterThread {
                 // Close the chunk and write it (and the buffered file) through.
                 if flush {
                     w.flush()?;
+                }
+                // After the chunk: the archive holds the checkpoint's step.
+                if let Some(bytes) = side {
+                    crate::wall_checkpoint::write(&side_path, &bytes)?;
                 }
                 if let Some(d) = done {
                     let _ = d.send(());
@@ -169,7 +190,14 @@ impl WriterThread {
             return true;
         }
         let batch = self.take();
-        self.tx.send((batch, flush, None, None)).is_ok()
+        self.tx.send(Batch::of(batch, flush)).is_ok()
+    }
+
+    /// Hands the batch over with the order to flush, then to write `side` (a wall-time
+    /// checkpoint's bytes).
+    fn send_with_checkpoint(&mut self, side: Vec<u8>) -> bool {
+        let batch = self.take();
+        self.tx.send(Batch { side: Some(side), ..Batch::of(batch, true) }).is_ok()
     }
 
     /// Hands the batch over with the order to flush, and waits until the thread has written
@@ -177,14 +205,15 @@ impl WriterThread {
     fn sync(&mut self) -> bool {
         let batch = self.take();
         let (done_tx, done_rx) = sync_channel(1);
-        self.tx.send((batch, true, Some(done_tx), None)).is_ok() && done_rx.recv().is_ok()
+        self.tx.send(Batch { done: Some(done_tx), ..Batch::of(batch, true) }).is_ok()
+            && done_rx.recv().is_ok()
     }
 
     /// Hands over the last batch with `last` (a metadata record to write after it), then
     /// waits for the thread: `Ok` once the file is complete, or the write error it hit.
     fn join(mut self, last: Option<mcap::records::Metadata>) -> Result<(), SinkError> {
         let batch = self.take();
-        let _ = self.tx.send((batch, false, None, last));
+        let _ = self.tx.send(Batch { meta: last, ..Batch::of(batch, false) });
         drop(self.tx);
         match self.handle.join() {
             Ok(r) => r.map_err(err),
@@ -236,11 +265,27 @@ pub struct McapSink {
     replaced: crate::replace::Replaced,
     /// Scratch space of the scene's encoding.
     line: Vec<u8>,
+    /// The wall-time checkpoint beside the archive ([`crate::wall_checkpoint`]).
+    side: PathBuf,
+    /// The archive continues a run (a resume): its wall-time checkpoint is the one resumed
+    /// from, kept until this run writes its own.
+    continuing: bool,
+    /// The run's identity, as its wall-time checkpoints carry it.
+    identity: u32,
 }
 
 impl std::fmt::Debug for McapSink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("McapSink").field("path", &self.path).field("counts", &self.counts).finish()
+    }
+}
+
+/// A record handed to the sink before its start (the runner and the archive readers keep
+/// the order; this is the error, not a panic, should one not).
+fn not_started() -> SinkError {
+    SinkError::Backend {
+        sink: "mcap",
+        source: Box::<dyn std::error::Error + Send + Sync>::from("a record before the archive was started"),
     }
 }
 
@@ -288,7 +333,19 @@ impl McapSink {
             counts: BTreeMap::new(),
             replaced: Default::default(),
             line: Vec::new(),
+            side: crate::wall_checkpoint::path_for(path),
+            continuing: false,
+            identity: 0,
         }
+    }
+
+    /// The archive continues the run archived at `archive` (it is written under another
+    /// name until it takes that one): its wall-time checkpoint is `archive`'s, and the one
+    /// there (which the resume may start from) is kept until this run writes its own.
+    pub fn continuing(mut self, archive: &Path) -> Self {
+        self.side = crate::wall_checkpoint::path_for(archive);
+        self.continuing = true;
+        self
     }
 
     /// Adds `key = value` to the archive's run metadata record.
@@ -312,7 +369,7 @@ impl McapSink {
     /// incomplete, so the counts are dropped.
     fn stopped(&mut self) -> SinkError {
         self.counts.clear();
-        let t = self.writer.take().expect("checked");
+        let Some(t) = self.writer.take() else { return not_started() };
         t.join(None).err().unwrap_or_else(|| SinkError::Backend {
             sink: "mcap",
             source: Box::<dyn std::error::Error + Send + Sync>::from("the MCAP writer thread stopped early"),
@@ -355,7 +412,7 @@ impl McapSink {
             log_time,
             publish_time: log_time,
         };
-        let w = self.writer.as_mut().expect("started");
+        let Some(w) = self.writer.as_mut() else { return Err(not_started()) };
         if !w.push(header, encode) {
             // The thread stopped on a write error: report it (the file is incomplete).
             return Err(self.stopped());
@@ -367,8 +424,22 @@ impl McapSink {
     /// Hands what is queued to the writer thread with the order to close the chunk and
     /// write it through.
     fn flush(&mut self) -> Result<(), SinkError> {
-        let w = self.writer.as_mut().expect("started");
+        let Some(w) = self.writer.as_mut() else { return Err(not_started()) };
         if w.send(true) {
+            return Ok(());
+        }
+        Err(self.stopped())
+    }
+
+    /// [`Self::flush`], then the wall-time checkpoint of `r` (a flushed step that is not an
+    /// archived checkpoint) beside the archive.
+    fn flush_with_checkpoint(&mut self, r: &StepRecord) -> Result<(), SinkError> {
+        let Some(state) = self.cable_state(r, true).filter(|s| s.restart.is_some()) else {
+            return self.flush();
+        };
+        let bytes = crate::wall_checkpoint::encode(self.identity, &state);
+        let Some(w) = self.writer.as_mut() else { return Err(not_started()) };
+        if w.send_with_checkpoint(bytes) {
             return Ok(());
         }
         Err(self.stopped())
@@ -379,7 +450,7 @@ impl McapSink {
         w: &mut McapWriter,
         ctx: &RunContext,
         extra: &BTreeMap<String, String>,
-    ) -> Result<Channels, SinkError> {
+    ) -> Result<(Channels, u32), SinkError> {
         let project = proto::cablesim_schema();
         let none = BTreeMap::new();
         let mut channel = |schema: &str, data: &[u8], topic: &str| -> Result<u16, SinkError> {
@@ -407,6 +478,9 @@ impl McapSink {
         if let Some(r) = &ctx.reference {
             md.insert(key::REFERENCE.to_string(), r.describe());
         }
+        let field = |k: &str| md.get(k).map_or("", String::as_str);
+        let identity =
+            crate::wall_checkpoint::identity(field(key::NAME), field(key::STARTED), field(key::CONFIG));
         w.write_metadata(&mcap::records::Metadata { name: topics::RUN_METADATA.into(), metadata: md })
             .map_err(err)?;
         // The resolved scene as a file of its own: the archive alone says what was run.
@@ -418,17 +492,14 @@ impl McapSink {
             data: std::borrow::Cow::Owned(cablesim_scenes::load::to_toml(ctx.config).into_bytes()),
         })
         .map_err(err)?;
-        Ok(ch)
+        Ok((ch, identity))
     }
 
-    /// Archives the state on `/cable/state` (with the Foxglove scene), or, as a
-    /// `checkpoint`, with the three older levels on `/cable/checkpoint` (a restart point).
-    fn write_shape(&mut self, r: &StepRecord, checkpoint: bool) -> Result<(), SinkError> {
-        let ch = self.ch.expect("started");
-        let Some(sv) = r.state else { return Ok(()) };
+    /// The level of `r` as a `cablesim.CableState`: with the three older levels and the
+    /// restart state as a `checkpoint`.
+    fn cable_state(&self, r: &StepRecord, checkpoint: bool) -> Option<proto::CableState> {
         let StateView { positions: p, velocities: v, stretch: lam, loop_ranges, history: older, restart } =
-            sv;
-        let t = r.time();
+            r.state?;
         let mut history = Vec::new();
         if let (true, Some(levels)) = (checkpoint, older) {
             history.reserve(6 * p.len());
@@ -439,9 +510,9 @@ impl McapSink {
                 }
             }
         }
-        let state = proto::CableState {
+        Some(proto::CableState {
             step: r.step(),
-            time: t,
+            time: r.time(),
             x: p.iter().map(|q| q.x).collect(),
             y: p.iter().map(|q| q.y).collect(),
             vx: v.iter().map(|q| q.x).collect(),
@@ -453,11 +524,20 @@ impl McapSink {
             loop_ranges: loop_ranges.to_vec(),
             reference_l1: if checkpoint { 0.0 } else { r.reference_error.unwrap_or(0.0) },
             restart: if checkpoint { restart.map(proto::RestartState::from) } else { None },
-        };
+        })
+    }
+
+    /// Archives the state on `/cable/state` (with the Foxglove scene), or, as a
+    /// `checkpoint`, with the three older levels on `/cable/checkpoint` (a restart point).
+    fn write_shape(&mut self, r: &StepRecord, checkpoint: bool) -> Result<(), SinkError> {
+        let Some(ch) = self.ch else { return Err(not_started()) };
+        let Some(state) = self.cable_state(r, checkpoint) else { return Ok(()) };
+        let t = r.time();
         if checkpoint {
             return self.write(topics::CHECKPOINT, ch.checkpoint, self.at(t), &state);
         }
         self.write(topics::STATE, ch.state, self.at(t), &state)?;
+        let Some(StateView { positions: p, stretch: lam, .. }) = r.state else { return Ok(()) };
         // Foxglove line strip coloured per node by the stretch of the adjacent cells.
         let n = lam.len();
         let rgb = (0..=n).map(|i| {
@@ -480,7 +560,7 @@ impl McapSink {
     }
 
     fn write_loop_event(&mut self, e: &LoopEvent) -> Result<(), SinkError> {
-        let ch = self.ch.expect("started");
+        let Some(ch) = self.ch else { return Err(not_started()) };
         let at = self.at(e.time);
         self.write(topics::LOOP_EVENTS, ch.loop_events, at, &proto::LoopEvent::from(e))?;
         let log = proto::Log {
@@ -503,14 +583,25 @@ impl Sink for McapSink {
         let mut w =
             write_options(ctx.config.outputs.mcap_compression).create(BufWriter::new(file)).map_err(err)?;
         let registered = Self::register(&mut w, ctx, &self.extra);
-        let ch = match registered {
-            Ok(ch) => ch,
+        let (ch, identity) = match registered {
+            Ok(x) => x,
             Err(e) => {
                 abandon(w);
                 return Err(e);
             }
         };
-        self.writer = Some(WriterThread::spawn(w).map_err(|source| SinkError::Io { sink: "mcap", source })?);
+        // A fresh run's archive replaces an earlier run's: so does its wall-time checkpoint
+        // (a resume keeps the one it started from until it writes its own).
+        if !self.continuing {
+            match std::fs::remove_file(&self.side) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(e)),
+                _ => {}
+            }
+        }
+        self.identity = identity;
+        let side = self.side.clone();
+        self.writer =
+            Some(WriterThread::spawn(w, side).map_err(|source| SinkError::Io { sink: "mcap", source })?);
         self.ch = Some(ch);
         self.dt = ctx.config.numerics.dt;
         self.base = base_of(ctx.started_unix_ns);
@@ -519,9 +610,10 @@ impl Sink for McapSink {
     }
 
     fn step(&mut self, r: &StepRecord) -> Result<(), SinkError> {
-        let ch = self.ch.expect("started");
+        let Some(ch) = self.ch else { return Err(not_started()) };
         let t = r.time();
-        let diag = proto::StepDiagnostics { flushed: r.flush, ..proto::StepDiagnostics::from(&r.stats) };
+        // `flushed` stays false: where the wall-time flushes fell is not the run's data.
+        let diag = proto::StepDiagnostics::from(&r.stats);
         self.write(topics::DIAGNOSTICS, ch.diag, self.at(t), &diag)?;
         for (k, &res) in r.residuals.iter().enumerate() {
             let m = proto::InnerResidual { step: r.step(), time: t, iteration: k as u32, residual: res };
@@ -536,7 +628,9 @@ impl Sink for McapSink {
         if r.checkpoint {
             self.write_shape(r, true)?;
         }
-        if r.flush {
+        if r.flush && !r.checkpoint {
+            self.flush_with_checkpoint(r)?;
+        } else if r.flush {
             self.flush()?;
         }
         Ok(())
@@ -553,7 +647,7 @@ impl Sink for McapSink {
         if last.checkpoint {
             self.write_shape(last, true)?;
         }
-        let ch = self.ch.expect("started");
+        let Some(ch) = self.ch else { return Err(not_started()) };
         let (message, failed) = o.text();
         let level = match o.status {
             Status::Completed => 2,
@@ -573,9 +667,14 @@ impl Sink for McapSink {
         };
         self.write(topics::EVENTS, ch.log, at, &log)?;
         // The typed outcome after it: the archive's last record before its summary.
-        let done = self.writer.take().expect("checked").join(Some(outcome::metadata(o)));
-        if done.is_err() {
-            self.counts.clear();
+        let Some(writer) = self.writer.take() else { return Err(not_started()) };
+        let done = writer.join(Some(outcome::metadata(o)));
+        match &done {
+            Err(_) => self.counts.clear(),
+            // The archive is whole, its last state a checkpoint: the wall-time one is spent.
+            Ok(()) => {
+                let _ = std::fs::remove_file(&self.side);
+            }
         }
         done
     }

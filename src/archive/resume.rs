@@ -2,12 +2,15 @@
 //!
 //! A run's archive holds restart checkpoints (`/cable/checkpoint`: the four levels, the
 //! velocities and stretches, and [`proto::RestartState`], the rest of the stepper's state) at
-//! the start, every `checkpoint_every` steps, at every flushed step and at the end.  To resume:
+//! the start, every `checkpoint_every` steps and at the end (archives of earlier builds also
+//! at every flushed step); the latest flushed step's is beside it.  To resume:
 //!
 //! 1. [`resume_point`] reads the archive with the bounded, checked reader (an unfinished
 //!    archive is read up to its last complete record or chunk) and picks its last checkpoint
 //!    `K`, with the run's scene, name and cadences from the metadata record (an archive cut
-//!    before its first checkpoint starts again from the scene: `K` = 0);
+//!    before its first checkpoint starts again from the scene: `K` = 0), or the wall-time
+//!    checkpoint beside it ([`wall_checkpoint`]) where that is the run's, later, and of a
+//!    step the archive holds;
 //! 2. [`ResumePoint::stepper`] restores the stepper at `K` ([`Stepper::restore`]: every array
 //!    is checked against the scene first);
 //! 3. [`ResumePoint::reemit`] hands the outputs the run's records up to `K` again, rebuilt
@@ -18,6 +21,7 @@
 //! The steps after `K` are recomputed, bit for bit what the run would have computed: the files
 //! of a resumed run equal an uninterrupted run's (tests/it/resume.rs).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -25,6 +29,7 @@ use crate::archive::{self, ArchiveError};
 use crate::proto;
 use crate::steps::{self, Cadence, Item};
 use crate::topics::key;
+use crate::wall_checkpoint;
 use cablesim_core::inner::{InnerSolver, DEFAULT_JACOBIAN_AGE};
 use cablesim_core::stepper::Stepper;
 use cablesim_run::{Finished, RunContext, RunOptions, Sink, SinkError, Status, CHECKPOINT_EVERY};
@@ -160,6 +165,11 @@ pub struct ResumePoint {
     pub last_step: u64,
     /// For an unfinished archive: where it was cut and what was read.
     pub recovery: Option<String>,
+    /// The checkpoint is the wall-time one beside the archive ([`wall_checkpoint`]).
+    pub from_wall_checkpoint: bool,
+    /// What was set aside (a wall-time checkpoint that is damaged, another run's, or ahead
+    /// of the archive), for the user.
+    pub warnings: Vec<String>,
 }
 
 /// Finds the last restart checkpoint of an archive.
@@ -167,19 +177,21 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     let md = archive::run_metadata(path)?;
     let mut config = archive::config_of(&md)?;
     let name = md.get(key::NAME).cloned().unwrap_or_default();
-    let int = |k: &str, default: Option<u64>| -> Result<u64, ArchiveError> {
-        match (md.get(k), default) {
-            (Some(v), _) => v
-                .parse::<u64>()
-                .ok()
-                .filter(|v| *v > 0)
-                .ok_or_else(|| ArchiveError::Config(format!("{k} = {v:?} is not a positive integer"))),
-            (None, Some(d)) => Ok(d),
-            (None, None) => Err(ArchiveError::Config(format!("no {k} key"))),
-        }
-    };
-    let log_every = int(key::LOG_EVERY, None)?;
-    let checkpoint_every = int(key::CHECKPOINT_EVERY, Some(CHECKPOINT_EVERY))?;
+    let log_every = positive(&md, key::LOG_EVERY, None)?;
+    let checkpoint_every = positive(&md, key::CHECKPOINT_EVERY, Some(CHECKPOINT_EVERY))?;
+    // The wall-time checkpoint beside the archive, if it is this run's (one that is damaged
+    // or another's is set aside with a warning: the archive's own checkpoints still hold).
+    let field = |k: &str| md.get(k).map_or("", String::as_str);
+    let identity = wall_checkpoint::identity(field(key::NAME), field(key::STARTED), field(key::CONFIG));
+    let side_path = wall_checkpoint::path_for(path);
+    let mut warnings = Vec::new();
+    let side = wall_checkpoint::read(&side_path, identity)
+        .unwrap_or_else(|e| {
+            warnings.push(format!("{} set aside: {e}", side_path.display()));
+            None
+        })
+        .filter(|c| c.restart.is_some());
+    let (mut side_time, mut from_wall) = (None, false);
     let mut best: Option<proto::CableState> = None;
     let mut last_step = 0;
     let mut lagged = false;
@@ -191,6 +203,9 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
                 Item::Initial { checkpoint, .. } => checkpoint,
                 Item::Step(s) => {
                     last_step = s.step();
+                    if side.as_ref().is_some_and(|c| c.step == s.step()) {
+                        side_time = Some(s.diag.time);
+                    }
                     s.checkpoint
                 }
                 Item::End => None,
@@ -202,6 +217,16 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
             Ok(true)
         },
     )?;
+    if let Some(c) = side {
+        match later_checkpoint(c, side_time, best.as_ref(), last_step) {
+            Ok(Some(c)) => {
+                best = Some(c);
+                from_wall = true;
+            }
+            Ok(None) => {}
+            Err(e) => warnings.push(format!("{} set aside: {e}", side_path.display())),
+        }
+    }
     let recovery = read.recovery();
     // An archive without `newton_jacobian_age` whose checkpoints carry a Newton matrix was
     // written by the builds that lagged the matrix before they archived the key
@@ -254,7 +279,41 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
         ended,
         last_step,
         recovery,
+        from_wall_checkpoint: from_wall,
+        warnings,
     })
+}
+
+/// The metadata's positive integer `k` (`default` where it has none).
+fn positive(md: &BTreeMap<String, String>, k: &str, default: Option<u64>) -> Result<u64, ArchiveError> {
+    match (md.get(k), default) {
+        (Some(v), _) => v
+            .parse::<u64>()
+            .ok()
+            .filter(|v| *v > 0)
+            .ok_or_else(|| ArchiveError::Config(format!("{k} = {v:?} is not a positive integer"))),
+        (None, Some(d)) => Ok(d),
+        (None, None) => Err(ArchiveError::Config(format!("no {k} key"))),
+    }
+}
+
+/// The wall-time checkpoint `c` where it is later than the archive's last checkpoint `best`
+/// and the archive holds its step at its time (`at`: the archive's time of that step, if it
+/// holds it; `last_step`: its last).
+fn later_checkpoint(
+    c: proto::CableState,
+    at: Option<f64>,
+    best: Option<&proto::CableState>,
+    last_step: u64,
+) -> Result<Option<proto::CableState>, String> {
+    if best.is_some_and(|b| c.step <= b.step) {
+        return Ok(None);
+    }
+    match at {
+        Some(t) if t == c.time => Ok(Some(c)),
+        Some(t) => Err(format!("its step {} is at t = {}, the archive's at t = {t}", c.step, c.time)),
+        None => Err(format!("the archive holds no step {} (it ends at step {last_step})", c.step)),
+    }
 }
 
 impl ResumePoint {

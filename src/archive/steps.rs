@@ -62,7 +62,8 @@ pub enum Item {
 pub struct Cadence {
     /// Shapes were logged every this many steps.
     pub log_every: u64,
-    /// Checkpoints were written every this many steps, and at every flushed step.
+    /// Checkpoints were written every this many steps (and, by earlier builds, at every
+    /// flushed step).
     pub checkpoint_every: u64,
     /// The scene's step (what a step of an archive written before adaptive steps took).
     pub dt: f64,

@@ -95,7 +95,8 @@ pub mod key {
     pub const FORMAT_VERSION: &str = "format_version";
     /// MCAP only: the mcap crate's version.
     pub const MCAP_CRATE: &str = "mcap_crate";
-    /// MCAP only: steps between restart checkpoints (besides the flushed steps).
+    /// MCAP only: steps between restart checkpoints (besides the start and the end;
+    /// archives of earlier builds also hold one at every flushed step).
     pub const CHECKPOINT_EVERY: &str = "checkpoint_every";
     /// MCAP only: steps planned.
     pub const STEPS_PLANNED: &str = "steps_planned";

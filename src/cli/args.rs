@@ -106,8 +106,8 @@ pub struct ResumeArgs {
     /// Do not write the recording (`NAME.rrd`).
     #[arg(long)]
     pub no_rrd: bool,
-    /// Close an MCAP chunk, flush the recording and write a checkpoint at least every
-    /// SECONDS of wall time (0.01 ..= 3600).
+    /// Close an MCAP chunk and write the wall-time checkpoint beside the archive at least
+    /// every SECONDS of wall time (0.01 ..= 3600): what a killed run loses at most, about.
     #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
     pub flush_every: f64,
     /// A restart checkpoint every STEPS steps as well (default: the run's own cadence).
@@ -359,12 +359,13 @@ pub struct RunArgs {
     /// default: the scene's `outputs.log_every`, 50 unless it says otherwise).
     #[arg(long)]
     pub log_every: Option<u64>,
-    /// Close an MCAP chunk and flush the recording at least every SECONDS of wall time
-    /// (0.01 ..= 3600): what a killed run loses at most, about.
+    /// Close an MCAP chunk and write the wall-time checkpoint beside the archive at least
+    /// every SECONDS of wall time (0.01 ..= 3600): what a killed run loses at most, about.
     #[arg(long, default_value_t = DEFAULT_FLUSH_EVERY.as_secs_f64(), value_name = "SECONDS")]
     pub flush_every: f64,
     /// A restart checkpoint (`cablesim resume` continues from the last one) every STEPS steps,
-    /// besides the start, the end and every flushed step (1 ..= 10^12).
+    /// besides the start and the end (1 ..= 10^12); the last flushed step's is kept beside
+    /// the archive.
     #[arg(long, default_value_t = CHECKPOINT_EVERY, value_name = "STEPS")]
     pub checkpoint_every: u64,
 }

@@ -345,7 +345,7 @@ fn what_is_on_disk(json: &std::path::Path) -> String {
     }
     if rrd.is_file() {
         out += &format!(
-            "  the recording {} holds the steps flushed before the failure (`rerun rrd verify` reads it); a resume \
+            "  the recording {} holds the steps written before the failure (`rerun rrd verify` reads it); a resume \
              rewrites it whole\n",
             rrd.display()
         );
@@ -427,6 +427,9 @@ fn resume(
     if let Some(w) = &point.recovery {
         eprintln!("warning: {}: {w}", a.file.display());
     }
+    for w in &point.warnings {
+        eprintln!("warning: {w}");
+    }
     let dir = a.file.parent().map(std::path::Path::to_path_buf).unwrap_or_default();
     let stem = a.file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let json = dir.join(format!("{stem}.summary.json"));
@@ -467,6 +470,7 @@ fn resume(
         connect: None,
     };
     let mcap = McapSink::new(&mcap_tmp)
+        .continuing(&a.file)
         .with_metadata(cablesim::output::topics::key::RESUMED_FROM, format!("{k} ({})", a.file.display()));
     let outputs = Outputs::new(&targets, Some(mcap));
     let opts = RunOptions {
@@ -477,10 +481,11 @@ fn resume(
     let stop = signals::stop_flag()?;
     if !a.quiet {
         eprintln!(
-            "resuming {} at step {k} of {} (t = {:.6} s; the archive holds {} steps)",
+            "resuming {} at step {k} of {} (t = {:.6} s{}; the archive holds {} steps)",
             point.name,
             scenario.steps,
             point.time(),
+            if point.from_wall_checkpoint { ", the wall-time checkpoint" } else { "" },
             point.last_step
         );
     }

@@ -12,7 +12,9 @@ pub mod replay;
 mod rerun_sink;
 mod summary;
 
-pub use cablesim_archive::{archive, mcap_read, outcome, proto, recover, resume, steps, topics, McapSink};
+pub use cablesim_archive::{
+    archive, mcap_read, outcome, proto, recover, resume, steps, topics, wall_checkpoint, McapSink,
+};
 pub use files::FileSinks;
 pub use progress::ProgressSink;
 pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording};

@@ -522,7 +522,7 @@ impl RerunSink {
             (Some(re), Some(l1)) => Some((re.as_ref(), l1)),
             _ => None,
         };
-        let lg = self.logger.as_mut().expect("started");
+        let lg = lg_of(&mut self.logger)?;
         lg.shape(r.step(), r.time(), s.positions, s.stretch, s.loop_ranges, reference)
     }
 }
@@ -573,6 +573,15 @@ fn log_statics(rec: &rerun::RecordingStream, layout: &Layout) -> Result<(), Sink
     Ok(())
 }
 
+/// The logger of a started sink (the runner and the archive readers hand records in order:
+/// this is the error, not a panic, should one not).
+fn lg_of(logger: &mut Option<RerunLogger>) -> Result<&mut RerunLogger, SinkError> {
+    logger.as_mut().ok_or_else(|| SinkError::Backend {
+        sink: "rerun",
+        source: Box::<dyn std::error::Error + Send + Sync>::from("a record before the recording was started"),
+    })
+}
+
 impl Sink for RerunSink {
     fn start(&mut self, ctx: &RunContext, initial: &StepRecord) -> Result<(), SinkError> {
         let o = &ctx.config.outputs;
@@ -598,7 +607,7 @@ impl Sink for RerunSink {
         )?);
         self.reference = ctx.reference.clone();
         self.shape(initial)?;
-        let lg = self.logger.as_mut().expect("opened");
+        let lg = lg_of(&mut self.logger)?;
         if lg.layout.loops {
             let looping = initial.state.is_some_and(|s| !s.loop_ranges.is_empty());
             lg.set_looping(0, 0.0, looping)?;
@@ -618,7 +627,7 @@ impl Sink for RerunSink {
     }
 
     fn step(&mut self, r: &StepRecord) -> Result<(), SinkError> {
-        let lg = self.logger.as_mut().expect("started");
+        let lg = lg_of(&mut self.logger)?;
         lg.scalars(r.step(), r.time(), series_row(&r.stats), r.residuals)?;
         for e in r.loop_events {
             lg.loop_event(e)?;
@@ -626,8 +635,13 @@ impl Sink for RerunSink {
         if r.log_shape {
             self.shape(r)?;
         }
-        if r.flush {
-            self.logger.as_mut().expect("started").flush()?;
+        // A live viewer is sent what is buffered at each wall-time flush.  A file's chunks
+        // are cut by row counts alone: where the flushes fall depends on the machine's
+        // speed, and the recording must not (a fresh, a resumed and a replayed run write the
+        // same chunks).  After a kill the archive is the record (`cablesim resume` rewrites
+        // the recording from it).
+        if r.flush && (self.targets.spawn || self.targets.connect.is_some()) {
+            lg_of(&mut self.logger)?.flush()?;
         }
         Ok(())
     }
@@ -639,7 +653,7 @@ impl Sink for RerunSink {
         if last.log_shape {
             self.shape(last)?;
         }
-        let mut lg = self.logger.take().expect("checked");
+        let Some(mut lg) = self.logger.take() else { return Ok(()) };
         let (text, failed) = o.text();
         lg.outcome(o.steps, o.time, &text, failed)?;
         let (step, time) = lg.last;

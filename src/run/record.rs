@@ -23,10 +23,11 @@ pub struct StateView<'a> {
     /// Live loops as node ranges (first, last, first, last, ...); filled where the record
     /// logs the shape or is a checkpoint.
     pub loop_ranges: &'a [u32],
-    /// The three older levels the 5-level scheme restarts from; set on checkpoints.
+    /// The three older levels the 5-level scheme restarts from; set on checkpoints and
+    /// flushed levels.
     pub history: Option<&'a [Vec<V2>]>,
     /// The rest of the stepper's state (accelerations, energy budget, loop tracker, ...);
-    /// set on checkpoints, with `history`.
+    /// set with `history`.
     pub restart: Option<&'a Restart>,
 }
 
@@ -48,7 +49,10 @@ pub struct StepRecord<'a> {
     pub checkpoint: bool,
     /// The outputs write what they buffer through to their files after this level (the
     /// runner's wall-time cadence, [`crate::RunOptions::flush_every`]: what a killed
-    /// run can lose).  Archived, so a replay flushes at the same steps.
+    /// run can lose), and the level's restart state is kept beside the archive.  Where
+    /// these fall depends on the machine's speed, so no output lets them change its data:
+    /// the archive closes a chunk, the recording's chunks stay where the step counts put
+    /// them.
     pub flush: bool,
     /// L1 profile error against the scene's reference where it has one, on logged shapes.
     pub reference_error: Option<f64>,
@@ -194,7 +198,7 @@ pub struct RunContext<'a> {
     pub steps: u64,
     /// Shape decimation: the shape is logged every this many steps.
     pub log_every: u64,
-    /// A restart checkpoint every this many steps (besides the flushed steps).
+    /// A restart checkpoint every this many steps (and at the start and the end).
     pub checkpoint_every: u64,
     /// Wall-clock start of the run, ns since the Unix epoch (archived: a replay has the
     /// run's, not its own).

@@ -101,12 +101,15 @@ fn record<'a>(
     restart: &'a mut Option<Restart>,
     reference: Option<&dyn Reference>,
 ) -> StepRecord<'a> {
-    if log_shape || checkpoint {
+    // A flushed level carries what a checkpoint does: the archive's writer keeps it beside
+    // the archive as the wall-time checkpoint (not in the archive: see `StepRecord::flush`).
+    let restart_point = checkpoint || flush;
+    if log_shape || restart_point {
         loop_node_ranges(s.loop_tracker(), ranges);
     } else {
         ranges.clear();
     }
-    *restart = checkpoint.then(|| s.restart());
+    *restart = restart_point.then(|| s.restart());
     let reference_error = match (log_shape, reference) {
         (true, Some(r)) => Some(l1_error(r, s.positions(), s.time())),
         _ => None,
@@ -120,7 +123,7 @@ fn record<'a>(
             velocities: s.velocities(),
             stretch: s.stretch(),
             loop_ranges: ranges,
-            history: checkpoint.then(|| &s.history()[1..]),
+            history: restart_point.then(|| &s.history()[1..]),
             restart: restart.as_ref(),
         }),
         log_shape,
@@ -257,14 +260,14 @@ fn drive(
                     if flush {
                         flushed = Instant::now();
                     }
-                    // A flushed step is also a checkpoint: what a kill leaves on disk ends
-                    // (up to chunks closed by size since) at a restart point.
+                    // Checkpoints fall on step counts only, so the archive does not depend on
+                    // the machine's speed; a flushed step's restart state goes beside it.
                     let rec = record(
                         &stepper,
                         stats,
                         true,
                         states && k.is_multiple_of(log_every),
-                        states && (flush || k.is_multiple_of(checkpoint_every)),
+                        states && k.is_multiple_of(checkpoint_every),
                         cfg.outputs.residuals,
                         flush,
                         &mut ranges,

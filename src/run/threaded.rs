@@ -281,7 +281,7 @@ impl<S: Sink + Send + 'static> Sink for Threaded<S> {
         if let Some(e) = self.reported() {
             return Err(e);
         }
-        self.batch.push(record, record.log_shape || record.checkpoint);
+        self.batch.push(record, record.log_shape || record.checkpoint || record.flush);
         let n = self.batch.len;
         if n >= BATCH
             || record.flush

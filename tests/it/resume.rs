@@ -248,22 +248,32 @@ fn differing(a: &serde_json::Value, b: &serde_json::Value) -> Vec<String> {
     a.keys().chain(b.keys()).filter(|k| a.get(*k) != b.get(*k)).cloned().collect()
 }
 
-fn run(dir: &Path, name: &str, scheme: &str, inner: &str, steps: u64) -> std::process::Child {
-    cablesim()
-        // One recording start time for every run (the resumed one keeps its killed run's):
-        // the recordings then compare equal.
-        .env("SOURCE_DATE_EPOCH", "1765670400")
+/// A run of the pressure impact, flushed every `flush` seconds of wall time (`None`: the
+/// default cadence, 1 s).
+fn run(
+    dir: &Path,
+    name: &str,
+    scheme: &str,
+    inner: &str,
+    steps: u64,
+    flush: Option<&str>,
+) -> std::process::Child {
+    let mut c = cablesim();
+    // One recording start time for every run (the resumed one keeps its killed run's):
+    // the recordings then compare equal.
+    c.env("SOURCE_DATE_EPOCH", "1765670400")
         .args(["run", "pressure-impact", "--scheme", scheme, "--inner", inner, "--steps", &steps.to_string()])
-        // No wall-time cadence: flushes (and the chunks they cut) would differ from run to
-        // run; the kills then come at moments the size-closed chunks define.
-        .args(["--checkpoint-every", "250", "--flush-every", "3600", "--quiet", "--name", name, "--out"])
-        .arg(dir)
-        .spawn()
-        .unwrap()
+        .args(["--checkpoint-every", "2500", "--quiet", "--name", name, "--out"])
+        .arg(dir);
+    if let Some(f) = flush {
+        c.args(["--flush-every", f]);
+    }
+    c.spawn().unwrap()
 }
 
+/// `cablesim resume FILE` at the default flush cadence.
 fn resume(file: &Path) -> (i32, String) {
-    let out = cablesim().args(["resume", "--quiet", "--flush-every", "3600"]).arg(file).output().unwrap();
+    let out = cablesim().args(["resume", "--quiet"]).arg(file).output().unwrap();
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
@@ -282,6 +292,7 @@ fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupte
     let dir = tempdir("resume-kill");
     let mut rng = Rng(0x5eed_cab1_e000_0001);
     let mut report = Vec::new();
+    let mut walls = 0;
     for (scheme, inner) in COMBOS {
         // RK4 costs ~8x Newton per step here: fewer steps, the same crossing of the first
         // interaction (loops from step ~2,900).
@@ -290,19 +301,24 @@ fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupte
         // The same name in two folders: the recording's id and name are the run's name.
         let name = format!("run-{tag}");
         let whole = dir.join(format!("whole-{tag}"));
-        let status = run(&whole, &name, scheme, inner, steps).wait().unwrap();
+        // The uninterrupted run flushes every 10 ms (as a machine far slower than this one
+        // would at the default cadence: a flush every few steps); the killed runs at the
+        // default cadence and every 50 ms.  Where the flushes fall must not show in the files.
+        let status = run(&whole, &name, scheme, inner, steps, Some("0.01")).wait().unwrap();
         assert!(status.success(), "{tag}: the uninterrupted run");
         let reference = messages(&whole.join(format!("{name}.mcap")));
+        let whole_size = std::fs::metadata(whole.join(format!("{name}.mcap"))).unwrap().len();
         let reference_summary = summary(&whole.join(format!("{name}.summary.json")));
         assert!(!reference_summary["loops"].as_array().unwrap().is_empty(), "{tag}: loops formed");
-        for kill in 0..2 {
+        for (kill, flush) in [None, Some("0.05")].into_iter().enumerate() {
             let at = dir.join(format!("killed-{tag}-{kill}"));
             let file = at.join(format!("{name}.mcap"));
-            let mut child = run(&at, &name, scheme, inner, steps);
-            // Past the first chunks (the run's metadata and a few hundred steps), then a
-            // random moment.
-            wait_for_size(&mut child, &file, 300_000);
-            std::thread::sleep(std::time::Duration::from_millis(rng.next() % 400));
+            let mut child = run(&at, &name, scheme, inner, steps, flush);
+            // A random moment between a fifth and four fifths of the way (by the archive's
+            // size: the same share of the run on a fast machine and a slow one).
+            let share = 0.2 + 0.6 * (rng.next() % 1000) as f64 / 1000.0;
+            wait_for_size(&mut child, &file, (share * whole_size as f64) as u64);
+            std::thread::sleep(std::time::Duration::from_millis(rng.next() % 20));
             let _ = child.kill();
             let finished_anyway = child.wait().unwrap().success();
             let cut = messages_or_cut(&file);
@@ -323,11 +339,20 @@ fn runs_killed_with_sigkill_at_random_moments_and_resumed_equal_the_uninterrupte
             );
             assert_same_recording(&whole.join(format!("{name}.rrd")), &at.join(format!("{name}.rrd")), &what);
             let md = archive::run_metadata(&file).unwrap();
-            assert!(md.contains_key("resumed_from_step"), "{what}: the archive says it was resumed");
-            report.push(format!("{what}: resumed, equal"));
+            let from = md.get("resumed_from_step").unwrap_or_else(|| panic!("{what}: says it was resumed"));
+            let k: u64 = from.split(' ').next().unwrap().parse().unwrap();
+            // Not a multiple of the archive's cadence: the wall-time checkpoint.
+            walls += usize::from(!k.is_multiple_of(2500));
+            assert!(
+                !cablesim::output::wall_checkpoint::path_for(&file).exists(),
+                "{what}: the finished run removed its wall-time checkpoint"
+            );
+            report.push(format!("{what}: resumed from step {k}, equal"));
         }
     }
     eprintln!("{}", report.join("\n"));
+    // Kills at 50 ms flushes fall after one in nearly every case (10 kills).
+    assert!(walls >= 2, "a resume from a wall-time checkpoint among them:\n{}", report.join("\n"));
 }
 
 /// How much of an archive a reader gets (for the report): steps read.
@@ -344,7 +369,7 @@ fn a_run_killed_after_its_archive_but_before_its_summary_is_finished_again_from_
         let name = format!("done-{scheme}");
         let (whole, at) = (dir.join(format!("whole-{scheme}")), dir.join(format!("cut-{scheme}")));
         for d in [&whole, &at] {
-            assert!(run(d, &name, scheme, "newton", 600).wait().unwrap().success(), "{scheme}");
+            assert!(run(d, &name, scheme, "newton", 600, None).wait().unwrap().success(), "{scheme}");
         }
         let json = at.join(format!("{name}.summary.json"));
         if scheme == "leapfrog" {
@@ -424,5 +449,81 @@ fn resume_refuses_what_it_cannot_continue_and_writes_nothing() {
         let (code, err) = resume(&f);
         assert_eq!(code, 2, "{}: {err}", f.display());
         assert!(err.starts_with("error: "), "{err}");
+    }
+}
+
+/// `resume` continues from the wall-time checkpoint beside a cut archive where it is later
+/// than the archive's last checkpoint, and sets aside one that is damaged, another run's, or
+/// of a step the cut archive does not hold (with a warning), continuing from the archive's.
+#[test]
+fn resume_takes_the_wall_time_checkpoint_where_it_is_the_runs_and_sets_aside_any_other() {
+    use cablesim::output::wall_checkpoint;
+    let dir = tempdir("resume-wall");
+    let run_to = |d: &Path, every: &str| {
+        let out = cablesim()
+            .env("SOURCE_DATE_EPOCH", "1765670400")
+            .args(["run", "pressure-impact", "--steps", "3000", "--checkpoint-every", every, "--quiet"])
+            .args(["--no-rrd", "--name", "w", "--out"])
+            .arg(d)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        d.join("w.mcap")
+    };
+    // The run's archive (checkpoints at 0, 1000, 2000 and the end), and the same run
+    // checkpointed every 700 steps: its step-2100 checkpoint is the state a wall-time
+    // checkpoint of step 2100 would hold.
+    let whole = run_to(&dir.join("whole"), "1000");
+    let fine = run_to(&dir.join("fine"), "700");
+    let checkpoint_at = |file: &Path, step: u64| {
+        messages(file)
+            .into_iter()
+            .find_map(|(_, _, r)| match r {
+                Record::Checkpoint(c) if c.step == step => Some(c),
+                _ => None,
+            })
+            .unwrap()
+    };
+    let md = archive::run_metadata(&whole).unwrap();
+    let field = |k: &str| md[k].clone();
+    let id = wall_checkpoint::identity(&field("name"), &field("started_unix_ns"), &field("config"));
+    // A cut of the archive that holds steps past 2100 but not 2800 (its chunks hold ~700
+    // steps each).
+    let bytes = std::fs::read(&whole).unwrap();
+    let cut_dir = dir.join("cut");
+    std::fs::create_dir_all(&cut_dir).unwrap();
+    let cut = cut_dir.join("w.mcap");
+    let mut found = None;
+    for k in 1..60 {
+        std::fs::write(&cut, &bytes[..bytes.len() * k / 60]).unwrap();
+        let p = cablesim::output::resume::resume_point(&cut);
+        if let Some(p) = p.ok().filter(|p| p.last_step > 2100 && p.last_step < 2800) {
+            found = Some((k, p.last_step));
+            break;
+        }
+    }
+    let (k, held) = found.expect("a cut between steps 2100 and 2800");
+    let side = wall_checkpoint::path_for(&cut);
+    let reference = messages(&whole);
+    let resume_loud = |file: &Path| {
+        let out = cablesim().args(["resume"]).arg(file).output().unwrap();
+        (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let cases: [(&str, Vec<u8>, &str); 4] = [
+        ("the run's", wall_checkpoint::encode(id, &checkpoint_at(&fine, 2100)), "the wall-time checkpoint"),
+        ("damaged", b"CSWCKPT1 not really".to_vec(), "set aside: not a cablesim wall-time checkpoint"),
+        ("another run's", wall_checkpoint::encode(id ^ 1, &checkpoint_at(&fine, 2100)), "another run"),
+        ("past the cut", wall_checkpoint::encode(id, &checkpoint_at(&fine, 2800)), "holds no step 2800"),
+    ];
+    for (what, side_bytes, says) in cases {
+        std::fs::write(&cut, &bytes[..bytes.len() * k / 60]).unwrap();
+        std::fs::write(&side, &side_bytes).unwrap();
+        let (code, err) = resume_loud(&cut);
+        assert_eq!(code, 0, "{what}: {err}");
+        assert!(err.contains(says), "{what} (cut holding {held} steps): {err}");
+        let from = if what == "the run's" { "2100" } else { "2000" };
+        assert!(err.contains(&format!("at step {from} of 3000")), "{what}: {err}");
+        assert!(messages(&cut) == reference, "{what}: the resumed archive's messages differ");
+        assert!(!side.exists(), "{what}: the finished run removed its wall-time checkpoint");
     }
 }

@@ -466,8 +466,9 @@ pub struct StepDiagnostics {
     /// Loops alive after the step.
     #[prost(uint32, tag = "18")]
     pub loops: u32,
-    /// The outputs were flushed after this step (the run's wall-time cadence): a replay
-    /// flushes its recording at the same steps, so it has the same chunks.
+    /// Archives of earlier builds: the outputs were flushed after this step (the run's
+    /// wall-time cadence) and a checkpoint was archived with it.  Always false now: where
+    /// the flushes fall depends on the machine's speed and is not archived.
     #[prost(bool, tag = "19")]
     pub flushed: bool,
     /// An estimate of the step's local error in the positions, the largest over the nodes,

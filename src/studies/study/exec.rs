@@ -241,7 +241,8 @@ pub fn run_one(
     );
     let mut archive = McapSink::new(&mcap_out);
     if let Some(p) = &point {
-        archive = archive.with_metadata(cablesim_output::topics::key::RESUMED_FROM, p.step().to_string());
+        let from = p.step().to_string();
+        archive = archive.continuing(&mcap).with_metadata(cablesim_output::topics::key::RESUMED_FROM, from);
     }
     let mut out = RunSinks {
         summary: SummarySink::default(),
