@@ -218,6 +218,10 @@ pub struct ReplayArgs {
     /// Also stream to a spawned Rerun viewer.
     #[arg(long)]
     pub spawn: bool,
+    /// The address the spawned viewer listens on: 127.0.0.1 (this machine only) unless
+    /// given; 0.0.0.0 or :: shares the live run with the network, on purpose.
+    #[arg(long, requires = "spawn", value_name = "IP")]
+    pub bind: Option<std::net::IpAddr>,
     /// Also stream to a Rerun viewer at this URL.
     #[arg(long)]
     pub connect: Option<String>,
@@ -352,6 +356,10 @@ pub struct RunArgs {
     /// Also stream to a spawned Rerun viewer (needs `rerun` on PATH).
     #[arg(long)]
     pub spawn: bool,
+    /// The address the spawned viewer listens on: 127.0.0.1 (this machine only) unless
+    /// given; 0.0.0.0 or :: shares the live run with the network, on purpose.
+    #[arg(long, requires = "spawn", value_name = "IP")]
+    pub bind: Option<std::net::IpAddr>,
     /// Also stream to a Rerun viewer at this URL (rerun+http://HOST:PORT/proxy).
     #[arg(long)]
     pub connect: Option<String>,

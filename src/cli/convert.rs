@@ -320,6 +320,7 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
         rerun: RerunTargets {
             file: c.outputs.rrd.then_some(rrd),
             spawn: a.spawn,
+            bind: a.bind,
             connect: a.connect.clone(),
         },
         mcap: c.outputs.mcap.then(|| a.out.join(format!("{name}.mcap"))),
@@ -338,7 +339,12 @@ pub fn replay(a: &ReplayArgs) -> (PathBuf, RerunTargets) {
     let rrd = a.rrd.clone().unwrap_or_else(|| a.file.with_extension("replay.rrd"));
     (
         rrd.clone(),
-        RerunTargets { file: (!a.no_rrd).then_some(rrd), spawn: a.spawn, connect: a.connect.clone() },
+        RerunTargets {
+            file: (!a.no_rrd).then_some(rrd),
+            spawn: a.spawn,
+            bind: a.bind,
+            connect: a.connect.clone(),
+        },
     )
 }
 

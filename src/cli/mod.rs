@@ -464,11 +464,8 @@ fn resume(
     let k = point.step();
     let rrd = dir.join(format!("{stem}.rrd"));
     let (mcap_tmp, rrd_tmp) = (resuming_name(&a.file), resuming_name(&rrd));
-    let targets = cablesim::output::RerunTargets {
-        file: (!a.no_rrd).then(|| rrd_tmp.clone()),
-        spawn: false,
-        connect: None,
-    };
+    let targets =
+        cablesim::output::RerunTargets { file: (!a.no_rrd).then(|| rrd_tmp.clone()), ..Default::default() };
     let mcap = McapSink::new(&mcap_tmp)
         .continuing(&a.file)
         .with_metadata(cablesim::output::topics::key::RESUMED_FROM, format!("{k} ({})", a.file.display()));

@@ -48,6 +48,11 @@ fn err(e: impl std::error::Error + Send + Sync + 'static) -> SinkError {
     SinkError::Backend { sink: "rerun", source: Box::new(e) }
 }
 
+/// Where a spawned viewer listens unless told otherwise: this machine only.  The Rerun
+/// CLI's own default is every interface (0.0.0.0), and its gRPC proxy hands the run's stream
+/// to any viewer that connects.
+pub const LOOPBACK: std::net::IpAddr = std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST);
+
 /// Where the recording goes besides (or instead of) the file.
 #[derive(Debug, Clone, Default)]
 pub struct RerunTargets {
@@ -55,6 +60,8 @@ pub struct RerunTargets {
     pub file: Option<std::path::PathBuf>,
     /// Spawn a viewer and stream to it.
     pub spawn: bool,
+    /// The address the spawned viewer listens on (`None`: [`LOOPBACK`], this machine only).
+    pub bind: Option<std::net::IpAddr>,
     /// Stream to a viewer at this URL (`rerun+http://host:port/proxy`).
     pub connect: Option<String>,
 }
@@ -225,7 +232,10 @@ impl RerunLogger {
         // Spawn (and fail) before creating the file, so a missing viewer leaves no empty file.
         let mut url = targets.connect.clone();
         if targets.spawn {
-            let info = rerun::spawn(&rerun::SpawnOptions::default()).map_err(err)?;
+            let bind = targets.bind.unwrap_or(LOOPBACK);
+            let opts =
+                rerun::SpawnOptions { extra_args: vec![format!("--bind={bind}")], ..Default::default() };
+            let info = rerun::spawn(&opts).map_err(err)?;
             url = Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();

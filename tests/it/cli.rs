@@ -507,3 +507,100 @@ fn the_binary_is_position_independent() {
     assert_eq!(&elf[..4], b"\x7fELF");
     assert_eq!(u16::from_le_bytes([elf[16], elf[17]]), 3, "not a PIE (ET_DYN)");
 }
+
+/// The listening TCP sockets on `port` (IPv4 and IPv6): each one's local address and the
+/// inode of its socket, read from /proc/net (what `ss -ltn` prints).
+fn listening_on(port: u16) -> Vec<(String, String)> {
+    let mut found = Vec::new();
+    for table in ["/proc/net/tcp", "/proc/net/tcp6"] {
+        let text = std::fs::read_to_string(table).unwrap_or_default();
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            // local_address is ADDR:PORT in hex; state 0A is LISTEN; the inode is field 9.
+            let Some((addr, p)) = f.get(1).and_then(|a| a.split_once(':')) else { continue };
+            if f.get(3) == Some(&"0A") && u16::from_str_radix(p, 16) == Ok(port) {
+                let shown = match addr.len() {
+                    8 => {
+                        let b = u32::from_str_radix(addr, 16).unwrap().to_le_bytes();
+                        std::net::Ipv4Addr::from(b).to_string()
+                    }
+                    _ => format!("ipv6 {addr}"),
+                };
+                found.push((shown, f[9].to_string()));
+            }
+        }
+    }
+    found
+}
+
+/// Kills the processes that hold the socket of `inode`.
+fn kill_holders(inode: &str) {
+    let target = format!("socket:[{inode}]");
+    for p in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = p.file_name().to_string_lossy().parse::<i32>() else { continue };
+        let fds = std::fs::read_dir(p.path().join("fd")).into_iter().flatten().flatten();
+        if fds
+            .into_iter()
+            .any(|fd| std::fs::read_link(fd.path()).is_ok_and(|l| l.to_string_lossy() == target))
+        {
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+    }
+}
+
+/// `run --spawn` starts the viewer bound to 127.0.0.1 (the Rerun CLI's own default is every
+/// interface, and its gRPC proxy hands the run to any viewer that connects); `--bind` shares
+/// it on purpose.  The spawned `rerun` is the real CLI serving gRPC without a window (a
+/// wrapper first on PATH adds `--serve-grpc`: there is no display here).
+#[test]
+fn a_spawned_viewer_listens_on_loopback_unless_told_otherwise() {
+    const PORT: u16 = 9876; // the SDK's spawn port
+    assert!(listening_on(PORT).is_empty(), "something already listens on {PORT}: {:?}", listening_on(PORT));
+    let dir = tempdir("spawn-bind");
+    let real = crate::archive::venv_bin().join("rerun");
+    let wrapper = dir.join("bin/rerun");
+    std::fs::create_dir_all(wrapper.parent().unwrap()).unwrap();
+    std::fs::write(&wrapper, format!("#!/bin/sh\nexec {} \"$@\" --serve-grpc\n", real.display())).unwrap();
+    Command::new("chmod").arg("755").arg(&wrapper).status().unwrap();
+    let path =
+        format!("{}:{}", wrapper.parent().unwrap().display(), std::env::var("PATH").unwrap_or_default());
+    for (bind, expected) in [(None, "127.0.0.1"), (Some("0.0.0.0"), "0.0.0.0")] {
+        let mut c = cablesim();
+        c.env("PATH", &path).args(["run", "pressure-impact", "--steps", "300", "--spawn", "--quiet"]);
+        if let Some(b) = bind {
+            c.args(["--bind", b]);
+        }
+        // The detached viewer inherits the run's stdout and stderr: to files, not pipes
+        // (a pipe would stay open as long as the viewer lives).
+        let log = dir.join("run.log");
+        c.args(["--no-rrd", "--no-mcap", "--out"]).arg(dir.join("out"));
+        c.stdout(std::process::Stdio::null()).stderr(std::fs::File::create(&log).unwrap());
+        let status = c.status().unwrap();
+        // The viewer is detached: it outlives the run, still listening.
+        let mut socks = listening_on(PORT);
+        for _ in 0..100 {
+            if !socks.is_empty() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            socks = listening_on(PORT);
+        }
+        for (_, inode) in &socks {
+            kill_holders(inode);
+        }
+        assert!(status.success(), "{bind:?}: {}", std::fs::read_to_string(&log).unwrap_or_default());
+        let addrs: Vec<&str> = socks.iter().map(|(a, _)| a.as_str()).collect();
+        assert_eq!(addrs, [expected], "--bind {bind:?}: the viewer listens on {addrs:?}");
+        for _ in 0..100 {
+            if listening_on(PORT).is_empty() {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    }
+    // --bind is for a spawned viewer only, and takes an address.
+    for args in [&["--bind", "127.0.0.1"][..], &["--spawn", "--bind", "localhost"]] {
+        let out = cablesim().args(["run", "pressure-impact", "--steps", "5"]).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+}

@@ -236,7 +236,7 @@ pub fn run_one(
     let (rrd_out, mcap_out) =
         if resumed { (resuming_name(&rrd), resuming_name(&mcap)) } else { (rrd.clone(), mcap.clone()) };
     let rerun = RerunSink::for_study(
-        RerunTargets { file: Some(rrd_out.clone()), spawn: false, connect: None },
+        RerunTargets { file: Some(rrd_out.clone()), ..Default::default() },
         study_recording(study, r),
     );
     let mut archive = McapSink::new(&mcap_out);
