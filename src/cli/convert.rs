@@ -74,17 +74,28 @@ fn int_in(parameter: &'static str, v: u64, lo: u64, hi: u64) -> Result<u64, Conf
 
 /// The scene a `run` names: a built-in name or a file, with the `--set` overrides (not yet
 /// checked: the shorthand flags come next).
-fn scene_of(a: &RunArgs) -> Result<Scene, SceneError> {
+fn scene_of(a: &RunArgs) -> Result<(Scene, String, String), SceneError> {
     let path = std::path::Path::new(&a.scene);
     let (text, origin, dir) = match cablesim::scenes::builtin(&a.scene) {
         Some(b) if !path.exists() => (b.text.to_string(), b.path.to_string(), None),
+        // A bare word that names no file: a mistyped scene name, not a missing file.
+        None if !path.exists() && !a.scene.contains(['/', '.']) => {
+            return Err(cablesim::scenes::unknown_scene(&a.scene))
+        }
         _ => {
             let text = std::fs::read_to_string(path)
                 .map_err(|source| SceneError::Io { path: a.scene.clone(), source })?;
             (text, a.scene.clone(), path.parent().map(|p| p.to_path_buf()))
         }
     };
-    load::parse_unchecked(&text, &origin, dir.as_deref(), &a.sets)
+    match load::parse_unchecked(&text, &origin, dir.as_deref(), &a.sets) {
+        Ok(scene) => Ok((scene, text, origin)),
+        // Bad keys: told with the checks of the rest of the file, all at once.
+        Err(e @ (SceneError::Key { .. } | SceneError::Several { .. })) => {
+            Err(load::parse(&text, &origin, dir.as_deref(), &a.sets).err().unwrap_or(e))
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Why a `run` was refused.
@@ -291,7 +302,7 @@ fn outputs(a: &RunArgs, c: &mut Scene) -> Result<(), RunRefused> {
 }
 
 pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
-    let mut c = scene_of(a)?;
+    let (mut c, text, origin) = scene_of(a)?;
     horizon_and_physics(a, &mut c)?;
     numerics(a, &mut c)?;
     outputs(a, &mut c)?;
@@ -305,13 +316,13 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
             .into());
         }
     }
-    c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
+    load::check(&c, &text, &origin, &a.sets)?;
     if let Some(cn) = a.courant {
         if !(cn.is_finite() && cn > 0.0 && cn <= 16.0) {
             return Err(bad("courant", cn, "expected 0 < courant <= 16").into());
         }
         c.set_courant(cn)?;
-        c.validate().map_err(|source| SceneError::Invalid { origin: a.scene.clone(), source })?;
+        c.validate().map_err(|source| SceneError::invalid(&a.scene, source))?;
     }
     // Named last, from the scene as it will run.
     let name = a.name.clone().unwrap_or_else(|| default_name(&c));

@@ -43,45 +43,73 @@ fn increasing(key: &str, times: impl Iterator<Item = f64>) -> Result<usize, Conf
 }
 
 impl Scene {
-    /// Checks every field against its range and the tables against each other.
+    /// Checks every field against its range and the tables against each other: the first
+    /// problem of [`Scene::problems`].
     pub fn validate(&self) -> Result<(), ConfigError> {
+        match self.problems().into_iter().next() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Every problem of the scene, in the order of its tables: each table's checks run
+    /// whatever another table's found (within a table, its first problem), so a file with
+    /// several mistakes is told all of them at once.  The checks that relate tables (a free
+    /// end needs a load, the reference fits the scene) run once the tables are right.
+    pub fn problems(&self) -> Vec<ConfigError> {
+        let mut out = Vec::new();
+        let note = |out: &mut Vec<ConfigError>, r: Result<(), ConfigError>| out.extend(r.err());
         if self.name.is_empty() || self.name.contains(['/', '\\']) {
-            return Err(bad(
+            out.push(bad(
                 "name",
                 format!("{:?}", self.name),
                 "expected a non-empty file stem without path separators",
             ));
         }
         let n = self.cable.cells;
-        if !(4..=1_000_000).contains(&n) {
-            return Err(bad("cable.cells", n, "expected an integer in [4, 1000000]"));
+        let cells = (4..=1_000_000).contains(&n);
+        if !cells {
+            out.push(bad("cable.cells", n, "expected an integer in [4, 1000000]"));
         }
         if let Law::MooneyRivlin { beta } = self.cable.law {
-            check_range("cable.beta", beta, 0.0, 1.0, false)?;
+            note(&mut out, check_range("cable.beta", beta, 0.0, 1.0, false));
         }
-        check_range("cable.mu", self.cable.mu, 0.0, 10.0, false)?;
-        self.check_numerics()?;
+        note(&mut out, check_range("cable.mu", self.cable.mu, 0.0, 10.0, false));
+        note(&mut out, self.check_numerics());
         if !(1..=1_000_000_000).contains(&self.outputs.log_every) {
-            return Err(bad(
+            out.push(bad(
                 "outputs.log_every",
                 self.outputs.log_every,
                 "expected an integer in [1, 1000000000]",
             ));
         }
+        // The other tables are sized by the cells.
+        if !cells {
+            return out;
+        }
         if let Some(m) = &self.manufactured {
             if !self.loads.is_empty() {
-                return Err(bad("loads", "given", "a manufactured scene sets its own loads: remove [loads]"));
+                out.push(bad("loads", "given", "a manufactured scene sets its own loads: remove [loads]"));
             }
             for (k, v) in [("a", m.a), ("b", m.b), ("c", m.c), ("eps", m.eps), ("omega", m.omega)] {
-                check_range_open(&format!("manufactured.{k}"), v)?;
+                note(&mut out, check_range_open(&format!("manufactured.{k}"), v));
             }
-            check_range("manufactured.p0", m.p0, -100.0, 100.0, false)?;
-            return Ok(());
+            note(&mut out, check_range("manufactured.p0", m.p0, -100.0, 100.0, false));
+            return out;
         }
-        self.check_initial()?;
-        self.check_end("ends.left", &self.ends.left)?;
-        self.check_end("ends.right", &self.ends.right)?;
-        self.check_loads()?;
+        note(&mut out, self.check_initial());
+        note(&mut out, self.check_end("ends.left", &self.ends.left));
+        note(&mut out, self.check_end("ends.right", &self.ends.right));
+        note(&mut out, self.check_loads());
+        if out.is_empty() {
+            note(&mut out, self.check_driven());
+            note(&mut out, self.check_reference());
+        }
+        out
+    }
+
+    /// A free end needs something to move the cable.
+    fn check_driven(&self) -> Result<(), ConfigError> {
         let free = [&self.ends.left, &self.ends.right].iter().filter(|e| e.kind == EndKind::Free).count();
         let driven = self.loads.gravity.is_some_and(|g| g != [0.0, 0.0])
             || !self.loads.pressure.is_empty()
@@ -99,7 +127,7 @@ impl Scene {
                  (add loads.gravity, a pressure patch, an initial velocity or a moving end)",
             ));
         }
-        self.check_reference()
+        Ok(())
     }
 
     fn check_numerics(&self) -> Result<(), ConfigError> {

@@ -9,6 +9,7 @@ pub mod build;
 pub mod catenary;
 pub mod check;
 pub mod config;
+pub mod diagnose;
 pub mod exact;
 pub mod load;
 pub mod mms;
@@ -62,6 +63,26 @@ pub const CATALOGUE: [Builtin; 8] = [
     builtin!("free-end"),
 ];
 
+/// The error for a scene name that is neither a file nor a built-in scene: the catalogue,
+/// and the closest name.
+pub fn unknown_scene(name: &str) -> SceneError {
+    let names: Vec<&str> = CATALOGUE.iter().map(|b| b.name).collect();
+    let suggestion = names
+        .iter()
+        .map(|n| (load::distance(&name.to_lowercase().replace('_', "-"), n), *n))
+        .min_by_key(|(d, _)| *d)
+        .filter(|(d, n)| *d <= (n.len() / 3).max(2))
+        .map(|(_, n)| n.into());
+    SceneError::Key {
+        origin: "cablesim".into(),
+        path: name.to_string(),
+        message: format!("no scene file and no built-in scene of this name (built-in: {})", names.join(", ")),
+        suggestion,
+        at: None,
+        set: None,
+    }
+}
+
 /// A built-in scene's file.
 pub fn builtin(name: &str) -> Option<&'static Builtin> {
     CATALOGUE.iter().find(|b| b.name == name)
@@ -71,15 +92,7 @@ impl Scene {
     /// A built-in scene, resolved (`name` must be in the catalogue; the catalogue's files are
     /// checked by the tests, so this only fails on a name that is not there).
     pub fn builtin(name: &str) -> Result<Scene, SceneError> {
-        let b = builtin(name).ok_or_else(|| SceneError::Key {
-            origin: "the catalogue".into(),
-            path: name.to_string(),
-            message: format!(
-                "no built-in scene of this name (built-in: {})",
-                CATALOGUE.iter().map(|b| b.name).collect::<Vec<_>>().join(", ")
-            ),
-            suggestion: None,
-        })?;
+        let b = builtin(name).ok_or_else(|| unknown_scene(name))?;
         load::parse(b.text, b.path, None, &[])
     }
 

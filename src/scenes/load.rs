@@ -25,16 +25,26 @@ pub enum SceneError {
         message: String,
     },
     /// A key is unknown, missing or of the wrong type.
-    #[error("{origin}: {path}: {message}{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
+    #[error("{}{path}: {message}{}", culprit(origin, at, set), suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
     Key {
         /// File name or built-in name.
         origin: String,
         /// The full key path (`cable.cells`).
         path: String,
-        /// What is wrong.
+        /// What is wrong, in the scene's words.
         message: String,
-        /// The closest valid key, for an unknown one.
-        suggestion: Option<String>,
+        /// The closest valid key or name, for an unknown one.
+        suggestion: Option<Box<str>>,
+        /// Where the file writes it (1-based line and column), if it does.
+        at: Option<(u32, u32)>,
+        /// The `--set` override that gave it, if one did.
+        set: Option<Box<str>>,
+    },
+    /// Several of the above, all a file's mistakes at once.
+    #[error("{} problems:\n{}", errors.len(), errors.iter().map(|e| format!("  {e}")).collect::<Vec<_>>().join("\n"))]
+    Several {
+        /// The problems, in the order of the file.
+        errors: Vec<SceneError>,
     },
     /// A `--set` override is malformed.
     #[error("invalid --set {given:?}: {message}")]
@@ -45,13 +55,18 @@ pub enum SceneError {
         message: String,
     },
     /// A value is out of range or contradicts another.
-    #[error("{origin}: {source}")]
+    #[error("{}{source}", culprit(origin, at, set))]
     Invalid {
         /// File name or built-in name.
         origin: String,
-        /// The check that failed.
+        /// The check that failed (boxed: an error is the cold path, and a small one keeps
+        /// every `Result` of the scene functions small).
         #[source]
-        source: ConfigError,
+        source: Box<ConfigError>,
+        /// Where the file writes the key (1-based line and column), if it does.
+        at: Option<(u32, u32)>,
+        /// The `--set` override that gave it, if one did.
+        set: Option<Box<str>>,
     },
     /// A file could not be read.
     #[error("reading {path}: {source}")]
@@ -73,8 +88,33 @@ pub enum SceneError {
     },
 }
 
+/// Who is to blame, as an error's prefix: the `--set` override, or the file and where in it.
+fn culprit(origin: &str, at: &Option<(u32, u32)>, set: &Option<Box<str>>) -> String {
+    match (set, at) {
+        (Some(s), _) => format!("--set {s}: "),
+        (None, Some((l, c))) => format!("{origin}, line {l}, column {c}: "),
+        (None, None) => format!("{origin}: "),
+    }
+}
+
+impl SceneError {
+    /// A check that failed on a scene with no text behind it (a built-in changed by flags,
+    /// a scene built in code).
+    pub fn invalid(origin: &str, source: ConfigError) -> SceneError {
+        SceneError::Invalid { origin: origin.to_string(), source: Box::new(source), at: None, set: None }
+    }
+
+    /// The errors of one refusal: several, or this one.
+    pub fn all(&self) -> Vec<&SceneError> {
+        match self {
+            SceneError::Several { errors } => errors.iter().collect(),
+            e => vec![e],
+        }
+    }
+}
+
 /// Edit distance, for suggesting the closest valid key.
-fn distance(a: &str, b: &str) -> usize {
+pub fn distance(a: &str, b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
     let mut row: Vec<usize> = (0..=b.len()).collect();
     for (i, ca) in a.chars().enumerate() {
@@ -151,11 +191,22 @@ fn apply_override(root: &mut toml::Value, given: &str) -> Result<(), SceneError>
 
 /// Reads a scene from TOML text and checks it.  `origin` names it in errors; `dir` is where
 /// the CSV files it names are looked up; `sets` are `key.path=value` overrides applied before
-/// the checks.
+/// the checks.  Every problem is reported at once ([`SceneError::Several`]), each with where
+/// the file writes it or the override that gave it.
 pub fn parse(text: &str, origin: &str, dir: Option<&Path>, sets: &[String]) -> Result<Scene, SceneError> {
-    let scene = parse_unchecked(text, origin, dir, sets)?;
-    scene.validate().map_err(|source| SceneError::Invalid { origin: origin.to_string(), source })?;
-    Ok(scene)
+    let (read, mut errors) = read_all(text, origin, dir, sets)?;
+    if let Some(r) = &read {
+        errors.extend(r.problems().into_iter().map(|e| invalid_at(text, origin, sets, e)));
+    }
+    conclude(read.map(|r| r.scene), errors)
+}
+
+/// Checks a scene read by [`parse_unchecked`] from `text` and `sets` (and changed since, by
+/// flags): every problem at once, each located in the text or blamed on its override.
+pub fn check(scene: &Scene, text: &str, origin: &str, sets: &[String]) -> Result<(), SceneError> {
+    let errors: Vec<SceneError> =
+        scene.problems().into_iter().map(|e| invalid_at(text, origin, sets, e)).collect();
+    conclude(Some(()), errors)
 }
 
 /// The same without the checks (for callers that change the scene further, then check it).
@@ -165,6 +216,196 @@ pub fn parse_unchecked(
     dir: Option<&Path>,
     sets: &[String],
 ) -> Result<Scene, SceneError> {
+    let (read, errors) = read_all(text, origin, dir, sets)?;
+    conclude(read.map(|r| r.scene), errors)
+}
+
+/// The scene, or its problems in the file's order (those the file does not locate last).
+fn conclude<T>(scene: Option<T>, mut errors: Vec<SceneError>) -> Result<T, SceneError> {
+    let line = |e: &SceneError| match e {
+        SceneError::Key { at, .. } | SceneError::Invalid { at, .. } => at.map_or(u32::MAX, |a| a.0),
+        _ => u32::MAX,
+    };
+    errors.sort_by_key(line);
+    match (scene, errors.len()) {
+        (Some(s), 0) => Ok(s),
+        (_, 1) => Err(errors.remove(0)),
+        _ => Err(SceneError::Several { errors }),
+    }
+}
+
+/// A key path as the overrides write it: `loads.pressure.0.center` (serde writes the index
+/// as `[0]`; its root is `.`).
+fn dotted(path: &str) -> String {
+    let p = path.replace('[', ".").replace(']', "");
+    p.trim_matches('.').to_string()
+}
+
+/// The override that gave the key `path` (or a table holding it, or a key inside it): the
+/// last one, as the last one wins.
+fn set_for(sets: &[String], path: &str) -> Option<Box<str>> {
+    sets.iter()
+        .rev()
+        .find(|s| {
+            let key = s.split('=').next().unwrap_or("").trim();
+            !key.is_empty()
+                && (key == path
+                    || path.starts_with(&format!("{key}."))
+                    || key.starts_with(&format!("{path}.")))
+        })
+        .map(|s| s.as_str().into())
+}
+
+/// Where `text` writes `path`, as an error carries it.
+fn located(text: &str, path: &str) -> Option<(u32, u32)> {
+    crate::diagnose::locate(text, path)
+        .map(|(l, c)| (l.min(u32::MAX as usize) as u32, c.min(u32::MAX as usize) as u32))
+}
+
+/// A failed check, with where the file writes its key or the override that gave it.
+fn invalid_at(text: &str, origin: &str, sets: &[String], source: ConfigError) -> SceneError {
+    let key = dotted(&source.parameter);
+    let set = set_for(sets, &key);
+    let at = if set.is_some() { None } else { located(text, &key) };
+    SceneError::Invalid { origin: origin.to_string(), source: Box::new(source), at, set }
+}
+
+/// A value of the kind a deserializer's message expects, to stand in for a bad or missing
+/// key so the rest of the file is read (its own checks are not reported): the first name of
+/// an enum's list, a number, a table, ...; for a missing key, the value a built-in scene
+/// gives it.
+fn placeholder(raw: &str, path: &str) -> Option<toml::Value> {
+    use toml::Value as V;
+    // The first built-in scene's value where one gives the key (the stand-in then fits the
+    // rest of a scene like it: 500 cells, not 4, for a load 4 cells wide).
+    let builtin = crate::CATALOGUE.iter().find_map(|b| {
+        let root = toml::Value::Table(b.text.parse::<toml::Table>().ok()?);
+        path.split('.').try_fold(&root, |v, k| v.get(k)).cloned()
+    });
+    if builtin.is_some() || raw.starts_with("missing field") {
+        return builtin;
+    }
+    if raw.starts_with("unknown variant") {
+        return crate::diagnose::listed(raw).first().map(|n| V::String(n.clone()));
+    }
+    let expected = raw.rsplit("expected ").next().unwrap_or("").trim();
+    Some(match expected {
+        "usize" | "u64" | "u32" | "u16" | "u8" | "i64" | "i32" => V::Integer(4),
+        "f64" | "f32" => V::Float(1.0),
+        "a boolean" | "bool" => V::Boolean(false),
+        "a string" | "a borrowed string" => V::String(String::new()),
+        "a sequence" => V::Array(Vec::new()),
+        e if e.starts_with("struct") || e == "a map" => V::Table(Default::default()),
+        _ => return None,
+    })
+}
+
+/// The node holding the dotted `path`'s last key, and that key (its parents must exist).
+fn parent_of<'a, 'p>(root: &'a mut toml::Value, path: &'p str) -> Option<(&'a mut toml::Value, &'p str)> {
+    let (parents, last) = match path.rsplit_once('.') {
+        Some((p, l)) => (Some(p), l),
+        None => (None, path),
+    };
+    let mut cur = root;
+    for k in parents.into_iter().flat_map(|p| p.split('.')) {
+        cur = match cur {
+            toml::Value::Table(t) => t.get_mut(k)?,
+            toml::Value::Array(a) => a.get_mut(k.parse::<usize>().ok()?)?,
+            _ => return None,
+        };
+    }
+    Some((cur, last))
+}
+
+/// Puts `v` at the dotted `path` (its parents must exist); `false` if they do not.
+fn put_at(root: &mut toml::Value, path: &str, v: toml::Value) -> bool {
+    match parent_of(root, path) {
+        Some((toml::Value::Table(t), last)) => {
+            t.insert(last.to_string(), v);
+            true
+        }
+        Some((toml::Value::Array(a), last)) => match last.parse::<usize>().ok().and_then(|i| a.get_mut(i)) {
+            Some(slot) => {
+                *slot = v;
+                true
+            }
+            None => false,
+        },
+        _ => false,
+    }
+}
+
+/// Removes the node at the dotted `path`; `false` if there is none.
+fn remove_at(root: &mut toml::Value, path: &str) -> bool {
+    match parent_of(root, path) {
+        Some((toml::Value::Table(t), last)) => t.remove(last).is_some(),
+        Some((toml::Value::Array(a), last)) => match last.parse::<usize>() {
+            Ok(i) if i < a.len() => {
+                a.remove(i);
+                true
+            }
+            _ => false,
+        },
+        _ => false,
+    }
+}
+
+/// A scene as read: with the keys that stand in for bad or missing ones (their problems are
+/// noted; the checks of their values are not reported).
+struct Read {
+    scene: Scene,
+    stand_ins: Vec<String>,
+}
+
+impl Read {
+    /// The scene's check problems but those of a stand-in (or of a key inside one).
+    fn problems(&self) -> Vec<ConfigError> {
+        let mine = |p: &str| self.stand_ins.iter().any(|s| p == s || p.starts_with(&format!("{s}.")));
+        self.scene.problems().into_iter().filter(|e| !mine(&e.parameter)).collect()
+    }
+}
+
+/// The problems but a missing key that a misspelt one beside it stands for (`cels` for
+/// `cells`: one mistake, told once, as the unknown key with its suggestion).
+fn without_echoes(errors: Vec<SceneError>) -> Vec<SceneError> {
+    let parent = |p: &str| p.rsplit_once('.').map_or(String::new(), |(a, _)| a.to_string());
+    let typos: Vec<(String, String)> = errors
+        .iter()
+        .filter_map(|e| match e {
+            SceneError::Key { path, suggestion: Some(s), message, .. }
+                if message.starts_with("unknown key") =>
+            {
+                Some((parent(path), s.to_string()))
+            }
+            _ => None,
+        })
+        .collect();
+    errors
+        .into_iter()
+        .filter(|e| match e {
+            SceneError::Key { path, message, .. } if message.starts_with("missing key") => {
+                let (p, k) = (parent(path), path.rsplit('.').next().unwrap_or("").to_string());
+                !typos.contains(&(p, k))
+            }
+            _ => true,
+        })
+        .collect()
+}
+
+/// Problems read before a key is removed to read on: at most this many.
+const MAX_KEY_PROBLEMS: usize = 32;
+
+/// The scene's TOML read into a [`Scene`], reading past each bad key: its problem is noted,
+/// the key removed, and the rest read again, until the scene reads (its problems are then
+/// the bad keys; the scene, with their defaults, is also checked) or a removed key was
+/// needed (`None`: the checks would only repeat it).  A syntax error, a malformed override
+/// or an unreadable CSV file ends the reading at once.
+fn read_all(
+    text: &str,
+    origin: &str,
+    dir: Option<&Path>,
+    sets: &[String],
+) -> Result<(Option<Read>, Vec<SceneError>), SceneError> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let (line, column) = e.span().map_or((0, 0), |s| line_col(text, s.start));
         SceneError::Syntax {
@@ -178,16 +419,62 @@ pub fn parse_unchecked(
     for s in sets {
         apply_override(&mut root, s)?;
     }
-    let mut scene: Scene = serde_path_to_error::deserialize(root).map_err(|e| {
-        let path = e.path().to_string();
-        let message = e.inner().message().trim().to_string();
-        let unknown =
-            message.strip_prefix("unknown field `").and_then(|r| r.split('`').next()).map(str::to_string);
-        let suggestion = unknown.as_deref().and_then(|u| closest(u, &message));
-        SceneError::Key { origin: origin.to_string(), path, message, suggestion }
-    })?;
-    resolve_files(&mut scene, dir)?;
-    Ok(scene)
+    let mut errors = Vec::new();
+    let mut stand_ins: Vec<String> = Vec::new();
+    let read = loop {
+        if errors.len() >= MAX_KEY_PROBLEMS {
+            break None;
+        }
+        let e = match serde_path_to_error::deserialize::<_, Scene>(root.clone()) {
+            Ok(mut scene) => {
+                resolve_files(&mut scene, dir)?;
+                break Some(Read { scene, stand_ins });
+            }
+            Err(e) => e,
+        };
+        let parent = dotted(&e.path().to_string());
+        let raw = e.inner().message().trim().to_string();
+        let named =
+            |prefix: &str| raw.strip_prefix(prefix).and_then(|r| r.split('`').next()).map(str::to_string);
+        let (unknown, missing) = (named("unknown field `"), named("missing field `"));
+        // serde names an unknown key in its path, a missing one by its table.
+        let path = match unknown.as_ref().or(missing.as_ref()) {
+            Some(k) if parent == *k || parent.ends_with(&format!(".{k}")) => parent,
+            Some(k) if !parent.is_empty() => format!("{parent}.{k}"),
+            Some(k) => k.clone(),
+            None => parent,
+        };
+        if stand_ins.contains(&path) {
+            // Its stand-in did not read either: its problem is already noted.
+            break None;
+        }
+        let wrong = unknown.clone().or_else(|| named("unknown variant `"));
+        let suggestion = wrong.as_deref().and_then(|u| closest(u, &raw)).map(String::into_boxed_str);
+        let set = set_for(sets, &path);
+        let at = if set.is_some() { None } else { located(text, &path) };
+        let message = crate::diagnose::scene_words(&raw);
+        errors.push(SceneError::Key {
+            origin: origin.to_string(),
+            path: path.clone(),
+            message,
+            suggestion,
+            at,
+            set,
+        });
+        // Read on: an unknown key without it, a bad or missing one with a stand-in.
+        let read_on = match (&unknown, placeholder(&raw, &path)) {
+            (Some(_), _) => remove_at(&mut root, &path),
+            (None, Some(v)) => {
+                stand_ins.push(path.clone());
+                put_at(&mut root, &path, v)
+            }
+            (None, None) => false,
+        };
+        if !read_on {
+            break None;
+        }
+    };
+    Ok((read, without_echoes(errors)))
 }
 
 /// Reads a scene file.
@@ -268,27 +555,23 @@ fn resolve_files(scene: &mut Scene, dir: Option<&Path>) -> Result<(), SceneError
     };
     if let Some(csv) = scene.initial.csv.take() {
         if scene.initial.points.is_some() {
-            return Err(SceneError::Invalid {
-                origin: scene.name.clone(),
-                source: crate::config::bad(
-                    "initial.csv",
-                    &csv,
-                    "give initial.points or initial.csv, not both",
-                ),
-            });
+            return Err(SceneError::invalid(
+                &scene.name,
+                crate::config::bad("initial.csv", &csv, "give initial.points or initial.csv, not both"),
+            ));
         }
         scene.initial.points = Some(read_pairs(&at(&csv))?);
     }
     if let Some(csv) = scene.initial.velocity_csv.take() {
         if scene.initial.velocities.is_some() || scene.initial.velocity.is_some() {
-            return Err(SceneError::Invalid {
-                origin: scene.name.clone(),
-                source: crate::config::bad(
+            return Err(SceneError::invalid(
+                &scene.name,
+                crate::config::bad(
                     "initial.velocity_csv",
                     &csv,
                     "give one of initial.velocity, initial.velocities, initial.velocity_csv",
                 ),
-            });
+            ));
         }
         scene.initial.velocities = Some(read_pairs(&at(&csv))?);
     }

@@ -88,11 +88,11 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
         (
             "unknown key",
             with("cells = 500", "cels = 500"),
-            &["cable", "unknown field `cels`", "did you mean `cells`"],
+            &["cable", "unknown key `cels`", "did you mean `cells`"],
         ),
-        ("unknown table", good.to_string() + "\n[solver]\ntol = 1\n", &["unknown field `solver`"]),
-        ("missing key", with("cells = 500\n", ""), &["cable", "missing field `cells`"]),
-        ("wrong type", with("cells = 500", "cells = \"many\""), &["cable.cells", "invalid type"]),
+        ("unknown table", good.to_string() + "\n[solver]\ntol = 1\n", &["unknown key `solver`"]),
+        ("missing key", with("cells = 500\n", ""), &["cable", "missing key `cells`"]),
+        ("wrong type", with("cells = 500", "cells = \"many\""), &["cable.cells", "expected a whole number (0 or more), got \"many\""]),
         (
             "cells out of range",
             with("cells = 500", "cells = 2"),
@@ -107,7 +107,7 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
         (
             "unknown law",
             with("law = \"hooke\"", "law = \"rubber\""),
-            &["cable.law", "unknown variant `rubber`"],
+            &["cable.law", "\"rubber\" is not one of"],
         ),
         (
             "dt zero",
@@ -241,7 +241,7 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
         (
             "unknown archive compression",
             good.to_string() + "\n[outputs]\nmcap_compression = \"gzip\"\n",
-            &["outputs.mcap_compression", "unknown variant `gzip`, expected `lz4` or `zstd`"],
+            &["outputs.mcap_compression", "\"gzip\" is not one of \"lz4\", \"zstd\""],
         ),
         (
             "gravity not finite",
@@ -562,4 +562,61 @@ fn the_hanging_cable_starts_on_its_discrete_catenary_and_the_settled_run_agrees(
     for g in &gaps {
         assert!(*g < 1e-9, "settled and static shapes differ by {gaps:?}");
     }
+}
+
+/// The mistakes a new user makes, each told in the scene's words, with where it is and who
+/// gave it: all of a file's mistakes at once, each with its line; a Rust type never named; a
+/// mistyped scene name answered with the catalogue and the closest name; an override's bad
+/// value blamed on the override, not the file; a flag a scene cannot take is bad input.
+#[test]
+fn a_file_s_mistakes_are_told_all_at_once_in_the_scene_s_words() {
+    let dir = tempdir("all-at-once");
+    let good = include_str!("../../examples/scenes/pressure-impact.toml");
+    // Three mistakes in three tables: a fractional cell count, a word for a number, a
+    // misspelt key, and a step out of range.
+    let text = good
+        .replacen("cells = 500", "cells = 200.0", 1)
+        .replacen("mu = 2.5e-4", "mu = \"abc\"", 1)
+        .replacen("\ndt = 5e-4", "\ndt = -1.0", 1)
+        + "\n[outputs]\nlog_evry = 10\n";
+    assert_ne!(text, good);
+    let path = dir.join("three.toml");
+    std::fs::write(&path, &text).unwrap();
+    let line_of = |needle: &str| text.lines().position(|l| l.starts_with(needle)).unwrap() + 1;
+    let out = cablesim().arg("run").arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    for (needle, line) in [
+        ("cable.cells: expected a whole number (0 or more), got 200.0", line_of("cells")),
+        ("cable.mu: expected a number, got \"abc\"", line_of("mu =")),
+        ("unknown key `log_evry` (did you mean `log_every`?)", line_of("log_evry")),
+        ("invalid numerics.dt = -1: expected a finite value in (0, 1]", line_of("dt =")),
+    ] {
+        let at = format!("line {line}, column 1: ");
+        assert!(
+            err.lines().any(|l| l.contains(&at) && l.contains(needle)),
+            "{at}{needle} missing from:\n{err}"
+        );
+    }
+    assert!(err.contains("4 problems"), "{err}");
+    for rust in ["usize", "f64", "invalid type", "field"] {
+        assert!(!err.contains(rust), "{rust:?} in: {err}");
+    }
+    assert!(!dir.join("out").exists(), "a refused scene wrote files");
+    let refused = |args: &[&str]| {
+        let out = cablesim().args(args).arg("--out").arg(dir.join("out")).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let e = refused(&["run", "drag"]);
+    assert!(e.contains("no scene file and no built-in scene") && e.contains("pressure-impact, "), "{e}");
+    let e = refused(&["run", "pressure_impact"]);
+    assert!(e.contains("did you mean `pressure-impact`?"), "{e}");
+    let e = refused(&["run", "pressure-impact", "--set", "cable.mu=abc"]);
+    assert!(e.starts_with("error: --set cable.mu=abc: cable.mu: expected a number"), "{e}");
+    assert!(!e.contains("pressure-impact.toml"), "the file is not to blame: {e}");
+    let e = refused(&["run", "pressure-impact", "--set", "numerics.dt=2"]);
+    assert!(e.contains("--set numerics.dt=2: invalid numerics.dt = 2"), "{e}");
+    let e = refused(&["run", "whip", "--pressure", "100"]);
+    assert!(e.contains("the whip scene has no single pressure patch"), "{e}");
 }

@@ -288,7 +288,7 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
             // (`numerics.inner = "rk4"` with `numerics.dt_star`), so it is only noted, and
             // named below if a point holding it is refused.
             if let Err(e) = scene_at(&[set_of(k, v)]) {
-                let unknown = matches!(&e, SceneError::Key { message, .. } if message.starts_with("unknown field"))
+                let unknown = matches!(&e, SceneError::Key { message, .. } if message.starts_with("unknown key"))
                     || matches!(&e, SceneError::Override { .. });
                 if unknown {
                     return Err(key(format!("{path}[{i}]"), scene_message(k, &e)));
