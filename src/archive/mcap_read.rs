@@ -16,6 +16,35 @@ use std::borrow::Cow;
 
 use mcap::records::{op, Record};
 
+/// `mcap::read::parse_record`, but for an attachment whose declared fields leave no room for
+/// its CRC: mcap 0.25 slices that body unchecked and panics (found by `cablesim-fuzz`,
+/// `tests/data/fuzz/archive-attachment-*.case`).  Every record a reader parses goes through
+/// here.
+fn parse_record(opcode: u8, body: &[u8]) -> mcap::McapResult<Record<'_>> {
+    if opcode == op::ATTACHMENT && !attachment_fits(body) {
+        return Err(mcap::McapError::UnexpectedEof);
+    }
+    mcap::read::parse_record(opcode, body)
+}
+
+/// An attachment body holds its header (two times, two strings, the data length), the data
+/// it declares, and a CRC.
+fn attachment_fits(body: &[u8]) -> bool {
+    let string_end = |at: usize| -> Option<usize> {
+        let len = u32::from_le_bytes(body.get(at..at.checked_add(4)?)?.try_into().ok()?) as usize;
+        at.checked_add(4)?.checked_add(len)
+    };
+    let fits = || -> Option<bool> {
+        let media = string_end(16)?;
+        let data_len_at = string_end(media)?;
+        let data_len =
+            u64::from_le_bytes(body.get(data_len_at..data_len_at.checked_add(8)?)?.try_into().ok()?);
+        let need = (data_len_at as u64).checked_add(8)?.checked_add(data_len)?.checked_add(4)?;
+        Some(need <= body.len() as u64)
+    };
+    fits().unwrap_or(false)
+}
+
 /// The 8 bytes that open (and close) an MCAP file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
@@ -183,7 +212,7 @@ pub fn scan<E>(
             op::DATA_END => in_summary = true,
             // The summary repeats what the data section holds; it is not delivered.
             _ if in_summary => {
-                if let Err(e) = mcap::read::parse_record(opcode, body) {
+                if let Err(e) = parse_record(opcode, body) {
                     return cut(
                         pos,
                         true,
@@ -192,7 +221,7 @@ pub fn scan<E>(
                 }
             }
             op::CHUNK => {
-                let rec = match mcap::read::parse_record(opcode, body) {
+                let rec = match parse_record(opcode, body) {
                     Ok(Record::Chunk { header, data }) => chunk_records(&header, data, limits),
                     Ok(_) => Err("chunk does not parse".to_string()),
                     Err(e) => Err(format!("chunk does not parse: {e}")),
@@ -214,7 +243,7 @@ pub fn scan<E>(
                     f(r)?;
                 }
             }
-            _ => match mcap::read::parse_record(opcode, body) {
+            _ => match parse_record(opcode, body) {
                 Ok(r) => {
                     if matches!(r, Record::Message { .. }) {
                         if messages >= limits.messages {
@@ -251,7 +280,7 @@ fn chunk_parsed<'a>(inner: &'a [u8], limits: &Limits) -> Result<Vec<Record<'a>>,
     framed
         .into_iter()
         .map(|(o, b)| {
-            mcap::read::parse_record(o, b)
+            parse_record(o, b)
                 .map_err(|e| format!("a record (opcode 0x{o:02x}) in the chunk does not parse: {e}"))
         })
         .collect()
@@ -328,7 +357,7 @@ fn partial_chunk<E>(
     let mut p = 0;
     let mut n = 0u64;
     while let Ok((o, body, next)) = frame(&sub, p, limits) {
-        let Ok(r) = mcap::read::parse_record(o, body) else { break };
+        let Ok(r) = parse_record(o, body) else { break };
         if matches!(r, Record::Message { .. }) {
             if *messages >= limits.messages {
                 break;

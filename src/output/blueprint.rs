@@ -306,6 +306,11 @@ pub fn send(rec: &RecordingStream, l: &Layout) -> RecordingStreamResult<()> {
             _ => {}
         }
     }
+    // A memory sink holds its own stream (and the stream its sink): the cycle would keep the
+    // stream's two threads alive for the life of the process, two more with every layout
+    // sent (a study of many runs in one process ran out of threads; found by
+    // cablesim-fuzz).  Swapping the sink out breaks it.
+    tmp.disconnect();
     let Some(cmd) = activation else { return Ok(()) };
     let (bprec, bpstorage) = RecordingStreamBuilder::new(APPLICATION_ID)
         .recording_id(cmd.blueprint_id.recording_id().clone())
@@ -316,6 +321,7 @@ pub fn send(rec: &RecordingStream, l: &Layout) -> RecordingStreamResult<()> {
         bprec.log_serialized_batches(path, false, batches)?;
     }
     msgs.extend(bpstorage.take().into_iter().filter(|m| matches!(m, LogMsg::ArrowMsg(..))));
+    bprec.disconnect();
     rec.send_blueprint(msgs, cmd);
     Ok(())
 }

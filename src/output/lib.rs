@@ -17,5 +17,5 @@ pub use cablesim_archive::{
 };
 pub use files::FileSinks;
 pub use progress::ProgressSink;
-pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording};
+pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording, LOOPBACK};
 pub use summary::{ErrorEstimate, RunSummary, SummarySink};
