@@ -109,16 +109,24 @@ pub fn continue_run(
     let archive = &point.archive;
     let path = || archive.display().to_string();
     let stepper = point.stepper(&scenario).map_err(|source| ResumeError::Restore { path: path(), source })?;
+    // Before the renames, a failure (a full disk, most often) leaves the old files and no
+    // part of the new ones.
+    let discard = |e: ResumeError| {
+        for (written, _) in files {
+            let _ = std::fs::remove_file(written);
+        }
+        e
+    };
     {
         let ctx = point.context(name, &scenario);
         let mut sinks = outputs.sinks(true);
         point
             .reemit(&ctx, &stepper, &mut sinks)
-            .map_err(|source| ResumeError::Reemit { path: path(), source })?;
+            .map_err(|source| discard(ResumeError::Reemit { path: path(), source }))?;
     }
     // The recording needs no sync: a later resume rewrites it whole from the archive (and a
     // sync would cut its chunks where the uninterrupted run's are not cut).
-    outputs.sync_archive().map_err(ResumeError::Sync)?;
+    outputs.sync_archive().map_err(|e| discard(ResumeError::Sync(e)))?;
     for (written, to) in files {
         std::fs::rename(written, to)
             .map_err(|source| ResumeError::Replace { path: to.display().to_string(), source })?;

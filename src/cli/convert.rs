@@ -346,12 +346,14 @@ pub fn run(a: &RunArgs) -> Result<RunRequest, RunRefused> {
 }
 
 /// `cablesim replay`: the archive and the recording's targets.
+/// `cablesim replay`: the recording (written under a temporary name, beside it, until the
+/// replay is whole) and where the stream goes.
 pub fn replay(a: &ReplayArgs) -> (PathBuf, RerunTargets) {
     let rrd = a.rrd.clone().unwrap_or_else(|| a.file.with_extension("replay.rrd"));
     (
         rrd.clone(),
         RerunTargets {
-            file: (!a.no_rrd).then_some(rrd),
+            file: (!a.no_rrd).then(|| cablesim::output::resume::resuming_name(&rrd)),
             spawn: a.spawn,
             bind: a.bind,
             connect: a.connect.clone(),

@@ -50,8 +50,20 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 return Ok(refused(e));
             }
             let (rrd, targets) = convert::replay(&a);
-            let r = cablesim::output::replay::replay(&a.file, &targets)
-                .with_context(|| format!("replaying {}", a.file.display()))?;
+            // Written beside its place and renamed into it once whole: a replay that fails (a
+            // full disk, a damaged archive) leaves an earlier replay as it was, and no part.
+            let r = match cablesim::output::replay::replay(&a.file, &targets) {
+                Ok(r) => r,
+                Err(e) => {
+                    if let Some(tmp) = &targets.file {
+                        let _ = std::fs::remove_file(tmp);
+                    }
+                    return Err(anyhow::Error::new(e).context(format!("replaying {}", a.file.display())));
+                }
+            };
+            if let Some(tmp) = &targets.file {
+                std::fs::rename(tmp, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
+            }
             if let Some(w) = &r.recovery {
                 eprintln!("warning: {}: {w}", a.file.display());
             }
@@ -369,6 +381,55 @@ fn drop_stale_files(req: &convert::RunRequest) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Before a run: how much it will write at its logging settings, and a warning where the
+/// output folder has less room than that.
+fn say_what_it_writes(
+    req: &convert::RunRequest,
+    scenario: &cablesim::scenes::Scenario,
+    checkpoint_every: u64,
+) {
+    use cablesim::output::estimate::{estimate, human};
+    let steps = match &req.cfg.numerics.adaptive {
+        Some(_) => (req.cfg.numerics.horizon() / req.cfg.numerics.dt).ceil() as u64,
+        None => scenario.steps,
+    };
+    let e = estimate(&req.cfg, steps, req.log_every, checkpoint_every);
+    let mut parts = Vec::new();
+    if let (Some(a), Some(p)) = (e.archive, &req.mcap) {
+        parts.push(format!("about {} of archive ({})", human(a), p.display()));
+    }
+    if let (Some(r), Some(p)) = (e.recording, &req.rerun.file) {
+        parts.push(format!("about {} of recording ({})", human(r), p.display()));
+    }
+    if parts.is_empty() {
+        return;
+    }
+    let adaptive =
+        if req.cfg.numerics.adaptive.is_some() { " if it took its first step all the way" } else { "" };
+    eprintln!("writes {} ({} steps{adaptive}, shapes every {})", parts.join(" and "), steps, req.log_every);
+    let total = e.archive.unwrap_or(0) + e.recording.unwrap_or(0);
+    if let Some(free) = free_bytes(&req.out).filter(|f| *f < total) {
+        eprintln!(
+            "warning: {} has {} free: the run may fill it (it then stops, says what is on disk, and \
+             `cablesim resume` continues once there is room)",
+            req.out.display(),
+            human(free)
+        );
+    }
+}
+
+/// Bytes free to an unprivileged writer in the file system of `dir`.
+fn free_bytes(dir: &std::path::Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: a NUL-terminated path and a statvfs the call fills.
+    if unsafe { libc::statvfs(c.as_ptr(), &mut st) } != 0 {
+        return None;
+    }
+    Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
+}
+
 /// `cablesim run`: the scene with its outputs.
 fn run_scene(
     req: convert::RunRequest,
@@ -397,6 +458,9 @@ fn run_scene(
         return Ok(refused(RunLock::held(&req.out, &req.name)));
     };
     drop_stale_files(&req)?;
+    if !req.quiet {
+        say_what_it_writes(&req, &scenario, checkpoint_every);
+    }
     let stop = signals::stop_flag()?;
     let mut outputs = Outputs::new(&req.rerun, req.mcap.as_deref().map(McapSink::new));
     let opts = RunOptions { log_every: req.log_every, checkpoint_every, flush_every: Some(flush_every) };

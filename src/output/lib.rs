@@ -5,6 +5,7 @@
 //! `cablesim_archive::archive`.
 
 pub mod blueprint;
+pub mod estimate;
 mod files;
 pub mod plot;
 mod progress;

@@ -550,3 +550,31 @@ fn an_archive_from_before_the_lagged_newton_matrix_resumes_with_the_exact_jacobi
     let md = cablesim::output::archive::run_metadata(&dir.join("jac.mcap")).unwrap();
     assert_eq!(md.get(key::JACOBIAN_AGE).map(String::as_str), Some("20"));
 }
+
+/// The replay panic of issue 31 at its root: a sink handed a step (or its end) before its
+/// start returns an error and writes nothing; no `expect` on the order remains.  (The record
+/// stream's reader checks the order once for every consumer; the archive of a damaged order,
+/// `tests/data/fuzz/archive-replay-steps-before-start.case`, is refused there.)
+#[test]
+fn a_record_before_the_start_is_an_error_of_the_sink_not_a_panic() {
+    let dir = tempdir("before-start");
+    let rec = runner::OwnedRecord::default();
+    let outcome = runner::Outcome {
+        status: Status::Completed,
+        steps: 0,
+        time: 0.0,
+        wall_seconds: 0.0,
+        error: None,
+        energy: Default::default(),
+        loops: Vec::new(),
+    };
+    let mut mcap = McapSink::new(&dir.join("x.mcap"));
+    let mut rr = RerunSink::new(RerunTargets { file: Some(dir.join("x.rrd")), ..Default::default() });
+    for (what, s) in [("mcap", &mut mcap as &mut dyn Sink), ("rerun", &mut rr)] {
+        let e = s.step(&rec.view()).expect_err(what).chain();
+        assert!(e.contains("before"), "{what}: {e}");
+        // A sink never started has nothing to finish.
+        assert!(s.finish(&outcome, &rec.view()).is_ok(), "{what}");
+    }
+    assert!(!dir.join("x.mcap").exists() && !dir.join("x.rrd").exists(), "nothing written");
+}

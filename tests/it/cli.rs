@@ -382,8 +382,11 @@ fn a_rerun_into_the_same_folder_replaces_its_files_and_leaves_nothing_behind() {
 
 /// A run whose disk fills up: the output fails, and so does the summary; the message names
 /// the archive and recording on disk, the step the archive is readable to and the checkpoint
-/// `resume` continues from, and the resume, once there is room, completes the run.  The disk
-/// is a 40 MB tmpfs (the main job writes about 75 MB); mounting needs root, which CI has.
+/// `resume` continues from.  While the disk is still full, `resume`, `recover` and `replay`
+/// fail and leave the run's files as they were; once there is room, the resume completes the
+/// run and its archive holds every message of an uninterrupted run's, its summary the same
+/// figures.  The disk is a 40 MB tmpfs (the main job writes about 75 MB); mounting needs
+/// root, which CI has.
 #[test]
 fn a_full_disk_names_what_is_on_disk_and_resume_continues_once_there_is_room() {
     let dir = tempdir("disk-full");
@@ -392,14 +395,47 @@ fn a_full_disk_names_what_is_on_disk_and_resume_continues_once_there_is_room() {
     let mount = |opts: &str| {
         Command::new("mount").args(["-t", "tmpfs", "-o", opts, "tmpfs"]).arg(&mnt).status().unwrap().success()
     };
+    let run = |out: &std::path::Path| {
+        cablesim()
+            .env("SOURCE_DATE_EPOCH", "1765670400")
+            .args(["run", "pressure-impact", "--name", "full", "--out"])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let whole = dir.join("whole");
+    assert!(run(&whole).status.success(), "the uninterrupted run");
     assert!(mount("size=40m"), "mounting a tmpfs (the test needs root)");
-    let out =
-        cablesim().args(["run", "pressure-impact", "--name", "full", "--out"]).arg(&mnt).output().unwrap();
+    let out = run(&mnt);
     let err = String::from_utf8_lossy(&out.stderr).to_string();
+    // The disk still full: each command fails and changes nothing of what is there.
+    let (archive, rrd) = (mnt.join("full.mcap"), mnt.join("full.rrd"));
+    let before = |p: &std::path::Path| std::fs::read(p).unwrap_or_default();
+    let (a0, r0) = (before(&archive), before(&rrd));
+    let mut refused = Vec::new();
+    for args in [
+        vec!["resume".to_string(), archive.display().to_string(), "--quiet".into()],
+        vec!["recover".into(), archive.display().to_string()],
+        vec!["replay".into(), archive.display().to_string()],
+    ] {
+        let o = cablesim().args(&args).output().unwrap();
+        let same = before(&archive) == a0 && before(&rrd) == r0;
+        refused.push((
+            args[0].clone(),
+            o.status.code(),
+            same,
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        ));
+    }
+    let left: Vec<String> = std::fs::read_dir(&mnt)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     let remount =
         Command::new("mount").args(["-o", "remount,size=200m"]).arg(&mnt).status().unwrap().success();
-    let resumed = cablesim().arg("resume").arg(mnt.join("full.mcap")).arg("--quiet").output().unwrap();
+    let resumed = cablesim().arg("resume").arg(&archive).arg("--quiet").output().unwrap();
     let summary = std::fs::read_to_string(mnt.join("full.summary.json"));
+    let equal = crate::resume::messages(&archive) == crate::resume::messages(&whole.join("full.mcap"));
     let _ = Command::new("umount").arg(&mnt).status();
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("No space left on device") && !err.contains("panicked"), "{err}");
@@ -408,10 +444,21 @@ fn a_full_disk_names_what_is_on_disk_and_resume_continues_once_there_is_room() {
         err.contains("continues the run from its checkpoint of step") && err.contains("full.rrd"),
         "{err}"
     );
+    for (cmd, code, same, e) in &refused {
+        assert!(*code != Some(0) && !e.contains("panicked"), "{cmd} on a full disk: {code:?} {e}");
+        assert!(*same, "{cmd} on a full disk changed the run's files: {e}");
+    }
+    assert!(!left.iter().any(|f| f.contains(".resuming") || f.contains(".tmp")), "left behind: {left:?}");
     assert!(remount);
     assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
     let v: serde_json::Value = serde_json::from_str(&summary.unwrap()).unwrap();
     assert_eq!((v["status"].as_str(), v["steps"].as_u64()), (Some("completed"), Some(100_000)), "{v}");
+    let w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(whole.join("full.summary.json")).unwrap()).unwrap();
+    for k in ["final_energy", "loops", "pressure_work", "energy_budget_error_max", "archive_messages"] {
+        assert_eq!(v[k], w[k], "{k}: resumed after the full disk against the uninterrupted run");
+    }
+    assert!(equal, "the resumed archive's messages differ from the uninterrupted run's");
 }
 
 /// Two `cablesim run` processes of one name in one folder: the second is refused (exit 2,
