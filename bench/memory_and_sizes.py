@@ -9,7 +9,7 @@ WHAT IT MEASURES
       * the files' sizes against the estimate the run prints before it starts ("writes about
         66 MB of archive (...) and 49 MB of recording (...)").
     Configurations: the soak (the leapfrog, 10^7 steps of the main job's cable: 100 times
-    its horizon), the paper's scheme for 10^6 steps, a run of 10^6 cells (the cells' cap; 3
+    its horizon), the paper's scheme for 10^6 steps, a run of 10^6 cells (the cells' cap; 12
     steps of the paper's scheme), and the small runs the estimate's coefficients come from.
     The folders are removed after each run (the soak writes about 10 GB).  Writes one JSON
     naming the commit and the command.
@@ -34,7 +34,7 @@ from main_job import git
 BIG = {
     "soak: leapfrog, 10^7 steps, 500 cells": ["--scheme", "leapfrog", "--steps", "10000000"],
     "paper's scheme, 10^6 steps, 500 cells": ["--steps", "1000000"],
-    "10^6 cells, paper's scheme, 3 steps": ["--cells", "1000000", "--dt", "5e-7", "--steps", "3"],
+    "10^6 cells, paper's scheme, 12 steps": ["--cells", "1000000", "--dt", "5e-7", "--steps", "12"],
 }
 SMALL = {
     "main job (paper, 100,000 steps)": [],

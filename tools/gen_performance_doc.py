@@ -138,6 +138,7 @@ processes, CPU time of all threads, {cpu['cores']} cores):
     for s, v in cpu["schemes"].items():
         w.append(f"| {s} | {v['logged_wall_s']['median']:.3f} s | {v['logged_cpu_s']['median']:.3f} s "
                  f"| {v['unlogged_wall_s']['median']:.3f} s | {v['files_cpu_s']['median']:.3f} s |\n")
+    w.append(memory_section(load("memory_and_sizes.json")))
     cases = []
     for s in load("work-precision/work_precision.json"):
         if s["case"] not in cases:
@@ -163,6 +164,8 @@ CABLESIM_BIN=$CARGO_TARGET_DIR/release/cablesim $HOME/.cache/cablesim-venv/bin/p
 CABLESIM_BIN=$CARGO_TARGET_DIR/release/cablesim python3 bench/main_job.py --rounds 5 --kernel-runs 5
 # ci: short: cablesim bench work-precision --out work-precision
 cablesim bench work-precision --full --out bench/results/work-precision
+# ci: short: CABLESIM_BIN=$CABLESIM python3 bench/memory_and_sizes.py --only small --out memory_and_sizes.json
+CABLESIM_BIN=$CARGO_TARGET_DIR/release/cablesim python3 bench/memory_and_sizes.py
 # ci: short: python3 tools/gen_performance_doc.py --check
 python3 tools/gen_performance_doc.py
 ```
@@ -173,6 +176,29 @@ scripts on short settings, so that every command of this page is known to work.)
 A change is measured side by side with the binary before it (`bench/ab_pairs.py`,
 [contributing](contributing.md)), never against figures taken at another time.
 """)
+    return "".join(w)
+
+
+def memory_section(mem):
+    """Resident memory of long and large runs, and the files against the printed estimate."""
+    mb = lambda b: "-" if b is None else (f"{b / 1e9:.2f} GB" if b >= 1e9 else f"{b / 1e6:.1f} MB")
+    w = [f"""
+## Resident memory
+
+`{mem['command']}` at {mem['commit'][:7]}: each configuration one run of `cablesim run
+pressure-impact` (default logging unless said) into a fresh folder; the peak resident set
+(`ru_maxrss`), the median resident set of the first and of the last tenth of the samples
+taken every 0.5 s (a leak would show as a last tenth above the first), the files, and the
+files over the estimate the run printed before it started.
+
+| configuration | wall | peak RSS | RSS, first / last tenth | archive | recording | actual / estimate |
+|---|---|---|---|---|---|---|
+"""]
+    for name, r in mem["results"].items():
+        ratio = ", ".join(f"{k} {v:.2f}" for k, v in r["actual_over_estimate"].items()) or "-"
+        w.append(f"| {name} | {r['wall_s']:.1f} s | {r['peak_rss_mb']:.0f} MB | {r['rss_first_tenth_mb']} / "
+                 f"{r['rss_last_tenth_mb']} MB | {mb(r['bytes']['archive'])} | {mb(r['bytes']['recording'])} "
+                 f"| {ratio} |\n")
     return "".join(w)
 
 

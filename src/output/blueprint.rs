@@ -326,6 +326,51 @@ pub fn send(rec: &RecordingStream, l: &Layout) -> RecordingStreamResult<()> {
     Ok(())
 }
 
+/// Values kept for framing an axis before thinning starts: a series keeps at most twice
+/// this many.
+const AXIS_SAMPLE: usize = 1 << 16;
+
+/// A series' values for framing an axis, in bounded memory: every value up to
+/// `2 * AXIS_SAMPLE`, then every other, every fourth, ... (a uniform thinning that depends on
+/// the step count alone: a run and its replay keep the same values), with the exact extremes
+/// beside.  (Kept whole, two series cost 8 bytes a step: a long run's memory grew with its
+/// steps.)
+#[derive(Debug, Clone, Default)]
+pub struct AxisSample {
+    values: Vec<f32>,
+    stride: u64,
+    seen: u64,
+    extremes: Option<(f32, f32)>,
+}
+
+impl AxisSample {
+    /// The next value of the series.
+    pub fn push(&mut self, x: f32) {
+        self.extremes = Some(self.extremes.map_or((x, x), |(lo, hi)| (lo.min(x), hi.max(x))));
+        self.stride = self.stride.max(1);
+        if self.seen.is_multiple_of(self.stride) {
+            self.values.push(x);
+            if self.values.len() >= 2 * AXIS_SAMPLE {
+                let kept: Vec<f32> = self.values.iter().copied().step_by(2).collect();
+                self.values = kept;
+                self.stride *= 2;
+            }
+        }
+        self.seen += 1;
+    }
+
+    /// The values kept.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+
+    /// The smallest and largest value of the whole series (NaN ignored once a number came;
+    /// (0, 0) for none).
+    pub fn extremes(&self) -> (f32, f32) {
+        self.extremes.unwrap_or((0.0, 0.0))
+    }
+}
+
 /// The axis of a series of `values` (one per step), clipped when a short spike (an impulsive
 /// start, a pressure pulse) would flatten the rest: from the 1st to the 99th percentile
 /// (with `floor` as the bottom where given, and always including 0 when `zero`), with a 5 %
@@ -377,6 +422,29 @@ pub fn frame_around(b: [f64; 4]) -> [f64; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_axis_sample_stays_bounded_thins_uniformly_and_keeps_the_extremes() {
+        let mut a = AxisSample::default();
+        let n = 10 * AXIS_SAMPLE as u64 + 7;
+        for k in 0..n {
+            a.push(if k == 12_345 { 1e6 } else { (k % 1000) as f32 });
+        }
+        assert!(a.values().len() < 2 * AXIS_SAMPLE, "{}", a.values().len());
+        assert!(a.values().len() >= AXIS_SAMPLE / 2);
+        // Every stride-th value from the first: the sample is the series at a uniform stride.
+        let stride = a.stride as usize;
+        assert!(a
+            .values()
+            .iter()
+            .zip((0..n).step_by(stride))
+            .all(|(&v, k)| v == if k == 12_345 { 1e6 } else { (k % 1000) as f32 }));
+        assert_eq!(a.extremes(), (0.0, 1e6), "the spike is kept in the extremes even when thinned away");
+        // Below the cap, every value.
+        let mut b = AxisSample::default();
+        (0..100).for_each(|k| b.push(k as f32));
+        assert_eq!(b.values().len(), 100);
+    }
 
     #[test]
     fn a_short_spike_is_clipped_and_a_steady_series_is_not() {

@@ -177,10 +177,10 @@ struct RerunLogger {
     looping: Option<bool>,
     /// Bounding box of every logged shape (x min, x max, y min, y max).
     extent: [f64; 4],
-    /// Every step's largest stretch and relative budget error (the fixed axes of the final
-    /// layout).
-    lam_max: Vec<f32>,
-    budget: Vec<f32>,
+    /// Every step's largest stretch and relative budget error, thinned to a bounded sample
+    /// (the fixed axes of the final layout).
+    lam_max: blueprint::AxisSample,
+    budget: blueprint::AxisSample,
     lam_lo: f64,
     last: (u64, f64),
     /// What the shapes keep constant is logged (static): widths, the loops' colour and draw
@@ -278,8 +278,8 @@ impl RerunLogger {
             inner_counter: 0,
             looping: None,
             extent: [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
-            lam_max: Vec::new(),
-            budget: Vec::new(),
+            lam_max: Default::default(),
+            budget: Default::default(),
             lam_lo: f64::INFINITY,
             last: (0, 0.0),
             shape_statics: false,
@@ -339,16 +339,17 @@ impl RerunLogger {
         if finished {
             // lam min and max share the axis: its top from lam max, its bottom from lam min
             // and the lam = 0.5 line.
-            let top = self.lam_max.iter().copied().fold(1.0f32, f32::max) as f64;
+            let top = self.lam_max.extremes().1.max(1.0) as f64;
             // The bottom: below lam min and the lam = 0.5 line, with a margin (the line must
             // not sit on the axis).
             let base = if self.lam_lo.is_finite() { self.lam_lo.min(0.5) } else { 0.5 };
             let lo = (base - 0.08 * (top.min(3.0) - base).max(0.5)).max(0.0);
-            self.layout.stretch_axis = blueprint::robust_axis(&self.lam_max, Some(lo), false)
+            self.layout.stretch_axis = blueprint::robust_axis(self.lam_max.values(), Some(lo), false)
                 .or((top.is_finite() && top > lo).then_some((lo, top + 0.05 * (top - lo))));
-            let (b0, b1) = self.budget.iter().fold((0.0f32, 0.0f32), |(a, b), &x| (a.min(x), b.max(x)));
+            let (b0, b1) = self.budget.extremes();
+            let (b0, b1) = (b0.min(0.0), b1.max(0.0));
             let pad = 0.05 * (b1 - b0) as f64;
-            self.layout.budget_axis = blueprint::robust_axis(&self.budget, None, true)
+            self.layout.budget_axis = blueprint::robust_axis(self.budget.values(), None, true)
                 .or(((b1 > b0) && pad.is_finite()).then_some((b0 as f64 - pad, b1 as f64 + pad)));
         }
         blueprint::send(&self.rec, &self.layout).map_err(err)
