@@ -82,7 +82,8 @@ def run(binary, args, tmp):
             if pid:
                 break
             r = rss_kb(p.pid)
-            if r:
+            # A process being set up or torn down reads as (nearly) nothing: not a sample.
+            if r and r > 1024:
                 samples.append(r)
             time.sleep(0.5)
     wall = time.perf_counter() - start

@@ -196,9 +196,25 @@ files over the estimate the run printed before it started.
 """]
     for name, r in mem["results"].items():
         ratio = ", ".join(f"{k} {v:.2f}" for k, v in r["actual_over_estimate"].items()) or "-"
-        w.append(f"| {name} | {r['wall_s']:.1f} s | {r['peak_rss_mb']:.0f} MB | {r['rss_first_tenth_mb']} / "
-                 f"{r['rss_last_tenth_mb']} MB | {mb(r['bytes']['archive'])} | {mb(r['bytes']['recording'])} "
-                 f"| {ratio} |\n")
+        # Too short a run for a trend: fewer than 10 samples.
+        trend = (f"{r['rss_first_tenth_mb']:.0f} / {r['rss_last_tenth_mb']:.0f} MB" if r["rss_samples"] >= 10 else "-")
+        w.append(f"| {name} | {r['wall_s']:.1f} s | {r['peak_rss_mb']:.0f} MB | {trend} "
+                 f"| {mb(r['bytes']['archive'])} | {mb(r['bytes']['recording'])} | {ratio} |\n")
+    soak = mem["results"].get("soak: leapfrog, 10^7 steps, 500 cells")
+    big = mem["results"].get("10^6 cells, paper's scheme, 12 steps")
+    if soak and big:
+        w.append(f"""
+The bound: the soak's resident set grows with what it writes, not with its steps as such:
+{soak['rss_first_tenth_mb']:.0f} MB in its first tenth, {soak['rss_last_tenth_mb']:.0f} MB in its
+last, {soak['peak_rss_mb']:.0f} MB at its peak, for {mb(soak['bytes']['archive'])} of archive and
+{mb(soak['bytes']['recording'])} of recording.  What grows is the two files' indexes, which
+their formats write at the end: the MCAP writer's chunk index (the summary section) and the
+Rerun file sink's footer manifest; the solver, the summary and the sinks' own state stay
+flat (run with `--no-rrd --no-mcap`, the resident set does not move).  The million-cell run
+holds {big['peak_rss_mb']:.0f} MB, about {big['peak_rss_mb'] * 1.048576:.0f} bytes per node (the levels,
+the Newton matrix and its factors, the outputs' copies).  The estimate runs high where the
+shapes compress better than the model's (a million smooth cells: {big['actual_over_estimate'].get('archive', 0):.2f}x).
+""")
     return "".join(w)
 
 
