@@ -117,6 +117,8 @@ def main():
     a = ap.parse_args()
     binary = os.environ.get("CABLESIM_BIN", "target/release/cablesim")
     configs = {**({} if a.only == "small" else BIG), **({} if a.only == "big" else SMALL)}
+    # The tree's state when the runs start (the binary's source), not after them.
+    commit, dirty = git("rev-parse", "HEAD"), bool(git("status", "--porcelain", "--untracked-files=no"))
     results = {}
     for name, args in configs.items():
         print(f"{name} ...", file=sys.stderr, flush=True)
@@ -126,8 +128,8 @@ def main():
               f"(first tenth {r['rss_first_tenth_mb']}, last tenth {r['rss_last_tenth_mb']}), "
               f"actual/estimate {r['actual_over_estimate']}", file=sys.stderr, flush=True)
     doc = {
-        "commit": git("rev-parse", "HEAD"),
-        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "commit": commit,
+        "dirty": dirty,
         "command": "CABLESIM_BIN=... python3 bench/memory_and_sizes.py" + (f" --only {a.only}" if a.only else ""),
         "machine": os.uname().nodename + f", {os.cpu_count()} CPUs",
         "results": results,
