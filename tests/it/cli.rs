@@ -651,3 +651,75 @@ fn a_spawned_viewer_listens_on_loopback_unless_told_otherwise() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
     }
 }
+
+/// `study merge` on a full disk fails and leaves the earlier merge as it was (every file of
+/// `merged/` byte for byte, no part of the new one); with room again, it merges.  A tmpfs, as
+/// the run's disk-full test (root).
+#[test]
+fn a_study_merge_on_a_full_disk_leaves_the_earlier_merge_whole() {
+    let dir = tempdir("merge-full");
+    let mnt = dir.join("small");
+    std::fs::create_dir_all(&mnt).unwrap();
+    let ok =
+        Command::new("mount").args(["-t", "tmpfs", "-o", "size=16m", "tmpfs"]).arg(&mnt).status().unwrap();
+    assert!(ok.success(), "mounting a tmpfs (the test needs root)");
+    // The short looping study without its runs' files: only the merge writes much.
+    let text = include_str!("../../examples/studies/looping-short.toml").replace(
+        "\"outputs.log_every=200\"]",
+        "\"outputs.log_every=200\", \"outputs.rrd=false\", \"outputs.mcap=false\"]",
+    );
+    let spec = dir.join("study.toml");
+    std::fs::write(&spec, text).unwrap();
+    let study = mnt.join("study");
+    let cli = |args: &[&str]| cablesim().args(args).output().unwrap();
+    let s = study.to_str().unwrap();
+    for args in [
+        &["study", "plan", spec.to_str().unwrap(), "--out", s][..],
+        &["study", "run", s, "--quiet"],
+        &["study", "merge", s],
+    ] {
+        let o = cli(args);
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let merged = study.join("merged");
+    let snapshot = || -> Vec<(String, Vec<u8>)> {
+        let mut v: Vec<_> = walk(&merged)
+            .into_iter()
+            .map(|p| (p.display().to_string(), std::fs::read(&p).unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    let before = snapshot();
+    assert!(before.len() >= 5, "{:?}", before.iter().map(|(p, _)| p).collect::<Vec<_>>());
+    // Fill the disk, then merge again.
+    let filler = mnt.join("filler");
+    let _ =
+        Command::new("dd").args(["if=/dev/zero", "bs=64k"]).arg(format!("of={}", filler.display())).output();
+    let full = cli(&["study", "merge", s]);
+    let after = snapshot();
+    let partial = study.join("merged.partial").exists();
+    std::fs::remove_file(&filler).unwrap();
+    let again = cli(&["study", "merge", s]);
+    let _ = Command::new("umount").arg(&mnt).status();
+    let err = String::from_utf8_lossy(&full.stderr);
+    assert!(!full.status.success() && !err.contains("panicked"), "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(after == before, "the earlier merge changed");
+    assert!(!partial, "a part of the failed merge was left");
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+}
+
+/// Every file under `dir`.
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}

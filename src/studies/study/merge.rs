@@ -511,8 +511,30 @@ pub fn merge(
         ]),
         points,
     };
-    let out = dir.join("merged");
-    std::fs::create_dir_all(&out).map_err(|e| ferr(&out, e))?;
+    // Written into `merged.partial/`, then put in place of `merged/` whole: a merge that fails
+    // (a full disk) leaves the earlier merge as it was, and no part of its own.
+    let (out, partial) = (dir.join("merged"), dir.join("merged.partial"));
+    let _ = std::fs::remove_dir_all(&partial);
+    let written = write_merged(&partial, study, &table, &failures, &stats_file);
+    let files = match written.and_then(|files| put_in_place(&partial, &out).map(|()| files)) {
+        Ok(files) => files.into_iter().map(|f| out.join(f.strip_prefix(&partial).unwrap_or(&f))).collect(),
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&partial);
+            return Err(e);
+        }
+    };
+    Ok(Merged { table, failures, stats: stats_file, files })
+}
+
+/// The merge's files, into `out`.
+fn write_merged(
+    out: &Path,
+    study: &StudyFile,
+    table: &Table,
+    failures: &[Failure],
+    stats_file: &StatsFile,
+) -> Result<Vec<PathBuf>, MergeError> {
+    std::fs::create_dir_all(out).map_err(|e| ferr(out, e))?;
     let mut files = Vec::new();
     let write = |name: &str, text: String, files: &mut Vec<PathBuf>| -> Result<(), MergeError> {
         let p = out.join(name);
@@ -524,11 +546,24 @@ pub fn merge(
     let pq = out.join("table.parquet");
     table.write_parquet(&pq)?;
     files.push(pq);
-    write("failures.json", serde_json::to_string_pretty(&failures).expect("serialises") + "\n", &mut files)?;
-    write("stats.json", serde_json::to_string_pretty(&stats_file).expect("serialises") + "\n", &mut files)?;
-    write("stats.csv", stats_csv(&stats_file), &mut files)?;
+    write("failures.json", serde_json::to_string_pretty(failures).expect("serialises") + "\n", &mut files)?;
+    write("stats.json", serde_json::to_string_pretty(stats_file).expect("serialises") + "\n", &mut files)?;
+    write("stats.csv", stats_csv(stats_file), &mut files)?;
     files.extend(plots(study, &stats_file.points, &out.join("plots"))?);
-    Ok(Merged { table, failures, stats: stats_file, files })
+    Ok(files)
+}
+
+/// `partial` in place of `out`: the earlier `out` renamed aside, `partial` renamed to it,
+/// the earlier one removed.
+fn put_in_place(partial: &Path, out: &Path) -> Result<(), MergeError> {
+    let old = out.with_extension("old");
+    let _ = std::fs::remove_dir_all(&old);
+    if out.exists() {
+        std::fs::rename(out, &old).map_err(|e| ferr(out, e))?;
+    }
+    std::fs::rename(partial, out).map_err(|e| ferr(out, e))?;
+    let _ = std::fs::remove_dir_all(&old);
+    Ok(())
 }
 
 /// The statistics in long form: point, its values, quantity, n, mean, std, CI.
