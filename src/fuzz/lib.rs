@@ -7,7 +7,7 @@
 //! | class | input | entry points |
 //! |---|---|---|
 //! | `scene` | a built-in scene file, mutated | `load::parse`, `build`, two steps of the stepper, the printed scene parsed again |
-//! | `set` | a built-in scene and 1-4 `--set` overrides | the same |
+//! | `set` | a built-in scene and 1-4 `--set` overrides (half of them plausible: a key with its own value or a number near it) | the same |
 //! | `study` | a study file, mutated | `study::spec::parse`, `study::plan::plan` |
 //! | `csv` | a scene naming `initial.csv` / `initial.velocity_csv`, and the CSV | `load::parse` with the file in the scratch folder, `build` |
 //! | `archive` | a real archive (written at start), damaged | `inspect`, `resume_point` with the stepper restored, its records re-emitted and two steps taken; one case in 4 `recover`, one in 64 `replay` |
@@ -148,6 +148,7 @@ impl Case {
 pub struct Seeds {
     scenes: Vec<(&'static str, &'static str)>,
     scene_paths: Vec<Vec<String>>,
+    scene_roots: Vec<toml::Value>,
     studies: Vec<&'static str>,
     archives: Vec<Vec<u8>>,
 }
@@ -194,11 +195,17 @@ impl Seeds {
                 p
             })
             .collect();
+        let scene_roots = scenes
+            .iter()
+            .map(|(_, t)| {
+                t.parse::<toml::Table>().map(toml::Value::Table).unwrap_or(toml::Value::Boolean(false))
+            })
+            .collect();
         let studies = vec![
             include_str!("../../examples/studies/looping-short.toml"),
             include_str!("../../examples/studies/looping.toml"),
         ];
-        Ok(Seeds { scenes, scene_paths, studies, archives: seed_archives(scratch)? })
+        Ok(Seeds { scenes, scene_paths, scene_roots, studies, archives: seed_archives(scratch)? })
     }
 }
 
@@ -214,7 +221,7 @@ pub fn generate(seeds: &Seeds, class: Class, seed: u64, index: u64) -> Case {
         Class::Set => {
             let mut sets = vec![name.to_string()];
             for _ in 0..=rng.below(4) {
-                sets.push(toml_mut::override_for(&mut rng, &seeds.scene_paths[k]));
+                sets.push(toml_mut::override_for(&mut rng, &seeds.scene_roots[k], &seeds.scene_paths[k]));
             }
             Case { sets, ..empty }
         }

@@ -383,10 +383,27 @@ pub fn mutate(rng: &mut Rng, text: &str) -> String {
     }
 }
 
-/// A `--set` override: a key path of the scene (or a misspelt, extended or indexed one) and
-/// a value as the command line gives it (TOML, or a bare word).
-pub fn override_for(rng: &mut Rng, scene_paths: &[String]) -> String {
+/// A value as `--set` takes it (inline TOML).
+fn inline(v: toml::Value) -> String {
+    let mut t = toml::Table::new();
+    t.insert("v".into(), v);
+    toml::to_string(&t).map(|s| s.trim_start_matches("v = ").trim_end().to_string()).unwrap_or_default()
+}
+
+/// A `--set` override: half of them a plausible one (a key of the scene `base` and its own
+/// value, or a number near it: so the overridden scene is reached, built and stepped), the
+/// others a key path of the scene or a misspelt, extended or indexed one, and a value as the
+/// command line gives it (TOML, or a bare word).
+pub fn override_for(rng: &mut Rng, base: &toml::Value, scene_paths: &[String]) -> String {
     let mut path = rng.pick(scene_paths).cloned().unwrap_or_else(|| "cable.cells".into());
+    let own = path.split('.').try_fold(base, |v, k| match v {
+        toml::Value::Array(a) => a.get(k.parse::<usize>().ok()?),
+        _ => v.get(k),
+    });
+    if let (Some(v), 0) = (own.filter(|v| !v.is_table()), rng.below(2)) {
+        let v = if rng.below(3) == 0 { v.clone() } else { perturb_number(rng, v) };
+        return format!("{path}={}", inline(v));
+    }
     match rng.below(6) {
         0 => path = typo(rng, &path),
         1 => path = format!("{path}.{}", rng.pick(KEYS).unwrap_or(&"k")),
@@ -423,14 +440,7 @@ pub fn override_for(rng: &mut Rng, scene_paths: &[String]) -> String {
             ])
             .unwrap_or(&"")
             .to_string(),
-        _ => {
-            let v = value(rng, 0);
-            let mut t = toml::Table::new();
-            t.insert("v".into(), v);
-            toml::to_string(&t)
-                .map(|s| s.trim_start_matches("v = ").trim_end().to_string())
-                .unwrap_or_default()
-        }
+        _ => inline(value(rng, 0)),
     };
     if rng.below(20) == 0 {
         return path;
