@@ -79,6 +79,10 @@ fn each_layer_depends_only_on_the_layers_below_it_and_the_core_on_no_io_crate() 
     for (package, _) in LAYERS {
         assert!(bin.iter().any(|d| d == package), "cablesim does not depend on {package}");
     }
+    // The fuzzer sits beside the stack: nothing depends on it.
+    for (p, deps) in &declared {
+        assert!(!deps.iter().any(|d| d == "cablesim-fuzz"), "{p} depends on cablesim-fuzz");
+    }
 }
 
 #[test]
