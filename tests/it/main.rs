@@ -8,6 +8,7 @@ mod cli;
 mod energy;
 mod equilibrium;
 mod error_estimate;
+mod growth;
 mod hard_cases;
 mod hostile;
 mod layers;
