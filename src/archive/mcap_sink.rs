@@ -478,9 +478,7 @@ impl McapSink {
         if let Some(r) = &ctx.reference {
             md.insert(key::REFERENCE.to_string(), r.describe());
         }
-        let field = |k: &str| md.get(k).map_or("", String::as_str);
-        let identity =
-            crate::wall_checkpoint::identity(field(key::NAME), field(key::STARTED), field(key::CONFIG));
+        let identity = crate::wall_checkpoint::identity_of(&md);
         w.write_metadata(&mcap::records::Metadata { name: topics::RUN_METADATA.into(), metadata: md })
             .map_err(err)?;
         // The resolved scene as a file of its own: the archive alone says what was run.

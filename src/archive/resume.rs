@@ -189,8 +189,7 @@ pub fn resume_point(path: &Path) -> Result<ResumePoint, ArchiveError> {
     let checkpoint_every = positive(&md, key::CHECKPOINT_EVERY, Some(CHECKPOINT_EVERY))?;
     // The wall-time checkpoint beside the archive, if it is this run's (one that is damaged
     // or another's is set aside with a warning: the archive's own checkpoints still hold).
-    let field = |k: &str| md.get(k).map_or("", String::as_str);
-    let identity = wall_checkpoint::identity(field(key::NAME), field(key::STARTED), field(key::CONFIG));
+    let identity = wall_checkpoint::identity_of(&md);
     let side_path = wall_checkpoint::path_for(path);
     let mut warnings = Vec::new();
     let side = wall_checkpoint::read(&side_path, identity)

@@ -30,6 +30,13 @@ pub fn path_for(archive: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// The identity of the run whose archive's metadata record is `md`.
+pub fn identity_of(md: &std::collections::BTreeMap<String, String>) -> u32 {
+    use crate::topics::key;
+    let field = |k: &str| md.get(k).map_or("", String::as_str);
+    identity(field(key::NAME), field(key::STARTED), field(key::CONFIG))
+}
+
 /// The identity of a run: its name, start time and configuration, as its archive's
 /// metadata record holds them.
 pub fn identity(name: &str, started_unix_ns: &str, config: &str) -> u32 {

@@ -367,8 +367,8 @@ fn archive_case(data: &[u8], scratch: &Path, index: u64) -> Result<(), String> {
     }
     // Replay one case in 64: each layout the Rerun SDK 0.36.3 sends keeps a recording
     // stream of its own alive (two threads) for the life of the process
-    // (`Blueprint::to_log_msgs`), so a worker replaying every 16th case ran out of threads
-    // after ~14,000 replays.
+    // (`Blueprint::to_log_msgs`), so a worker that replays often runs out of threads
+    // (docs/tests.md, "Fuzzing").
     if index.is_multiple_of(64) {
         let rrd: PathBuf = scratch.join("fuzz.rrd");
         let targets = cablesim_output::RerunTargets { file: Some(rrd), ..Default::default() };

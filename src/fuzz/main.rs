@@ -6,7 +6,7 @@
 //! in `tests/data/fuzz/` once fixed; the exit code is 1 if any case failed.
 //!
 //! ```text
-//! cablesim-fuzz --cases 100000              # what .ci/run runs: about a minute on 2 cores
+//! cablesim-fuzz --cases 500000              # what .ci/run runs
 //! cablesim-fuzz --seconds 3600 --seed 7     # as long as one likes
 //! cablesim-fuzz --replay tests/data/fuzz/*  # the corpus again
 //! ```

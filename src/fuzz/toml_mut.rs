@@ -396,10 +396,7 @@ fn inline(v: toml::Value) -> String {
 /// command line gives it (TOML, or a bare word).
 pub fn override_for(rng: &mut Rng, base: &toml::Value, scene_paths: &[String]) -> String {
     let mut path = rng.pick(scene_paths).cloned().unwrap_or_else(|| "cable.cells".into());
-    let own = path.split('.').try_fold(base, |v, k| match v {
-        toml::Value::Array(a) => a.get(k.parse::<usize>().ok()?),
-        _ => v.get(k),
-    });
+    let own = cablesim_studies::study::spec::lookup(base, &path);
     if let (Some(v), 0) = (own.filter(|v| !v.is_table()), rng.below(2)) {
         let v = if rng.below(3) == 0 { v.clone() } else { perturb_number(rng, v) };
         return format!("{path}={}", inline(v));

@@ -5,8 +5,8 @@
 //! and the scalar series), per node of each logged shape, and per node of each checkpoint,
 //! for a run with inner iterations (the implicit schemes, residuals logged) and one
 //! without.  The coefficients were fitted to runs of the pressure impact (500 and 2,000
-//! cells, shapes every 10 to every 10^9 steps, both kinds of scheme); `bench/output_sizes.py`
-//! checks the estimate against the files of such runs (`bench/results/output_sizes.json`).
+//! cells, shapes every 10 to every 10^9 steps, both kinds of scheme); `bench/memory_and_sizes.py`
+//! checks the estimate against the files of such runs (`bench/results/memory_and_sizes.json`).
 //! Compression makes it an estimate: loops, iterations per step and the shapes' smoothness
 //! move the sizes.
 
@@ -29,9 +29,6 @@ pub struct Estimate {
     pub archive: Option<u64>,
     /// The Rerun recording.
     pub recording: Option<u64>,
-    /// The steps the estimate is for (an adaptive run's: its horizon over its first step,
-    /// an upper bound of sorts: the controller's steps are usually longer).
-    pub steps: u64,
 }
 
 /// The estimate for `cfg` run for `steps` steps, shapes every `log_every` and checkpoints
@@ -51,7 +48,6 @@ pub fn estimate(cfg: &Scene, steps: u64, log_every: u64, checkpoint_every: u64) 
     Estimate {
         archive: cfg.outputs.mcap.then_some(archive as u64),
         recording: cfg.outputs.rrd.then_some(recording as u64),
-        steps,
     }
 }
 
@@ -75,7 +71,7 @@ mod tests {
         let mut cfg = Scene::paper("pressure-impact");
         let base = estimate(&cfg, 100_000, 50, 10_000);
         let (a, r) = (base.archive.unwrap(), base.recording.unwrap());
-        // The main job's files: the coefficients' own fit (66 and 49 MB measured).
+        // The main job's files, within the spread bench/memory_and_sizes.py measures.
         assert!((55e6..80e6).contains(&(a as f64)) && (40e6..60e6).contains(&(r as f64)), "{base:?}");
         assert!(estimate(&cfg, 100_000, 10, 10_000).archive.unwrap() > a);
         assert!(estimate(&cfg, 200_000, 50, 10_000).recording.unwrap() > r);

@@ -651,8 +651,9 @@ impl Sink for RerunSink {
         // speed, and the recording must not (a fresh, a resumed and a replayed run write the
         // same chunks).  After a kill the archive is the record (`cablesim resume` rewrites
         // the recording from it).
-        if r.flush && (self.targets.spawn || self.targets.connect.is_some()) {
-            lg_of(&mut self.logger)?.flush()?;
+        let lg = lg_of(&mut self.logger)?;
+        if r.flush && lg.live {
+            lg.flush()?;
         }
         Ok(())
     }

@@ -103,14 +103,6 @@ impl SceneError {
     pub fn invalid(origin: &str, source: ConfigError) -> SceneError {
         SceneError::Invalid { origin: origin.to_string(), source: Box::new(source), at: None, set: None }
     }
-
-    /// The errors of one refusal: several, or this one.
-    pub fn all(&self) -> Vec<&SceneError> {
-        match self {
-            SceneError::Several { errors } => errors.iter().collect(),
-            e => vec![e],
-        }
-    }
 }
 
 /// Edit distance, for suggesting the closest valid key.

@@ -104,9 +104,9 @@ fn a_compressed_cable_s_transverse_modes_grow_at_the_linear_rate_the_viscosity_s
             // The rate from two amplitudes of a mode that is linear (amplitude ~1e-7 against
             // h >= 0.01), resolved in time (400 steps to t1, a third-order scheme) and not
             // yet swamped by the round-off grown in the fastest mode (e^10 * 1e-16 against
-            // 1e-7): within 0.3 % of the discrete linear theory (the lowest mode, whose
-            // sinh departs least from its first term by t1, is the least precise: 6e-4 at
-            // mu = 0).
+            // 1e-7): within 0.3 % of the discrete linear theory (the bound is set by the
+            // lowest mode, whose sinh departs least from its first term by t1: its rate is
+            // the least precise).
             assert!((measured / theory - 1.0).abs() < 3e-3, "{}", table.join("\n"));
         }
     }

@@ -485,8 +485,7 @@ fn resume_takes_the_wall_time_checkpoint_where_it_is_the_runs_and_sets_aside_any
             .unwrap()
     };
     let md = archive::run_metadata(&whole).unwrap();
-    let field = |k: &str| md[k].clone();
-    let id = wall_checkpoint::identity(&field("name"), &field("started_unix_ns"), &field("config"));
+    let id = wall_checkpoint::identity_of(&md);
     // A cut of the archive that holds steps past 2100 but not 2800 (its chunks hold ~700
     // steps each).
     let bytes = std::fs::read(&whole).unwrap();
