@@ -195,7 +195,8 @@ fn horizon_and_physics(a: &RunArgs, c: &mut Scene) -> Result<(), RunRefused> {
     };
     if let Some(v) = a.pressure_half_width {
         let k = patch(c, "pressure-half-width", v.to_string())?;
-        c.loads.pressure[k].half_width_cells = v;
+        c.loads.pressure[k].half_width_cells = Some(v);
+        c.loads.pressure[k].half_width = None;
     }
     if let Some(v) = a.pressure_steps {
         let k = patch(c, "pressure-steps", v.to_string())?;

@@ -535,6 +535,20 @@ pub struct LoopRecord {
     pub max_area: f64,
     /// Smallest stretch inside the loop over its life.
     pub min_stretch: f64,
+    /// A loop present when this one formed whose material range overlapped this one's (the
+    /// first such, in the order the tracker holds them): the cable crossed itself again
+    /// within a loop it had already closed, or beside one sharing its strands.  `None`: a
+    /// distinct loop, its material range clear of every other crossing present.  Counting
+    /// crossings counts every such re-crossing; counting the `None`s counts the tangles.
+    #[serde(default)]
+    pub parent: Option<u32>,
+}
+
+impl LoopRecord {
+    /// Whether the loop formed clear of every other crossing present (a distinct loop).
+    pub fn distinct(&self) -> bool {
+        self.parent.is_none()
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -593,6 +607,9 @@ impl LoopState {
         }
         if let Some(r) = self.records.iter().enumerate().find(|(k, r)| r.id as usize != *k) {
             return Err(format!("loop record {} has id {}", r.0, r.1.id));
+        }
+        if let Some(r) = self.records.iter().find(|r| r.parent.is_some_and(|p| p >= r.id)) {
+            return Err(format!("loop record {} names a later loop {:?} as its parent", r.id, r.parent));
         }
         let mut seen = std::collections::BTreeSet::new();
         for (id, c) in &self.live {
@@ -689,6 +706,13 @@ impl LoopTracker {
             }
             let id = self.next_id;
             self.next_id += 1;
+            // Overlap of material ranges with the crossings present at this step (the live
+            // ones just matched, with their current ranges, and those formed before it).
+            let parent = self
+                .next_live
+                .iter()
+                .find(|l| l.c.s_start <= c.s_end && c.s_start <= l.c.s_end)
+                .map(|l| l.id);
             self.next_live.push(Live { id, c: *c });
             self.events.push(LoopEvent {
                 kind: LoopEventKind::Formed,
@@ -712,6 +736,7 @@ impl LoopTracker {
                 max_s_length: 0.0,
                 max_area: 0.0,
                 min_stretch: f64::INFINITY,
+                parent,
             });
         }
         std::mem::swap(&mut self.live, &mut self.next_live);
@@ -983,5 +1008,55 @@ mod tests {
         // a = 1.005 at step 5 (first a > 1); back to 0.995 at step 46.
         assert_eq!((r.formed_step, r.closed_step), (5, Some(46)));
         assert!(r.max_area > 0.0 && r.min_stretch == 1.0);
+    }
+
+    /// A spiral of nearly two turns wound inwards from angle -0.5 (radius 1 to 0.3), then a
+    /// straight strand out from the centre along angle 0 to radius `reach`: the strand crosses
+    /// the inner turn (radius ~0.65) once `reach` passes it, the outer turn (~1) once it passes
+    /// that, and the second crossing's material range contains the first's.
+    fn spiral(reach: f64) -> Vec<V2> {
+        let (th0, th1) = (-0.5, 4.0 * std::f64::consts::PI);
+        let r = |th: f64| 1.0 - 0.7 * (th - th0) / (th1 - th0);
+        let mut pts: Vec<V2> = (0..=400)
+            .map(|i| th0 + (th1 - th0) * i as f64 / 400.0)
+            .map(|th| V2::new(r(th) * th.cos(), r(th) * th.sin()))
+            .collect();
+        let last = pts[pts.len() - 1];
+        pts.extend((1..=100).map(|i| last + (V2::new(reach, 0.0) - last) * (i as f64 / 100.0)));
+        pts
+    }
+
+    #[test]
+    fn a_crossing_inside_a_present_loop_is_its_child_and_disjoint_ones_are_distinct() {
+        let mut t = LoopTracker::default();
+        let ds = 0.02;
+        let stretch = vec![1.0; 500];
+        // The strand reaches past the inner turn only: one crossing, distinct.
+        t.update(0, 0.0, &spiral(0.8), ds, &stretch);
+        assert_eq!(t.count(), 1);
+        assert!(t.records[0].distinct());
+        // Then past the outer turn: a second crossing whose range holds the first's, a child.
+        t.update(1, 1.0, &spiral(1.5), ds, &stretch);
+        assert_eq!((t.count(), t.records.len()), (2, 2));
+        assert_eq!(t.records[1].parent, Some(0));
+        assert!(t.state().check(500).is_ok());
+        // Both at once on a fresh tracker: the first found is distinct, the other its child.
+        let mut fresh = LoopTracker::default();
+        fresh.update(0, 0.0, &spiral(1.5), ds, &stretch);
+        let parents: Vec<_> = fresh.records.iter().map(|r| r.parent).collect();
+        assert_eq!(parents, [None, Some(0)]);
+        // Two loops side by side on disjoint stretches of cable are two distinct loops.
+        let n = 400;
+        let mut twin = cycloid(n / 2, 1.5);
+        let right: Vec<V2> = cycloid(n / 2, 1.5).iter().skip(1).map(|p| p + V2::new(1.0, 0.0)).collect();
+        twin.extend(right);
+        let mut side = LoopTracker::default();
+        side.update(0, 0.0, &twin, 1.0 / n as f64, &vec![1.0; n]);
+        assert_eq!(side.records.len(), 2);
+        assert!(side.records.iter().all(LoopRecord::distinct));
+        // A state whose record names a later loop as its parent is refused.
+        let mut bad = t.state();
+        bad.records[0].parent = Some(1);
+        assert!(bad.check(500).is_err());
     }
 }

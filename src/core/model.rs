@@ -262,9 +262,24 @@ impl LoadProfile {
     }
 }
 
-/// A follower-pressure patch: magnitude `magnitude` on the nodes within `half_width_cells`
-/// cells of `center` (in S), scaled by its profile (paper Eq. 29 is the patch at the middle
-/// acting on the first 10 steps).
+/// How wide a pressure patch is.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum PatchWidth {
+    /// `k` cells: nodes `i` with `|i - center N| <= k` carry the full pressure (paper Eq. 29,
+    /// `k = 4`: 9 nodes).  What it loads depends on the grid: the loaded length is
+    /// `(2k + 1) dS`.
+    Cells(usize),
+    /// A half-width `w` in material length: the pressure acts on `[center - w, center + w]`
+    /// of S, and node `i` carries it times the fraction of its own length, the dual cell
+    /// `[S_i - dS/2, S_i + dS/2]`, that lies inside (1 inside, a fraction at the two edges).
+    /// The loaded length is `2w` on every grid whose interior nodes reach the patch: the
+    /// same physical load at any N.  `w = (k + 1/2) dS` gives the `Cells(k)` load exactly.
+    Length(f64),
+}
+
+/// A follower-pressure patch: magnitude `magnitude` on the nodes of its width around
+/// `center` (in S), scaled by its profile (paper Eq. 29 is the patch at the middle, 4 cells
+/// wide, acting on the first 10 steps).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PressurePatch {
     /// Nondimensional pressure `|p|` (positive pushes along `(-y_S, x_S)`, i.e. +y for a cable
@@ -272,23 +287,62 @@ pub struct PressurePatch {
     pub magnitude: f64,
     /// Centre in S.
     pub center: f64,
-    /// Half-width `k` in cells: nodes `i` with `|i - center N| <= k` are loaded.
-    pub half_width_cells: usize,
+    /// Its width.
+    pub width: PatchWidth,
     /// When it acts.
     pub profile: LoadProfile,
 }
 
+/// Snaps `x` (in cells) to the nearest half cell when it is within round-off of one, so
+/// that a material edge meant to fall on a dual-cell boundary (`(k + 1/2) dS`) does so
+/// exactly and loads no sliver of the next node.
+fn snap_half(x: f64) -> f64 {
+    let h = (2.0 * x).round() / 2.0;
+    if (x - h).abs() <= 1e-9 * x.abs().max(1.0) {
+        h
+    } else {
+        x
+    }
+}
+
 impl PressurePatch {
+    /// The patch's extent in cells, `[a, b]` on the node index axis: nodes whose dual cells
+    /// `[i - 1/2, i + 1/2]` overlap it carry load.
+    fn extent(&self, cells: usize) -> (f64, f64) {
+        let c = self.center * cells as f64;
+        match self.width {
+            PatchWidth::Cells(k) => (c - k as f64, c + k as f64),
+            PatchWidth::Length(w) => (snap_half(c - w * cells as f64), snap_half(c + w * cells as f64)),
+        }
+    }
+
     /// Loaded node range `[first, last]` on a grid of `cells` cells (interior nodes only;
     /// `None` if no interior node is within reach).
     pub fn node_range(&self, cells: usize) -> Option<(usize, usize)> {
-        // |i - c N| <= k in floating point: exact for the paper's c = 1/2 (c N and k are
-        // integers or halves), so odd N (middle between two nodes) works too.
-        let c = self.center * cells as f64;
-        let k = self.half_width_cells as f64;
-        let first = (c - k).ceil().max(1.0);
-        let last = (c + k).floor().min(cells as f64 - 1.0);
+        let (a, b) = self.extent(cells);
+        // Cells: |i - c N| <= k in floating point, exact for the paper's c = 1/2 (c N and k
+        // are integers or halves), so odd N (middle between two nodes) works too.  Length:
+        // the nodes whose dual cells overlap [a, b] by more than nothing.
+        let (first, last) = match self.width {
+            PatchWidth::Cells(_) => (a.ceil(), b.floor()),
+            PatchWidth::Length(_) => ((a - 0.5).floor() + 1.0, (b + 0.5).ceil() - 1.0),
+        };
+        let (first, last) = (first.max(1.0), last.min(cells as f64 - 1.0));
         (first <= last).then_some((first as usize, last as usize))
+    }
+
+    /// The fraction of the pressure node `i` carries on a grid of `cells` cells: 1 for a
+    /// `Cells` patch, the overlap of its dual cell with the patch for a `Length` one (exactly
+    /// 1 for the nodes wholly inside).
+    pub fn weight(&self, i: usize, cells: usize) -> f64 {
+        match self.width {
+            PatchWidth::Cells(_) => 1.0,
+            PatchWidth::Length(_) => {
+                let (a, b) = self.extent(cells);
+                let x = i as f64;
+                ((x + 0.5).min(b) - (x - 0.5).max(a)).clamp(0.0, 1.0)
+            }
+        }
     }
 }
 
@@ -386,19 +440,47 @@ mod tests {
         let p = PressurePatch {
             magnitude: 3000.0,
             center: 0.5,
-            half_width_cells: 4,
+            width: PatchWidth::Cells(4),
             profile: LoadProfile::Steps { first: 1, last: 10 },
         };
         assert_eq!(p.node_range(500), Some((246, 254)));
         // Odd N: the middle S = 0.5 lies between nodes 2 and 3 of 5 cells; k = 1 takes 2..3.
-        let p1 = PressurePatch { half_width_cells: 1, ..p.clone() };
+        let p1 = PressurePatch { width: PatchWidth::Cells(1), ..p.clone() };
         assert_eq!(p1.node_range(5), Some((2, 3)));
         // Off centre, clipped to the interior nodes.
-        let p2 = PressurePatch { center: 0.0, half_width_cells: 2, ..p.clone() };
+        let p2 = PressurePatch { center: 0.0, width: PatchWidth::Cells(2), ..p.clone() };
         assert_eq!(p2.node_range(100), Some((1, 2)));
         assert_eq!(p.profile.factor(10, 0.0), 1.0);
         assert_eq!(p.profile.factor(11, 0.0), 0.0);
         assert_eq!(p.profile.factor(0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn a_patch_in_material_length_loads_the_same_length_on_every_grid() {
+        let at = |w: f64| PressurePatch {
+            magnitude: 1.0,
+            center: 0.5,
+            width: PatchWidth::Length(w),
+            profile: LoadProfile::Always,
+        };
+        // The loaded length, sum of weights times dS, is 2w on every grid, whether the edges
+        // fall on dual-cell boundaries or not (round-off only: the weights are exact
+        // differences of numbers of a few cells).
+        for w in [0.008, 0.009, 0.0123] {
+            for n in [250usize, 333, 500, 1000, 2000, 4000] {
+                let (lo, hi) = at(w).node_range(n).unwrap();
+                let len: f64 = (lo..=hi).map(|i| at(w).weight(i, n)).sum::<f64>() / n as f64;
+                assert!((len - 2.0 * w).abs() < 1e-12, "w {w}, N {n}: loaded length {len}");
+                assert!((lo..=hi).all(|i| at(w).weight(i, n) > 0.0), "w {w}, N {n}: an unloaded end");
+            }
+        }
+        // (k + 1/2) dS is the paper's k-cell patch exactly: the same nodes, every weight 1.
+        let paper = PressurePatch { width: PatchWidth::Cells(4), ..at(0.0) };
+        assert_eq!(at(0.009).node_range(500), paper.node_range(500));
+        assert!((246..=254).all(|i| at(0.009).weight(i, 500) == 1.0));
+        // At N = 250 the same material patch covers 4.5 cells: 3 whole nodes, 0.75 of two.
+        assert_eq!(at(0.009).node_range(250), Some((123, 127)));
+        assert_eq!((at(0.009).weight(123, 250), at(0.009).weight(125, 250)), (0.75, 1.0));
     }
 
     #[test]

@@ -499,9 +499,11 @@ impl ImplicitSystem {
             }
             if let Some((a, b)) = union {
                 self.loads.p[a..=b].fill(0.0);
-                for ((lo, hi), v) in model.pressure.iter().filter_map(acting) {
-                    for p in &mut self.loads.p[lo..=hi] {
-                        *p += v;
+                for (((lo, hi), v), patch) in model.pressure.iter().filter_map(|p| acting(p).map(|a| (a, p)))
+                {
+                    for (i, p) in self.loads.p.iter_mut().enumerate().take(hi + 1).skip(lo) {
+                        // A cells patch's weight is 1: exactly the magnitude, as before.
+                        *p += v * patch.weight(i, n);
                     }
                 }
                 self.loads.pressure = Some((a, b));

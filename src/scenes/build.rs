@@ -156,7 +156,7 @@ impl Scene {
             .map(|p| PressurePatch {
                 magnitude: p.magnitude,
                 center: p.center,
-                half_width_cells: p.half_width_cells,
+                width: p.width(),
                 profile: match p.profile {
                     ProfileKind::Steps => LoadProfile::Steps {
                         first: p.first_step.expect("validated"),

@@ -5,7 +5,7 @@ use crate::config::{bad, check_range, ConfigError};
 use crate::exact::TransverseImpact;
 use crate::spec::{End, EndKind, ProfileKind, ReferenceKind, Scene, ShapeKind};
 use cablesim_core::inner::{InnerSolver, PseudoStep, MAX_JACOBIAN_AGE};
-use cablesim_core::model::Law;
+use cablesim_core::model::{Law, PatchWidth};
 use cablesim_core::scheme::TimeScheme;
 
 /// Positions and velocities: finite, and within 1e6 (cable lengths, or lengths per time
@@ -368,28 +368,21 @@ impl Scene {
             let k = |f: &str| format!("loads.pressure[{j}].{f}");
             check_range(&k("magnitude"), p.magnitude, -1e6, 1e6, false)?;
             check_range(&k("center"), p.center, 0.0, 1.0, false)?;
-            let loaded = p.half_width_cells.checked_mul(2).and_then(|x| x.checked_add(1));
-            if loaded.is_none_or(|l| l > n - 1) {
-                return Err(bad(
-                    k("half_width_cells"),
-                    p.half_width_cells,
-                    format!(
-                        "expected 2k+1 loaded nodes to fit in the {} interior nodes (k <= {})",
-                        n - 1,
-                        (n - 2) / 2
-                    ),
-                ));
-            }
+            let width = patch_width(&k, p, n)?;
             let patch = cablesim_core::model::PressurePatch {
                 magnitude: p.magnitude,
                 center: p.center,
-                half_width_cells: p.half_width_cells,
+                width,
                 profile: cablesim_core::model::LoadProfile::Always,
             };
             if patch.node_range(n).is_none() {
+                let (key, v) = match width {
+                    PatchWidth::Cells(c) => (k("half_width_cells"), c.to_string()),
+                    PatchWidth::Length(w) => (k("half_width"), w.to_string()),
+                };
                 return Err(bad(
-                    k("half_width_cells"),
-                    p.half_width_cells,
+                    key,
+                    v,
                     format!(
                         "the patch at S = {} loads no interior node: widen it or move its centre",
                         p.center
@@ -557,6 +550,54 @@ impl Scene {
             }
         }
     }
+}
+
+/// The width a pressure patch's spec gives: exactly one of `half_width_cells` (2k + 1
+/// nodes fitting in the interior) and `half_width` (a material length in (0, 1/2]).
+fn patch_width(
+    k: &dyn Fn(&str) -> String,
+    p: &crate::spec::PressureSpec,
+    n: usize,
+) -> Result<PatchWidth, ConfigError> {
+    Ok(match (p.half_width_cells, p.half_width) {
+        (Some(_), Some(_)) => {
+            return Err(bad(
+                k("half_width"),
+                "given",
+                format!("give one of {} and {}, not both", k("half_width_cells"), k("half_width")),
+            ))
+        }
+        (None, None) => {
+            return Err(bad(
+                k("half_width_cells"),
+                "missing",
+                format!(
+                    "give {} (cells) or {} (material length, the same load on every grid)",
+                    k("half_width_cells"),
+                    k("half_width")
+                ),
+            ))
+        }
+        (Some(c), None) => {
+            let loaded = c.checked_mul(2).and_then(|x| x.checked_add(1));
+            if loaded.is_none_or(|l| l > n - 1) {
+                return Err(bad(
+                    k("half_width_cells"),
+                    c,
+                    format!(
+                        "expected 2k+1 loaded nodes to fit in the {} interior nodes (k <= {})",
+                        n - 1,
+                        (n - 2) / 2
+                    ),
+                ));
+            }
+            PatchWidth::Cells(c)
+        }
+        (None, Some(w)) => {
+            check_range(&k("half_width"), w, 0.0, 0.5, true)?;
+            PatchWidth::Length(w)
+        }
+    })
 }
 
 fn check_range_open(key: &str, v: f64) -> Result<(), ConfigError> {

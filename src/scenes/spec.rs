@@ -266,8 +266,14 @@ pub struct PressureSpec {
     pub magnitude: f64,
     /// Centre of the patch in S (0..1).
     pub center: f64,
-    /// Half-width k in cells: the nodes within k cells of the centre are loaded.
-    pub half_width_cells: usize,
+    /// Half-width k in cells: the nodes within k cells of the centre are loaded (what the
+    /// patch covers depends on the grid).  Exactly one of this and `half_width`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_width_cells: Option<usize>,
+    /// Half-width in material length (S): the same load on every grid, each node carrying
+    /// the fraction of its dual cell inside the patch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
     /// When it acts.
     pub profile: ProfileKind,
     /// steps: first loaded step (>= 1).
@@ -285,6 +291,18 @@ pub struct PressureSpec {
     /// table: rows [t, factor].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub table: Option<Vec<[f64; 2]>>,
+}
+
+impl PressureSpec {
+    /// The patch's width for the model: `half_width` (material length) where given, else
+    /// `half_width_cells` (a checked scene has exactly one).
+    pub fn width(&self) -> cablesim_core::model::PatchWidth {
+        use cablesim_core::model::PatchWidth;
+        match self.half_width {
+            Some(w) => PatchWidth::Length(w),
+            None => PatchWidth::Cells(self.half_width_cells.unwrap_or(0)),
+        }
+    }
 }
 
 /// `[loads]`.

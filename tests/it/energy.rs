@@ -36,7 +36,7 @@ fn pressure_impact_budget_closes_and_improves_with_dt() {
         let mut cfg = Scene::paper("pressure-impact");
         cfg.cable.cells = 200;
         cfg.numerics.dt = 1.25e-3 / k as f64; // Courant 0.25 on 200 cells, then 0.125
-        cfg.loads.pressure[0].half_width_cells = 2;
+        cfg.loads.pressure[0].half_width_cells = Some(2);
         cfg.loads.pressure[0].last_step = Some(10 * k); // same duration 0.0125
         cfg.loads.pressure[0].magnitude = 1000.0;
         cfg.numerics.steps = 400 * k; // t = 0.5: first reflections included
@@ -105,4 +105,56 @@ fn pressure_impact_energy_decays_after_the_load_and_the_budget_holds_over_the_fu
     assert!(at_marks.windows(2).all(|w| w[1] < w[0]), "{at_marks:?}");
     assert!(final_rel < 0.1, "final budget error {final_rel}");
     assert!(drift < 2e-3 * wp, "drift {drift:e} vs W_p {wp}");
+}
+
+/// The pressure impact's load given in time (`0 <= t <= 5e-3`) and in material length
+/// (`half_width = 0.009`) is the paper's 10-step, 4-cell load exactly at the paper's grid
+/// (the same state, bit for bit), and the same physical load on every grid: where the
+/// viscosity resolves the loaded phase (mu = 1e-2, a viscous length of 50 cells at N = 500)
+/// the work it does converges as the grid is refined at a fixed Courant number, the
+/// differences between successive grids shrinking at least twofold per halving (first
+/// order at worst: the top-hat's edges cut cells; measured 4x, 2x, 3.7x).  At the paper's
+/// mu = 2.5e-4 the same load does not converge by N = 2000: the work grows by more than a
+/// third per halving of the cells (measured 1.9x, 1.5x, 1.5x), the stretch at the patch's
+/// edges steepening with every grid (docs/convergence.md: the loaded phase is resolved only
+/// where the cells are a few times shorter than mu).
+#[test]
+fn the_load_in_time_and_material_length_is_the_paper_s_and_the_same_on_every_grid() {
+    use cablesim::scenes::spec::ProfileKind;
+    let physical = |cells: usize, mu: f64| {
+        let mut cfg = Scene::paper("pressure-impact");
+        cfg.cable.cells = cells;
+        cfg.cable.mu = mu;
+        cfg.numerics.dt = 0.25 / cells as f64;
+        let p = &mut cfg.loads.pressure[0];
+        (p.half_width_cells, p.half_width) = (None, Some(0.009));
+        (p.profile, p.first_step, p.last_step, p.start, p.end) =
+            (ProfileKind::Times, None, None, Some(0.0), Some(5e-3));
+        // t = 0.02: the load and three times its duration after.
+        cfg.numerics.steps = (0.02 * cells as f64 / 0.25).round() as u64;
+        cfg.outputs.loops = false;
+        cfg
+    };
+    let paper = {
+        let mut cfg = Scene::paper("pressure-impact");
+        cfg.numerics.steps = 40;
+        cfg.outputs.loops = false;
+        run_to_end(&cfg)
+    };
+    let at_500 = run_to_end(&physical(500, 2.5e-4));
+    assert_eq!(paper.positions(), at_500.positions(), "the paper's load, given in time and length");
+    assert_eq!(paper.velocities(), at_500.velocities());
+    let work = |mu: f64| -> Vec<f64> {
+        [250usize, 500, 1000, 2000]
+            .iter()
+            .map(|&n| run_to_end(&physical(n, mu)).energy().pressure_work)
+            .collect()
+    };
+    let (resolved, paper_mu) = (work(1e-2), work(2.5e-4));
+    let d: Vec<f64> = resolved.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    eprintln!("W_p at N = 250, 500, 1000, 2000: mu = 1e-2 {resolved:?}, mu = 2.5e-4 {paper_mu:?}");
+    assert!(d.windows(2).all(|w| w[1] < 0.5 * w[0]), "W_p {resolved:?}");
+    // The finest difference is a small fraction of the work: the same load.
+    assert!(d[2] < 0.01 * resolved[3], "W_p {resolved:?}");
+    assert!(paper_mu.windows(2).all(|w| w[1] > 1.33 * w[0]), "W_p {paper_mu:?}");
 }

@@ -221,7 +221,7 @@ fn a_4000_cell_grid_runs_through_the_first_interaction() {
     let mut c = pressure(0.25, 16_000);
     c.cable.cells = 4000;
     c.numerics.dt = 6.25e-5;
-    c.loads.pressure[0].half_width_cells = 32;
+    c.loads.pressure[0].half_width_cells = Some(32);
     c.loads.pressure[0].last_step = Some(80);
     let f = run(&c);
     assert_eq!(f.outcome.status, Status::Completed, "{:?}", f.outcome.error);

@@ -288,7 +288,7 @@ fn leapfrog_pressure_impact_budget_improves_with_dt() {
         cfg.numerics.scheme = TimeScheme::Leapfrog;
         cfg.cable.cells = 200;
         cfg.numerics.dt = 1.25e-3 / k as f64;
-        cfg.loads.pressure[0].half_width_cells = 2;
+        cfg.loads.pressure[0].half_width_cells = Some(2);
         cfg.loads.pressure[0].last_step = Some(10 * k);
         cfg.loads.pressure[0].magnitude = 1000.0;
         cfg.numerics.steps = 400 * k;

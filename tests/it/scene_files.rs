@@ -135,6 +135,26 @@ fn malformed_scene_files_are_refused_with_the_key_path() {
             &["loads.pressure[0].half_width_cells = 300"],
         ),
         (
+            "patch in cells and in length",
+            with("half_width_cells = 4", "half_width_cells = 4\nhalf_width = 0.009"),
+            &["loads.pressure[0].half_width", "not both"],
+        ),
+        (
+            "patch without a width",
+            with("half_width_cells = 4\n", ""),
+            &["loads.pressure[0].half_width_cells", "(material length, the same load on every grid)"],
+        ),
+        (
+            "patch length too wide",
+            with("half_width_cells = 4", "half_width = 0.6"),
+            &["invalid loads.pressure[0].half_width = 0.6", "(0, 0.5]"],
+        ),
+        (
+            "patch length zero",
+            with("half_width_cells = 4", "half_width = 0.0"),
+            &["invalid loads.pressure[0].half_width = 0", "(0, 0.5]"],
+        ),
+        (
             "load past the run",
             with("last_step = 10", "last_step = 200000"),
             &["loads.pressure[0].last_step = 200000"],

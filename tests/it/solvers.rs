@@ -112,7 +112,7 @@ fn newton_jacobian_matches_finite_differences() {
     for law in [Law::Hooke, Law::MooneyRivlin { beta: 0.6 }] {
         let mut cfg = Scene::paper("pressure-impact");
         cfg.cable.cells = 12;
-        cfg.loads.pressure[0].half_width_cells = 2;
+        cfg.loads.pressure[0].half_width_cells = Some(2);
         cfg.cable.law = law;
         cfg.cable.mu = 1e-2;
         cfg.numerics.dt = 1e-2;

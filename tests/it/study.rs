@@ -528,3 +528,56 @@ fn grid_values_valid_only_together_are_accepted_and_a_bad_combination_names_its_
     assert!(err.contains("grid.\"numerics.dt_star\"[0]") && err.contains("rk4"), "{err}");
     assert!(!d.join("bad").exists());
 }
+
+/// The window quantities of the loops agree with the run's own loop records
+/// (`summary.json`): `loops_W` the records formed in the window, `distinct_W` those without a
+/// parent, `loop_length_W` and `loop_area_W` the first one's largest length and area; and a
+/// crossing counted as not distinct overlapped, at its formation, a loop formed before it
+/// and still present.
+#[test]
+fn the_window_s_loop_sizes_and_distinct_loops_are_the_run_s_loop_records() {
+    let d = tempdir("study-loop-sizes");
+    let f = write(&d, "s.toml", &small_study(600, "2.5e-4", 2));
+    let s = d.join("s");
+    plan(&f, &s);
+    ok(run(&["study", "run", s.to_str().unwrap()]));
+    let mut checked = 0;
+    let mut children = 0;
+    for e in std::fs::read_dir(s.join("runs")).unwrap() {
+        let dir = e.unwrap().path();
+        let read = |name: &str| -> serde_json::Value {
+            serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap()
+        };
+        let (q, summary) = (read("qoi.json"), read("summary.json"));
+        let loops = summary["loops"].as_array().unwrap();
+        assert!(!loops.is_empty(), "the load phase forms loops at mu = 2.5e-4");
+        for w in q["windows"].as_array().unwrap() {
+            let (a, b) = (w["start"].as_f64().unwrap(), w["end"].as_f64().unwrap());
+            let inside: Vec<&serde_json::Value> =
+                loops.iter().filter(|l| (a..b).contains(&l["formed_time"].as_f64().unwrap())).collect();
+            assert_eq!(w["loops"].as_u64().unwrap() as usize, inside.len());
+            let distinct = inside.iter().filter(|l| l["parent"].is_null()).count();
+            assert_eq!(w["distinct"].as_u64().unwrap() as usize, distinct);
+            match inside.first() {
+                Some(first) => {
+                    assert_eq!(w["loop_length"], first["max_s_length"]);
+                    assert_eq!(w["loop_area"], first["max_area"]);
+                    assert!(first["max_s_length"].as_f64().unwrap() > 0.0);
+                }
+                None => assert!(w["loop_length"].is_null() && w["loop_area"].is_null()),
+            }
+            checked += 1;
+        }
+        for l in loops.iter().filter(|l| !l["parent"].is_null()) {
+            let p = &loops[l["parent"].as_u64().unwrap() as usize];
+            let formed = l["formed_step"].as_u64().unwrap();
+            assert!(p["formed_step"].as_u64().unwrap() <= formed);
+            assert!(p["closed_step"].as_u64().is_none_or(|c| c >= formed), "{l} {p}");
+            children += 1;
+        }
+        let all_distinct = loops.iter().filter(|l| l["parent"].is_null()).count();
+        assert_eq!(q["distinct_total"].as_u64().unwrap() as usize, all_distinct);
+    }
+    assert_eq!(checked, 4);
+    eprintln!("{children} crossings within another loop");
+}

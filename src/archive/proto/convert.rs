@@ -218,6 +218,7 @@ impl From<&cablesim_core::stepper::Restart> for RestartState {
                             max_s_length: Some(r.max_s_length),
                             max_area: Some(r.max_area),
                             min_stretch: Some(r.min_stretch),
+                            parent: r.parent,
                         })
                         .collect()
                 })
@@ -310,6 +311,7 @@ impl RestartState {
                     max_s_length: num(r.max_s_length, "loop max_s_length")?,
                     max_area: num(r.max_area, "loop max_area")?,
                     min_stretch: num(r.min_stretch, "loop min_stretch")?,
+                    parent: r.parent,
                 });
             }
             Some(cablesim_core::loops::LoopState { live, next_id: self.next_loop_id, records })

@@ -285,6 +285,10 @@ pub struct LoopLife {
     /// Smallest stretch inside the loop over its life.
     #[prost(double, optional, tag = "13")]
     pub min_stretch: Option<f64>,
+    /// The loop present at its formation whose material range it overlapped (absent: a
+    /// distinct loop; archives before this field read as distinct).
+    #[prost(uint32, optional, tag = "14")]
+    pub parent: Option<u32>,
 }
 
 /// `cablesim.RestartState`: what a checkpoint carries besides the levels, velocities and

@@ -281,6 +281,7 @@ fn state_messages() -> Vec<DescriptorProto> {
                 dbl("max_s_length", 11),
                 dbl("max_area", 12),
                 dbl("min_stretch", 13),
+                u32f("parent", 14),
             ],
         ),
         msg(
@@ -513,6 +514,7 @@ mod tests {
             max_s_length: one,
             max_area: one,
             min_stretch: one,
+            parent: Some(0),
         };
         RestartState {
             acceleration: vec![1.0, 2.0],

@@ -279,6 +279,7 @@ fn qoi_value(q: &RunQoi, col: &str) -> Option<f64> {
         "time" => f(q.time),
         "lambda_min" => f(q.lambda_min),
         "loops_total" => f(q.loops_total as f64),
+        "distinct_total" => q.distinct_total.map(|d| d as f64),
         "final_energy" => f(q.final_energy),
         "budget_error_relative" => f(q.budget_error_relative),
         "inner_iterations_mean" => f(q.inner_iterations_mean),
@@ -298,7 +299,10 @@ fn qoi_value(q: &RunQoi, col: &str) -> Option<f64> {
                         "lam_pre" => w.lam_pre,
                         "t_first" => w.t_first,
                         "lam_before" => w.lam_before,
-                        _ => w.lam_before.map(|l| f64::from(u8::from(l < 0.5))),
+                        "pre_below_half" => w.lam_before.map(|l| f64::from(u8::from(l < 0.5))),
+                        "distinct" => w.distinct.map(|d| d as f64),
+                        "loop_length" => w.loop_length,
+                        _ => w.loop_area,
                     };
                 }
             }

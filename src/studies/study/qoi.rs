@@ -12,9 +12,15 @@
 //!   a wave crossing) up to and including that level, whatever window they lie in (absent
 //!   without loops): what preceded the loop, independent of where the window starts;
 //! * `pre_below_half`: 1 if `lam_before < 0.5`, 0 if not, absent without loops (its mean is
-//!   the fraction of looping windows that lam < 0.5 preceded).
+//!   the fraction of looping windows that lam < 0.5 preceded);
+//! * `distinct`: the loops formed in it that are distinct, their material range clear of
+//!   every other crossing present when they formed (`LoopRecord::parent`): `loops` counts
+//!   crossings, a tangle that crosses itself again inside a loop counts once here;
+//! * `loop_length`, `loop_area`: the largest material length `s_end - s_start` and the
+//!   largest enclosed area over the life of the window's first loop (absent without loops).
 //!
-//! Per run: status, steps, time, the smallest stretch, the loop count, final E_T, the largest
+//! Per run: status, steps, time, the smallest stretch, the loop count and the distinct loops,
+//! final E_T, the largest
 //! relative budget error, inner iterations (mean, max), wall time, and E_T at the levels
 //! nearest to the `energy_at` times (absent past the run's end).
 
@@ -45,6 +51,15 @@ pub struct WindowQoi {
     /// Smallest stretch over the lookback before (and at) its first loop.
     #[serde(default)]
     pub lam_before: Option<f64>,
+    /// Distinct loops formed in it (absent in files written before it was counted).
+    #[serde(default)]
+    pub distinct: Option<u64>,
+    /// Largest material length over its first loop's life.
+    #[serde(default)]
+    pub loop_length: Option<f64>,
+    /// Largest enclosed area over its first loop's life.
+    #[serde(default)]
+    pub loop_area: Option<f64>,
 }
 
 /// E_T at a requested time.
@@ -73,6 +88,9 @@ pub struct RunQoi {
     pub lambda_min: f64,
     /// Loops formed in all.
     pub loops_total: u64,
+    /// Distinct loops formed in all (absent in files written before it was counted).
+    #[serde(default)]
+    pub distinct_total: Option<u64>,
     /// E_T at the last level.
     pub final_energy: f64,
     /// Largest |budget error| relative to the energy scale (the summary's figure).
@@ -94,6 +112,8 @@ pub struct RunQoi {
 pub struct QoiSink {
     windows: Vec<WindowQoi>,
     first_loop_seen: Vec<bool>,
+    /// Ids of the loops formed in each window, in order (the first is its first loop).
+    formed_in: Vec<Vec<u32>>,
     energy_steps: Vec<(f64, u64, Option<f64>)>,
     lambda_min: f64,
     loops: u64,
@@ -123,9 +143,13 @@ impl QoiSink {
                     lam_pre: None,
                     t_first: None,
                     lam_before: None,
+                    distinct: None,
+                    loop_length: None,
+                    loop_area: None,
                 })
                 .collect(),
             first_loop_seen: vec![false; spec.windows.len()],
+            formed_in: vec![Vec::new(); spec.windows.len()],
             energy_steps: spec.energy_at.iter().map(|&t| (t, 0, None)).collect(),
             lambda_min: f64::INFINITY,
             loops: 0,
@@ -156,9 +180,12 @@ impl QoiSink {
         }
         for e in r.loop_events.iter().filter(|e| e.kind == LoopEventKind::Formed) {
             self.loops += 1;
-            for (w, seen) in self.windows.iter_mut().zip(&mut self.first_loop_seen) {
+            for ((w, seen), ids) in
+                self.windows.iter_mut().zip(&mut self.first_loop_seen).zip(&mut self.formed_in)
+            {
                 if e.time >= w.start && e.time < w.end {
                     w.loops += 1;
+                    ids.push(e.id);
                     if !*seen {
                         w.t_first = Some(e.time);
                         w.lam_before = self.recent.iter().map(|&(_, l)| l).reduce(f64::min);
@@ -184,13 +211,25 @@ impl QoiSink {
             .max(self.e_max)
             .max(e.pressure_work.abs() + e.boundary_work.abs() + e.source_work.abs())
             .max(f64::MIN_POSITIVE);
+        // The loops' records, by id (a run without loop tracking has none: then the window's
+        // distinct count and first-loop sizes stay absent).
+        let record = |id: u32| o.loops.get(id as usize).filter(|r| r.id == id);
+        let tracked = o.loops.len() as u64 == self.loops;
         let windows = self
             .windows
             .into_iter()
             .zip(self.first_loop_seen)
-            .map(|(mut w, seen)| {
+            .zip(self.formed_in)
+            .map(|((mut w, seen), ids)| {
                 if !seen {
                     w.lam_pre = None;
+                }
+                if tracked {
+                    w.distinct = Some(
+                        ids.iter().filter(|&&id| record(id).is_some_and(|r| r.distinct())).count() as u64,
+                    );
+                    let first = ids.first().and_then(|&id| record(id));
+                    (w.loop_length, w.loop_area) = (first.map(|r| r.max_s_length), first.map(|r| r.max_area));
                 }
                 w
             })
@@ -203,6 +242,7 @@ impl QoiSink {
             time: o.time,
             lambda_min: self.lambda_min,
             loops_total: self.loops,
+            distinct_total: tracked.then(|| o.loops.iter().filter(|r| r.distinct()).count() as u64),
             final_energy: e.total,
             budget_error_relative: self.budget_max / scale,
             inner_iterations_mean: self.iters as f64 / o.steps.max(1) as f64,

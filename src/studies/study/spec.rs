@@ -206,8 +206,18 @@ pub struct Study {
 pub const MAX_RUNS: u64 = 1_000_000;
 
 /// The built-in families of per-window columns.
-pub const WINDOW_FAMILIES: [&str; 7] =
-    ["loops", "formed", "lam_min", "lam_pre", "t_first", "lam_before", "pre_below_half"];
+pub const WINDOW_FAMILIES: [&str; 10] = [
+    "loops",
+    "formed",
+    "lam_min",
+    "lam_pre",
+    "t_first",
+    "lam_before",
+    "pre_below_half",
+    "distinct",
+    "loop_length",
+    "loop_area",
+];
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -551,6 +561,7 @@ pub fn qoi_columns(q: &QoiSpec) -> Vec<String> {
         "time",
         "lambda_min",
         "loops_total",
+        "distinct_total",
         "final_energy",
         "budget_error_relative",
         "inner_iterations_mean",
