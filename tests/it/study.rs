@@ -581,3 +581,37 @@ fn the_window_s_loop_sizes_and_distinct_loops_are_the_run_s_loop_records() {
     assert_eq!(checked, 4);
     eprintln!("{children} crossings within another loop");
 }
+
+/// A study whose base scene gives its horizon in time (`numerics.t_end`, in the scene or the
+/// study's `set`) keeps that horizon at every point that changes the step: the steps are
+/// `t_end / dt` per point (a refinement study at a fixed Courant number simulates the same
+/// time on every grid); a point that sets `numerics.steps` gives steps instead.
+#[test]
+fn a_horizon_in_time_is_kept_when_a_point_changes_the_step() {
+    let d = tempdir("study-horizon");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/scenes/pressure-impact-physical.toml");
+    let study = format!(
+        "[study]\nname = \"h\"\nscene = {scene:?}\nset = [\"numerics.t_end=0.5\"]\n\n[[zip]]\n\
+         \"cable.cells\" = [250, 500, 1000]\n\"numerics.dt\" = [1e-3, 5e-4, 2.5e-4]\n"
+    );
+    let f = write(&d, "s.toml", &study);
+    plan(&f, &d.join("s"));
+    let steps: Vec<u64> = std::fs::read_to_string(d.join("s/manifest.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["scene"]["numerics"]["steps"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(steps, [500, 1000, 2000]);
+    let g = write(
+        &d,
+        "g.toml",
+        &study.replace("\"numerics.dt\" = [1e-3, 5e-4, 2.5e-4]", "\"numerics.steps\" = [7, 8, 9]"),
+    );
+    plan(&g, &d.join("g"));
+    let text = std::fs::read_to_string(d.join("g/manifest.jsonl")).unwrap();
+    assert!(text.lines().zip([7, 8, 9]).all(|(l, n)| l.contains(&format!("\"steps\":{n}"))), "{text}");
+}

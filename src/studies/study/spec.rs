@@ -255,6 +255,22 @@ pub fn set_of(key: &str, v: &toml::Value) -> String {
     format!("{key}={v}")
 }
 
+/// The base scene's text for its points: the resolved scene, its horizon in time where the
+/// scene (or the study's `set`) gave one, so that a point changing `numerics.dt` keeps the
+/// horizon and not the step count (the resolved form of a fixed-step scene gives steps).
+fn with_horizon(base: &Scene) -> String {
+    let text = scene_load::to_toml(base);
+    let (Some(t_end), None) = (base.numerics.t_end, base.numerics.adaptive) else {
+        return text;
+    };
+    let mut table: toml::Table = text.parse().expect("a serialised scene reads back");
+    if let Some(toml::Value::Table(n)) = table.get_mut("numerics") {
+        n.remove("steps");
+        n.insert("t_end".into(), toml::Value::Float(t_end));
+    }
+    toml::to_string(&table).expect("a scene's table serialises")
+}
+
 /// Reads and validates a study file (`origin` names it in errors; `dir`: where the base
 /// scene file is looked up).
 pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, StudyError> {
@@ -277,7 +293,7 @@ pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Study, Stud
         base_scene_text(&h.scene, dir).map_err(|m| key("study.scene".into(), m))?;
     let base = scene_load::parse(&scene_text, &scene_origin, scene_dir.as_deref(), &h.set)
         .map_err(|e: SceneError| key("study.set".into(), e.to_string()))?;
-    let base_text = scene_load::to_toml(&base);
+    let base_text = with_horizon(&base);
     let scene_at = |sets: &[String]| scene_load::parse(&base_text, "the base scene", None, sets);
     // Every key of the grid and of the zips, each value on its own: a key that is no scene
     // key, or a value out of its range, is named here with its study key path.
