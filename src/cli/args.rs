@@ -57,6 +57,19 @@ pub enum Command {
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
     },
+    /// Growth rates of a compressed cable's transverse modes, measured against linear theory
+    /// (Hooke with compression, Voigt viscosity): growth.json and growth.png.
+    Growth {
+        /// Cells.
+        #[arg(long, default_value_t = 100)]
+        cells: usize,
+        /// The chord stretch the ends hold, in (0, 1).
+        #[arg(long, default_value_t = 0.9)]
+        lambda0: f64,
+        /// Output folder for growth.json and growth.png.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+    },
     /// Amplification factors of the integrators and the inner-iteration contraction.
     Stability {
         /// Time step of the inner-iteration report.
@@ -405,6 +418,21 @@ pub enum StudyCommand {
         /// No progress bar and no line per run.
         #[arg(long)]
         quiet: bool,
+    },
+    /// The convergence of every merged statistic along one varied key (the grid, in a
+    /// refinement study): trend, verdict and Richardson limit, into DIR/merged/convergence.json.
+    Converge {
+        /// The study folder (merged).
+        dir: PathBuf,
+        /// The varied key the levels are along, e.g. cable.cells.
+        #[arg(long)]
+        along: String,
+        /// The levels refine as the key decreases (numerics.dt), not as it increases.
+        #[arg(long)]
+        decreasing: bool,
+        /// Quantities to print (default: the per-window loop probability and count).
+        #[arg(long, value_delimiter = ',')]
+        show: Vec<String>,
     },
     /// Write a Slurm job-array script (one task per run) and a merge script into DIR/slurm/;
     /// with --submit, submit both (the merge after the array, --dependency=afterany).

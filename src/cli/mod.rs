@@ -100,6 +100,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             study::sweep(&mu, steps, &out)
         }
+        Command::Growth { cells, lambda0, out } => growth_cmd(cells, lambda0, &out),
         Command::Stability { dt, cells, mu, dt_star, out } => {
             let c = match convert::stability(dt, cells, mu, dt_star) {
                 Ok(c) => c,
@@ -609,5 +610,37 @@ fn run_bench(what: BenchCommand) -> anyhow::Result<ExitCode> {
             }
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cablesim growth`: the compressed cable's growth rates against linear theory.
+fn growth_cmd(cells: usize, lambda0: f64, out: &std::path::Path) -> anyhow::Result<ExitCode> {
+    if !(4..=2000).contains(&cells) {
+        return Ok(refused(format!("invalid cells = {cells}: expected 4 ..= 2000")));
+    }
+    if !(lambda0 > 0.0 && lambda0 < 1.0) {
+        return Ok(refused(format!("invalid lambda0 = {lambda0}: expected a compressed chord in (0, 1)")));
+    }
+    // Modes from a tenth of the grid's shortest to the shortest (a longer one grows too
+    // little before the round-off in the shortest has grown to its size for its rate
+    // to be read to 1 %), and the viscosities of the paper, of the viscous study and one
+    // that saturates within the grid.
+    let modes: Vec<usize> = [10, 20, 30, 50, 70, 90, 99]
+        .iter()
+        .map(|f| (f * cells / 100).clamp(1, cells - 1))
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let r = match cablesim::studies::growth::report(cells, lambda0, &[0.0, 2.5e-4, 1e-3, 1e-2], &modes) {
+        Ok(r) => r,
+        Err(e) => anyhow::bail!("growth: {e}"),
+    };
+    for c in &r.curves {
+        let rates: Vec<String> = c.modes.iter().map(|m| format!("{:.1}", m.measured)).collect();
+        println!("mu = {:e}: modes {modes:?}: rates {}", c.mu, rates.join(" "));
+    }
+    println!("largest difference from the discrete linear theory: {:.2e}", r.worst_relative_error);
+    let (json, png) = cablesim::studies::growth::write_outputs(out, &r)?;
+    println!("wrote {} and {}", json.display(), png.display());
     Ok(ExitCode::SUCCESS)
 }

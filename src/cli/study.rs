@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use cablesim::run::Status;
 use cablesim::studies::study::exec::{self, RunResult, Selection};
-use cablesim::studies::study::{merge, plan, slurm, spec};
+use cablesim::studies::study::{converge, merge, plan, slurm, spec};
 
 use super::args::StudyCommand;
 use super::{convert, refused};
@@ -57,6 +57,9 @@ pub fn command(what: StudyCommand) -> anyhow::Result<ExitCode> {
                 println!("submitted merge job {jm} (--dependency=afterany:{ja})");
             }
             Ok(ExitCode::SUCCESS)
+        }
+        StudyCommand::Converge { dir, along, decreasing, show } => {
+            converge_cmd(&dir, &along, decreasing, &show)
         }
         StudyCommand::Merge { dir } => {
             let (file, runs) = match plan::read_folder(&dir) {
@@ -229,4 +232,41 @@ pub fn sweep(mu: &[f64], steps: u64, out: &Path) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("writing {}", png.display()))?;
     println!("wrote {} and {}", dir.join("merged").display(), png.display());
     Ok(code)
+}
+
+/// `cablesim study converge DIR --along KEY`: writes the trends and prints the chosen ones.
+fn converge_cmd(dir: &Path, along: &str, decreasing: bool, show: &[String]) -> anyhow::Result<ExitCode> {
+    let (c, path) = match converge::write(dir, along, decreasing) {
+        Ok(x) => x,
+        Err(e) => return Ok(refused(format!("{}: {e}", dir.display()))),
+    };
+    let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
+    for g in &c.groups {
+        let fixed: Vec<String> = g.fixed.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        let values: Vec<String> = g.values.iter().map(|v| v.to_string()).collect();
+        println!(
+            "{} along {along} = {}",
+            if fixed.is_empty() { "all".into() } else { fixed.join(", ") },
+            values.join(", ")
+        );
+        let chosen: Vec<&String> = g
+            .quantities
+            .keys()
+            .filter(|q| {
+                if show.is_empty() {
+                    q.starts_with("formed_") || q.starts_with("loops_")
+                } else {
+                    show.contains(q)
+                }
+            })
+            .collect();
+        for q in chosen {
+            let t = &g.quantities[q];
+            let means: Vec<String> = t.levels.iter().map(|s| fmt(s.mean)).collect();
+            let limit = t.limit.map_or(String::new(), |l| format!(", limit {l:.4}"));
+            println!("  {q:<20} {}  {}{limit}", means.join(" "), t.verdict.words());
+        }
+    }
+    println!("wrote {}", path.display());
+    Ok(ExitCode::SUCCESS)
 }

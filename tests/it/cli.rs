@@ -47,6 +47,18 @@ fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
         assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
+    // The growth-rate measurement's.
+    for (args, name) in [
+        (&["--cells", "2"][..], "cells"),
+        (&["--lambda0", "1"][..], "lambda0"),
+        (&["--lambda0", "nan"][..], "lambda0"),
+    ] {
+        let out = cablesim().args(["growth", "--out"]).arg(&out_dir).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
+        assert!(!out_dir.join("growth.json").exists());
+    }
     // The peer benchmark's own settings.
     for (args, name) in [
         (&["--tol", "0"][..], "tol"),

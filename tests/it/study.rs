@@ -615,3 +615,42 @@ fn a_horizon_in_time_is_kept_when_a_point_changes_the_step() {
     let text = std::fs::read_to_string(d.join("g/manifest.jsonl")).unwrap();
     assert!(text.lines().zip([7, 8, 9]).all(|(l, n)| l.contains(&format!("\"steps\":{n}"))), "{text}");
 }
+
+/// `study converge` reads the merged statistics and writes every quantity's trend along the
+/// key (levels in refinement order, the verdict of the rules in docs/studies.md); a key the
+/// study does not vary, or a folder not merged yet, exits 2 naming what is wrong and writes
+/// nothing.
+#[test]
+fn study_converge_writes_the_trends_and_refuses_what_it_cannot_read() {
+    let d = tempdir("study-converge");
+    let f = write(&d, "s.toml", &small_study(200, "2.5e-4, 5e-4, 1e-3", 2));
+    let s = d.join("s");
+    plan(&f, &s);
+    let dir = s.to_str().unwrap();
+    ok(run(&["study", "run", dir]));
+    let early = run(&["study", "converge", dir, "--along", "cable.mu"]);
+    assert_eq!(early.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&early.stderr).contains("run `cablesim study merge` first"));
+    ok(run(&["study", "merge", dir]));
+    let bad = run(&["study", "converge", dir, "--along", "cable.cells"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("the study does not vary it (it varies: cable.mu)"));
+    assert!(!s.join("merged/convergence.json").exists());
+    let out =
+        ok(run(&["study", "converge", dir, "--along", "cable.mu", "--decreasing", "--show", "E_T_at_0.1"]));
+    assert!(out.contains("E_T_at_0.1"), "{out}");
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.join("merged/convergence.json")).unwrap()).unwrap();
+    let g = &c["groups"][0];
+    assert_eq!(g["values"], serde_json::json!([1e-3, 5e-4, 2.5e-4]));
+    // E_T just after the load falls with the viscosity: three levels, a verdict, the levels'
+    // statistics those of stats.json.
+    let t = &g["quantities"]["E_T_at_0.1"];
+    assert_eq!(t["levels"].as_array().unwrap().len(), 3);
+    assert!(t["verdict"].is_string());
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(s.join("merged/stats.json")).unwrap()).unwrap();
+    let at_low_mu =
+        stats["points"].as_array().unwrap().iter().find(|p| p["params"]["cable.mu"] == 2.5e-4).unwrap();
+    assert_eq!(t["levels"][2], at_low_mu["quantities"]["E_T_at_0.1"]);
+}

@@ -2,7 +2,8 @@
 //! planned into a manifest of fully resolved runs ([`plan`]), whose runs are run and
 //! published atomically into the study folder, locally or as Slurm array tasks ([`exec`],
 //! [`slurm`]), with each run's quantities of interest ([`qoi`]), then merged into one table
-//! with per-point ensemble statistics and plots ([`merge`], [`stats`]).
+//! with per-point ensemble statistics and plots ([`merge`], [`stats`]), and the trend of
+//! every statistic along a refined key, with its verdict ([`converge`]).
 //!
 //! The study folder:
 //!
@@ -16,6 +17,7 @@
 //! DIR/merged/             table.parquet, table.csv, failures.json, stats.json, stats.csv, plots/
 //! ```
 
+pub mod converge;
 pub mod exec;
 pub mod merge;
 pub mod plan;
