@@ -4,7 +4,9 @@
 //! and, where the trend allows one, a Richardson estimate of the limit.
 //!
 //! The points of the merged statistics (`merged/stats.json`) are grouped by the values of the
-//! other varied keys; within a group the levels are in order of refinement: increasing
+//! other varied keys (those zipped with the key, each of their values paired with one of its
+//! at every point, belong to the levels: `numerics.dt` refined with `cable.cells`); within a
+//! group the levels are in order of refinement: increasing
 //! values of the key (`cable.cells`), or decreasing ones where the key shrinks as it refines
 //! (`numerics.dt`, `decreasing`).  With
 //! means `m_k` and 95 % intervals `[lo_k, hi_k]` (the merge's bootstrap intervals), the
@@ -96,8 +98,10 @@ pub struct Trend {
 pub struct Group {
     /// The values of the other varied keys.
     pub fixed: BTreeMap<String, serde_json::Value>,
-    /// The key's values, in increasing order.
+    /// The key's values, in refinement order.
     pub values: Vec<serde_json::Value>,
+    /// The values, level by level, of the keys varied with it in one zip.
+    pub with: BTreeMap<String, Vec<serde_json::Value>>,
     /// Every quantity.
     pub quantities: BTreeMap<String, Trend>,
 }
@@ -182,6 +186,25 @@ fn sort_key(v: &serde_json::Value) -> (f64, String) {
     (v.as_f64().unwrap_or(f64::NAN), v.to_string())
 }
 
+/// The keys varied with `along` in one zip: each of `along`'s values paired with one of
+/// theirs at every point (`numerics.dt` refined with `cable.cells` at a fixed Courant
+/// number).  They belong to the levels of `along`, not to the groups of the other keys.
+pub fn tied(points: &[&BTreeMap<String, serde_json::Value>], along: &str) -> Vec<String> {
+    let Some(first) = points.first() else { return Vec::new() };
+    first
+        .keys()
+        .filter(|k| *k != along)
+        .filter(|k| {
+            let mut pairs: BTreeMap<String, Option<&serde_json::Value>> = BTreeMap::new();
+            points.iter().all(|p| {
+                let v = p.get(*k);
+                *pairs.entry(p.get(along).map(|a| a.to_string()).unwrap_or_default()).or_insert(v) == v
+            })
+        })
+        .cloned()
+        .collect()
+}
+
 /// The convergence of every quantity of the merged statistics `stats_json` along `along`,
 /// refined as it increases (or as it decreases, `decreasing`).
 pub fn converge(stats_json: &str, along: &str, decreasing: bool) -> Result<Convergence, ConvergeError> {
@@ -197,10 +220,17 @@ pub fn converge(stats_json: &str, along: &str, decreasing: bool) -> Result<Conve
             if varied.is_empty() { "nothing".to_string() } else { varied.join(", ") }
         )));
     }
+    let params: Vec<&BTreeMap<String, serde_json::Value>> = s.points.iter().map(|p| &p.params).collect();
+    let tied_keys = tied(&params, along);
+    let tied: Vec<&String> = tied_keys.iter().collect();
     let mut groups: BTreeMap<String, (BTreeMap<String, serde_json::Value>, Vec<&PointIn>)> = BTreeMap::new();
     for p in &s.points {
-        let fixed: BTreeMap<String, serde_json::Value> =
-            p.params.iter().filter(|(k, _)| *k != along).map(|(k, v)| (k.clone(), v.clone())).collect();
+        let fixed: BTreeMap<String, serde_json::Value> = p
+            .params
+            .iter()
+            .filter(|(k, _)| *k != along && !tied.contains(k))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
         let id = serde_json::to_string(&fixed).unwrap_or_default();
         groups.entry(id).or_insert_with(|| (fixed, Vec::new())).1.push(p);
     }
@@ -214,6 +244,10 @@ pub fn converge(stats_json: &str, along: &str, decreasing: bool) -> Result<Conve
             points.reverse();
         }
         let values: Vec<serde_json::Value> = points.iter().map(|p| p.params[along].clone()).collect();
+        let with: BTreeMap<String, Vec<serde_json::Value>> = tied
+            .iter()
+            .map(|k| (k.to_string(), points.iter().map(|p| p.params[*k].clone()).collect()))
+            .collect();
         let xs: Option<Vec<f64>> = values.iter().map(|v| v.as_f64()).collect();
         let ratio = xs.as_deref().and_then(common_ratio);
         let names: Vec<&String> = points[0].quantities.keys().collect();
@@ -226,7 +260,7 @@ pub fn converge(stats_json: &str, along: &str, decreasing: bool) -> Result<Conve
                 (q.clone(), trend(levels, ratio))
             })
             .collect();
-        out.push(Group { fixed, values, quantities });
+        out.push(Group { fixed, values, with, quantities });
     }
     Ok(Convergence {
         study: s.study,
@@ -309,8 +343,9 @@ mod tests {
 
     #[test]
     fn points_group_by_the_other_keys_and_sort_along_the_key() {
+        // numerics.dt is zipped with cable.cells: part of the levels, not a group of its own.
         let point = |cells: u64, mu: f64, m: f64| {
-            serde_json::json!({"point": 0, "params": {"cable.cells": cells, "cable.mu": mu}, "runs": 1, "failed": 0,
+            serde_json::json!({"point": 0, "params": {"cable.cells": cells, "cable.mu": mu, "numerics.dt": 0.25 / cells as f64}, "runs": 1, "failed": 0,
                 "quantities": {"loops_i1": {"n": 4, "mean": m, "std": 0.1, "ci_low": m - 0.1, "ci_high": m + 0.1}}})
         };
         let stats = serde_json::json!({"study": "s", "source_commit": "abc", "points": [
@@ -320,6 +355,7 @@ mod tests {
         assert_eq!(c.groups.len(), 2);
         let g = c.groups.iter().find(|g| g.fixed["cable.mu"] == 1e-3).unwrap();
         assert_eq!(g.values, [250, 500, 1000]);
+        assert_eq!(g.with["numerics.dt"], [1e-3, 5e-4, 2.5e-4]);
         assert_eq!(g.quantities["loops_i1"].verdict, Verdict::Growing);
         let h = c.groups.iter().find(|g| g.fixed["cable.mu"] == 2.5e-4).unwrap();
         assert_eq!(h.quantities["loops_i1"].verdict, Verdict::Converged);
@@ -329,7 +365,7 @@ mod tests {
         assert_eq!(g.values, [1000, 500, 250]);
         assert_eq!(g.quantities["loops_i1"].levels[0].mean, Some(3.0));
         let e = converge(&stats.to_string(), "cable.cels", false).unwrap_err().to_string();
-        assert!(e.contains("\"cable.cels\"") && e.contains("cable.cells, cable.mu"), "{e}");
+        assert!(e.contains("\"cable.cels\"") && e.contains("cable.cells, cable.mu, numerics.dt"), "{e}");
         assert!(converge("{}", "cable.cells", false).is_err());
     }
 }

@@ -431,12 +431,19 @@ fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<Pat
                 fam.as_str(),
             );
         } else {
-            // One line per y column and per combination of the other varied keys.
+            // One line per y column and per combination of the other varied keys (those zipped
+            // with x vary along the line).
+            let params: Vec<&BTreeMap<String, serde_json::Value>> =
+                points.iter().map(|p| &p.params).collect();
+            let with_x = crate::study::converge::tied(&params, &p.x);
             let mut groups: BTreeMap<(String, String), Line> = BTreeMap::new();
+            let mut span = (f64::INFINITY, f64::NEG_INFINITY);
             for ps in points {
                 let Some(x) = ps.params.get(&p.x).and_then(|v| v.as_f64()) else { continue };
+                span = (span.0.min(x), span.1.max(x));
                 let mut rest = ps.params.clone();
                 rest.remove(&p.x);
+                rest.retain(|k, _| !with_x.contains(k));
                 for y in &ys {
                     let e = groups.entry((y.clone(), point_label(&rest))).or_default();
                     if let Some(s) = ps.quantities.get(y) {
@@ -458,6 +465,14 @@ fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<Pat
                 p.x.as_str(),
                 if ys.len() == 1 { ys[0].as_str() } else { "value" },
             );
+            // Room on the right for the legend, which the plot draws in the upper right corner.
+            if span.0 < span.1 {
+                chart.x_range = Some(if p.log_x && span.0 > 0.0 {
+                    (span.0 / 1.25, span.1 * (span.1 / span.0).powf(0.6))
+                } else {
+                    (span.0 - 0.05 * (span.1 - span.0), span.1 + 0.6 * (span.1 - span.0))
+                });
+            }
         }
         if p.log_x {
             chart.x_scale = Scale::Log;
