@@ -654,3 +654,31 @@ fn study_converge_writes_the_trends_and_refuses_what_it_cannot_read() {
         stats["points"].as_array().unwrap().iter().find(|p| p["params"]["cable.mu"] == 2.5e-4).unwrap();
     assert_eq!(t["levels"][2], at_low_mu["quantities"]["E_T_at_0.1"]);
 }
+
+/// Every committed study file plans: its scene, overrides, axes and quantities are valid, and
+/// the refinement studies simulate the same time on every grid (their steps are t_end / dt).
+#[test]
+fn every_committed_study_file_plans_and_the_refinement_studies_keep_their_horizon() {
+    let d = tempdir("study-examples");
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/studies");
+    let mut names = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let f = e.unwrap().path();
+        let name = f.file_stem().unwrap().to_string_lossy().to_string();
+        plan(&f, &d.join(&name));
+        if name.starts_with("convergence-mu") {
+            for l in std::fs::read_to_string(d.join(&name).join("manifest.jsonl")).unwrap().lines() {
+                let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                let n = &v["scene"]["numerics"];
+                let t = n["steps"].as_f64().unwrap() * n["dt"].as_f64().unwrap();
+                assert!((t - 15.5).abs() < 1e-9, "{name}: {t}");
+            }
+        }
+        names.push(name);
+    }
+    names.sort();
+    assert_eq!(
+        names,
+        ["convergence-mu1e-3", "convergence-mu2.5e-4", "convergence-schemes", "looping", "looping-short"]
+    );
+}
