@@ -679,6 +679,13 @@ fn every_committed_study_file_plans_and_the_refinement_studies_keep_their_horizo
     names.sort();
     assert_eq!(
         names,
-        ["convergence-mu1e-3", "convergence-mu2.5e-4", "convergence-schemes", "looping", "looping-short"]
+        [
+            "convergence-mu1e-3",
+            "convergence-mu2.5e-4",
+            "convergence-mu2.5e-4-fine-steps",
+            "convergence-schemes",
+            "looping",
+            "looping-short"
+        ]
     );
 }
