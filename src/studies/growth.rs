@@ -177,8 +177,7 @@ pub fn report(cells: usize, lambda0: f64, mus: &[f64], modes: &[usize]) -> Resul
 }
 
 /// Writes `growth.json` and `growth.png` (rate against wavenumber: the continuum theory as a
-/// dashed line to k = 10^5, the discrete theory as a line, the measured rates as markers)
-/// into `dir`.
+/// dashed line, the measured rates as markers) into `dir`.
 pub fn write_outputs(
     dir: &std::path::Path,
     r: &GrowthReport,
@@ -190,19 +189,18 @@ pub fn write_outputs(
     std::fs::write(&json, serde_json::to_string_pretty(r).expect("serialisable") + "\n").map_err(io)?;
     let mut series = Vec::new();
     for c in &r.curves {
+        // The continuum from k = 30 to 2e4 (past every crossover but the inviscid one), the
+        // grid's measured rates as markers on a line (the discrete theory's are in the JSON
+        // and the chapter's table: drawn, they would hide under the measured ones).
         let ks: Vec<f64> =
-            (0..=60).map(|j| std::f64::consts::PI * 10f64.powf(j as f64 * 4.5 / 60.0)).collect();
+            (0..=60).map(|j| 30.0 * 10f64.powf(j as f64 * (2e4f64 / 30.0).log10() / 60.0)).collect();
         let name = if c.mu == 0.0 { "mu = 0".to_string() } else { format!("mu = {:e}", c.mu) };
         series.push(plot::dashed(
-            format!("{name}: continuum"),
+            format!("{name}: continuum theory"),
             ks.iter().map(|k| (*k, rate(k * k, r.lambda0, c.mu))).collect(),
         ));
-        series.push(plot::line(
-            format!("{name}: {} cells, theory", r.cells),
-            c.modes.iter().map(|m| (m.k, m.discrete)).collect(),
-        ));
         series.push(plot::marked(
-            format!("{name}: measured"),
+            format!("{name}: measured, {} cells", r.cells),
             c.modes.iter().map(|m| (m.k, m.measured)).collect(),
         ));
     }
