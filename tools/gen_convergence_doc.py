@@ -4,7 +4,7 @@
 Usage: tools/gen_convergence_doc.py [--check]
 
 bench/results/convergence/ holds, per study (convergence-mu2.5e-4, convergence-mu1e-3,
-convergence-schemes), what `cablesim study merge` and `cablesim study converge` wrote
+convergence-schemes, convergence-mu2.5e-4-fine-steps), what `cablesim study merge` and `cablesim study converge` wrote
 (stats.json, table.csv, table.parquet, convergence.json), and growth.json from
 `cablesim growth`; meta.json names the commit and the commands.  The chapter's text between
 each pair of `generated` markers is rendered from them; --check exits 1 if the chapter
@@ -32,6 +32,8 @@ def num(v, digits=3) -> str:
         return "-"
     if v == 0:
         return "0"
+    if float(v).is_integer() and abs(v) < 1e5:
+        return str(int(v))
     if abs(v) >= 1e5 or abs(v) < 1e-3:
         return f"{v:.{digits - 1}e}"
     if abs(v) >= 1:
@@ -81,7 +83,11 @@ def study_tables(study: str) -> str:
         [(f"`distinct_{w}`", f"distinct_{w}") for w in WINDOWS] + [("`distinct_total`", "distinct_total")],
     )
     table("Smallest stretch per window", [(f"`lam_min_{w}`", f"lam_min_{w}") for w in WINDOWS])
-    table("E_T at fixed times", [(f"`{k}`", k) for k in sorted((k for k in q if k.startswith("E_T_at_")), key=lambda k: float(k[7:]))])
+    table(
+        "E_T at fixed times, and the energy budget's largest error relative to the energy scale",
+        [(f"`{k}`", k) for k in sorted((k for k in q if k.startswith("E_T_at_")), key=lambda k: float(k[7:]))]
+        + [("`budget_error_relative`", "budget_error_relative")],
+    )
     table(
         "The first loops of interactions 1 and 2 (windows i1, i2): time, largest material length, largest area",
         [(f"`{f}_{w}`", f"{f}_{w}") for w in ("i1", "i2") for f in ("t_first", "loop_length", "loop_area")],
@@ -126,6 +132,39 @@ def schemes_table() -> str:
     return "\n".join(out) + f"\nCommit `{(c.get('source_commit') or 'unknown')[:7]}`.\n"
 
 
+def overlap(a: dict, b: dict) -> bool:
+    if None in (a.get("ci_low"), a.get("ci_high"), b.get("ci_low"), b.get("ci_high")):
+        return False
+    return a["ci_low"] <= b["ci_high"] and b["ci_low"] <= a["ci_high"]
+
+
+def fine_steps_table() -> str:
+    coarse = load("convergence-mu2.5e-4")["groups"][0]
+    fine = load("convergence-mu2.5e-4-fine-steps")["groups"][0]
+    names = [f"formed_{w}" for w in WINDOWS] + [
+        "loops_load", "loops_i2", "loops_i3", "loops_i5", "loops_late", "distinct_total",
+        "t_first_i1", "loop_length_i1", "E_T_at_1", "E_T_at_5",
+    ]
+    head = "| quantity | " + " | ".join(f"N = {n}: Courant 0.25, 0.125" for n in fine["values"]) + " |"
+    rule = "|---|" + "---|" * len(fine["values"])
+    rows, same, total = [], 0, 0
+    for name in names:
+        cells = []
+        for k, n in enumerate(fine["values"]):
+            a = coarse["quantities"][name]["levels"][coarse["values"].index(n)]
+            b = fine["quantities"][name]["levels"][k]
+            agree = overlap(a, b) or (a.get("mean") is None and b.get("mean") is None)
+            same += agree
+            total += 1
+            cells.append(f"{cell(a)}; {cell(b)}" + ("" if agree else " **differ**"))
+        rows.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    return (
+        f"{head}\n{rule}\n" + "\n".join(rows)
+        + f"\n\n{same} of {total} agree within their 95 % intervals; commit "
+        + f"`{(load('convergence-mu2.5e-4-fine-steps').get('source_commit') or 'unknown')[:7]}`.\n"
+    )
+
+
 def growth_table() -> str:
     g = json.loads((RES / "growth.json").read_text())
     rows = ["| mu | c^2/mu (saturation) | c/mu (crossover k) | mode n: measured (discrete theory) |", "|---|---|---|---|"]
@@ -157,6 +196,7 @@ def main() -> None:
         ("commands", meta_block),
         ("growth", growth_table),
         ("schemes", schemes_table),
+        ("fine steps", fine_steps_table),
         ("mu = 2.5e-4", lambda: study_tables("convergence-mu2.5e-4")),
         ("mu = 1e-3", lambda: study_tables("convergence-mu1e-3")),
     ]:
