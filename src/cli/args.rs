@@ -28,6 +28,10 @@ pub enum Command {
     },
     /// Run a scene.
     Run(Box<RunArgs>),
+    /// The largest finite-time Lyapunov exponent of a scene's run (Benettin's method, twin runs
+    /// renormalised every few steps) and its predictability horizon: OUT/NAME.lyapunov.json
+    /// and .png.  Takes the run's scene and flags.
+    Lyapunov(Box<LyapunovArgs>),
     /// Rebuild the Rerun recording of a run from its MCAP archive alone.
     Replay(ReplayArgs),
     /// Validate against the exact transverse-impact solution on a ladder of grids.
@@ -463,4 +467,26 @@ pub enum StudyCommand {
         /// The study folder.
         dir: PathBuf,
     },
+}
+
+/// `cablesim lyapunov`: the run's scene and flags, and the measurement's.
+#[derive(Debug, clap::Args)]
+pub struct LyapunovArgs {
+    /// The run.
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// The free twin's displacement, cable lengths (max-norm over the nodes): the horizon's
+    /// start.
+    #[arg(long, default_value_t = 1e-12)]
+    pub eps: f64,
+    /// The renormalised twin's displacement (the exponent's): far above the inner tolerance,
+    /// far below nonlinearity.
+    #[arg(long, default_value_t = 1e-7)]
+    pub tangent_eps: f64,
+    /// Steps between renormalisations of the twin.
+    #[arg(long, default_value_t = 10)]
+    pub every: u64,
+    /// The free twin's separation that ends the predictability horizon, cable lengths.
+    #[arg(long, default_value_t = 1e-2)]
+    pub horizon_of: f64,
 }

@@ -101,6 +101,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             study::sweep(&mu, steps, &out)
         }
         Command::Growth { cells, lambda0, out } => growth_cmd(cells, lambda0, &out),
+        Command::Lyapunov(a) => lyapunov_cmd(&a),
         Command::Stability { dt, cells, mu, dt_star, out } => {
             let c = match convert::stability(dt, cells, mu, dt_star) {
                 Ok(c) => c,
@@ -641,6 +642,74 @@ fn growth_cmd(cells: usize, lambda0: f64, out: &std::path::Path) -> anyhow::Resu
     }
     println!("largest difference from the discrete linear theory: {:.2e}", r.worst_relative_error);
     let (json, png) = cablesim::studies::growth::write_outputs(out, &r)?;
+    println!("wrote {} and {}", json.display(), png.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cablesim lyapunov`: the exponent and the horizon of the run the flags describe.
+fn lyapunov_cmd(a: &args::LyapunovArgs) -> anyhow::Result<ExitCode> {
+    let req = match convert::run(&a.run) {
+        Ok(r) => r,
+        Err(e) => return Ok(refused(e)),
+    };
+    if !(a.eps > 0.0 && a.eps.is_finite()) {
+        return Ok(refused(format!("invalid eps = {}: expected a finite displacement > 0", a.eps)));
+    }
+    if !(a.tangent_eps > 0.0 && a.tangent_eps < 1e-2) {
+        return Ok(refused(format!(
+            "invalid tangent-eps = {}: expected a displacement in (0, 1e-2)",
+            a.tangent_eps
+        )));
+    }
+    if !(a.horizon_of > a.eps && a.horizon_of.is_finite()) {
+        return Ok(refused(format!(
+            "invalid horizon-of = {}: expected a finite separation above eps",
+            a.horizon_of
+        )));
+    }
+    if a.every == 0 {
+        return Ok(refused(
+            "invalid every = 0: expected at least one step between renormalisations".to_string(),
+        ));
+    }
+    if req.cfg.numerics.adaptive.is_some() {
+        return Ok(refused("numerics.adaptive: the twins need the run's own fixed steps".to_string()));
+    }
+    let scenario = cablesim::scenes::build(&req.cfg)?;
+    let o = cablesim::studies::lyapunov::LyapunovOptions {
+        eps: a.eps,
+        tangent_eps: a.tangent_eps,
+        every: a.every,
+        horizon_of: a.horizon_of,
+        seed: 1,
+    };
+    let r = match cablesim::studies::lyapunov::measure(
+        scenario.problem,
+        req.cfg.numerics.inner,
+        scenario.steps,
+        o,
+    ) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: lyapunov: {e}");
+            return Ok(ExitCode::from(1));
+        }
+    };
+    let horizon = r.horizon.map_or("not reached".to_string(), |h| format!("t = {h:.4}"));
+    println!(
+        "{}: largest finite-time Lyapunov exponent {:.4} at t = {:.4} (twin at {:e}, renormalised every {} steps)",
+        req.name,
+        r.ftle_end,
+        r.samples.last().map_or(0.0, |s| s.t),
+        r.tangent_eps,
+        r.every
+    );
+    let predicted = r.horizon_predicted.map_or("not reached".to_string(), |h| format!("t = {h:.4}"));
+    println!(
+        "predictability horizon (separation {:e} -> {:e}): free twin {horizon}, from the exponent {predicted}",
+        r.eps, r.horizon_of
+    );
+    let (json, png) = cablesim::studies::lyapunov::write_outputs(&req.out, &req.name, &r)?;
     println!("wrote {} and {}", json.display(), png.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -1,12 +1,13 @@
 //! Many-run studies, each driving its runs through [`cablesim_run::runner`] (so the watchdog
 //! guards every run): validation against the exact solution, planned many-run studies (and
 //! the looping sweep, their shorthand), the paper's figures, the benchmarks, the
-//! stability report and the compressed cable's growth rates.
+//! stability report, the compressed cable's growth rates and a run's Lyapunov exponent.
 
 pub mod bench;
 pub mod figures;
 pub mod growth;
 pub mod kernels;
+pub mod lyapunov;
 pub mod parallel;
 pub mod stability;
 pub mod study;

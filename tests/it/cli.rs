@@ -59,6 +59,24 @@ fn bad_input_is_rejected_with_the_parameter_name_and_exit_code_2() {
         assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
         assert!(!out_dir.join("growth.json").exists());
     }
+    // The Lyapunov measurement's (its run's flags are the run command's, checked above).
+    for (args, name) in [
+        (&["--eps", "0"][..], "eps"),
+        (&["--tangent-eps", "0.5"][..], "tangent-eps"),
+        (&["--horizon-of", "1e-13"][..], "horizon-of"),
+        (&["--every", "0"][..], "every"),
+    ] {
+        let out = cablesim()
+            .args(["lyapunov", "pressure-impact", "--steps", "20", "--out"])
+            .arg(&out_dir)
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(&format!("invalid {name} =")), "{args:?}: {err}");
+        assert!(!out_dir.join("pressure-impact.lyapunov.json").exists());
+    }
     // The peer benchmark's own settings.
     for (args, name) in [
         (&["--tol", "0"][..], "tol"),

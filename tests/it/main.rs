@@ -13,6 +13,7 @@ mod hard_cases;
 mod hostile;
 mod layers;
 mod leapfrog;
+mod lyapunov;
 mod old_archives;
 mod orders;
 mod resume;
