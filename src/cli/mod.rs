@@ -710,6 +710,8 @@ fn lyapunov_cmd(a: &args::LyapunovArgs) -> anyhow::Result<ExitCode> {
         r.eps, r.horizon_of
     );
     let (json, png) = cablesim::studies::lyapunov::write_outputs(&req.out, &req.name, &r)?;
-    println!("wrote {} and {}", json.display(), png.display());
+    let rrd = req.out.join(format!("{}.lyapunov.rrd", req.name));
+    cablesim::studies::lyapunov::write_recording(&rrd, &req.name, &r).map_err(anyhow::Error::msg)?;
+    println!("wrote {}, {} and {}", json.display(), png.display(), rrd.display());
     Ok(ExitCode::SUCCESS)
 }

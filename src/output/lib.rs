@@ -11,6 +11,7 @@ pub mod plot;
 mod progress;
 pub mod replay;
 mod rerun_sink;
+pub mod series;
 mod summary;
 
 pub use cablesim_archive::{

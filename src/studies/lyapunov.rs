@@ -231,8 +231,24 @@ pub fn measure(
     })
 }
 
-/// Writes `lyapunov.json` and `lyapunov.png` (the finite-time exponent and the interval
-/// rates against time; the free twin's separation on a log axis) into `dir`.
+/// The series as a Rerun recording at `path`, on the `time` timeline, each entity in one
+/// `send_columns` call: `lyapunov/ftle`, `lyapunov/interval_rate` and
+/// `lyapunov/log10_free_separation` (the free twin's, until it reaches the horizon).
+pub fn write_recording(path: &std::path::Path, name: &str, r: &LyapunovReport) -> Result<(), String> {
+    let times: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
+    let series = [
+        ("lyapunov/ftle", r.samples.iter().map(|s| s.ftle).collect()),
+        ("lyapunov/interval_rate", r.samples.iter().map(|s| s.local).collect()),
+        (
+            "lyapunov/log10_free_separation",
+            r.samples.iter().map(|s| s.free_separation.max(1e-300).log10()).collect(),
+        ),
+    ];
+    cablesim_output::series::write(path, "cablesim-lyapunov", name, &times, &series)
+}
+
+/// Writes `NAME.lyapunov.json` and `NAME.lyapunov.png` (the finite-time exponent and the
+/// interval rates against time) into `dir`.
 pub fn write_outputs(
     dir: &std::path::Path,
     name: &str,

@@ -75,3 +75,31 @@ fn on_a_taut_cable_at_small_amplitude_the_exponent_tends_to_zero() {
     eprintln!("taut, paper, mu 1e-3: ftle {:.4}", viscous.ftle_end);
     assert!(viscous.ftle_end < 0.0, "{}", viscous.ftle_end);
 }
+
+/// `cablesim lyapunov` on the main job's first steps writes the JSON (one sample per
+/// renormalisation), the plot and a Rerun recording that `rerun rrd verify` accepts, with the
+/// three series as entities.
+#[test]
+fn the_command_writes_the_report_the_plot_and_a_recording_of_the_series() {
+    let dir = crate::cli::tempdir("lyapunov-cli");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cablesim"))
+        .args(["lyapunov", "pressure-impact", "--steps", "400", "--name", "ly", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("ly.lyapunov.json")).unwrap()).unwrap();
+    assert_eq!(r["samples"].as_array().unwrap().len(), 40);
+    assert!(r["ftle_end"].as_f64().unwrap().is_finite());
+    assert!(dir.join("ly.lyapunov.png").metadata().unwrap().len() > 1000);
+    let rrd = dir.join("ly.lyapunov.rrd");
+    let rerun = crate::archive::venv_bin().join("rerun");
+    let v = std::process::Command::new(&rerun).args(["rrd", "verify"]).arg(&rrd).output().unwrap();
+    assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stderr));
+    let p = std::process::Command::new(&rerun).args(["rrd", "print"]).arg(&rrd).output().unwrap();
+    let text = String::from_utf8_lossy(&p.stdout).to_string() + &String::from_utf8_lossy(&p.stderr);
+    for e in ["lyapunov/ftle", "lyapunov/interval_rate", "lyapunov/log10_free_separation"] {
+        assert!(text.contains(e), "{e} missing from {text}");
+    }
+}
