@@ -25,7 +25,8 @@ use serde::Serialize;
 
 use cablesim_core::inner::InnerOptions;
 use cablesim_core::model::V2;
-use cablesim_core::stepper::{Problem, Stepper};
+use cablesim_core::rng::SplitMix64;
+use cablesim_core::stepper::{Problem, Restart, Stepper};
 
 /// How to measure.
 #[derive(Debug, Clone, Copy)]
@@ -91,16 +92,6 @@ pub struct LyapunovReport {
     pub samples: Vec<Sample>,
 }
 
-/// SplitMix64: the displacement's direction, reproducible.
-fn unit(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 53) as f64
-}
-
 /// The largest node distance between two levels.
 fn separation(a: &[V2], b: &[V2]) -> f64 {
     a.iter().zip(b).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
@@ -111,19 +102,18 @@ fn towards(base: &[V2], other: &[V2], s: f64) -> Vec<V2> {
     base.iter().zip(other).map(|(b, o)| b + (o - b) * s).collect()
 }
 
-/// A stepper continuing `like`'s state with its levels and velocities replaced (stretches
-/// recomputed from the newest level), for `problem`.
+/// A stepper continuing the restart state `r` with its levels, velocities and accelerations
+/// replaced (stretches recomputed from the newest level), for `problem`.
 fn with_state(
     problem: &Problem,
     opts: InnerOptions,
-    like: &Stepper,
+    mut r: Restart,
     levels: [Vec<V2>; 4],
     velocities: Vec<V2>,
     acceleration: Option<(Vec<V2>, Vec<V2>)>,
 ) -> Result<Stepper, String> {
     let inv_ds = problem.cells as f64;
     let stretch: Vec<f64> = levels[0].windows(2).map(|w| (w[1] - w[0]).norm() * inv_ds).collect();
-    let mut r = like.restart();
     r.acceleration = acceleration;
     r.stretch_range = cablesim_core::stepper::stretch_range(&stretch);
     // The stored Newton matrix and the error estimate's difference are the old state's:
@@ -142,26 +132,22 @@ fn displaced(
     o: &LyapunovOptions,
     eps: f64,
 ) -> Result<Stepper, String> {
-    let mut seed = o.seed;
+    let mut rng = SplitMix64(o.seed);
     let n = base.positions().len();
     let dir: Vec<V2> = (0..n)
         .map(|i| {
             if i == 0 || i + 1 == n {
                 return V2::zeros();
             }
-            let a = std::f64::consts::TAU * unit(&mut seed);
+            let a = std::f64::consts::TAU * rng.unit();
             V2::new(a.cos(), a.sin()) * eps
         })
         .collect();
     let levels: [Vec<V2>; 4] =
         std::array::from_fn(|k| base.history()[k].iter().zip(&dir).map(|(p, d)| p + d).collect());
-    let acc = accelerations(base);
-    with_state(problem, opts, base, levels, base.velocities().to_vec(), acc)
-}
-
-/// The accelerations a one-step scheme carries (none for the paper's scheme).
-fn accelerations(s: &Stepper) -> Option<(Vec<V2>, Vec<V2>)> {
-    s.restart().acceleration
+    let r = base.restart();
+    let acc = r.acceleration.clone();
+    with_state(problem, opts, r, levels, base.velocities().to_vec(), acc)
 }
 
 /// Measures the exponent and the horizon of `problem` over `steps` steps.
@@ -171,10 +157,13 @@ pub fn measure(
     steps: u64,
     o: LyapunovOptions,
 ) -> Result<LyapunovReport, String> {
-    if !(o.eps > 0.0 && o.eps < o.horizon_of && o.horizon_of.is_finite()) || o.every == 0 {
+    let positive = |x: f64| x > 0.0 && x.is_finite();
+    if !(positive(o.eps) && positive(o.tangent_eps) && o.eps < o.horizon_of && o.horizon_of.is_finite())
+        || o.every == 0
+    {
         return Err(format!(
-            "eps {} below horizon_of {} and every {} >= 1 expected",
-            o.eps, o.horizon_of, o.every
+            "eps {} and tangent_eps {} positive, eps below horizon_of {}, every {} >= 1 expected",
+            o.eps, o.tangent_eps, o.horizon_of, o.every
         ));
     }
     let dt = problem.dt;
@@ -184,6 +173,7 @@ pub fn measure(
     let mut free = displaced(&problem, opts, &base, &o, o.eps)?;
     let (mut sum, mut samples, mut horizon, mut predicted) = (0.0, Vec::new(), None, None);
     let needed = (o.horizon_of / o.eps).ln();
+    let mut last = 0;
     for k in 1..=steps {
         step(&mut base, "the run")?;
         step(&mut twin, "the renormalised twin")?;
@@ -203,7 +193,8 @@ pub fn measure(
             if predicted.is_none() && sum >= needed {
                 predicted = Some(base.time());
             }
-            let interval = (k - (k - 1) / o.every * o.every) as f64 * dt;
+            let interval = (k - last) as f64 * dt;
+            last = k;
             let t = base.time();
             let free_separation = separation(free.positions(), base.positions());
             samples.push(Sample { t, ftle: sum / t, local: growth / interval, free_separation });
@@ -211,10 +202,13 @@ pub fn measure(
             let levels: [Vec<V2>; 4] =
                 std::array::from_fn(|j| towards(&base.history()[j], &twin.history()[j], s));
             let vel = towards(base.velocities(), twin.velocities(), s);
-            let acc = accelerations(&base)
-                .zip(accelerations(&twin))
-                .map(|((a0, a1), (b0, b1))| (towards(&a0, &b0, s), towards(&a1, &b1, s)));
-            twin = with_state(&problem, opts, &twin, levels, vel, acc)?;
+            let r = twin.restart();
+            let acc = base
+                .restart()
+                .acceleration
+                .zip(r.acceleration.as_ref())
+                .map(|((a0, a1), (b0, b1))| (towards(&a0, b0, s), towards(&a1, b1, s)));
+            twin = with_state(&problem, opts, r, levels, vel, acc)?;
         }
     }
     Ok(LyapunovReport {
@@ -297,18 +291,4 @@ pub fn write_outputs(
         (1100, 600),
     )?;
     Ok((json, png))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_direction_is_reproducible_and_spread() {
-        let (mut a, mut b) = (7u64, 7u64);
-        let xs: Vec<f64> = (0..1000).map(|_| unit(&mut a)).collect();
-        assert!(xs.iter().zip((0..1000).map(|_| unit(&mut b))).all(|(x, y)| *x == y));
-        let mean = xs.iter().sum::<f64>() / 1000.0;
-        assert!((mean - 0.5).abs() < 0.05 && xs.iter().all(|x| (0.0..1.0).contains(x)));
-    }
 }
