@@ -60,8 +60,8 @@ pub struct Sample {
     pub ftle: f64,
     /// The growth rate over the last interval, `ln(d / eps) / interval`.
     pub local: f64,
-    /// The free twin's separation at t.
-    pub free_separation: f64,
+    /// The free twin's separation at t (absent after the horizon: the free twin stops there).
+    pub free_separation: Option<f64>,
 }
 
 /// `lyapunov.json`.
@@ -196,7 +196,8 @@ pub fn measure(
             let interval = (k - last) as f64 * dt;
             last = k;
             let t = base.time();
-            let free_separation = separation(free.positions(), base.positions());
+            let free_separation = (horizon.is_none() || horizon == Some(t))
+                .then(|| separation(free.positions(), base.positions()));
             samples.push(Sample { t, ftle: sum / t, local: growth / interval, free_separation });
             let s = o.tangent_eps / d;
             let levels: [Vec<V2>; 4] =
@@ -229,16 +230,14 @@ pub fn measure(
 /// `send_columns` call: `lyapunov/ftle`, `lyapunov/interval_rate` and
 /// `lyapunov/log10_free_separation` (the free twin's, until it reaches the horizon).
 pub fn write_recording(path: &std::path::Path, name: &str, r: &LyapunovReport) -> Result<(), String> {
-    let times: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
+    let points =
+        |f: &dyn Fn(&Sample) -> Option<f64>| r.samples.iter().filter_map(|s| Some((s.t, f(s)?))).collect();
     let series = [
-        ("lyapunov/ftle", r.samples.iter().map(|s| s.ftle).collect()),
-        ("lyapunov/interval_rate", r.samples.iter().map(|s| s.local).collect()),
-        (
-            "lyapunov/log10_free_separation",
-            r.samples.iter().map(|s| s.free_separation.max(1e-300).log10()).collect(),
-        ),
+        ("lyapunov/ftle", points(&|s| Some(s.ftle))),
+        ("lyapunov/interval_rate", points(&|s| Some(s.local))),
+        ("lyapunov/log10_free_separation", points(&|s| s.free_separation.map(f64::log10))),
     ];
-    cablesim_output::series::write(path, "cablesim-lyapunov", name, &times, &series)
+    cablesim_output::series::write(path, "cablesim-lyapunov", name, &series)
 }
 
 /// Writes `NAME.lyapunov.json` and `NAME.lyapunov.png` (the finite-time exponent and the
