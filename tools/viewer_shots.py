@@ -113,6 +113,8 @@ def main():
     ap.add_argument("--seek", type=float, default=None, help="simulation time to show (time timeline)")
     ap.add_argument("--seek-step", type=int, default=None, help="step to show (step timeline, no switch)")
     ap.add_argument("--switch-timeline", action="store_true", help="measure the step -> time switch")
+    ap.add_argument("--no-switch", action="store_true",
+                    help="the recording opens on `time` (compare, study view): --seek types into its field")
     ap.add_argument("--playback", type=float, default=0, help="seconds of playback to measure")
     ap.add_argument("--timeline-menu", default="129,986", help="x,y of the timeline menu")
     ap.add_argument("--time-menu-item", default="143,960", help="x,y of the `time` entry of the menu")
@@ -202,7 +204,7 @@ def main():
                 save()
                 pg.screenshot(path=prefix + "_played.png", timeout=120000)
             timing["paused"] = toggle_until(False)
-            if a.switch_timeline or a.seek is not None:
+            if (a.switch_timeline or a.seek is not None) and not a.no_switch:
                 pg.mouse.click(*xy(a.timeline_menu))
                 time.sleep(1.5)
                 pg.screenshot(path=prefix + "_menu.png")

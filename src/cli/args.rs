@@ -34,6 +34,10 @@ pub enum Command {
     Lyapunov(Box<LyapunovArgs>),
     /// Rebuild the Rerun recording of a run from its MCAP archive alone.
     Replay(ReplayArgs),
+    /// Two or more archived runs in one Rerun recording: their cables overlaid, the distance
+    /// of each from the first (max and L2 over the nodes, on the material coordinate, at
+    /// their common times), their series side by side, their loop events on one timeline.
+    Compare(CompareArgs),
     /// Validate against the exact transverse-impact solution on a ladder of grids.
     Validate(ValidateArgs),
     /// Write the paper's figures (PNG) into OUT/figures.
@@ -220,6 +224,31 @@ pub enum BenchCommand {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// The MCAP archives written by `cablesim run` (the first is the reference).
+    #[arg(required = true, num_args = 2..)]
+    pub files: Vec<PathBuf>,
+    /// The recording to write (default: OUT/<A>-vs-<B>.compare.rrd after the first two
+    /// runs' names, in `recordings`); the report goes beside it as .json.
+    #[arg(long)]
+    pub rrd: Option<PathBuf>,
+    /// The distance, cable lengths (largest over the nodes), whose first crossing is
+    /// reported and marked on the timeline.
+    #[arg(long, default_value_t = 1e-2)]
+    pub threshold: f64,
+    /// Compare runs of different problems too (another law, initial shape, load list): the
+    /// keys in which they differ are listed.
+    #[arg(long)]
+    pub any_scene: bool,
+    /// Compare from this time on (the steps, shapes and events before it are skipped).
+    #[arg(long, default_value_t = 0.0)]
+    pub from: f64,
+    /// Compare up to this time (reading each archive stops there).
+    #[arg(long)]
+    pub until: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -466,6 +495,22 @@ pub enum StudyCommand {
     Merge {
         /// The study folder.
         dir: PathBuf,
+    },
+    /// One Rerun recording of the ensemble: per point (a tab each), every replica's cable at
+    /// once with the mean shape, the loops each replica formed, the ensemble's mean and 95 %
+    /// interval over time and, once merged, the per-window statistics with their intervals.
+    View {
+        /// The study folder (its runs with their archives).
+        dir: PathBuf,
+        /// The recording to write (default: DIR/merged/ensemble.rrd).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+        /// Nodes per replica's strip in the fan, at most (2 ..= 100000; the mean keeps all).
+        #[arg(long, default_value_t = 256)]
+        max_nodes: usize,
+        /// Draw every K-th logged shape (1 ..= 100000).
+        #[arg(long, default_value_t = 1)]
+        every: usize,
     },
 }
 

@@ -2,6 +2,7 @@
 //! ([`report`]).
 
 pub mod args;
+mod compare;
 pub mod convert;
 pub mod report;
 mod signals;
@@ -71,6 +72,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             println!("replayed {} steps, {} shapes, {} loop events{into}", r.steps, r.shapes, r.loop_events);
             Ok(ExitCode::SUCCESS)
         }
+        Command::Compare(a) => compare::command(&a),
         Command::Validate(a) => {
             let ladders = match convert::validate(&a) {
                 Ok(l) => l,

@@ -20,6 +20,7 @@ use super::{convert, refused};
 pub fn command(what: StudyCommand) -> anyhow::Result<ExitCode> {
     match what {
         StudyCommand::Plan { file, out } => plan_cmd(&file, &out),
+        StudyCommand::View { dir, rrd, max_nodes, every } => view_cmd(&dir, rrd, max_nodes, every),
         StudyCommand::Run { dir, jobs, index, shard, quiet } => {
             let (file, runs) = match plan::read_folder(&dir) {
                 Ok(x) => x,
@@ -268,5 +269,61 @@ fn converge_cmd(dir: &Path, along: &str, decreasing: bool, show: &[String]) -> a
         }
     }
     println!("wrote {}", path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cablesim study view`: the ensemble's recording, written beside its place and renamed
+/// into it once whole.
+fn view_cmd(dir: &Path, rrd: Option<PathBuf>, max_nodes: usize, every: usize) -> anyhow::Result<ExitCode> {
+    use cablesim::output::ensemble;
+    if !(2..=100_000).contains(&max_nodes) {
+        return Ok(refused(format!("--max-nodes {max_nodes}: expected 2 ..= 100000")));
+    }
+    if !(1..=100_000).contains(&every) {
+        return Ok(refused(format!("--every {every}: expected 1 ..= 100000")));
+    }
+    if let Some(r) = &rrd {
+        if r.extension().and_then(|e| e.to_str()) != Some("rrd") || r.is_dir() {
+            return Ok(refused(format!("--rrd {}: expected a file path ending in .rrd", r.display())));
+        }
+    }
+    let (name, points, merged) = match cablesim::studies::study::view::points(dir) {
+        Ok(x) => x,
+        Err(e) => return Ok(refused(format!("{}: not a planned study folder: {e}", dir.display()))),
+    };
+    if let Err(why) = &merged {
+        eprintln!("warning: no per-window bands: {why}");
+    }
+    let rrd = rrd.unwrap_or_else(|| dir.join("merged").join("ensemble.rrd"));
+    if let Some(d) = rrd.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
+    let mut part = rrd.as_os_str().to_owned();
+    part.push(".part");
+    let part = PathBuf::from(part);
+    let o = ensemble::ViewOptions { max_nodes, every };
+    let reports = match ensemble::write(&part, &name, &points, &o) {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = std::fs::remove_file(&part);
+            return Err(anyhow::Error::msg(e));
+        }
+    };
+    let drawn: usize = reports.iter().map(|r| r.drawn).sum();
+    if drawn == 0 {
+        let _ = std::fs::remove_file(&part);
+        let why =
+            reports.iter().flat_map(|r| &r.skipped).next().map_or(String::new(), |s| format!(": {}", s.1));
+        eprintln!("error: {}: no replica's archive could be read{why}", dir.display());
+        return Ok(ExitCode::from(1));
+    }
+    std::fs::rename(&part, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
+    for r in &reports {
+        println!("{}: {} replicas drawn, mean shape at {} times", r.label, r.drawn, r.shapes);
+        for (rep, why) in &r.skipped {
+            eprintln!("warning: replica {rep} not drawn: {why}");
+        }
+    }
+    println!("wrote {}", rrd.display());
     Ok(ExitCode::SUCCESS)
 }

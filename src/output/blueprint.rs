@@ -141,11 +141,15 @@ pub fn view_names(l: &Layout) -> Vec<&'static str> {
 
 /// View properties gathered while the layout is built: (blueprint path, batches).
 #[derive(Default)]
-struct Props(Vec<(String, Vec<SerializedComponentBatch>)>);
+pub(crate) struct Props(Vec<(String, Vec<SerializedComponentBatch>)>);
 
 impl Props {
     /// A view with its properties (archetype name, archetype).
-    fn view(&mut self, v: impl Into<ContainerLike>, props: &[(&str, &dyn AsComponents)]) -> ContainerLike {
+    pub(crate) fn view(
+        &mut self,
+        v: impl Into<ContainerLike>,
+        props: &[(&str, &dyn AsComponents)],
+    ) -> ContainerLike {
         let c = v.into();
         if let ContainerLike::View(view) = &c {
             for (name, a) in props {
@@ -161,7 +165,7 @@ pub const WINDOW_STEPS: i64 = 1000;
 
 /// The per-step plots' window on `step` and `time`: the cursor +- [`WINDOW_STEPS`] steps
 /// (+- that many time steps of simulated time).
-fn window(dt_s: f64) -> bpa::VisibleTimeRanges {
+pub(crate) fn window(dt_s: f64) -> bpa::VisibleTimeRanges {
     let around = |timeline: &str, half: i64| {
         bpc::VisibleTimeRange(dt::VisibleTimeRange {
             timeline: timeline.into(),
@@ -172,13 +176,13 @@ fn window(dt_s: f64) -> bpa::VisibleTimeRanges {
     bpa::VisibleTimeRanges::new([around("step", WINDOW_STEPS), around("time", half_ns)])
 }
 
-fn no_legend() -> bpa::PlotLegend {
+pub(crate) fn no_legend() -> bpa::PlotLegend {
     bpa::PlotLegend::new().with_visible(false)
 }
 
 /// A time series without legend, its window `range` (`None`: the viewer's default), its y
 /// axis `y` (`None`: automatic).
-fn series(
+pub(crate) fn series(
     p: &mut Props,
     name: &str,
     contents: &[&str],
@@ -198,22 +202,38 @@ fn series(
     p.view(v, &props)
 }
 
+/// A 2D view of the cables under `/cable` (mirrored there: y up), framed to `frame` (paper
+/// coordinates: x min, x max, y min, y max).
+pub(crate) fn cable_view(p: &mut Props, name: &str, contents: &[&str], frame: [f64; 4]) -> ContainerLike {
+    let [x0, x1, y0, y1] = frame;
+    // The view's space is the root, where `cable` is mirrored (y up): the frame's y range is
+    // the mirror of the paper's.
+    let bounds = bpa::VisualBounds2D::new(bpc::VisualBounds2D(dt::Range2D {
+        x_range: dt::Range1D([x0, x1]),
+        y_range: dt::Range1D([-y1, -y0]),
+    }));
+    p.view(
+        Spatial2DView::new(name).with_origin("/").with_contents(contents.iter().copied()),
+        &[("VisualBounds2D", &bounds)],
+    )
+}
+
+/// A layout's blueprint: no automatic views, the side panels collapsed, the time panel
+/// collapsed on `timeline`.
+pub(crate) fn blueprint_of(root: impl Into<ContainerLike>, timeline: &str) -> Blueprint {
+    Blueprint::new(root)
+        .with_auto_views(false)
+        .with_blueprint_panel(BlueprintPanel::new().with_state(bpc::PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(bpc::PanelState::Collapsed))
+        .with_time_panel(TimePanel::new().with_timeline(timeline).with_state(bpc::PanelState::Collapsed))
+}
+
 /// The layout as a blueprint, and the view properties to log with it.
 fn build(l: &Layout) -> (Blueprint, Props) {
     let mut p = Props::default();
     let w = window(l.dt);
     let w = Some(&w);
-    let [x0, x1, y0, y1] = l.frame;
-    // The cable view's space is the root, where `cable` is mirrored (y up): the frame's y
-    // range is the mirror of the paper's.
-    let bounds = bpa::VisualBounds2D::new(bpc::VisualBounds2D(dt::Range2D {
-        x_range: dt::Range1D([x0, x1]),
-        y_range: dt::Range1D([-y1, -y0]),
-    }));
-    let cable = p.view(
-        Spatial2DView::new(title::CABLE).with_origin("/").with_contents(["/cable/**"]),
-        &[("VisualBounds2D", &bounds)],
-    );
+    let cable = cable_view(&mut p, title::CABLE, &["/cable/**"], l.frame);
     let profile = p.view(
         BarChartView::new(title::PROFILE).with_origin("/stretch/profile"),
         &[("PlotLegend", &no_legend())],
@@ -280,12 +300,7 @@ fn build(l: &Layout) -> (Blueprint, Props) {
     }
     let root = Horizontal::new([left.into(), Vertical::new(right).with_row_shares(right_shares).into()])
         .with_column_shares([1.0, 1.6]);
-    let bp = Blueprint::new(root)
-        .with_auto_views(false)
-        .with_blueprint_panel(BlueprintPanel::new().with_state(bpc::PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::new().with_state(bpc::PanelState::Collapsed))
-        .with_time_panel(TimePanel::new().with_timeline("step").with_state(bpc::PanelState::Collapsed));
-    (bp, p)
+    (blueprint_of(root, "step"), p)
 }
 
 /// Sends the layout to the recording and activates it.  Call it once the recording has data
@@ -293,9 +308,20 @@ fn build(l: &Layout) -> (Blueprint, Props) {
 /// not know yet).
 pub fn send(rec: &RecordingStream, l: &Layout) -> RecordingStreamResult<()> {
     let (bp, props) = build(l);
+    send_built(rec, APPLICATION_ID, bp, props)
+}
+
+/// Sends a blueprint and its view properties to the recording and activates it (the
+/// layouts of `compare`, `study view` and the Lyapunov recording use it too).
+pub(crate) fn send_built(
+    rec: &RecordingStream,
+    app: &'static str,
+    bp: Blueprint,
+    props: Props,
+) -> RecordingStreamResult<()> {
     // The SDK writes the layout into a blueprint store of its own; capture its messages, add
     // the view properties to the same store, then send them and the activation command.
-    let (tmp, storage) = RecordingStreamBuilder::new(APPLICATION_ID).send_properties(false).memory()?;
+    let (tmp, storage) = RecordingStreamBuilder::new(app).send_properties(false).memory()?;
     bp.send(&tmp, BlueprintActivation { make_active: true, make_default: true })?;
     let mut msgs = Vec::new();
     let mut activation = None;
@@ -312,7 +338,7 @@ pub fn send(rec: &RecordingStream, l: &Layout) -> RecordingStreamResult<()> {
     // cablesim-fuzz).  Swapping the sink out breaks it.
     tmp.disconnect();
     let Some(cmd) = activation else { return Ok(()) };
-    let (bprec, bpstorage) = RecordingStreamBuilder::new(APPLICATION_ID)
+    let (bprec, bpstorage) = RecordingStreamBuilder::new(app)
         .recording_id(cmd.blueprint_id.recording_id().clone())
         .blueprint()
         .memory()?;

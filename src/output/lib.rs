@@ -5,6 +5,8 @@
 //! `cablesim_archive::archive`.
 
 pub mod blueprint;
+pub mod compare;
+pub mod ensemble;
 pub mod estimate;
 mod files;
 pub mod plot;

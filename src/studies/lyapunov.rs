@@ -232,12 +232,43 @@ pub fn measure(
 pub fn write_recording(path: &std::path::Path, name: &str, r: &LyapunovReport) -> Result<(), String> {
     let points =
         |f: &dyn Fn(&Sample) -> Option<f64>| r.samples.iter().filter_map(|s| Some((s.t, f(s)?))).collect();
-    let series = [
+    let series: [(&str, Vec<(f64, f64)>); 3] = [
         ("lyapunov/ftle", points(&|s| Some(s.ftle))),
         ("lyapunov/interval_rate", points(&|s| Some(s.local))),
         ("lyapunov/log10_free_separation", points(&|s| s.free_separation.map(f64::log10))),
     ];
-    cablesim_output::series::write(path, "cablesim-lyapunov", name, &series)
+    use cablesim_output::series::Panel;
+    // The exponent's axis from the last 90 % of the run (the load's first intervals would
+    // flatten the rest, as in the PNG), the interval rates' clipped to their 1st..99th
+    // percentiles (they swing by hundreds where the cable folds).
+    let late = |v: &[(f64, f64)]| {
+        let t_end = v.last().map_or(0.0, |p| p.0);
+        let (lo, hi) = v
+            .iter()
+            .filter(|p| p.0 >= 0.1 * t_end)
+            .fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
+        let pad = 0.1 * (hi - lo).max(1e-9);
+        (lo - pad, hi + pad)
+    };
+    let rates: Vec<f32> = series[1].1.iter().map(|p| p.1 as f32).collect();
+    let panels = [
+        Panel {
+            title: "Finite-time Lyapunov exponent (1/time)".into(),
+            entities: vec![series[0].0.into()],
+            y: Some(late(&series[0].1)),
+        },
+        Panel {
+            title: "Growth rate over each renormalisation interval (1/time), 1st..99th percentile".into(),
+            entities: vec![series[1].0.into()],
+            y: cablesim_output::blueprint::robust_axis(&rates, None, true),
+        },
+        Panel {
+            title: format!("log10 separation of the free twin (from {:e}, cable lengths)", r.eps),
+            entities: vec![series[2].0.into()],
+            y: None,
+        },
+    ];
+    cablesim_output::series::write(path, "cablesim-lyapunov", name, &series, &panels)
 }
 
 /// Writes `NAME.lyapunov.json` and `NAME.lyapunov.png` (the finite-time exponent and the

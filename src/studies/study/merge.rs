@@ -383,7 +383,7 @@ pub fn point_stats(study: &StudyFile, runs: &[PlannedRun], qois: &[Option<RunQoi
         .collect()
 }
 
-fn point_label(params: &BTreeMap<String, serde_json::Value>) -> String {
+pub(crate) fn point_label(params: &BTreeMap<String, serde_json::Value>) -> String {
     if params.is_empty() {
         return "all runs".into();
     }

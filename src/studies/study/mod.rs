@@ -25,3 +25,4 @@ pub mod qoi;
 pub mod slurm;
 pub mod spec;
 pub mod stats;
+pub mod view;
