@@ -68,8 +68,14 @@ for f in "$out"/old/study/runs/*/*.mcap; do
 done
 echo "$n study archives compared"
 "$venv/bin/python" - "$out/old/study/merged/table.parquet" "$out/new/study/merged/table.parquet" <<'PY' || fail=1
-import sys, pyarrow.parquet as pq
+import sys, pyarrow as pa, pyarrow.parquet as pq
 a, b = (pq.read_table(p).drop_columns([c for c in pq.read_table(p).column_names if "wall" in c]) for p in sys.argv[1:])
+# A build from before the counts became integer columns writes them as floats: the values,
+# not the column types, are compared there.
+for n in a.column_names:
+    if n in b.column_names and a.schema.field(n).type != b.schema.field(n).type:
+        a = a.set_column(a.column_names.index(n), n, a[n].cast(pa.float64()))
+        b = b.set_column(b.column_names.index(n), n, b[n].cast(pa.float64()))
 assert a.equals(b), "study tables differ"
 print(f"study tables equal ({a.num_rows} rows, {a.num_columns} columns, wall time left out)")
 PY

@@ -236,7 +236,7 @@ pub fn sweep(mu: &[f64], steps: u64, out: &Path) -> anyhow::Result<ExitCode> {
 
 /// `cablesim study converge DIR --along KEY`: writes the trends and prints the chosen ones.
 fn converge_cmd(dir: &Path, along: &str, decreasing: bool, show: &[String]) -> anyhow::Result<ExitCode> {
-    let (c, path) = match converge::write(dir, along, decreasing) {
+    let (c, path) = match converge::write(dir, along, decreasing, show) {
         Ok(x) => x,
         Err(e) => return Ok(refused(format!("{}: {e}", dir.display()))),
     };

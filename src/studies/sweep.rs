@@ -36,10 +36,7 @@ pub fn study_text(mus: &[f64], steps: u64) -> String {
 
 /// A text table of a merged sweep: per mu, the run's figures and its windows with loops.
 pub fn table(m: &Merged) -> String {
-    let f = |name: &str| match m.table.column(name) {
-        Some(Column::F64(v)) => v.clone(),
-        _ => Vec::new(),
-    };
+    let f = |name: &str| m.table.column(name).and_then(Column::as_f64).unwrap_or_default();
     let mu = f("cable.mu");
     let (steps, loops, lmin, e, wall) =
         (f("steps"), f("loops_total"), f("lambda_min"), f("final_energy"), f("wall_seconds"));

@@ -636,6 +636,14 @@ fn study_converge_writes_the_trends_and_refuses_what_it_cannot_read() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("the study does not vary it (it varies: cable.mu)"));
     assert!(!s.join("merged/convergence.json").exists());
+    // A quantity to show that the statistics do not hold: refused with the list and the
+    // pointer to the columns' description, nothing written.
+    let unknown = run(&["study", "converge", dir, "--along", "cable.mu", "--show", "E_T_at_0.1,loopz"]);
+    assert_eq!(unknown.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&unknown.stderr);
+    assert!(err.contains("--show \"loopz\": not a quantity") && err.contains("E_T_at_0.1"), "{err}");
+    assert!(err.contains(cablesim::studies::study::spec::QUANTITY_DOCS), "{err}");
+    assert!(!s.join("merged/convergence.json").exists());
     let out =
         ok(run(&["study", "converge", dir, "--along", "cable.mu", "--decreasing", "--show", "E_T_at_0.1"]));
     assert!(out.contains("E_T_at_0.1"), "{out}");
@@ -687,5 +695,165 @@ fn every_committed_study_file_plans_and_the_refinement_studies_keep_their_horizo
             "looping",
             "looping-short"
         ]
+    );
+}
+
+/// The names of the quantity columns a study's table holds as integers (counts and 0/1
+/// flags), for the windows `load` and `after` of [`small_study`].
+const INTEGER_COLUMNS: [&str; 12] = [
+    "steps",
+    "loops_total",
+    "distinct_total",
+    "inner_iterations_max",
+    "loops_load",
+    "formed_load",
+    "pre_below_half_load",
+    "distinct_load",
+    "loops_after",
+    "formed_after",
+    "pre_below_half_after",
+    "distinct_after",
+];
+
+/// Rows of a row-major RGB image whose middle half is mostly dark grey: the horizontal edges
+/// of the panels' frames (and the x axis), counted as runs of adjacent rows.
+fn frame_edges(rgb: &[u8], width: usize, height: usize) -> usize {
+    let grey = |y: usize| {
+        let dark = (width / 4..3 * width / 4)
+            .filter(|x| {
+                let p = &rgb[3 * (y * width + x)..3 * (y * width + x) + 3];
+                p[0] == p[1] && p[1] == p[2] && p[0] < 160
+            })
+            .count();
+        dark > width / 2 * 3 / 5
+    };
+    (0..height).filter(|&y| grey(y) && (y == 0 || !grey(y - 1))).count()
+}
+
+/// A plot of two quantities of different scales (E_T and the smallest stretch) is one PNG
+/// of two panels, each on its own y axis, at the size `panels_size` gives two; the counts
+/// and flags among the quantities are integer columns, Int64 in the Parquet file and
+/// written without a fraction in the CSV, the others floats; and a table merged before
+/// they were (the looping study's, committed, Float64) still reads, its counts whole.
+#[test]
+fn a_plot_of_two_quantities_draws_two_panels_and_the_counts_are_integer_columns() {
+    use cablesim::output::plot::panels_size;
+    let d = tempdir("study-panels");
+    let text = small_study(200, "2.5e-4, 1e-3", 2)
+        + "\n[[plots]]\nname = \"two\"\nx = \"cable.mu\"\ny = [\"E_T_at_0.1\", \"lambda_min\"]\nlog_x = true\n";
+    let f = write(&d, "s.toml", &text);
+    let s = d.join("s");
+    plan(&f, &s);
+    ok(run(&["study", "run", s.to_str().unwrap()]));
+    ok(run(&["study", "merge", s.to_str().unwrap()]));
+    // The PNGs decode at their sizes; the two-column one has the frames of two panels, the
+    // one-column one (loops per window) of one.
+    let decode = |name: &str| {
+        let file = std::fs::File::open(s.join("merged/plots").join(name)).unwrap();
+        let mut reader = png::Decoder::new(file).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb, "{name}");
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    };
+    let (w, h, two) = decode("two.png");
+    assert_eq!((w, h), panels_size(2));
+    assert_ne!(panels_size(2), panels_size(1));
+    assert_eq!(frame_edges(&two, w as usize, h as usize), 4, "two panels: a top and a bottom edge each");
+    let (w1, h1, one) = decode("loops_vs_window.png");
+    assert_eq!((w1, h1), panels_size(1));
+    assert_eq!(frame_edges(&one, w1 as usize, h1 as usize), 2);
+    // The table's types.
+    let t = Table::read_parquet(&s.join("merged/table.parquet")).unwrap();
+    for n in INTEGER_COLUMNS {
+        assert!(matches!(t.column(n), Some(Column::I64(_))), "{n}: {:?}", t.column(n));
+    }
+    for n in
+        ["time", "lambda_min", "final_energy", "E_T_at_0.1", "lam_min_load", "t_first_after", "wall_seconds"]
+    {
+        assert!(matches!(t.column(n), Some(Column::F64(_))), "{n}: {:?}", t.column(n));
+    }
+    assert_eq!(t.column("steps"), Some(&Column::I64(vec![Some(200); 4])));
+    // The CSV: integers as integers (no cell of these runs holds a comma: no error text).
+    let csv = std::fs::read_to_string(s.join("merged/table.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "{line}");
+        for n in INTEGER_COLUMNS {
+            let c = cells[at(n)];
+            assert!(c.is_empty() || c.parse::<i64>().is_ok(), "{n} = {c:?}");
+        }
+        assert_eq!(cells[at("steps")], "200");
+        assert!(cells[at("time")].contains('.'), "{line}");
+    }
+    // A table of floats, merged before: read, its counts whole numbers.
+    let old = Table::read_parquet(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/bench/results/looping-study/table.parquet"
+    )))
+    .unwrap();
+    assert!(matches!(old.column("loops_total"), Some(Column::F64(_))));
+    let loops = old.column("loops_total").and_then(Column::as_f64).unwrap();
+    assert_eq!(loops.len(), 96);
+    assert!(loops.iter().all(|l| l.is_some_and(|l| l >= 0.0 && l.fract() == 0.0)), "{loops:?}");
+    assert_eq!(t.column("steps").and_then(Column::as_f64).unwrap(), vec![Some(200.0); 4]);
+}
+
+/// The quantity columns docs/studies.md lists are the ones a study's table has, in its
+/// order, each with the unit its plots label it with and its type; a plot naming another
+/// column is refused with a pointer to that list.
+#[test]
+fn the_quantity_columns_and_their_units_are_the_ones_docs_studies_md_lists() {
+    use cablesim::studies::study::spec::{qoi_columns, quantity_kind, QoiSpec, WindowSpec, QUANTITY_DOCS};
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/studies.md")).unwrap();
+    let section =
+        doc.split("\n## Quantity columns\n").nth(1).expect("the section").split("\n## ").next().unwrap();
+    let rows: Vec<Vec<String>> = section
+        .lines()
+        .filter(|l| l.starts_with("| `"))
+        .map(|l| l.trim_matches(['|', ' ']).split(" | ").map(str::to_string).collect())
+        .collect();
+    // The placeholders: W a window, T a time.
+    let spec = QoiSpec {
+        windows: vec![WindowSpec { name: "w".into(), start: 0.0, end: 1.0 }],
+        energy_at: vec![2.5],
+        ..QoiSpec::default()
+    };
+    let named: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            let n = r[0].trim_matches('`');
+            n.strip_suffix("_W")
+                .map(|f| format!("{f}_w"))
+                .unwrap_or_else(|| n.replace("E_T_at_T", "E_T_at_2.5"))
+        })
+        .collect();
+    assert_eq!(named, qoi_columns(&spec));
+    for (r, n) in rows.iter().zip(&named) {
+        let (unit, integer) = quantity_kind(n).unwrap_or_else(|| panic!("{n}"));
+        assert_eq!((r[2].as_str(), r[3].as_str()), (unit, if integer { "integer" } else { "float" }), "{n}");
+    }
+    assert_eq!(quantity_kind("loopz"), None);
+    // The error for an unknown one points there.
+    let d = tempdir("study-unknown-quantity");
+    let f = write(&d, "s.toml", &small_study(50, "2.5e-4", 1).replace("y = \"loops\"", "y = \"loopz\""));
+    let out = run(&["study", "plan", f.to_str().unwrap(), "--out", d.join("s").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("plots[0].y") && err.contains(QUANTITY_DOCS), "{err}");
+    let f = write(
+        &d,
+        "k.toml",
+        &(small_study(50, "2.5e-4, 1e-3", 1) + "\n[[plots]]\nx = \"cable.mu\"\ny = \"loopz\"\n"),
+    );
+    let out = run(&["study", "plan", f.to_str().unwrap(), "--out", d.join("k").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("plots[1].y") && err.contains("not a quantity") && err.contains(QUANTITY_DOCS),
+        "{err}"
     );
 }

@@ -33,6 +33,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::study::spec::QUANTITY_DOCS;
 use crate::study::stats::Stats;
 
 /// One point of `merged/stats.json`, as far as convergence reads it.
@@ -276,17 +277,28 @@ pub fn converge(stats_json: &str, along: &str, decreasing: bool) -> Result<Conve
     })
 }
 
-/// Reads `DIR/merged/stats.json` and writes `DIR/merged/convergence.json`.
+/// Reads `DIR/merged/stats.json` and writes `DIR/merged/convergence.json`.  A name of `show`
+/// (the quantities the command prints) that is not a quantity of the statistics is refused
+/// before anything is written.
 pub fn write(
     dir: &Path,
     along: &str,
     decreasing: bool,
+    show: &[String],
 ) -> Result<(Convergence, std::path::PathBuf), ConvergeError> {
     let p = dir.join("merged").join("stats.json");
     let text = std::fs::read_to_string(&p).map_err(|e| {
         ConvergeError::Read(format!("{}: {e} (run `cablesim study merge` first)", p.display()))
     })?;
     let c = converge(&text, along, decreasing)?;
+    let known: std::collections::BTreeSet<&str> =
+        c.groups.iter().flat_map(|g| g.quantities.keys().map(String::as_str)).collect();
+    if let Some(q) = show.iter().find(|q| !known.contains(q.as_str())) {
+        return Err(ConvergeError::Key(format!(
+            "--show {q:?}: not a quantity of the merged statistics ({}; see {QUANTITY_DOCS})",
+            known.into_iter().collect::<Vec<_>>().join(", ")
+        )));
+    }
     let out = dir.join("merged").join("convergence.json");
     let json = serde_json::to_string_pretty(&c).map_err(|e| ConvergeError::Read(e.to_string()))?;
     let tmp = out.with_extension("json.tmp");

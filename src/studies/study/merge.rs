@@ -14,7 +14,9 @@ use serde::Serialize;
 use crate::study::exec::run_dir;
 use crate::study::plan::PlannedRun;
 use crate::study::qoi::RunQoi;
-use crate::study::spec::{qoi_columns, time_label, StudyFile, WINDOW_FAMILIES};
+use crate::study::spec::{
+    family_kind, qoi_columns, quantity_kind, time_label, PlotSpec, StudyFile, WINDOW_FAMILIES,
+};
 use crate::study::stats::{self, Stats, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, LEVEL};
 use cablesim_output::plot::{self, Chart, Scale, Series};
 use cablesim_run::Status;
@@ -50,6 +52,20 @@ pub enum Column {
     U64(Vec<Option<u64>>),
     /// Text.
     Str(Vec<Option<String>>),
+}
+
+impl Column {
+    /// The values as floats (integers converted; None for text): for readers that take a
+    /// quantity whether the table holds it as integers or, as tables merged before the counts
+    /// became integer columns do, as floats.
+    pub fn as_f64(&self) -> Option<Vec<Option<f64>>> {
+        match self {
+            Column::F64(v) => Some(v.clone()),
+            Column::I64(v) => Some(v.iter().map(|x| x.map(|x| x as f64)).collect()),
+            Column::U64(v) => Some(v.iter().map(|x| x.map(|x| x as f64)).collect()),
+            Column::Str(_) => None,
+        }
+    }
 }
 
 /// The merged table: named columns of equal length.
@@ -350,7 +366,14 @@ pub fn table(study: &StudyFile, runs: &[PlannedRun], qois: &[Option<RunQoi>]) ->
     t.push("status", Column::Str(rows.iter().map(|(_, q)| status(q.status)).collect()));
     t.push("error", Column::Str(rows.iter().map(|(_, q)| q.error.clone()).collect()));
     for c in qoi_columns(&study.qoi) {
-        t.push(c.clone(), Column::F64(rows.iter().map(|(_, q)| qoi_value(q, &c)).collect()));
+        let values = rows.iter().map(|(_, q)| qoi_value(q, &c));
+        // Counts and 0/1 flags are integers (exact in the f64 of `qoi_value`: far below 2^53).
+        let column = if quantity_kind(&c).is_some_and(|(_, integer)| integer) {
+            Column::I64(values.map(|v| v.map(|x| x as i64)).collect())
+        } else {
+            Column::F64(values.collect())
+        };
+        t.push(c, column);
     }
     t
 }
@@ -393,7 +416,16 @@ fn point_label(params: &BTreeMap<String, serde_json::Value>) -> String {
 /// A line's points and its band's (x, low, high) points.
 type Line = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
 
-/// Draws the study's plots into `out`.
+/// A panel of a plot: its chart and its lines.
+type Panel = (Chart, Vec<Series>);
+
+/// The y axis label of a quantity: its name and unit.
+fn y_label(name: &str, unit: Option<&str>) -> String {
+    unit.map_or(name.to_string(), |u| format!("{name} ({u})"))
+}
+
+/// Draws the study's plots into `out`: one panel per y column, each on its own y axis, over
+/// the shared x axis.
 fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<PathBuf>, MergeError> {
     let mut files = Vec::new();
     if study.plots.is_empty() {
@@ -407,80 +439,85 @@ fn plots(study: &StudyFile, points: &[PointStats], out: &Path) -> Result<Vec<Pat
         let stem =
             p.name.clone().unwrap_or_else(|| format!("{}_vs_{}", ys.join("+"), p.x).replace(['"', '/'], "_"));
         let path = out.join(format!("{stem}.png"));
-        let mut series = Vec::new();
-        let mut chart;
-        if p.x == "window" {
+        let (title, mut panels) = if p.x == "window" {
             let fam = &ys[0];
-            for ps in points {
-                let mut pts = Vec::new();
-                let mut band = Vec::new();
-                for w in &study.qoi.windows {
-                    let x = 0.5 * (w.start + w.end);
-                    if let Some(s) = ps.quantities.get(&format!("{fam}_{}", w.name)) {
-                        if let (Some(m), Some(lo), Some(hi)) = (s.mean, s.ci_low, s.ci_high) {
-                            pts.push((x, m));
-                            band.push((x, lo, hi));
-                        }
-                    }
-                }
-                series.push(Series { band, ..plot::marked(point_label(&ps.params), pts) });
-            }
-            chart = Chart::new(
-                format!("{}: {fam} per window ({band_note})", study.study.name),
-                "window mid time (t)",
-                fam.as_str(),
-            );
+            let title = format!("{}: {fam} per window ({band_note})", study.study.name);
+            (title, vec![window_panel(study, points, fam)])
         } else {
-            // One line per y column and per combination of the other varied keys (those zipped
-            // with x vary along the line).
-            let params: Vec<&BTreeMap<String, serde_json::Value>> =
-                points.iter().map(|p| &p.params).collect();
-            let with_x = crate::study::converge::tied(&params, &p.x);
-            let mut groups: BTreeMap<(String, String), Line> = BTreeMap::new();
-            let mut span = (f64::INFINITY, f64::NEG_INFINITY);
-            for ps in points {
-                let Some(x) = ps.params.get(&p.x).and_then(|v| v.as_f64()) else { continue };
-                span = (span.0.min(x), span.1.max(x));
-                let mut rest = ps.params.clone();
-                rest.remove(&p.x);
-                rest.retain(|k, _| !with_x.contains(k));
-                for y in &ys {
-                    let e = groups.entry((y.clone(), point_label(&rest))).or_default();
-                    if let Some(s) = ps.quantities.get(y) {
-                        if let (Some(m), Some(lo), Some(hi)) = (s.mean, s.ci_low, s.ci_high) {
-                            e.0.push((x, m));
-                            e.1.push((x, lo, hi));
-                        }
-                    }
-                }
-            }
-            for ((y, rest), (mut pts, mut band)) in groups {
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                band.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let label = if rest == "all runs" || rest.is_empty() { y } else { format!("{y} ({rest})") };
-                series.push(Series { band, ..plot::marked(label, pts) });
-            }
-            chart = Chart::new(
-                format!("{}: against {} ({band_note})", study.study.name, p.x),
-                p.x.as_str(),
-                if ys.len() == 1 { ys[0].as_str() } else { "value" },
-            );
-            // Room on the right for the legend, which the plot draws in the upper right corner.
-            if span.0 < span.1 {
-                chart.x_range = Some(if p.log_x && span.0 > 0.0 {
-                    (span.0 / 1.25, span.1 * (span.1 / span.0).powf(0.6))
-                } else {
-                    (span.0 - 0.05 * (span.1 - span.0), span.1 + 0.6 * (span.1 - span.0))
-                });
-            }
-        }
+            (format!("{}: against {} ({band_note})", study.study.name, p.x), key_panels(points, p, &ys))
+        };
         if p.log_x {
-            chart.x_scale = Scale::Log;
+            for (chart, _) in &mut panels {
+                chart.x_scale = Scale::Log;
+            }
         }
-        plot::draw(&path, &chart, &series, (1100, 650))?;
+        plot::draw_panels(&path, &title, &panels, plot::panels_size(panels.len()))?;
         files.push(path);
     }
     Ok(files)
+}
+
+/// The panel of a window family: one line per point against the windows' mid times.
+fn window_panel(study: &StudyFile, points: &[PointStats], fam: &str) -> Panel {
+    let mut series = Vec::new();
+    for ps in points {
+        let mut pts = Vec::new();
+        let mut band = Vec::new();
+        for w in &study.qoi.windows {
+            let x = 0.5 * (w.start + w.end);
+            if let Some(s) = ps.quantities.get(&format!("{fam}_{}", w.name)) {
+                if let (Some(m), Some(lo), Some(hi)) = (s.mean, s.ci_low, s.ci_high) {
+                    pts.push((x, m));
+                    band.push((x, lo, hi));
+                }
+            }
+        }
+        series.push(Series { band, ..plot::marked(point_label(&ps.params), pts) });
+    }
+    let unit = family_kind(fam).map(|k| k.0);
+    let chart = Chart::new("", "window mid time (t)", y_label(&format!("{fam} per window"), unit));
+    (Chart { y_range: unit_range(unit), ..chart }, series)
+}
+
+/// The panels of a plot against a varied key: one per y column, with one line per
+/// combination of the other varied keys (those zipped with x vary along the line).
+fn key_panels(points: &[PointStats], p: &PlotSpec, ys: &[String]) -> Vec<Panel> {
+    let params: Vec<&BTreeMap<String, serde_json::Value>> = points.iter().map(|p| &p.params).collect();
+    let with_x = crate::study::converge::tied(&params, &p.x);
+    ys.iter()
+        .map(|y| {
+            let mut groups: BTreeMap<String, Line> = BTreeMap::new();
+            for ps in points {
+                let Some(x) = ps.params.get(&p.x).and_then(|v| v.as_f64()) else { continue };
+                let mut rest = ps.params.clone();
+                rest.remove(&p.x);
+                rest.retain(|k, _| !with_x.contains(k));
+                let e = groups.entry(point_label(&rest)).or_default();
+                if let Some(s) = ps.quantities.get(y) {
+                    if let (Some(m), Some(lo), Some(hi)) = (s.mean, s.ci_low, s.ci_high) {
+                        e.0.push((x, m));
+                        e.1.push((x, lo, hi));
+                    }
+                }
+            }
+            let series = groups
+                .into_iter()
+                .map(|(rest, (mut pts, mut band))| {
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    band.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    Series { band, ..plot::marked(rest, pts) }
+                })
+                .collect();
+            let unit = quantity_kind(y).map(|k| k.0);
+            (Chart { y_range: unit_range(unit), ..Chart::new("", p.x.as_str(), y_label(y, unit)) }, series)
+        })
+        .collect()
+}
+
+/// The y range of a quantity's unit where it has one: probabilities and fractions are drawn
+/// on [0, 1] (padded), whatever their values, so that panels compare at a glance.
+fn unit_range(unit: Option<&str>) -> Option<(f64, f64)> {
+    matches!(unit, Some("probability" | "fraction")).then_some((-0.05, 1.05))
 }
 
 /// Merges a study folder into `dir/merged/`.

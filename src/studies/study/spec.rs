@@ -149,7 +149,8 @@ pub struct PlotSpec {
     /// `"window"` (y: a per-window family `loops`, `lam_min`, `lam_pre`, `formed`; one
     /// line per point against the windows' mid times) or a grid / zip key (y: columns).
     pub x: String,
-    /// The column(s) drawn: ensemble mean with its bootstrap band.
+    /// The column(s) drawn, one panel each on its own y axis: ensemble mean with its
+    /// bootstrap band.
     pub y: Columns,
     /// Logarithmic x axis.
     #[serde(default)]
@@ -218,6 +219,49 @@ pub const WINDOW_FAMILIES: [&str; 10] = [
     "loop_length",
     "loop_area",
 ];
+
+/// Where the quantity columns are described, for the errors that refuse an unknown one.
+pub const QUANTITY_DOCS: &str = "docs/studies.md, section \"Quantity columns\"";
+
+/// A per-window family's unit (its plots' y axis) and whether its values are integers.
+pub fn family_kind(fam: &str) -> Option<(&'static str, bool)> {
+    Some(match fam {
+        "loops" => ("crossings", true),
+        "formed" => ("probability", true),
+        "lam_min" | "lam_pre" | "lam_before" => ("stretch lambda", false),
+        "t_first" => ("t", false),
+        "pre_below_half" => ("fraction", true),
+        "distinct" => ("distinct loops", true),
+        "loop_length" => ("material length", false),
+        "loop_area" => ("area", false),
+        _ => return None,
+    })
+}
+
+/// A quantity column's unit (its plots' y axis) and whether its values are integers (counts
+/// and 0/1 flags: an Int64 column of the table); None for a name that is not a quantity
+/// column of any study.
+pub fn quantity_kind(col: &str) -> Option<(&'static str, bool)> {
+    Some(match col {
+        "steps" => ("count", true),
+        "time" => ("t", false),
+        "lambda_min" => ("stretch lambda", false),
+        "loops_total" => ("crossings", true),
+        "distinct_total" => ("distinct loops", true),
+        "final_energy" => ("energy", false),
+        "budget_error_relative" => ("nondimensional", false),
+        "inner_iterations_mean" => ("iterations", false),
+        "inner_iterations_max" => ("iterations", true),
+        "wall_seconds" => ("s", false),
+        _ if col.strip_prefix("E_T_at_").is_some_and(|t| !t.is_empty()) => ("energy", false),
+        _ => {
+            return WINDOW_FAMILIES.iter().find_map(|fam| {
+                let window = col.strip_prefix(fam)?.strip_prefix('_')?;
+                (!window.is_empty()).then(|| family_kind(fam)).flatten()
+            })
+        }
+    })
+}
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -509,7 +553,10 @@ fn check_plots(
             if let Some(y) = ys.iter().find(|y| !WINDOW_FAMILIES.contains(&y.as_str())) {
                 return Err(key(
                     format!("plots[{i}].y"),
-                    format!("{y:?}: with x = \"window\", expected one of {}", WINDOW_FAMILIES.join(", ")),
+                    format!(
+                        "{y:?}: with x = \"window\", expected one of {} (see {QUANTITY_DOCS})",
+                        WINDOW_FAMILIES.join(", ")
+                    ),
                 ));
             }
         } else {
@@ -522,7 +569,7 @@ fn check_plots(
             if let Some(y) = ys.iter().find(|y| !columns.contains(y)) {
                 return Err(key(
                     format!("plots[{i}].y"),
-                    format!("{y:?}: not a quantity ({})", columns.join(", ")),
+                    format!("{y:?}: not a quantity ({}; see {QUANTITY_DOCS})", columns.join(", ")),
                 ));
             }
         }
