@@ -319,7 +319,16 @@ fn view_cmd(dir: &Path, rrd: Option<PathBuf>, max_nodes: usize, every: usize) ->
     }
     std::fs::rename(&part, &rrd).with_context(|| format!("replacing {}", rrd.display()))?;
     for r in &reports {
-        println!("{}: {} replicas drawn, mean shape at {} times", r.label, r.drawn, r.shapes);
+        let reach = r
+            .spread
+            .iter()
+            .find(|x| x.1 >= 1e-2)
+            .map_or("stays below 1e-2".into(), |x| format!("reaches 1e-2 at t = {:.4}", x.0));
+        let largest = r.spread.iter().map(|x| x.1).fold(0.0, f64::max);
+        println!(
+            "{}: {} replicas drawn, mean shape at {} times; spread {reach}, largest {largest:.3e}",
+            r.label, r.drawn, r.shapes
+        );
         for (rep, why) in &r.skipped {
             eprintln!("warning: replica {rep} not drawn: {why}");
         }

@@ -188,8 +188,8 @@ struct RerunLogger {
     shape_statics: bool,
     /// Shapes waiting to be sent in columns (see [`Shapes`]).
     shapes: Shapes,
-    /// A live viewer is attached: each shape goes out as rows when it is computed
-    /// (`log_shape_rows`), not in batches of [`SHAPE_BATCH`].
+    /// A live viewer is attached (or rows were asked for): each shape goes out as rows when
+    /// it is computed (`log_shape_rows`), not in batches of [`SHAPE_BATCH`].
     live: bool,
 }
 
@@ -208,6 +208,10 @@ impl RerunLogger {
         // same sequence of log calls gives the same chunks: a replay reproduces the direct
         // recording chunk for chunk.  Live viewers get the low-latency batcher instead.
         let live = targets.spawn || targets.connect.is_some();
+        // `CABLESIM_RERUN_SHAPE_ROWS=1` logs a file's shapes as rows too (three `log` calls
+        // per shape, merged by the file's batcher), as before they were sent in columns: the
+        // benchmark of the viewer's load against the column logging (docs/comparing.md).
+        let rows = live || std::env::var_os("CABLESIM_RERUN_SHAPE_ROWS").is_some_and(|v| v == "1");
         let batcher = if live {
             rerun::log::ChunkBatcherConfig::LOW_LATENCY
         } else {
@@ -284,7 +288,7 @@ impl RerunLogger {
             last: (0, 0.0),
             shape_statics: false,
             shapes: Shapes::default(),
-            live,
+            live: rows,
         })
     }
 
