@@ -18,6 +18,7 @@ mod leapfrog;
 mod lyapunov;
 mod old_archives;
 mod orders;
+mod python;
 mod resume;
 mod scene_files;
 mod solvers;

@@ -1,0 +1,282 @@
+"""cablesim from Python: load a scene, run it, step a cable from your own loop, read a run's
+archive back.
+
+    import cablesim
+    scene = cablesim.load_scene("pressure-impact", set={"cable.mu": 1e-3, "numerics.steps": 4000})
+    result = cablesim.run(scene, out="recordings")       # summary, series, shapes, loops, files
+    stepper = cablesim.Stepper(scene)                     # or step it yourself
+    stepper.step_to(0.5); x = stepper.positions           # (N + 1, 2) numpy array, a copy
+    cp = stepper.checkpoint(); ...; stepper.restore(cp)   # continues bit for bit
+    again = cablesim.read_archive("recordings/pressure-impact-....mcap")
+
+Arrays are copies: the solver's buffers change at every step.  Errors: a scene that does not
+load raises `SceneError` (a `ValueError`) whose message, as the command line's, names the key
+path (also in `.key`); a failed step raises `RunError`.  The book's Python chapter
+(docs/python.md) has the whole API and an example.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Union
+
+import numpy as np
+
+from . import _cablesim
+from ._cablesim import Checkpoint, RunError, SceneError
+
+__all__ = [
+    "Checkpoint",
+    "RunError",
+    "RunResult",
+    "Scene",
+    "SceneError",
+    "Stepper",
+    "load_scene",
+    "read_archive",
+    "run",
+]
+__version__ = _cablesim.__version__
+
+#: The per-step series of a result, besides `step`.
+SERIES = tuple(_cablesim.SERIES)
+
+
+def _toml_value(v: Any) -> str:
+    """A Python value as the TOML value of a `--set KEY=VALUE` override."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SceneError(f"{v!r} is not a TOML number")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise SceneError(f"{v!r}: only numbers, strings, booleans and lists of them can be set")
+
+
+class Scene:
+    """A resolved scene: every default filled in, every override applied, checked.
+
+    Keys read as the scene file writes them: ``scene["cable.mu"]``,
+    ``scene["loads.pressure.0.magnitude"]``.  ``scene.toml`` is a scene file that reproduces
+    it; ``scene.with_set({...})`` is a new scene with more overrides.
+    """
+
+    def __init__(self, inner: "_cablesim._Scene", which: str, sets: List[str]):
+        self._inner = inner
+        self._which = which
+        self._sets = list(sets)
+        self._dict = json.loads(inner.json)
+
+    @property
+    def name(self) -> str:
+        return self._inner.name
+
+    @property
+    def toml(self) -> str:
+        return self._inner.toml
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The resolved scene as nested dicts and lists (a copy)."""
+        return json.loads(self._inner.json)
+
+    def __getitem__(self, key: str) -> Any:
+        node: Any = self._dict
+        for part in key.split("."):
+            if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+                node = node[int(part)]
+            elif isinstance(node, dict) and part in node:
+                node = node[part]
+            else:
+                raise KeyError(f"{key}: the scene has no key {part!r} there")
+        return node
+
+    def with_set(self, set: Mapping[str, Any]) -> "Scene":
+        """The same scene file with more overrides (applied after the earlier ones)."""
+        return load_scene(self._which, set=dict(_pairs(self._sets), **set))
+
+    def __repr__(self) -> str:
+        return f"<cablesim.Scene {self.name!r}: {self['cable.cells']} cells, dt = {self['numerics.dt']}>"
+
+
+def _pairs(sets: List[str]):
+    for s in sets:
+        k, _, v = s.partition("=")
+        yield k, _RawToml(v)
+
+
+class _RawToml(str):
+    """An override already in TOML form (carried over by `Scene.with_set`)."""
+
+
+def load_scene(path_or_name: str, set: Optional[Mapping[str, Any]] = None) -> Scene:
+    """A built-in scene by name (``cablesim scenes`` lists them) or a scene file, with
+    overrides as ``{"key.path": value}`` (the command line's ``--set``).
+
+    Raises `SceneError` naming the key path for a bad key or value, as the command line does.
+    """
+    sets = []
+    for k, v in (set or {}).items():
+        sets.append(f"{k}={v if isinstance(v, _RawToml) else _toml_value(v)}")
+    return Scene(_cablesim.load_scene(str(path_or_name), sets), str(path_or_name), sets)
+
+
+@dataclass
+class RunResult:
+    """A run's figures (from `run` or `read_archive`).
+
+    * ``summary``: the run's summary (for `run`, the command line's ``summary.json``; for
+      `read_archive`, the archive's name, status, message, steps, time and config);
+    * ``series``: one numpy array per quantity (``step`` and `SERIES`), one row per step
+      taken (the initial level is ``shapes[0]``);
+    * ``shape_steps``, ``shape_times``, ``shapes``: the logged shapes, ``shapes`` of shape
+      (shapes, N + 1, 2);
+    * ``loop_events``: every loop forming or closing, as dicts;
+    * ``files``: the paths written (or read);
+    * ``recovery``: for a cut archive, where it ends and what was read (else None).
+    """
+
+    summary: Dict[str, Any]
+    series: Dict[str, np.ndarray]
+    shape_steps: np.ndarray
+    shape_times: np.ndarray
+    shapes: np.ndarray
+    loop_events: List[Dict[str, Any]]
+    files: Dict[str, str]
+    recovery: Optional[str] = None
+    extra: Dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    def loops_frame(self):
+        """The loop events as a pandas DataFrame, else a polars one; the list when neither is
+        installed."""
+        try:
+            import pandas as pd
+
+            return pd.DataFrame(self.loop_events)
+        except ImportError:
+            pass
+        try:
+            import polars as pl
+
+            return pl.DataFrame(self.loop_events)
+        except ImportError:
+            return self.loop_events
+
+
+def _result(d: Dict[str, Any]) -> RunResult:
+    return RunResult(
+        summary=json.loads(d["summary"]),
+        series=dict(d["series"]),
+        shape_steps=d["shape_steps"],
+        shape_times=d["shape_times"],
+        shapes=d["shapes"],
+        loop_events=json.loads(d["loop_events"]),
+        files=dict(d["files"]),
+        recovery=d.get("recovery"),
+    )
+
+
+def _progress_callback(progress: Union[bool, Callable[[int, float, int], Any], None]):
+    if progress is None or progress is False:
+        return None, None
+    if callable(progress):
+        return progress, None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        last = [-1]
+
+        def report(step: int, t: float, steps: int) -> None:
+            pct = int(100 * step / max(steps, 1))
+            if pct // 10 != last[0]:
+                last[0] = pct // 10
+                print(f"step {step} of {steps} (t = {t:.4f})", flush=True)
+
+        return report, None
+    bar = tqdm(unit="step")
+
+    def update(step: int, t: float, steps: int) -> None:
+        bar.total = steps
+        bar.n = step
+        bar.set_postfix(t=f"{t:.4f}")
+        bar.refresh()
+
+    return update, bar
+
+
+def run(
+    scene: Scene,
+    out: Optional[str] = None,
+    *,
+    name: Optional[str] = None,
+    rrd: bool = True,
+    mcap: bool = True,
+    log_every: Optional[int] = None,
+    progress: Union[bool, Callable[[int, float, int], Any], None] = None,
+    progress_every: int = 1000,
+) -> RunResult:
+    """Runs a scene to its end, as ``cablesim run`` does.
+
+    With ``out`` (a folder) it writes ``NAME.rrd`` (``rrd``), ``NAME.mcap`` (``mcap``) and
+    ``NAME.summary.json`` there; ``name`` defaults to the scene's name.  ``log_every``
+    overrides the shape cadence.  ``progress``: a callable ``(step, time, steps)`` called every
+    ``progress_every`` steps, or True (a tqdm bar when tqdm is installed, else a line every
+    10 %).  Ctrl-C stops the run at the next step; its files are finished (readable, the
+    archive resumable with ``cablesim resume``) and KeyboardInterrupt is raised.  A run that
+    diverges returns with ``status == "diverged"`` and a RuntimeWarning.
+    """
+    cb, bar = _progress_callback(progress)
+    try:
+        d = _cablesim.run(
+            scene._inner,
+            None if out is None else str(out),
+            name,
+            rrd,
+            mcap,
+            log_every,
+            cb,
+            progress_every,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    r = _result(d)
+    if r.status != "completed":
+        warnings.warn(f"{r.summary.get('name')}: {r.status}: {r.summary.get('error')}", RuntimeWarning, stacklevel=2)
+    return r
+
+
+def read_archive(path: str) -> RunResult:
+    """An archived run (``NAME.mcap``) read back: the same fields as `run`'s result.  A cut or
+    damaged archive is read up to its last complete record, with a warning saying where."""
+    r = _result(_cablesim.read_archive(str(path)))
+    if r.recovery:
+        warnings.warn(f"{path}: {r.recovery}", UserWarning, stacklevel=2)
+    return r
+
+
+class Stepper(_cablesim._Stepper):
+    """A scene's cable stepped from Python.
+
+    ``step()`` takes one step and returns its figures as a dict; ``steps(n)`` and
+    ``step_to(t)`` take many in Rust (Ctrl-C stops between two).  ``positions``,
+    ``velocities`` (N + 1, 2) and ``stretch`` (N,) are numpy copies.  ``checkpoint()`` and
+    ``restore(cp)`` save and restore the whole state: what follows a restore is bit for bit
+    what followed the checkpoint.
+    """
+
+    def __new__(cls, scene: Scene):
+        return super().__new__(cls, scene._inner)
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
