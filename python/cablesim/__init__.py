@@ -273,10 +273,21 @@ class Stepper(_cablesim._Stepper):
     ``velocities`` (N + 1, 2) and ``stretch`` (N,) are numpy copies.  ``checkpoint()`` and
     ``restore(cp)`` save and restore the whole state: what follows a restore is bit for bit
     what followed the checkpoint.
+
+    ``drive=["left"]`` (or ``"right"``, or both) hands an end's motion to the caller: before
+    each step, ``set_end_position("left", x, y)`` says where the end is at the end of that
+    step (or at a later time ``t=``); it moves there linearly.  An end not set again stays
+    where it was last set (at first, where the scene starts it).  The coupling loop:
+
+        st = cablesim.Stepper(scene, drive=["right"])
+        while st.time < t_end:
+            st.set_end_position("right", *vessel(st.time + st.dt))
+            st.step()
     """
 
-    def __new__(cls, scene: Scene):
-        return super().__new__(cls, scene._inner)
+    def __new__(cls, scene: Scene, drive=()):
+        return super().__new__(cls, scene._inner, list(drive))
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, drive=()):
         self.scene = scene
+        self.drive = tuple(drive)

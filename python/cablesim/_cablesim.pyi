@@ -34,7 +34,9 @@ class Checkpoint:
     def time(self) -> float: ...
 
 class _Stepper:
-    def __new__(cls, scene: _Scene) -> "_Stepper": ...
+    def __new__(cls, scene: _Scene, drive: List[str] = ...) -> "_Stepper": ...
+    def set_end_position(self, side: str, x: float, y: float, t: Optional[float] = None) -> None:
+        """Where a driven end is at time t (default: the end of the next step)."""
     def step(self) -> Dict[str, Any]:
         """One step; its figures (step, time, dt, lambda_min, lambda_max, E_T, kinetic,
         elastic, D, W_p, W_b, budget_error, inner_iterations, final_residual, loops,

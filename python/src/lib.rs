@@ -15,7 +15,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
 
 use numpy::{PyArray1, PyArrayMethods};
@@ -425,17 +425,52 @@ fn read_archive<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
+/// A driven end's path: the positions the caller set, linear in time between them, held
+/// before the first and after the last.
+#[derive(Debug, Clone, Default)]
+struct DrivenPath {
+    points: Vec<(f64, V2)>,
+}
+
+impl DrivenPath {
+    fn at(&self, t: f64) -> V2 {
+        let p = &self.points;
+        match p.iter().position(|r| r.0 > t) {
+            None => p[p.len() - 1].1,
+            Some(0) => p[0].1,
+            Some(k) => {
+                let (a, b) = (p[k - 1], p[k]);
+                a.1 + (b.1 - a.1) * ((t - a.0) / (b.0 - a.0))
+            }
+        }
+    }
+}
+
+/// A driven end: its side (0 left, 1 right) and its path, shared with the motion the model
+/// asks for positions (and velocities, by a central difference of the path).
+struct Driven {
+    side: usize,
+    path: Arc<Mutex<DrivenPath>>,
+}
+
+fn locked(p: &Mutex<DrivenPath>) -> std::sync::MutexGuard<'_, DrivenPath> {
+    p.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The core stepper of a scene, stepped from Python.
 #[pyclass(module = "cablesim._cablesim", subclass, name = "_Stepper")]
 pub struct Stepper {
     st: CoreStepper,
     reference: Option<std::sync::Arc<dyn cablesim_scenes::Reference>>,
+    driven: Vec<Driven>,
 }
 
 /// A copy of a stepper's whole state: `Stepper.restore` continues from it bit for bit.
 #[pyclass(module = "cablesim._cablesim", frozen)]
 pub struct Checkpoint {
     st: CoreStepper,
+    /// The driven ends' paths (side, path).
+    driven: Vec<(usize, DrivenPath)>,
 }
 
 #[pymethods]
@@ -464,13 +499,71 @@ impl Stepper {
 
 #[pymethods]
 impl Stepper {
+    /// `drive`: the ends ("left", "right") whose positions the caller sets
+    /// (`set_end_position`) instead of the scene's motion.
     #[new]
-    fn new(py: Python<'_>, scene: &Scene) -> PyResult<Self> {
-        let sc = cablesim_scenes::build(&scene.inner).map_err(|e| SceneError::new_err(e.to_string()))?;
-        let _ = py;
+    #[pyo3(signature = (scene, drive = Vec::new()))]
+    fn new(scene: &Scene, drive: Vec<String>) -> PyResult<Self> {
+        let mut sc = cablesim_scenes::build(&scene.inner).map_err(|e| SceneError::new_err(e.to_string()))?;
+        let mut driven = Vec::new();
+        for d in &drive {
+            let side = match d.as_str() {
+                "left" => 0,
+                "right" => 1,
+                _ => return Err(PyValueError::new_err(format!("drive: {d:?} is not an end (\"left\" or \"right\")"))),
+            };
+            if driven.iter().any(|x: &Driven| x.side == side) {
+                continue;
+            }
+            let m = &mut sc.problem.model;
+            let end = if side == 0 { &mut m.left } else { &mut m.right };
+            if end.is_free() {
+                return Err(PyValueError::new_err(format!(
+                    "drive: the {d} end is free (its position is an unknown); give it a motion in the scene"
+                )));
+            }
+            let path = Arc::new(Mutex::new(DrivenPath { points: vec![(0.0, end.position(0.0))] }));
+            let shared = path.clone();
+            *end = cablesim_core::model::EndMotion::Path(Arc::new(move |t| locked(&shared).at(t)));
+            driven.push(Driven { side, path });
+        }
         let st = CoreStepper::new(sc.problem, scene.inner.numerics.inner, scene.inner.outputs.loops)
             .map_err(|e| SceneError::new_err(e.to_string()))?;
-        Ok(Stepper { st, reference: sc.reference })
+        Ok(Stepper { st, reference: sc.reference, driven })
+    }
+
+    /// Sets where a driven end is at time `t` (default: the end of the next step); it moves
+    /// there linearly from where it was set before.  `t` must lie after the current time;
+    /// positions set for later times are dropped.
+    #[pyo3(signature = (side, x, y, t = None))]
+    fn set_end_position(&mut self, side: &str, x: f64, y: f64, t: Option<f64>) -> PyResult<()> {
+        let k = match side {
+            "left" => 0,
+            "right" => 1,
+            _ => return Err(PyValueError::new_err(format!("{side:?} is not an end (\"left\" or \"right\")"))),
+        };
+        let Some(d) = self.driven.iter().find(|d| d.side == k) else {
+            return Err(PyValueError::new_err(format!(
+                "the {side} end is not driven (Stepper(scene, drive=[\"{side}\"]))"
+            )));
+        };
+        let (now, dt) = (self.st.time(), self.st.dt());
+        let t = t.unwrap_or(now + dt);
+        if !(t > now + 1e-9 * dt) || !x.is_finite() || !y.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "set_end_position({side}, {x}, {y}, t = {t}): expected finite coordinates at a time after t = {now}"
+            )));
+        }
+        let mut p = locked(&d.path);
+        p.points.retain(|q| q.0 < t);
+        // The levels the schemes read reach back three steps (the velocity's difference a
+        // hair further): older points are not needed.
+        let keep = now - 8.0 * dt;
+        while p.points.len() > 2 && p.points[1].0 < keep {
+            p.points.remove(0);
+        }
+        p.points.push((t, V2::new(x, y)));
+        Ok(())
     }
 
     /// One step: its figures as a dict.
@@ -582,7 +675,10 @@ impl Stepper {
 
     /// A copy of the whole state (levels, velocities, solver and loop state).
     fn checkpoint(&self) -> Checkpoint {
-        Checkpoint { st: self.st.clone() }
+        Checkpoint {
+            st: self.st.clone(),
+            driven: self.driven.iter().map(|d| (d.side, locked(&d.path).clone())).collect(),
+        }
     }
 
     /// Back to a checkpoint of this scene's stepper: the steps that follow are bit for bit
@@ -600,7 +696,15 @@ impl Stepper {
                 self.st.dt()
             )));
         }
+        let sides = |v: &mut dyn Iterator<Item = usize>| v.collect::<Vec<_>>();
+        if sides(&mut cp.driven.iter().map(|d| d.0)) != sides(&mut self.driven.iter().map(|d| d.side)) {
+            return Err(PyValueError::new_err("a checkpoint of a stepper with other driven ends"));
+        }
+        // The clone shares the driven paths with this stepper: their points go back too.
         self.st = cp.st.clone();
+        for (d, (_, path)) in self.driven.iter().zip(&cp.driven) {
+            *locked(&d.path) = path.clone();
+        }
         Ok(())
     }
 }

@@ -173,3 +173,50 @@ def test_the_transverse_impact_is_stepped_against_its_exact_solution():
     order = np.log2(errors[0] / errors[1])
     assert 0.5 <= order <= 0.75, (errors, order)
     assert cablesim.Stepper(short_scene()).reference_positions() is None
+
+
+def test_a_driven_end_reproduces_the_scene_s_moving_end_and_restores_bit_for_bit():
+    """The transverse impact's end moves at (0, -1) from t = 0.  Driving it from Python, one
+    `set_end_position` per step at the step's end time, puts the same positions at every
+    level the schemes read: the cable at t = 0.4 and the work the end did equal the scene's
+    own run bit for bit (the end's position at a level is start + v t in both, the path's
+    velocity a central difference of a straight segment).  A checkpoint of a driven stepper
+    restores its end's path with it: a sinusoidal drive after the restore repeats bit for
+    bit."""
+    scene = cablesim.load_scene("transverse-impact")
+    own = cablesim.Stepper(scene)
+    own.step_to(0.4)
+    st = cablesim.Stepper(scene, drive=["left"])
+    x0, y0 = st.positions[0]
+    while st.time < 0.4 - 1e-9:
+        t = st.time + st.dt
+        st.set_end_position("left", x0, y0 - t)
+        st.step()
+    assert st.step_count == own.step_count
+    assert np.array_equal(st.positions, own.positions)
+    assert st.energy()["W_b"] == own.energy()["W_b"] > 0.19
+    assert st.positions[0, 1] == pytest.approx(y0 - 0.4, abs=1e-15)
+
+    cp = st.checkpoint()
+
+    def wiggle(n):
+        for _ in range(n):
+            t = st.time + st.dt
+            st.set_end_position("left", x0 + 0.01 * np.sin(40 * t), y0 - 0.4)
+            st.step()
+        return st.positions, st.velocities
+
+    once = wiggle(200)
+    st.restore(cp)
+    again = wiggle(200)
+    assert np.array_equal(once[0], again[0]) and np.array_equal(once[1], again[1])
+    assert st.positions[0, 0] == pytest.approx(x0 + 0.01 * np.sin(40 * st.time), abs=1e-15)
+
+    with pytest.raises(ValueError, match="not driven"):
+        st.set_end_position("right", 1.0, 0.0)
+    with pytest.raises(ValueError, match="after"):
+        st.set_end_position("left", 0.0, 0.0, t=st.time - st.dt)
+    with pytest.raises(ValueError, match="free"):
+        cablesim.Stepper(cablesim.load_scene("free-end"), drive=["right"])
+    with pytest.raises(ValueError, match="not an end"):
+        cablesim.Stepper(scene, drive=["middle"])
