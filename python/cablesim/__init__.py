@@ -219,7 +219,6 @@ def run(
     out: Optional[str] = None,
     *,
     name: Optional[str] = None,
-    rrd: bool = True,
     mcap: bool = True,
     log_every: Optional[int] = None,
     progress: Union[bool, Callable[[int, float, int], Any], None] = None,
@@ -227,8 +226,10 @@ def run(
 ) -> RunResult:
     """Runs a scene to its end, as ``cablesim run`` does.
 
-    With ``out`` (a folder) it writes ``NAME.rrd`` (``rrd``), ``NAME.mcap`` (``mcap``) and
-    ``NAME.summary.json`` there; ``name`` defaults to the scene's name.  ``log_every``
+    With ``out`` (a folder) it writes ``NAME.mcap`` (unless ``mcap=False``) and
+    ``NAME.summary.json`` there, as the command line does; ``name`` defaults to the scene's
+    name.  The Rerun recording is ``cablesim replay NAME.mcap`` (the archive holds all of
+    it: the package builds no Rerun).  ``log_every``
     overrides the shape cadence.  ``progress``: a callable ``(step, time, steps)`` called every
     ``progress_every`` steps, or True (a tqdm bar when tqdm is installed, else a line every
     10 %).  Ctrl-C stops the run at the next step; its files are finished (readable, the
@@ -241,7 +242,6 @@ def run(
             scene._inner,
             None if out is None else str(out),
             name,
-            rrd,
             mcap,
             log_every,
             cb,

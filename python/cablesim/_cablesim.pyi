@@ -75,7 +75,6 @@ def run(
     scene: _Scene,
     out: Optional[str] = None,
     name: Optional[str] = None,
-    rrd: bool = True,
     mcap: bool = True,
     log_every: Optional[int] = None,
     progress: Optional[Callable[[int, float, int], Any]] = None,

@@ -4,8 +4,8 @@
 //!
 //! * `load_scene`: a built-in scene or a scene file with `--set`-style overrides, checked
 //!   as the command line checks it (a bad key raises `SceneError` naming its path);
-//! * `run`: a whole run with the command line's sinks (summary, and the archive and
-//!   recording when asked), on a worker thread so that the interpreter can take Ctrl-C (the
+//! * `run`: a whole run with the command line's sinks (the summary, and the archive when
+//!   asked), on a worker thread so that the interpreter can take Ctrl-C (the
 //!   run stops at the next step and finishes its files) and call a progress callback;
 //! * [`Stepper`]: the core stepper, stepped from Python, with copies of its state as numpy
 //!   arrays and checkpoints that continue bit for bit;
@@ -24,9 +24,10 @@ use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use cablesim_archive::summary::SummarySink;
+use cablesim_archive::McapSink;
 use cablesim_core::model::V2;
 use cablesim_core::stepper::{StepStats, Stepper as CoreStepper};
-use cablesim_output::{FileSinks, McapSink, RerunSink, RerunTargets, SummarySink};
 use cablesim_run::{Recorder, RunOptions, Sink, SinkError, StepRecord};
 use cablesim_scenes::{load, Scene as CoreScene, SceneError as CoreSceneError};
 
@@ -212,19 +213,18 @@ impl Sink for Progress {
 }
 
 /// What the worker thread hands back.
-type Worked = (cablesim_run::Finished, Recorder, SummarySink, FileSinks);
+type Worked = (cablesim_run::Finished, Recorder, SummarySink, Option<McapSink>);
 
 /// Runs `scene` (see the package's `run`): returns a dict with `summary` (JSON text),
 /// `series`, `shape_steps`, `shape_times`, `shapes`, `loop_events` (JSON text), `files`.
 #[pyfunction]
-#[pyo3(signature = (scene, out = None, name = None, rrd = true, mcap = true, log_every = None, progress = None, progress_every = 1000))]
+#[pyo3(signature = (scene, out = None, name = None, mcap = true, log_every = None, progress = None, progress_every = 1000))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
     scene: &Scene,
     out: Option<PathBuf>,
     name: Option<String>,
-    rrd: bool,
     mcap: bool,
     log_every: Option<u64>,
     progress: Option<Py<PyAny>>,
@@ -239,32 +239,29 @@ fn run<'py>(
             std::fs::create_dir_all(dir)
                 .map_err(|e| PyOSError::new_err(format!("creating {}: {e}", dir.display())))?;
             let f = |ext: &str| dir.join(format!("{name}.{ext}"));
-            (rrd.then(|| f("rrd")), mcap.then(|| f("mcap")), Some(f("summary.json")))
+            (mcap.then(|| f("mcap")), Some(f("summary.json")))
         }
-        None => (None, None, None),
+        None => (None, None),
     };
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = mpsc::channel();
     let opts =
         RunOptions { log_every: log_every.unwrap_or(cfg.outputs.log_every).max(1), ..Default::default() };
-    let (rrd_path, mcap_path) = (files.0.clone(), files.1.clone());
+    let mcap_path = files.0.clone();
     let worker_stop = stop.clone();
     let worker = std::thread::spawn(move || -> Worked {
         let mut recorder = Recorder::new().step_stats().logged_states();
         let mut summary = SummarySink::default();
-        let mut file_sinks = FileSinks {
-            rerun: rrd_path.map(|f| RerunSink::new(RerunTargets { file: Some(f), ..Default::default() })),
-            mcap: mcap_path.as_deref().map(McapSink::new),
-        };
+        let mut archive = mcap_path.as_deref().map(McapSink::new);
         let mut progress = Progress { tx, every: progress_every.max(1) };
         let finished = {
             let mut sinks: Vec<&mut dyn Sink> = vec![&mut recorder, &mut summary, &mut progress];
-            if file_sinks.any() {
-                sinks.push(&mut file_sinks);
+            if let Some(a) = archive.as_mut() {
+                sinks.push(a);
             }
             cablesim_run::run(&cfg, &name, scenario, &opts, &mut sinks, &worker_stop)
         };
-        (finished, recorder, summary, file_sinks)
+        (finished, recorder, summary, archive)
     });
     // Wait with the interpreter free, taking Ctrl-C and calling the progress callback.
     let mut interrupted = None;
@@ -290,16 +287,16 @@ fn run<'py>(
             interrupted.get_or_insert(e);
         }
     }
-    let (finished, recorder, summary, file_sinks) =
+    let (finished, recorder, summary, archive) =
         py.detach(|| worker.join()).map_err(|_| RunError::new_err("the run's thread panicked"))?;
     let outcome = &finished.outcome;
     let mut summary = summary.summary.ok_or_else(|| RunError::new_err("the run produced no summary"))?;
     summary.status = outcome.status;
     summary.error = outcome.error.as_ref().map(|e| e.to_string());
-    if let Some(m) = &file_sinks.mcap {
+    if let Some(m) = &archive {
         summary.archive_messages = m.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect();
     }
-    if let Some(json) = &files.2 {
+    if let Some(json) = &files.1 {
         summary.write_json(json).map_err(|e| PyOSError::new_err(format!("{}: {e}", json.display())))?;
     }
     if let Some(e) = finished.sink_error {
@@ -324,7 +321,7 @@ fn run<'py>(
     d.set_item("summary", serde_json::to_string(&summary).unwrap_or_default())?;
     collected.into_dict(py, &d)?;
     let f = PyDict::new(py);
-    for (k, p) in [("rrd", &files.0), ("mcap", &files.1), ("summary", &files.2)] {
+    for (k, p) in [("mcap", &files.0), ("summary", &files.1)] {
         if let Some(p) = p {
             f.set_item(k, p.display().to_string())?;
         }
@@ -510,7 +507,11 @@ impl Stepper {
             let side = match d.as_str() {
                 "left" => 0,
                 "right" => 1,
-                _ => return Err(PyValueError::new_err(format!("drive: {d:?} is not an end (\"left\" or \"right\")"))),
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "drive: {d:?} is not an end (\"left\" or \"right\")"
+                    )))
+                }
             };
             if driven.iter().any(|x: &Driven| x.side == side) {
                 continue;
@@ -540,7 +541,9 @@ impl Stepper {
         let k = match side {
             "left" => 0,
             "right" => 1,
-            _ => return Err(PyValueError::new_err(format!("{side:?} is not an end (\"left\" or \"right\")"))),
+            _ => {
+                return Err(PyValueError::new_err(format!("{side:?} is not an end (\"left\" or \"right\")")))
+            }
         };
         let Some(d) = self.driven.iter().find(|d| d.side == k) else {
             return Err(PyValueError::new_err(format!(
@@ -549,7 +552,8 @@ impl Stepper {
         };
         let (now, dt) = (self.st.time(), self.st.dt());
         let t = t.unwrap_or(now + dt);
-        if !(t > now + 1e-9 * dt) || !x.is_finite() || !y.is_finite() {
+        let after = t.is_finite() && t > now + 1e-9 * dt;
+        if !after || !x.is_finite() || !y.is_finite() {
             return Err(PyValueError::new_err(format!(
                 "set_end_position({side}, {x}, {y}, t = {t}): expected finite coordinates at a time after t = {now}"
             )));

@@ -116,7 +116,7 @@ def test_bad_scenes_raise_with_the_key_path():
 def test_read_archive_of_a_cut_archive_returns_what_it_holds_with_a_warning(tmp_path):
     """The main job's archive (many chunks) cut at 60 %: read up to its last complete record,
     with a warning naming the file; the steps read are the run's own."""
-    r = cablesim.run(cablesim.load_scene("pressure-impact"), out=str(tmp_path), name="whole", rrd=False)
+    r = cablesim.run(cablesim.load_scene("pressure-impact"), out=str(tmp_path), name="whole")
     whole = tmp_path / "whole.mcap"
     data = whole.read_bytes()
     cut = tmp_path / "cut.mcap"

@@ -14,12 +14,11 @@ mod progress;
 pub mod replay;
 mod rerun_sink;
 pub mod series;
-mod summary;
 
+pub use cablesim_archive::summary::{ErrorEstimate, RunSummary, SummarySink};
 pub use cablesim_archive::{
     archive, mcap_read, outcome, proto, recover, resume, steps, topics, wall_checkpoint, McapSink,
 };
 pub use files::FileSinks;
 pub use progress::ProgressSink;
 pub use rerun_sink::{RerunSink, RerunTargets, StudyRecording, LOOPBACK};
-pub use summary::{ErrorEstimate, RunSummary, SummarySink};
