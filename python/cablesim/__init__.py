@@ -17,6 +17,7 @@ path (also in `.key`); a failed step raises `RunError`.  The book's Python chapt
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import warnings
@@ -30,6 +31,7 @@ from ._cablesim import Checkpoint, RunError, SceneError
 
 __all__ = [
     "Checkpoint",
+    "default_name",
     "RunError",
     "RunResult",
     "Scene",
@@ -45,19 +47,28 @@ __version__ = _cablesim.__version__
 SERIES = tuple(_cablesim.SERIES)
 
 
-def _toml_value(v: Any) -> str:
-    """A Python value as the TOML value of a `--set KEY=VALUE` override."""
+def _error(message: str, key: Optional[str] = None) -> SceneError:
+    e = SceneError(message)
+    e.key = key
+    return e
+
+
+def _toml_value(v: Any, key: str) -> str:
+    """A Python value (numpy scalars and arrays included) as the TOML value of a
+    `--set KEY=VALUE` override."""
+    if isinstance(v, (np.generic, np.ndarray)):
+        v = v.tolist()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
         if isinstance(v, float) and not math.isfinite(v):
-            raise SceneError(f"{v!r} is not a TOML number")
+            raise _error(f"{key} = {v!r}: not a finite number", key)
         return repr(v)
     if isinstance(v, str):
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise SceneError(f"{v!r}: only numbers, strings, booleans and lists of them can be set")
+        return "[" + ", ".join(_toml_value(x, key) for x in v) + "]"
+    raise _error(f"{key} = {v!r}: only numbers, strings, booleans and lists of them can be set", key)
 
 
 class Scene:
@@ -123,7 +134,7 @@ def load_scene(path_or_name: str, set: Optional[Mapping[str, Any]] = None) -> Sc
     """
     sets = []
     for k, v in (set or {}).items():
-        sets.append(f"{k}={v if isinstance(v, _RawToml) else _toml_value(v)}")
+        sets.append(f"{k}={v if isinstance(v, _RawToml) else _toml_value(v, k)}")
     return Scene(_cablesim.load_scene(str(path_or_name), sets), str(path_or_name), sets)
 
 
@@ -214,6 +225,19 @@ def _progress_callback(progress: Union[bool, Callable[[int, float, int], Any], N
     return update, bar
 
 
+def default_name(scene: Scene) -> str:
+    """The file stem `cablesim run` gives this scene: its name for a built-in scene as
+    shipped, else the name and the first 8 hex digits of the SHA-256 of its resolved JSON (so
+    runs that differ in anything never share files)."""
+    try:
+        shipped = _cablesim.load_scene(scene.name, [])
+        if shipped.json == scene._inner.json:
+            return scene.name
+    except SceneError:
+        pass
+    return f"{scene.name}-{hashlib.sha256(scene._inner.json.encode()).hexdigest()[:8]}"
+
+
 def run(
     scene: Scene,
     out: Optional[str] = None,
@@ -227,8 +251,8 @@ def run(
     """Runs a scene to its end, as ``cablesim run`` does.
 
     With ``out`` (a folder) it writes ``NAME.mcap`` (unless ``mcap=False``) and
-    ``NAME.summary.json`` there, as the command line does; ``name`` defaults to the scene's
-    name.  The Rerun recording is ``cablesim replay NAME.mcap`` (the archive holds all of
+    ``NAME.summary.json`` there, as the command line does; ``name`` defaults to the command
+    line's name for the scene (`default_name`).  The Rerun recording is ``cablesim replay NAME.mcap`` (the archive holds all of
     it: the package builds no Rerun).  ``log_every``
     overrides the shape cadence.  ``progress``: a callable ``(step, time, steps)`` called every
     ``progress_every`` steps, or True (a tqdm bar when tqdm is installed, else a line every
@@ -241,7 +265,7 @@ def run(
         d = _cablesim.run(
             scene._inner,
             None if out is None else str(out),
-            name,
+            name if name is not None else default_name(scene),
             mcap,
             log_every,
             cb,
@@ -286,8 +310,8 @@ class Stepper(_cablesim._Stepper):
     """
 
     def __new__(cls, scene: Scene, drive=()):
-        return super().__new__(cls, scene._inner, list(drive))
+        return super().__new__(cls, scene._inner, [drive] if isinstance(drive, str) else list(drive))
 
     def __init__(self, scene: Scene, drive=()):
         self.scene = scene
-        self.drive = tuple(drive)
+        self.drive = (drive,) if isinstance(drive, str) else tuple(drive)

@@ -10,7 +10,8 @@ __version__: str
 SERIES: List[str]
 
 class SceneError(ValueError):
-    """A scene that does not load or build; `.key` is the key path when one key is wrong."""
+    """A scene that does not load or build; `.key` is the key path when one key is to blame,
+    else None."""
 
     key: Optional[str]
 

@@ -44,14 +44,32 @@ create_exception!(
     "A step or a run that failed (a diverged or refused step)."
 );
 
-fn scene_error(py: Python<'_>, e: &CoreSceneError) -> PyErr {
-    let err = SceneError::new_err(e.to_string());
-    let key = match e {
+/// The key path an error names: an unknown or mistyped key's, a value's that is out of
+/// range, the first of several.
+fn key_of(e: &CoreSceneError) -> Option<String> {
+    match e {
         CoreSceneError::Key { path, .. } => Some(path.clone()),
+        CoreSceneError::Invalid { source, .. } => Some(source.parameter.clone()),
+        CoreSceneError::Several { errors } => errors.iter().find_map(key_of),
         _ => None,
-    };
+    }
+}
+
+/// A `SceneError` with `.key` set (None when no one key is to blame).
+fn keyed(py: Python<'_>, message: String, key: Option<String>) -> PyErr {
+    let err = SceneError::new_err(message);
     let _ = err.value(py).setattr("key", key);
     err
+}
+
+fn scene_error(py: Python<'_>, e: &CoreSceneError) -> PyErr {
+    keyed(py, e.to_string(), key_of(e))
+}
+
+/// A scene that loaded but does not build (a check across keys, a static start without an
+/// equilibrium).
+fn build_error(py: Python<'_>, e: &cablesim_scenes::config::ConfigError) -> PyErr {
+    keyed(py, e.to_string(), Some(e.parameter.clone()))
 }
 
 /// A resolved scene (every default filled in, every override applied, checked).
@@ -231,7 +249,7 @@ fn run<'py>(
     progress_every: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = scene.inner.clone();
-    let scenario = cablesim_scenes::build(&cfg).map_err(|e| SceneError::new_err(e.to_string()))?;
+    let scenario = cablesim_scenes::build(&cfg).map_err(|e| build_error(py, &e))?;
     let total = scenario.steps;
     let name = name.unwrap_or_else(|| cfg.name.clone());
     let files = match &out {
@@ -500,8 +518,8 @@ impl Stepper {
     /// (`set_end_position`) instead of the scene's motion.
     #[new]
     #[pyo3(signature = (scene, drive = Vec::new()))]
-    fn new(scene: &Scene, drive: Vec<String>) -> PyResult<Self> {
-        let mut sc = cablesim_scenes::build(&scene.inner).map_err(|e| SceneError::new_err(e.to_string()))?;
+    fn new(py: Python<'_>, scene: &Scene, drive: Vec<String>) -> PyResult<Self> {
+        let mut sc = cablesim_scenes::build(&scene.inner).map_err(|e| build_error(py, &e))?;
         let mut driven = Vec::new();
         for d in &drive {
             let side = match d.as_str() {
@@ -529,7 +547,7 @@ impl Stepper {
             driven.push(Driven { side, path });
         }
         let st = CoreStepper::new(sc.problem, scene.inner.numerics.inner, scene.inner.outputs.loops)
-            .map_err(|e| SceneError::new_err(e.to_string()))?;
+            .map_err(|e| keyed(py, e.to_string(), None))?;
         Ok(Stepper { st, reference: sc.reference, driven })
     }
 

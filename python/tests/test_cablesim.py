@@ -54,6 +54,13 @@ def test_run_equals_the_command_line_s_summary_and_archive(tmp_path):
     assert np.array_equal(r.shape_steps, a.shape_steps) and np.array_equal(r.shapes, a.shapes)
     assert r.shapes.shape == (STEPS // 100 + 1, 501, 2)
     assert r.loop_events == a.loop_events
+    # Without --name / name=, both name the files alike (the scene's name and its digest).
+    subprocess.run([BIN, "run", "pressure-impact", "--steps", str(STEPS), "--log-every", "100", "--out", str(cli), "--quiet"], check=True)
+    d = cablesim.run(short_scene(), out=str(tmp_path / "py"))
+    stem = cablesim.default_name(short_scene())
+    assert stem.startswith("pressure-impact-") and (cli / f"{stem}.mcap").exists()
+    assert d.files["mcap"].endswith(f"{stem}.mcap")
+    assert cablesim.default_name(cablesim.load_scene("pressure-impact")) == "pressure-impact"
 
 
 def test_stepping_from_python_equals_the_run_bit_for_bit():
@@ -101,7 +108,12 @@ def test_bad_scenes_raise_with_the_key_path():
     assert e.value.key == "cable.cels" and "cable.cels" in str(e.value)
     with pytest.raises(cablesim.SceneError) as e:
         cablesim.load_scene("pressure-impact", set={"cable.cells": 2})
-    assert "cable.cells" in str(e.value)
+    assert e.value.key == "cable.cells" and "cable.cells" in str(e.value)
+    with pytest.raises(cablesim.SceneError) as e:
+        cablesim.load_scene("pressure-impact", set={"cable.mu": float("nan")})
+    assert e.value.key == "cable.mu"
+    # numpy scalars, as a sweep over np.linspace hands them
+    assert cablesim.load_scene("pressure-impact", set={"cable.mu": np.linspace(1e-4, 1e-3, 3)[1], "cable.cells": np.int64(100)})["cable.cells"] == 100
     with pytest.raises(cablesim.SceneError, match="no-such-scene"):
         cablesim.load_scene("no-such-scene")
     with pytest.raises(cablesim.SceneError):
@@ -220,3 +232,4 @@ def test_a_driven_end_reproduces_the_scene_s_moving_end_and_restores_bit_for_bit
         cablesim.Stepper(cablesim.load_scene("free-end"), drive=["right"])
     with pytest.raises(ValueError, match="not an end"):
         cablesim.Stepper(scene, drive=["middle"])
+    assert cablesim.Stepper(scene, drive="left").drive == ("left",)
