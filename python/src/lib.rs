@@ -353,86 +353,44 @@ fn run<'py>(
 /// `recovery` saying where a cut archive ends (None for a whole one).
 #[pyfunction]
 fn read_archive<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    use cablesim_archive::archive::{config_of, run_metadata};
-    use cablesim_archive::steps::{read_steps, Item};
-    let fail = |e: &dyn std::fmt::Display| RunError::new_err(format!("{}: {e}", path.display()));
-    let md = py.detach(|| run_metadata(&path)).map_err(|e| fail(&e))?;
-    let cfg = config_of(&md).map_err(|e| fail(&e))?;
-    let nodes = cfg.cable.cells + 1;
-    let mut c = Collected {
-        rows: Vec::new(),
-        steps: Vec::new(),
-        shape_steps: Vec::new(),
-        shape_times: Vec::new(),
-        shapes: Vec::new(),
-        nodes,
-        loop_events: String::new(),
+    let run = py
+        .detach(|| cablesim_archive::runs::read_run(&path, (0.0, f64::INFINITY)))
+        .map_err(|e| RunError::new_err(format!("{}: {e}", path.display())))?;
+    let row = |d: &cablesim_archive::proto::StepDiagnostics| {
+        [
+            d.time,
+            d.lambda_min,
+            d.lambda_max,
+            d.total_energy,
+            d.dissipated,
+            d.pressure_work,
+            d.boundary_work,
+            d.budget_error,
+            f64::from(d.inner_iterations),
+            d.final_residual,
+            f64::from(d.loops),
+        ]
     };
-    let mut events = Vec::new();
-    let push = |c: &mut Collected, s: &cablesim_archive::proto::CableState| {
-        if s.x.len() != nodes || s.y.len() != nodes {
-            return;
-        }
-        if c.shape_steps.last() == Some(&s.step) {
-            // The run's finish writes its last state again.
-            return;
-        }
-        c.shape_steps.push(s.step);
-        c.shape_times.push(s.time);
-        c.shapes.extend(s.x.iter().zip(&s.y).flat_map(|(x, y)| [*x, *y]));
-    };
-    let read = py
-        .detach(|| {
-            read_steps(
-                &path,
-                |_, _| {},
-                |item| {
-                    match item {
-                        Item::Initial { state, .. } => push(&mut c, &state),
-                        Item::Step(s) => {
-                            let d = &s.diag;
-                            c.steps.push(d.step);
-                            c.rows.push([
-                                d.time,
-                                d.lambda_min,
-                                d.lambda_max,
-                                d.total_energy,
-                                d.dissipated,
-                                d.pressure_work,
-                                d.boundary_work,
-                                d.budget_error,
-                                f64::from(d.inner_iterations),
-                                d.final_residual,
-                                f64::from(d.loops),
-                            ]);
-                            events.extend(s.events.iter().copied());
-                            if let Some(st) = &s.state {
-                                push(&mut c, st);
-                            }
-                        }
-                        Item::End => {}
-                    }
-                    Ok(true)
-                },
-            )
-        })
-        .map_err(|e| fail(&e))?;
-    c.loop_events = serde_json::to_string(&events).unwrap_or_default();
-    let (status, message) = match &read.outcome {
-        Some(o) => (o.status.label().to_string(), o.message.clone()),
-        None => ("interrupted".to_string(), "the archive has no outcome entry".to_string()),
+    let c = Collected {
+        rows: run.diagnostics.iter().map(row).collect(),
+        steps: run.diagnostics.iter().map(|d| d.step).collect(),
+        shape_steps: run.shapes.iter().map(|s| s.step).collect(),
+        shape_times: run.shapes.iter().map(|s| s.time).collect(),
+        shapes: run.shapes.iter().flat_map(|s| s.x.iter().zip(&s.y).flat_map(|(x, y)| [*x, *y])).collect(),
+        nodes: run.cells() + 1,
+        loop_events: serde_json::to_string(&run.events).unwrap_or_default(),
     };
     let summary = serde_json::json!({
-        "name": md.get(cablesim_archive::topics::key::NAME),
-        "status": status,
-        "message": message,
-        "steps": c.steps.last().copied().unwrap_or(0),
-        "time": c.rows.last().map_or(0.0, |r| r[0]),
-        "config": cfg,
+        "name": run.name,
+        "status": run.status,
+        "message": run.message,
+        "steps": run.diagnostics.last().map_or(0, |d| d.step),
+        "time": run.diagnostics.last().map_or(0.0, |d| d.time),
+        "config": run.scene,
     });
     let d = PyDict::new(py);
     d.set_item("summary", summary.to_string())?;
-    d.set_item("recovery", read.recovery())?;
+    d.set_item("recovery", run.recovery)?;
     c.into_dict(py, &d)?;
     let f = PyDict::new(py);
     f.set_item("mcap", path.display().to_string())?;

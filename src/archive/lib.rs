@@ -17,6 +17,7 @@ pub mod proto;
 pub mod recover;
 pub mod replace;
 pub mod resume;
+pub mod runs;
 pub mod steps;
 pub mod style;
 pub mod summary;

@@ -1,7 +1,7 @@
 //! `cablesim compare`: two or more archived runs in one Rerun recording.
 //!
-//! Each archive is read whole ([`read_run`]: the bounded, damage-tolerant reader of every
-//! archive command) into its per-step series, its logged shapes and its loop events.  The
+//! Each archive is read whole ([`read_run`], on [`cablesim_archive::runs::read_run`]: the
+//! bounded, damage-tolerant reader of every archive command) into its per-step series, its logged shapes and its loop events.  The
 //! first run is the reference: every other run is measured against it at their common
 //! times (the logged shapes whose times agree to a millionth of the smaller step), on the
 //! material coordinate S = i / N of the coarser grid, the finer one interpolated linearly
@@ -21,28 +21,14 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use cablesim_archive::archive::{config_of, run_metadata, ArchiveError};
-use cablesim_archive::proto;
-use cablesim_archive::steps::{read_steps, Item};
-use cablesim_archive::topics::key;
+use cablesim_archive::archive::ArchiveError;
 use cablesim_core::loops::LoopEvent;
 use cablesim_scenes::Scene;
 
 mod recording;
 pub use recording::write_recording;
 
-/// One logged shape of a run (paper coordinates).
-#[derive(Debug, Clone)]
-pub struct Shape {
-    /// Its time.
-    pub time: f64,
-    /// Node x positions, N + 1.
-    pub x: Vec<f64>,
-    /// Node y positions, N + 1.
-    pub y: Vec<f64>,
-    /// The live loops as node ranges: first, last, first, last, ...
-    pub loops: Vec<u32>,
-}
+pub use cablesim_archive::runs::Shape;
 
 /// One archived run, as `compare` reads it.
 #[derive(Debug, Clone)]
@@ -93,108 +79,28 @@ impl ArchivedRun {
             self.status
         )
     }
-
-    fn push_shape(&mut self, s: &proto::CableState) -> Result<(), ArchiveError> {
-        let n = self.cells() + 1;
-        if s.x.len() != n || s.y.len() != n {
-            return Err(ArchiveError::Inconsistent(format!(
-                "the shape of step {} has {} x and {} y positions, the scene's grid {n} nodes",
-                s.step,
-                s.x.len(),
-                s.y.len()
-            )));
-        }
-        if let Some(r) = s.loop_ranges.chunks(2).find(|r| r.len() != 2 || r[0] > r[1] || r[1] as usize >= n) {
-            return Err(ArchiveError::Inconsistent(format!(
-                "the shape of step {} has the loop range {r:?} outside its {n} nodes",
-                s.step
-            )));
-        }
-        let shape = Shape { time: s.time, x: s.x.clone(), y: s.y.clone(), loops: s.loop_ranges.clone() };
-        // The run's finish writes its last state again: one shape per time.
-        match self.shapes.last_mut() {
-            Some(last) if last.time == s.time => *last = shape,
-            Some(last) if last.time > s.time => {
-                return Err(ArchiveError::Inconsistent(format!(
-                    "the shape of step {} (t = {}) comes after one at t = {}",
-                    s.step, s.time, last.time
-                )))
-            }
-            _ => self.shapes.push(shape),
-        }
-        Ok(())
-    }
 }
 
 /// Reads one archive for a comparison, as run `label`: the steps, shapes and events whose
 /// times lie in `window` (inclusive).
 pub fn read_run(path: &Path, label: &str, window: (f64, f64)) -> Result<ArchivedRun, ArchiveError> {
-    let inside = |t: f64| t >= window.0 && t <= window.1;
-    let md = run_metadata(path)?;
-    let scene = config_of(&md)?;
-    let mut run = ArchivedRun {
+    let r = cablesim_archive::runs::read_run(path, window)?;
+    let series = r
+        .diagnostics
+        .iter()
+        .map(|d| [d.time, d.lambda_min, d.lambda_max, d.total_energy, f64::from(d.loops)])
+        .collect();
+    Ok(ArchivedRun {
         label: label.to_string(),
-        path: path.to_path_buf(),
-        name: md.get(key::NAME).cloned().unwrap_or_default(),
-        scene,
-        series: Vec::new(),
-        shapes: Vec::new(),
-        events: Vec::new(),
-        status: String::new(),
-        recovery: None,
-    };
-    let read = read_steps(
-        path,
-        |_, _| {},
-        |item| {
-            match item {
-                Item::Initial { state, .. } if inside(state.time) => run.push_shape(&state)?,
-                Item::Initial { .. } => {}
-                Item::Step(s) => {
-                    let d = &s.diag;
-                    if d.time > window.1 {
-                        return Ok(false);
-                    }
-                    if inside(d.time) {
-                        run.series.push([
-                            d.time,
-                            d.lambda_min,
-                            d.lambda_max,
-                            d.total_energy,
-                            f64::from(d.loops),
-                        ]);
-                        run.events.extend(s.events.iter().copied());
-                        if let Some(st) = s.state.as_ref().filter(|st| inside(st.time)) {
-                            run.push_shape(st)?;
-                        }
-                    }
-                }
-                Item::End => {}
-            }
-            Ok(true)
-        },
-    )?;
-    if run.shapes.is_empty() && read.last.is_some_and(|(_, t)| t >= window.0) {
-        return Err(ArchiveError::Inconsistent(format!(
-            "no logged shape between t = {} and {}",
-            window.0, window.1
-        )));
-    }
-    if run.shapes.is_empty() {
-        return Err(match read.ending.describe(read.size) {
-            Some(why) if !read.ending.data_complete() => {
-                ArchiveError::CutEarly { what: "initial state", why }
-            }
-            _ => ArchiveError::Inconsistent("the archive holds no initial state".into()),
-        });
-    }
-    run.recovery = read.recovery();
-    run.status = match &read.outcome {
-        Some(o) => serde_json::to_value(o.status).ok().and_then(|v| v.as_str().map(str::to_string)),
-        None => Some("interrupted".to_string()),
-    }
-    .unwrap_or_default();
-    Ok(run)
+        path: r.path,
+        name: r.name,
+        scene: r.scene,
+        series,
+        shapes: r.shapes,
+        events: r.events,
+        status: r.status,
+        recovery: r.recovery,
+    })
 }
 
 /// A key in which the runs' scenes differ.
@@ -541,7 +447,7 @@ mod tests {
 
     fn line(n: usize, f: impl Fn(f64) -> (f64, f64)) -> Shape {
         let (x, y) = (0..=n).map(|i| f(i as f64 / n as f64)).unzip();
-        Shape { time: 0.0, x, y, loops: Vec::new() }
+        Shape { step: 0, time: 0.0, x, y, loops: Vec::new() }
     }
 
     #[test]
