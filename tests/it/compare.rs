@@ -8,7 +8,6 @@ use std::process::Command;
 
 use cablesim::output::compare::{compare, read_run, ArchivedRun, CompareOptions};
 
-use crate::archive::venv_bin;
 use crate::cli::tempdir;
 
 fn cablesim() -> Command {
@@ -151,10 +150,7 @@ fn the_comparison_recording_has_every_view_populated() {
     assert_eq!(report["pairs"][0]["common_times"], 45, "{report}");
     let csv = std::fs::read_to_string(dir.join("c.compare.csv")).unwrap();
     assert_eq!(csv.lines().count(), 46, "{csv}");
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/rrd_layout.py");
-    let out = Command::new(venv_bin().join("python")).arg(script).arg(&rrd).output().unwrap();
-    assert!(out.status.success(), "rrd_layout.py: {}", String::from_utf8_lossy(&out.stderr));
-    let l: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let l = crate::viewer::rrd_layout(&rrd);
     let ents = l["entities"].as_object().unwrap();
     for e in [
         "/cable/A",

@@ -6,7 +6,6 @@ use std::process::Command;
 
 use cablesim::output::ensemble::{self, ViewOptions};
 
-use crate::archive::venv_bin;
 use crate::cli::tempdir;
 
 fn cablesim(args: &[&str]) -> std::process::Output {
@@ -107,10 +106,7 @@ fn study_view_draws_every_replica_and_refuses_what_it_cannot_read() {
     let o = cablesim(&["study", "view", s.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("cable.mu = 0.00025: 3 replicas drawn"));
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/rrd_layout.py");
-    let out = Command::new(venv_bin().join("python")).arg(script).arg(&rrd).output().unwrap();
-    assert!(out.status.success(), "rrd_layout.py: {}", String::from_utf8_lossy(&out.stderr));
-    let l: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let l = crate::viewer::rrd_layout(&rrd);
     let ents = l["entities"].as_object().unwrap();
     for e in [
         "/p0/fan/r0",

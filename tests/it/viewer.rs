@@ -23,8 +23,13 @@ fn layout_of(tag: &str, args: &[&str]) -> serde_json::Value {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    rrd_layout(&dir.join("v.rrd"))
+}
+
+/// What a recording holds, read with Rerun's own reader (`tests/external/rrd_layout.py`).
+pub fn rrd_layout(rrd: &Path) -> serde_json::Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/external/rrd_layout.py");
-    let out = Command::new(venv_bin().join("python")).arg(script).arg(dir.join("v.rrd")).output().unwrap();
+    let out = Command::new(venv_bin().join("python")).arg(script).arg(rrd).output().unwrap();
     assert!(out.status.success(), "rrd_layout.py: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
